@@ -1,0 +1,34 @@
+# Two commands on a fresh machine: `make test` and `make reproduce`.
+# Both create .venv on first use and install the package with its dependencies.
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+# A CPU build of PyTorch is installed before the package so that the package's torch range
+# is already satisfied (a bare `torch` requirement would pull a multi-GB CUDA build).
+TORCH_SPEC ?= torch==2.13.0
+SHARED_DATA := $(abspath ../shared/data/houses/raw)
+ifneq ($(wildcard $(SHARED_DATA)),)
+export GVDN_DATA_DIR ?= $(SHARED_DATA)
+endif
+REPRODUCE_OUT ?= runs/reproduce
+REPRODUCE_ARGS ?=
+
+.PHONY: test reproduce install clean-venv
+
+$(BIN)/.installed: pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet "$(TORCH_SPEC)"
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	touch $@
+
+install: $(BIN)/.installed
+
+test: $(BIN)/.installed
+	$(BIN)/python -m pytest
+
+reproduce: $(BIN)/.installed
+	$(BIN)/gvdn reproduce --out $(REPRODUCE_OUT) $(REPRODUCE_ARGS)
+
+clean-venv:
+	rm -rf $(VENV)

@@ -1,0 +1,56 @@
+"""The ``gvdn`` command line: the one place that parses argv and configures logging.
+
+Every command is a module of this package with ``add_parser(subparsers)`` and ``run(args)``;
+a `GvdnError` becomes a one-line message on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import os
+import sys
+from collections.abc import Sequence
+
+from gvdn.errors import GvdnError
+
+COMMANDS = ("houses", "data", "bench", "dialog", "train", "evaluate", "reproduce", "plot", "demo")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    from gvdn import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="gvdn",
+        description="Goal-oriented vision-and-dialog navigation (GVDN): houses, environments, "
+        "agents and the paper's experiments.",
+    )
+    parser.add_argument("--version", action="version", version=f"gvdn {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMANDS:
+        importlib.import_module(f"gvdn.cli.{name}_cmd").add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        return int(args.run(args) or 0)
+    except GvdnError as exc:
+        print(f"gvdn {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115
+        return 0
+    except KeyboardInterrupt:
+        print(f"gvdn {args.command}: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,54 @@
+"""Options and helpers shared by several commands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from gvdn.world.loaders import HOUSE_SCANS
+
+
+def add_data_dir(parser: argparse.ArgumentParser) -> None:
+    """``--data-dir``: where the house files are (default $GVDN_DATA_DIR, then the cache)."""
+    parser.add_argument(
+        "--data-dir",
+        metavar="DIR",
+        help="data directory laid out like shared/data/houses/raw "
+        "(default: $GVDN_DATA_DIR, then the user cache)",
+    )
+
+
+def add_houses(parser: argparse.ArgumentParser, default: list[str] | None = None) -> None:
+    """``--house NAME`` (repeatable): house-I, house-II or a scan id."""
+    parser.add_argument(
+        "--house",
+        dest="houses",
+        action="append",
+        metavar="NAME",
+        help=f"house name or scan id, repeatable (default: {', '.join(default or list(HOUSE_SCANS))})",
+    )
+    parser.set_defaults(default_houses=default or list(HOUSE_SCANS))
+
+
+def houses_of(args: argparse.Namespace) -> list[str]:
+    """The houses a command should act on."""
+    return args.houses or args.default_houses
+
+
+def print_json(data: Any) -> None:
+    """Print one JSON document."""
+    json.dump(data, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
+    return value

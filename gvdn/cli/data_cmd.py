@@ -1,0 +1,52 @@
+"""``gvdn data download``: fetch the public house files into the cache."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register the command."""
+    p = sub.add_parser("data", help="manage the house data", description="Manage the house data.")
+    data_sub = p.add_subparsers(dest="data_command", metavar="ACTION", required=True)
+    d = data_sub.add_parser(
+        "download",
+        help="download the public files of the houses (sha256-verified, atomic)",
+        description="Download the public files of the houses from their source repositories "
+        "(addresses and sha256 in the packaged manifest) into the data directory.",
+    )
+    d.add_argument("--house", dest="houses", action="append", metavar="NAME",
+                   help="house-I, house-II or a scan id, repeatable (default: both)")
+    d.add_argument("--dest", metavar="DIR",
+                   help="where to put the files (default: the user cache directory)")
+    d.add_argument("--mirror", metavar="URL",
+                   help="fetch from a mirror serving the data-directory layout instead")
+    d.set_defaults(run=run_download)
+    w = data_sub.add_parser("where", help="print the data directory in use",
+                            description="Print the data directory that would be used.")
+    w.add_argument("--data-dir", metavar="DIR")
+    w.set_defaults(run=run_where)
+
+
+def run_download(args: argparse.Namespace) -> int:
+    """Download the files."""
+    from gvdn.world.data import cache_dir, download
+    from gvdn.world.loaders import resolve_scan
+
+    scans = [resolve_scan(h)[1] for h in args.houses] if args.houses else None
+
+    def progress(relative: str, i: int, total: int) -> None:
+        print(f"[{i + 1}/{total}] {relative}", file=sys.stderr)
+
+    paths = download(scans, args.dest, mirror=args.mirror, progress=progress)
+    print(f"{len(paths)} files verified in {args.dest or cache_dir()}")
+    return 0
+
+
+def run_where(args: argparse.Namespace) -> int:
+    """Print the data directory."""
+    from gvdn.world.data import resolve_data_dir
+
+    print(resolve_data_dir(args.data_dir))
+    return 0

@@ -1,0 +1,16 @@
+"""``gvdn dialog``: not yet available."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register the command."""
+    p = sub.add_parser("dialog", help="(not yet available)")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Not yet available."""
+    raise SystemExit("gvdn dialog: not yet available")

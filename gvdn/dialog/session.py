@@ -1,0 +1,157 @@
+"""One dialog between the robot and the operator, turn by turn, with TC-Bot's rewards.
+
+`DialogSession` is what both `gvdn/Dialog-v0` and the navigation env's dialog activation run;
+`run_dialog` plays a whole dialog with a policy and can record the robot's (s, a, r, s')
+turns for a learner (paper Algorithm 2).
+
+A robot policy is any callable ``policy(state_vector, info) -> action index``; ``info`` holds
+``action_names``, ``visible`` (Objs, largest box first), ``informed``, ``history`` (the robot's
+acts so far), ``operator_act`` and ``turn`` — the same keys `gvdn/Dialog-v0` returns.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.dialog.acts import DialogAct, action_names, robot_actions
+from gvdn.dialog.operator import Operator, OperatorConfig
+from gvdn.dialog.state import DialogState
+from gvdn.world.house import House
+from gvdn.world.task import Target
+
+DialogPolicy = Callable[[NDArray[np.float32], dict[str, Any]], int]
+
+
+@dataclass(frozen=True)
+class DialogRewards:
+    """TC-Bot's dialog rewards with max_turn = 20 (paper A.2)."""
+
+    success: float = 40.0
+    """2 · max_turn when the operator found the robot's room and gave commands"""
+    failure: float = -20.0
+    """−max_turn otherwise"""
+    per_turn: float = -1.0
+    """every turn, "to encourage shorter dialogs\""""
+
+
+@dataclass(frozen=True)
+class DialogResult:
+    """How a dialog ended."""
+
+    commands: tuple[str, ...]
+    """the operator's locomotive commands (misleading ones too), empty if none were given"""
+    success: bool
+    believed_room: int | None
+    true_room: int
+    turns: int
+    transcript: tuple[tuple[str, DialogAct], ...]
+    """(speaker, act) pairs, speaker ``robot`` or ``operator``"""
+    total_reward: float
+
+
+@dataclass(frozen=True)
+class Turn:
+    """One of the robot's dialog transitions (s, a, r, s', done)."""
+
+    state: NDArray[np.float32]
+    action: int
+    reward: float
+    next_state: NDArray[np.float32]
+    done: bool
+
+
+class DialogSession:
+    """A dialog from a robot pose: `step` plays one robot act and the operator's reply."""
+
+    def __init__(
+        self,
+        house: House,
+        target: Target,
+        robot_pose: int,
+        config: OperatorConfig | None = None,
+        rewards: DialogRewards | None = None,
+    ) -> None:
+        self.house = house
+        self.config = config or OperatorConfig()
+        self.rewards = rewards or DialogRewards()
+        self.actions = robot_actions(house.vocabulary)
+        self.action_names = action_names(house.vocabulary)
+        self.operator = Operator(house, target, robot_pose, self.config)
+        self.state = DialogState(house, robot_pose, self.config.max_turns)
+        self.transcript: list[tuple[str, DialogAct]] = []
+        self.history: list[str] = []
+        self.total_reward = 0.0
+        self.done = False
+
+    def step(self, action: int) -> float:
+        """Play one turn; return its reward (the end bonus arrives on the last turn)."""
+        if self.done:
+            raise RuntimeError("the dialog is over; start a new session")
+        robot_act = self.actions[action]
+        answer = self.operator.reply(robot_act)
+        self.state.update(robot_act, answer)
+        self.transcript += [("robot", robot_act), ("operator", answer)]
+        self.history.append(robot_act.name)
+        reward = self.rewards.per_turn
+        if self.operator.done or self.state.turn >= self.config.max_turns:
+            self.done = True
+            reward += self.rewards.success if self.operator.success else self.rewards.failure
+        self.total_reward += reward
+        return reward
+
+    def observation(self) -> NDArray[np.float32]:
+        """The current dialog state vector."""
+        return self.state.vector()
+
+    def info(self) -> dict[str, Any]:
+        """What a robot policy may look at besides the vector (see the module docstring)."""
+        last = self.state.operator_act
+        return {
+            "action_names": self.action_names,
+            "visible": list(self.state.visible),
+            "informed": list(self.state.informed),
+            "history": list(self.history),
+            "operator_act": last.name if last else None,
+            "turn": self.state.turn,
+        }
+
+    def result(self) -> DialogResult:
+        """The dialog's outcome so far."""
+        op = self.operator
+        return DialogResult(
+            commands=tuple(op.commands),
+            success=op.success,
+            believed_room=op.believed_room,
+            true_room=op.true_room,
+            turns=self.state.turn,
+            transcript=tuple(self.transcript),
+            total_reward=self.total_reward,
+        )
+
+
+def run_dialog(
+    house: House,
+    target: Target,
+    robot_pose: int,
+    policy: DialogPolicy,
+    *,
+    config: OperatorConfig | None = None,
+    rewards: DialogRewards | None = None,
+    record: list[Turn] | None = None,
+) -> DialogResult:
+    """Play a whole dialog with a robot policy; append its turns to ``record`` if given."""
+    session = DialogSession(house, target, robot_pose, config, rewards)
+    state = session.observation()
+    while not session.done:
+        action = int(policy(state, session.info()))
+        reward = session.step(action)
+        next_state = session.observation()
+        if record is not None:
+            record.append(Turn(state, action, reward, next_state, session.done))
+        state = next_state
+    return session.result()

@@ -1,0 +1,92 @@
+"""The dialog agent's state vector, TC-Bot style.
+
+Layout (concatenated, float32):
+
+====================  ===========================================================
+operator act          one-hot over `OPERATOR_ACTS` (all zero before the first turn)
+operator slots        multi-hot over `SLOTS`: slots the operator informed or asked
+robot act             one-hot over `ROBOT_ACTS`
+informed so far       multi-hot over the house vocabulary
+Objs                  multi-hot over the vocabulary: every category visible from the
+                      robot's viewpoint in any of its 36 views (from the central agent)
+turn                  one-hot over the 20 turns
+====================  ===========================================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTS, DialogAct
+from gvdn.dialog.operator import MAX_TURNS
+from gvdn.world.house import N_VIEWS, House
+
+
+def state_dim(n_categories: int, max_turns: int = MAX_TURNS) -> int:
+    """Size of the dialog state for a vocabulary of ``n_categories``."""
+    return len(OPERATOR_ACTS) + len(SLOTS) + len(ROBOT_ACTS) + 2 * n_categories + max_turns
+
+
+def visible_categories(house: House, viewpoint_index: int) -> list[str]:
+    """Objs: categories visible from a viewpoint in any view, largest box first (then name)."""
+    key = ("visible_categories", viewpoint_index)
+    if key not in house.cache:
+        vp_id = house.viewpoints[viewpoint_index].id
+        best: dict[str, int] = {}
+        for oid in house.objects_visible[vp_id]:
+            obj = house.objects[oid]
+            if obj.category is not None:
+                area = obj.views[vp_id].largest_area()
+                best[obj.category] = max(best.get(obj.category, 0), area)
+        house.cache[key] = sorted(best, key=lambda c: (-best[c], c))
+    return house.cache[key]
+
+
+class DialogState:
+    """Tracks one dialog and encodes it as the state vector."""
+
+    def __init__(self, house: House, robot_pose: int, max_turns: int = MAX_TURNS) -> None:
+        self.vocabulary = house.vocabulary
+        self.index = {c: i for i, c in enumerate(self.vocabulary)}
+        self.max_turns = max_turns
+        self.visible = visible_categories(house, robot_pose // N_VIEWS)
+        self.turn = 0
+        self.informed: list[str] = []
+        self.robot_act: DialogAct | None = None
+        self.operator_act: DialogAct | None = None
+
+    def update(self, robot_act: DialogAct, operator_act: DialogAct) -> None:
+        """Record one turn."""
+        self.turn += 1
+        self.robot_act, self.operator_act = robot_act, operator_act
+        if robot_act.act == "inform":
+            category = str(robot_act.inform_slots.get("object"))
+            if category not in self.informed:
+                self.informed.append(category)
+
+    def vector(self) -> NDArray[np.float32]:
+        """The state vector (see the module docstring for its layout)."""
+        n_op, n_slots, n_robot, n_cat = len(OPERATOR_ACTS), len(SLOTS), len(ROBOT_ACTS), len(self.vocabulary)
+        out = np.zeros(state_dim(n_cat, self.max_turns), dtype=np.float32)
+        if self.operator_act is not None:
+            out[OPERATOR_ACTS.index(self.operator_act.act)] = 1.0
+            for slot in (*self.operator_act.inform_slots, *self.operator_act.request_slots):
+                out[n_op + SLOTS.index(slot)] = 1.0
+        base = n_op + n_slots
+        if self.robot_act is not None:
+            out[base + ROBOT_ACTS.index(self.robot_act.act)] = 1.0
+        base += n_robot
+        out[[base + self.index[c] for c in self.informed]] = 1.0
+        base += n_cat
+        out[[base + self.index[c] for c in self.visible]] = 1.0
+        base += n_cat
+        out[base + min(self.turn, self.max_turns - 1)] = 1.0
+        return out
+
+
+def encode_many(states: Sequence[DialogState]) -> NDArray[np.float32]:
+    """Stack the vectors of several dialogs."""
+    return np.stack([s.vector() for s in states])

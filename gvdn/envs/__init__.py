@@ -1,0 +1,36 @@
+"""The GVDN tasks in Gymnasium's API: `gvdn/Navigation-v0` and `gvdn/Dialog-v0`."""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from gvdn.envs.dialog import DialogEnv
+from gvdn.envs.navigation import DIALOG_ACTION, NavigationEnv
+from gvdn.envs.rewards import NavigationRewards
+from gvdn.envs.wrappers import AskByRule, FollowCommands
+
+ENV_IDS = ("gvdn/Navigation-v0", "gvdn/Dialog-v0")
+
+
+def register_envs() -> None:
+    """Register the environments with Gymnasium (idempotent; called by ``import gvdn``).
+
+    The 50-step limit is counted by the navigation env itself (the −5 failure reward arrives
+    on the truncating step), so no ``TimeLimit`` wrapper is added.
+    """
+    if "gvdn/Navigation-v0" not in registry:
+        register(id="gvdn/Navigation-v0", entry_point="gvdn.envs.navigation:NavigationEnv")
+    if "gvdn/Dialog-v0" not in registry:
+        register(id="gvdn/Dialog-v0", entry_point="gvdn.envs.dialog:DialogEnv")
+
+
+__all__ = [
+    "DIALOG_ACTION",
+    "ENV_IDS",
+    "AskByRule",
+    "DialogEnv",
+    "FollowCommands",
+    "NavigationEnv",
+    "NavigationRewards",
+    "register_envs",
+]

@@ -1,0 +1,295 @@
+"""`gvdn/Navigation-v0`: find a target object in a Matterport3D house, optionally asking."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from gvdn.dialog.nlg import render_transcript
+from gvdn.dialog.operator import OperatorConfig
+from gvdn.dialog.rule_policy import RuleDialogPolicy
+from gvdn.dialog.session import DialogPolicy, DialogResult, DialogRewards, run_dialog
+from gvdn.envs.rewards import NavigationRewards
+from gvdn.envs.setup import resolve_house, resolve_start_pose
+from gvdn.errors import ConfigError
+from gvdn.world.glove import GLOVE_DIM, embed
+from gvdn.world.house import House
+from gvdn.world.navigation import ACTION_NOISE, MOVE_NAMES, N_MOVES, pose_parts, transitions
+from gvdn.world.task import MAX_START_DISTANCE, Target, choose_targets, make_target
+from gvdn.world.features import feature_table
+
+MAX_STEPS = 50
+DIALOG_ACTION = N_MOVES
+DIALOG_MODES = ("none", "rule", "learned")
+_NOISE_BLOCK = 256
+OBS_WORD_BOUND = 10.0
+"""bound of the observation space where the visual features stay below it (GloVe's
+components lie within ±6.3, the semantic features within ±3)"""
+
+
+class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
+    """Find a target object in a Matterport3D house, optionally asking a remote operator.
+
+    ## Description
+    MatterSim's discrete views on a real house graph (or a procedural one). The robot is given
+    a target category (one word token, e.g. ``fireplace``) and must come to stand in front of
+    and face that object. With ``dialog="rule"`` or ``"learned"`` it may start a dialog with a
+    remote operator who knows the map but not where the robot is.
+
+    ## Action Space
+    ``Discrete(5)``: left, right, up, down, forward; ``Discrete(6)`` with a dialog mode, action
+    5 = ``dialog`` (one central step that runs a whole dialog). Names:
+    ``env.unwrapped.action_names``. An action outside the space raises ``ValueError``.
+
+    ## Observation Space
+    ``Box(dim,)`` float32: the visual feature of the current view ⊕ GloVe(target) (paper
+    Eq. 2). ``dim`` = visual dim + 50 (semantic features: 50 + vocabulary + 64).
+
+    ## Starting State
+    A target drawn uniformly from the house's targets, then a pose drawn uniformly among those
+    1..15 optimal actions away (``reset(options={"target": ..., "start_pose": ...})`` fixes
+    either; any pose is a valid start pose).
+
+    ## Rewards
+    ``step`` (−0.01) per locomotive step, ``success`` (+10) on reaching a target pose,
+    ``failure`` (−5) when the episode is truncated without success, and for a dialog step
+    ``dialog_ok`` (0.2) if the dialog succeeded else ``dialog_fail`` (0.05). See
+    `NavigationRewards` for the reward-hacking risk of positive dialog rewards.
+
+    ## Episode End
+    Termination: a target pose is reached (success is judged after every step).
+    Truncation: 50 central steps (locomotive steps, executed commands and dialogs alike).
+
+    ## Information
+    ``pose`` (viewpoint_id, heading_index, elevation_index), ``target``, ``success``,
+    ``is_success``, ``nav_steps``, ``steps``, ``optimal_distance``, ``dialog_turns``,
+    ``dialog_success``; after a dialog step also ``commands`` (the operator's advised
+    locomotive actions, empty when it gave none), ``believed_room``, ``true_room``,
+    ``transcript`` (natural-language lines) and ``dialog`` (the `DialogResult`).
+
+    ## Arguments
+    ``house`` (name, scan id or `House`), ``dialog`` (none | rule | learned), ``dialog_policy``
+    (callable ``(state, info) -> dialog action``; default for ``learned``: uniformly random),
+    ``visual`` (semantic | resnet-tsv[:PATH]), ``noise`` (0.1), ``targets`` (categories),
+    ``rewards``, ``max_steps`` (50), ``max_start_distance`` (15), ``data_dir``, ``seed``.
+
+    ## Version History
+    v0: initial release.
+    """
+
+    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+
+    def __init__(
+        self,
+        house: str | House = "house-I",
+        *,
+        dialog: str = "none",
+        dialog_policy: DialogPolicy | None = None,
+        visual: str = "semantic",
+        noise: float = ACTION_NOISE,
+        targets: Sequence[str] | None = None,
+        rewards: NavigationRewards | None = None,
+        dialog_rewards: DialogRewards | None = None,
+        operator: OperatorConfig | None = None,
+        max_steps: int = MAX_STEPS,
+        max_start_distance: int = MAX_START_DISTANCE,
+        data_dir: str | Path | None = None,
+        render_mode: str | None = None,
+        seed: int | None = None,
+    ) -> None:
+        if dialog not in DIALOG_MODES:
+            raise ConfigError(f"dialog must be one of {', '.join(DIALOG_MODES)}, got {dialog!r}")
+        if not 0.0 <= noise < 1.0:
+            raise ConfigError(f"noise must be in [0, 1), got {noise}")
+        if max_steps < 1:
+            raise ConfigError(f"max_steps must be >= 1, got {max_steps}")
+        self.house = resolve_house(house, data_dir)
+        self.dialog_mode = dialog
+        self.dialog_policy = dialog_policy or (RuleDialogPolicy() if dialog == "rule" else None)
+        self.noise = float(noise)
+        self.rewards = rewards or NavigationRewards()
+        self.dialog_rewards = dialog_rewards or DialogRewards()
+        self.operator_config = operator or OperatorConfig()
+        self.max_steps = max_steps
+        self.max_start_distance = max_start_distance
+        self.render_mode = render_mode
+        self._initial_seed = seed
+        self.targets: list[Target] = list(choose_targets(self.house, max_distance=max_start_distance, categories=targets))
+        self._visual = feature_table(self.house, visual)
+        self._next = transitions(self.house).next_pose.tolist()
+        self._pose_tuples = [self._pose_tuple(p) for p in range(self.house.n_poses)]
+        self._obs: list[NDArray[np.float32]] = []
+        self._target_sets: list[frozenset[int]] = []
+        self._distances: list[list[int]] = []
+        for t in self.targets:
+            self._add_target_tables(t)
+        self.action_names: tuple[str, ...] = MOVE_NAMES + (("dialog",) if dialog != "none" else ())
+        self.action_space = spaces.Discrete(len(self.action_names))
+        dim = self._visual.shape[1] + GLOVE_DIM
+        bound = float(np.ceil(max(np.abs(self._visual).max(), OBS_WORD_BOUND)))
+        self.observation_space = spaces.Box(-bound, bound, shape=(dim,), dtype=np.float32)
+        self._target_index = 0
+        self._pose = 0
+        self._steps = 0
+        self._nav_steps = 0
+        self._dialogs = 0
+        self._dialog_turns = 0
+        self._success = False
+        self._episode_policy: DialogPolicy | None = None
+        self._uniforms: list[float] = []
+
+    # -- set-up -----------------------------------------------------------------------------
+
+    def _pose_tuple(self, pose: int) -> tuple[str, int, int]:
+        v, h, e = pose_parts(pose)
+        return (self.house.viewpoints[v].id, h, e)
+
+    def _add_target_tables(self, target: Target) -> None:
+        word = np.broadcast_to(embed(target.category), (self.house.n_poses, GLOVE_DIM))
+        table = np.ascontiguousarray(np.concatenate([self._visual, word], axis=1), dtype=np.float32)
+        table.setflags(write=False)
+        self._obs.append(table)
+        self._target_sets.append(frozenset(int(p) for p in target.poses))
+        self._distances.append(target.distance.astype(int).tolist())
+
+    def _target_named(self, category: str) -> int:
+        for i, t in enumerate(self.targets):
+            if t.category == category:
+                return i
+        self.targets.append(make_target(self.house, category, self.max_start_distance))
+        self._add_target_tables(self.targets[-1])
+        return len(self.targets) - 1
+
+    # -- Gymnasium API ----------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Start an episode; ``options`` may fix ``target``, ``start_pose``, ``dialog_policy``."""
+        if seed is None and self._initial_seed is not None:
+            seed, self._initial_seed = self._initial_seed, None
+        super().reset(seed=seed)
+        options = options or {}
+        if "target" in options:
+            self._target_index = self._target_named(str(options["target"]))
+        else:
+            self._target_index = int(self.np_random.integers(len(self.targets)))
+        target = self.targets[self._target_index]
+        if options.get("start_pose") is not None:
+            self._pose = resolve_start_pose(self.house, options["start_pose"])
+        else:
+            if target.start_poses.size == 0:
+                raise ConfigError(f"target {target.category!r} has no start pose in {self.house.name}")
+            self._pose = int(target.start_poses[self.np_random.integers(target.start_poses.size)])
+        self._episode_policy = options.get("dialog_policy", self.dialog_policy)
+        self._steps = self._nav_steps = self._dialogs = self._dialog_turns = 0
+        self._success = False
+        self._uniforms = []
+        return self._obs[self._target_index][self._pose].copy(), self._info()
+
+    def step(
+        self, action: int | np.integer
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """One central decision: a locomotive action or (action 5) a whole dialog."""
+        a = int(action)
+        if 0 <= a < N_MOVES:
+            reward = self._move(a)
+            info = self._info()
+        elif a == DIALOG_ACTION and self.dialog_mode != "none":
+            result = self._dialog()
+            reward = self.rewards.dialog_ok if result.success else self.rewards.dialog_fail
+            info = self._info()
+            self._dialog_info(info, result)
+        else:
+            raise ValueError(f"expected an action in [0, {self.action_space.n}), got {action!r}")
+        self._steps += 1
+        terminated = self._success
+        truncated = not terminated and self._steps >= self.max_steps
+        if terminated:
+            reward += self.rewards.success
+        elif truncated:
+            reward += self.rewards.failure
+        info["steps"] = self._steps
+        return self._obs[self._target_index][self._pose].copy(), reward, terminated, truncated, info
+
+    def _move(self, action: int) -> float:
+        if not self._uniforms:
+            self._uniforms = self.np_random.random(_NOISE_BLOCK).tolist()
+        if self._uniforms.pop() >= self.noise:
+            self._pose = self._next[self._pose][action]
+        self._nav_steps += 1
+        self._success = self._pose in self._target_sets[self._target_index]
+        return self.rewards.step
+
+    def _dialog(self) -> DialogResult:
+        policy = self._episode_policy or self._random_dialog_policy
+        result = run_dialog(
+            self.house,
+            self.targets[self._target_index],
+            self._pose,
+            policy,
+            config=self.operator_config,
+            rewards=self.dialog_rewards,
+        )
+        self._dialogs += 1
+        self._dialog_turns += result.turns
+        return result
+
+    def _random_dialog_policy(self, state: NDArray[np.float32], info: dict[str, Any]) -> int:
+        return int(self.np_random.integers(len(info["action_names"])))
+
+    def _info(self) -> dict[str, Any]:
+        return {
+            "pose": self._pose_tuples[self._pose],
+            "target": self.targets[self._target_index].category,
+            "success": self._success,
+            "is_success": self._success,
+            "nav_steps": self._nav_steps,
+            "steps": self._steps,
+            "optimal_distance": self._distances[self._target_index][self._pose],
+            "dialog_turns": 0,
+            "dialog_success": False,
+            "dialogs": self._dialogs,
+        }
+
+    def _dialog_info(self, info: dict[str, Any], result: DialogResult) -> None:
+        info.update(
+            commands=list(result.commands),
+            dialog_turns=result.turns,
+            dialog_success=result.success,
+            believed_room=result.believed_room,
+            true_room=result.true_room,
+            transcript=render_transcript(result.transcript).splitlines(),
+            dialog=result,
+        )
+
+    def render(self) -> str | None:
+        """ANSI text: where the robot is, what it faces, the target."""
+        if self.render_mode != "ansi":
+            return None
+        vp, h, e = self._pose_tuples[self._pose]
+        room = self.house.room_of(vp)
+        target = self.targets[self._target_index]
+        return (
+            f"{self.house.name} | {room.name} | viewpoint {vp[:8]} heading {30 * h}° "
+            f"elevation {30 * (e - 1):+d}° | target {target.category} "
+            f"({self._distances[self._target_index][self._pose]} actions away)"
+        )
+
+    # -- helpers for wrappers and agents ----------------------------------------------------
+
+    @property
+    def pose(self) -> int:
+        """The current pose integer."""
+        return self._pose
+
+    @property
+    def target(self) -> Target:
+        """The current episode's target."""
+        return self.targets[self._target_index]

@@ -1,0 +1,158 @@
+"""Visual features of every pose, behind one interface with several providers.
+
+The paper feeds the central agent a mean-pooled ResNet-152 feature of the current image
+(A.1). Matterport3D images are licence-gated, so two providers exist:
+
+* ``semantic`` (default) — **not pixels**: a feature computed from the real public object
+  annotations of the view (REVERIE boxes): the box-area-weighted mean GloVe vector of the
+  categories in view, the per-house category histogram of box areas, and a fixed pseudo-random
+  "appearance code" per (scan, viewpoint, view) so that views without objects stay
+  distinguishable, as pixels would. It knows exactly what is annotated and nothing else
+  (no walls, colours or layout), so results with it are not ResNet results.
+* ``resnet-tsv`` — the standard R2R/MatterSim precomputed ``ResNet-152-imagenet.tsv``
+  (scanId, viewpointId, image_w, image_h, vfov, base64 float32 36×2048) for users with
+  Matterport3D access: the paper's setting.
+
+A provider turns a house into a ``(n_poses, dim)`` float32 table, computed once.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import hashlib
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.errors import ConfigError, DataError
+from gvdn.world.glove import GLOVE_DIM, embed
+from gvdn.world.house import IMAGE_AREA_PX, N_VIEWS, House
+
+APPEARANCE_DIM = 64
+RESNET_DIM = 2048
+RESNET_TSV_ENV = "GVDN_RESNET_TSV"
+TSV_FIELDS = ("scanId", "viewpointId", "image_w", "image_h", "vfov", "features")
+
+
+class VisualFeatures(Protocol):
+    """Anything that turns a house into one feature vector per pose."""
+
+    name: str
+
+    def table(self, house: House) -> NDArray[np.float32]:
+        """Return the ``(house.n_poses, dim)`` float32 feature table."""
+        ...
+
+
+@dataclass(frozen=True)
+class SemanticFeatures:
+    """Object-annotation features plus a fixed appearance code (see the module docstring)."""
+
+    appearance_dim: int = APPEARANCE_DIM
+    name: str = "semantic"
+
+    def dim(self, house: House) -> int:
+        """Feature size for a house: GloVe + its vocabulary + the appearance code."""
+        return GLOVE_DIM + len(house.vocabulary) + self.appearance_dim
+
+    def table(self, house: House) -> NDArray[np.float32]:
+        """The ``(n_poses, dim)`` table."""
+        vocab = {c: i for i, c in enumerate(house.vocabulary)}
+        vectors = {c: embed(c) for c in vocab}
+        area = np.zeros((house.n_poses, len(vocab)), dtype=np.float64)
+        for obj in house.objects:
+            if obj.category is None:
+                continue
+            for vp_id, views in obj.views.items():
+                base = house.viewpoint_index[vp_id] * N_VIEWS
+                for view, (_, _, w, h) in zip(views.view_indices, views.boxes, strict=True):
+                    area[base + view, vocab[obj.category]] += w * h / IMAGE_AREA_PX
+        area = np.minimum(area, 1.0)
+        total = area.sum(axis=1, keepdims=True)
+        word_matrix = np.stack([vectors[c] for c in vocab]) if vocab else np.zeros((0, GLOVE_DIM))
+        semantic = np.divide(area @ word_matrix, total, out=np.zeros((house.n_poses, GLOVE_DIM)), where=total > 0)
+        return np.concatenate(
+            [semantic, np.sqrt(area), appearance_codes(house, self.appearance_dim)], axis=1
+        ).astype(np.float32)
+
+
+def appearance_codes(house: House, dim: int) -> NDArray[np.float64]:
+    """A fixed unit-variance Gaussian code per pose, seeded by (scan, viewpoint id, view)."""
+    out = np.empty((house.n_poses, dim))
+    for v, vp in enumerate(house.viewpoints):
+        for view in range(N_VIEWS):
+            digest = hashlib.sha256(f"{house.scan}/{vp.id}/{view}".encode()).digest()
+            rng = np.random.default_rng(int.from_bytes(digest[:8], "little"))
+            out[v * N_VIEWS + view] = rng.standard_normal(dim) / np.sqrt(dim) * 4.0
+    return out
+
+
+@dataclass(frozen=True)
+class ResNetTSVFeatures:
+    """Precomputed R2R ResNet-152 ImageNet features read from ``ResNet-152-imagenet.tsv``."""
+
+    path: Path
+    name: str = "resnet-tsv"
+
+    def table(self, house: House) -> NDArray[np.float32]:
+        """The ``(n_poses, 2048)`` table; every viewpoint of the house must be in the file."""
+        found = read_resnet_tsv(self.path, house.scan)
+        out = np.empty((house.n_poses, RESNET_DIM), dtype=np.float32)
+        for v, vp in enumerate(house.viewpoints):
+            if vp.id not in found:
+                raise DataError(f"{self.path}: no features for {house.scan} viewpoint {vp.id}")
+            out[v * N_VIEWS : (v + 1) * N_VIEWS] = found[vp.id]
+        return out
+
+
+def read_resnet_tsv(path: Path, scan: str) -> dict[str, NDArray[np.float32]]:
+    """Read one scan's rows of an R2R feature TSV: viewpoint → (36, 2048) float32."""
+    csv.field_size_limit(sys.maxsize)
+    out = {}
+    try:
+        with path.open(newline="") as f:
+            for n, row in enumerate(csv.DictReader(f, delimiter="\t", fieldnames=TSV_FIELDS)):
+                if row["scanId"] != scan:
+                    continue
+                try:
+                    raw = base64.b64decode(row["features"], validate=True)
+                    feats = np.frombuffer(raw, dtype=np.float32).reshape(N_VIEWS, RESNET_DIM)
+                except (ValueError, TypeError):
+                    raise DataError(f"{path}: row {n + 1} has no 36x2048 float32 features") from None
+                out[row["viewpointId"]] = feats
+    except FileNotFoundError:
+        raise DataError(f"{path}: file not found") from None
+    return out
+
+
+def make_visual(spec: str | VisualFeatures = "semantic") -> VisualFeatures:
+    """A provider from a name: ``semantic``, ``resnet-tsv`` (path from $GVDN_RESNET_TSV) or
+    ``resnet-tsv:/path/to/ResNet-152-imagenet.tsv``; a provider object passes through."""
+    if not isinstance(spec, str):
+        return spec
+    kind, _, arg = spec.partition(":")
+    if kind == "semantic":
+        return SemanticFeatures()
+    if kind == "resnet-tsv":
+        path = arg or os.environ.get(RESNET_TSV_ENV)
+        if not path:
+            raise ConfigError(f"resnet-tsv needs a file: use resnet-tsv:PATH or set {RESNET_TSV_ENV}")
+        return ResNetTSVFeatures(Path(path))
+    raise ConfigError(f"unknown visual features {spec!r}: use semantic or resnet-tsv[:PATH]")
+
+
+def feature_table(house: House, spec: str | VisualFeatures = "semantic") -> NDArray[np.float32]:
+    """The house's feature table for a provider, computed once and cached on the house."""
+    provider = make_visual(spec)
+    key = ("features", provider)
+    if key not in house.cache:
+        table = provider.table(house)
+        table.setflags(write=False)
+        house.cache[key] = table
+    return house.cache[key]

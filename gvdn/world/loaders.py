@@ -1,0 +1,356 @@
+"""Build a `House` from the standard public files (the layout of ``shared/data/houses/raw``).
+
+Files read, relative to the data directory:
+
+* ``connectivity/<scan>_connectivity.json`` — MatterSim graph (poses, ``included``,
+  ``unobstructed``, ``height``);
+* ``BBox/<scan>_<viewpoint>.json`` — REVERIE per-view object boxes;
+* ``reverie/objpos.json`` — every Matterport object id with its centre;
+* ``cvdn/house_region_to_panorama.json`` — region of each viewpoint (or a Matterport
+  ``panorama_to_region.txt`` given as ``rooms=``);
+* ``matterport_region_classification/train_room_pano_{image,label}.txt`` and
+  ``mele/scan_to_node_to_room.pkl`` — region labels;
+* ``sstk-metadata/matterport3d.csv`` — level and region counts.
+
+Derived fields follow the data README §5 exactly; `gvdn.world.derive` holds those rules.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from gvdn.errors import DataError, UnknownHouseError
+from gvdn.world import derive
+from gvdn.world.data import resolve_data_dir
+from gvdn.world.files import read_json, read_text, verify_file
+from gvdn.world.house import N_VIEWS, House, HouseObject, ObjectViews, Room, Viewpoint
+from gvdn.world.rooms import (
+    CODE_TO_LABEL,
+    LABEL_TO_CODE,
+    NO_LABEL,
+    read_classification_labels,
+    read_cvdn_regions,
+    read_mele_labels,
+    read_panorama_to_region,
+)
+
+HOUSE_SCANS: dict[str, str] = {"house-I": "8194nk5LbLH", "house-II": "JF19kD82Mey"}
+"""The paper's two houses by name."""
+SCAN_NAMES: dict[str, str] = {scan: name for name, scan in HOUSE_SCANS.items()}
+_SCAN_ID = re.compile(r"^[A-Za-z0-9]{11}$")
+
+CONNECTIVITY = "connectivity/{scan}_connectivity.json"
+BBOX = "BBox/{scan}_{viewpoint}.json"
+OBJPOS = "reverie/objpos.json"
+CVDN_REGIONS = "cvdn/house_region_to_panorama.json"
+CLASS_IMAGES = "matterport_region_classification/train_room_pano_image.txt"
+CLASS_LABELS = "matterport_region_classification/train_room_pano_label.txt"
+MELE = "mele/scan_to_node_to_room.pkl"
+SSTK = "sstk-metadata/matterport3d.csv"
+
+
+def resolve_scan(name: str) -> tuple[str, str]:
+    """Return (house name, scan id) for ``house-I``, ``house-II`` or any 11-character scan id."""
+    if name in HOUSE_SCANS:
+        return name, HOUSE_SCANS[name]
+    if name in SCAN_NAMES:
+        return SCAN_NAMES[name], name
+    if _SCAN_ID.match(name):
+        return name, name
+    known = ", ".join(HOUSE_SCANS)
+    raise UnknownHouseError(
+        f"unknown house {name!r}: use {known} or an 11-character Matterport scan id"
+    )
+
+
+def load_house(
+    name: str,
+    data_dir: str | Path | None = None,
+    *,
+    rooms: str | Path | None = None,
+    verify: bool = True,
+) -> House:
+    """Load a house from the public files.
+
+    Args:
+        name: ``house-I``, ``house-II`` or a Matterport scan id.
+        data_dir: the data directory; default ``--data-dir`` / ``GVDN_DATA_DIR`` / user cache.
+        rooms: a Matterport ``panorama_to_region.txt`` to take rooms from instead of CVDN.
+        verify: check every file listed in the manifest against its sha256.
+
+    Raises:
+        DataError: a file is missing, malformed or inconsistent (the message names it).
+        UnknownHouseError: the name is neither a known house nor a scan id.
+    """
+    house_name, scan = resolve_scan(name)
+    root = resolve_data_dir(data_dir)
+    reader = _Reader(root, verify)
+    conn = _read_connectivity(reader, scan)
+    ids = [r["image_id"] for r in conn["records"]]
+    positions = {r["image_id"]: _position(r) for r in conn["records"]}
+    heights = {r["image_id"]: float(r["height"]) for r in conn["records"]}
+    floor_z = {vp: positions[vp][2] - heights[vp] for vp in ids}
+    n_levels, n_regions = _read_sstk(reader, scan)
+    floor_of, floor_heights = derive.floors(floor_z, ids, n_levels)
+
+    if rooms is None:
+        official = reader.regions_cvdn(scan, conn["all_ids"])
+        labels, label_source = reader.labels(scan)
+        source = "cvdn"
+    else:
+        p2r = read_panorama_to_region(Path(rooms))
+        _check_known(Path(rooms), p2r, conn["all_ids"])
+        official = {vp: reg for vp, (reg, _) in p2r.items() if reg >= 0}
+        labels = {
+            vp: CODE_TO_LABEL.get(code, NO_LABEL) for vp, (reg, code) in p2r.items() if reg >= 0
+        }
+        label_source = "panorama_to_region"
+        source = "panorama_to_region"
+    official = {vp: r for vp, r in official.items() if vp in positions}
+    region_of, region_source = derive.viewpoint_regions(
+        ids, official, conn["neighbors"], positions, floor_of, source
+    )
+    n_regions = max([n_regions, *[r + 1 for r in region_of.values()]])
+
+    viewpoints = tuple(
+        Viewpoint(
+            id=vp,
+            position=positions[vp],
+            camera_height_m=heights[vp],
+            floor_z=floor_z[vp],
+            floor=floor_of[vp],
+            region=region_of[vp],
+            region_source=region_source[vp],
+            neighbors=conn["neighbors"][vp],
+        )
+        for vp in ids
+    )
+    room_list = _rooms(viewpoints, n_regions, labels, label_source, official)
+    objects = _objects(reader, scan, viewpoints, floor_heights)
+    return House(
+        name=house_name,
+        scan=scan,
+        viewpoints=viewpoints,
+        rooms=room_list,
+        objects=objects,
+        floor_heights_m=floor_heights,
+    )
+
+
+class _Reader:
+    """Reads files under one data directory, verifying each against the manifest once."""
+
+    def __init__(self, root: Path, verify: bool) -> None:
+        self.root = root
+        self.verify = verify
+
+    def path(self, relative: str) -> Path:
+        if self.verify:
+            verify_file(self.root, relative)
+        return self.root / relative
+
+    def json(self, relative: str) -> Any:
+        return read_json(self.path(relative))
+
+    def regions_cvdn(self, scan: str, known: set[str]) -> dict[str, int]:
+        path = self.path(CVDN_REGIONS)
+        regions = read_cvdn_regions(path, scan)
+        _check_known(path, regions, known)
+        return regions
+
+    def labels(self, scan: str) -> tuple[dict[str, str], str | None]:
+        """Viewpoint labels: the classification lists where they cover the scan, else mele."""
+        images, label_list = self.root / CLASS_IMAGES, self.root / CLASS_LABELS
+        if images.exists() and label_list.exists():
+            found = read_classification_labels(
+                self.path(CLASS_IMAGES), self.path(CLASS_LABELS), scan
+            )
+            if found:
+                return found, "matterport_region_classification"
+        if (self.root / MELE).exists():
+            found = read_mele_labels(self.path(MELE), scan)
+            if found:
+                return found, "mele"
+        return {}, None
+
+
+def _check_known(path: Path, mapping: dict[str, Any], known: set[str]) -> None:
+    """A viewpoint referenced by a room file must exist in the connectivity file."""
+    for vp in mapping:
+        if vp not in known:
+            raise DataError(f"{path}: viewpoint {vp} is referenced but absent from the house")
+
+
+def _position(record: dict[str, Any]) -> tuple[float, float, float]:
+    pose = record["pose"]
+    return (float(pose[3]), float(pose[7]), float(pose[11]))
+
+
+def _read_connectivity(reader: _Reader, scan: str) -> dict[str, Any]:
+    """Included viewpoint records and their unobstructed neighbours, validated."""
+    relative = CONNECTIVITY.format(scan=scan)
+    path = reader.root / relative
+    data = reader.json(relative)
+    if not isinstance(data, list) or not data:
+        raise DataError(f"{path}: expected a non-empty list of viewpoint records")
+    n = len(data)
+    for i, rec in enumerate(data):
+        _check_record(path, i, rec, n)
+    included = [i for i, rec in enumerate(data) if rec["included"]]
+    neighbors: dict[str, tuple[str, ...]] = {}
+    for i in included:
+        rec = data[i]
+        for j, linked in enumerate(rec["unobstructed"]):
+            if linked and not data[j]["unobstructed"][i]:
+                raise DataError(
+                    f"{path}: asymmetric edge {rec['image_id']} -> {data[j]['image_id']}"
+                )
+        neighbors[rec["image_id"]] = tuple(
+            sorted(
+                data[j]["image_id"]
+                for j, linked in enumerate(rec["unobstructed"])
+                if linked and j != i and data[j]["included"]
+            )
+        )
+    return {
+        "records": [data[i] for i in included],
+        "neighbors": neighbors,
+        "all_ids": {rec["image_id"] for rec in data},
+    }
+
+
+def _check_record(path: Path, i: int, rec: Any, n: int) -> None:
+    keys = ("image_id", "pose", "included", "unobstructed", "height")
+    if not isinstance(rec, dict) or any(k not in rec for k in keys):
+        raise DataError(f"{path}: record {i} lacks one of {', '.join(keys)}")
+    if not isinstance(rec["pose"], list) or len(rec["pose"]) != 16:
+        raise DataError(f"{path}: record {i} ({rec['image_id']}) has no 4x4 pose")
+    if not isinstance(rec["unobstructed"], list) or len(rec["unobstructed"]) != n:
+        raise DataError(
+            f"{path}: record {i} ({rec['image_id']}) references {len(rec['unobstructed'])}"
+            f" viewpoints but the file has {n}"
+        )
+
+
+def _read_sstk(reader: _Reader, scan: str) -> tuple[int | None, int]:
+    """(number of levels, number of regions) from sstk-metadata; (None, 0) if not listed."""
+    if not (reader.root / SSTK).exists():
+        return None, 0
+    path = reader.path(SSTK)
+    for row in csv.DictReader(read_text(path).splitlines()):
+        if row.get("id") == scan:
+            try:
+                return int(row["nlevels"]), int(row["nregions"])
+            except (KeyError, ValueError):
+                raise DataError(f"{path}: bad nlevels/nregions for {scan}") from None
+    return None, 0
+
+
+def _rooms(
+    viewpoints: tuple[Viewpoint, ...],
+    n_regions: int,
+    labels: dict[str, str],
+    label_source: str | None,
+    official: dict[str, int],
+) -> tuple[Room, ...]:
+    out = []
+    for region in range(n_regions):
+        members = [vp for vp in viewpoints if vp.region == region]
+        own = tuple(vp.id for vp in members if vp.id in official)
+        derived = tuple(vp.id for vp in members if vp.id not in official)
+        found = [labels[v] for v in own if labels.get(v, NO_LABEL) != NO_LABEL]
+        label = Counter(found).most_common(1)[0][0] if found else None
+        floors = Counter(vp.floor for vp in members).most_common()
+        out.append(
+            Room(
+                id=region,
+                label=label,
+                label_code=LABEL_TO_CODE.get(label) if label else None,
+                label_source=label_source if label else None,
+                floor=floors[0][0] if floors else None,
+                viewpoints=own,
+                derived_viewpoints=derived,
+            )
+        )
+    return tuple(out)
+
+
+def _objects(
+    reader: _Reader,
+    scan: str,
+    viewpoints: tuple[Viewpoint, ...],
+    floor_heights: tuple[float, ...],
+) -> tuple[HouseObject, ...]:
+    """Every Matterport object of the scan, with its REVERIE views, floor and region."""
+    objpos_path = reader.root / OBJPOS
+    objpos = reader.json(OBJPOS)
+    if not isinstance(objpos, dict) or scan not in objpos:
+        raise DataError(f"{objpos_path}: scan {scan} is not listed")
+    names: dict[int, str] = {}
+    views: dict[int, dict[str, ObjectViews]] = {}
+    listed: dict[int, list[str]] = {}
+    for vp in viewpoints:
+        _read_bbox_file(reader, scan, vp.id, names, views, listed)
+    out = []
+    for key, centre in sorted(objpos[scan].items(), key=lambda kv: int(kv[0])):
+        oid = int(key)
+        position = (float(centre[0]), float(centre[1]), float(centre[2]))
+        floor = derive.object_floor(position[2], floor_heights)
+        obj_views = views.get(oid, {})
+        region, method = derive.object_region(
+            position, floor, obj_views, listed.get(oid, []), viewpoints
+        )
+        raw = names.get(oid)
+        out.append(
+            HouseObject(
+                id=oid,
+                category=raw.replace("#", " ") if raw else None,
+                position=position,
+                floor=floor,
+                region=region,
+                region_method=method,
+                views=obj_views,
+                listed_without_views=tuple(listed.get(oid, [])),
+            )
+        )
+    unknown = set(views) - {o.id for o in out}
+    if unknown:
+        raise DataError(f"{objpos_path}: objects {sorted(unknown)[:5]} have boxes but no entry")
+    return tuple(out)
+
+
+def _read_bbox_file(
+    reader: _Reader,
+    scan: str,
+    viewpoint: str,
+    names: dict[int, str],
+    views: dict[int, dict[str, ObjectViews]],
+    listed: dict[int, list[str]],
+) -> None:
+    relative = BBOX.format(scan=scan, viewpoint=viewpoint)
+    path = reader.root / relative
+    data = reader.json(relative)
+    if not isinstance(data, dict) or set(data) != {viewpoint}:
+        raise DataError(f"{path}: expected one key, the viewpoint {viewpoint}")
+    for key, entry in data[viewpoint].items():
+        try:
+            oid = int(key)
+            name = str(entry["name"])
+            indices = tuple(int(v) for v in entry["visible_pos"])
+            boxes = tuple(tuple(int(x) for x in b) for b in entry["bbox2d"])
+        except (KeyError, TypeError, ValueError):
+            raise DataError(f"{path}: object {key} lacks name/visible_pos/bbox2d") from None
+        if len(indices) != len(boxes) or any(len(b) != 4 for b in boxes):
+            raise DataError(f"{path}: object {key} has {len(indices)} views, {len(boxes)} boxes")
+        if any(not 0 <= v < N_VIEWS for v in indices):
+            raise DataError(f"{path}: object {key} has a view index outside 0..35")
+        names.setdefault(oid, name)
+        if indices:
+            views.setdefault(oid, {})[viewpoint] = ObjectViews(indices, boxes)  # type: ignore[arg-type]
+        else:
+            listed.setdefault(oid, []).append(viewpoint)
+

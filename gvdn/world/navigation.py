@@ -1,0 +1,157 @@
+"""MatterSim's discrete-view navigation, precomputed as a transition table.
+
+A pose is ``(viewpoint, heading_index 0..11, elevation_index 0..2)``, stored as one integer
+``pose = 36 * viewpoint_index + 12 * elevation_index + heading_index`` so that the view part is
+REVERIE's / R2R's view index. The five locomotive actions follow MatterSim exactly:
+
+* ``left`` / ``right`` turn the heading by ∓30° (wrapping 0 ↔ 11);
+* ``up`` / ``down`` change the elevation by ±30°, clamped at ±30° (a no-op at the limit);
+* ``forward`` is MatterSim's ``populateNavigable``: the unobstructed neighbours whose horizontal
+  direction is within half the horizontal field of view (``cos(angle) >= cos(vfov·W/H/2)``),
+  sorted by ``sqrt(rel_heading² + rel_elevation²)``; the robot moves to the first one, keeping
+  heading and elevation, and stays where there is none.
+
+Because all of this is a pure function of the house, it is computed once into
+``next_pose[pose, action]``; stepping one or a million robots is then a table look-up.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.world.house import (
+    IMAGE_HEIGHT_PX,
+    IMAGE_WIDTH_PX,
+    N_ELEVATIONS,
+    N_HEADINGS,
+    N_VIEWS,
+    VFOV_DEG,
+    House,
+)
+
+ACTION_NOISE = 0.1
+"""probability that a locomotive action fails and the robot stays still (paper §3)"""
+HEADING_STEP_RAD = math.pi / 6
+COS_HALF_HFOV = math.cos(math.radians(VFOV_DEG) * IMAGE_WIDTH_PX / IMAGE_HEIGHT_PX / 2)
+
+
+class Move(IntEnum):
+    """The five locomotive actions, in the order of the action space."""
+
+    LEFT = 0
+    RIGHT = 1
+    UP = 2
+    DOWN = 3
+    FORWARD = 4
+
+
+MOVE_NAMES: tuple[str, ...] = tuple(m.name.lower() for m in Move)
+N_MOVES = len(Move)
+
+
+def pose_index(viewpoint_index: int, heading_index: int, elevation_index: int) -> int:
+    """The integer of a pose."""
+    return viewpoint_index * N_VIEWS + elevation_index * N_HEADINGS + heading_index
+
+
+def pose_parts(pose: int) -> tuple[int, int, int]:
+    """(viewpoint_index, heading_index, elevation_index) of a pose integer."""
+    viewpoint, view = divmod(int(pose), N_VIEWS)
+    elevation, heading = divmod(view, N_HEADINGS)
+    return viewpoint, heading, elevation
+
+
+def heading_rad(heading_index: int) -> float:
+    """Heading in radians (0 = +y, clockwise)."""
+    return heading_index * HEADING_STEP_RAD
+
+
+def elevation_rad(elevation_index: int) -> float:
+    """Elevation in radians (index 1 = level)."""
+    return (elevation_index - 1) * HEADING_STEP_RAD
+
+
+def navigable(house: House, viewpoint_index: int, heading_index: int, elevation_index: int) -> list[int]:
+    """MatterSim's ``navigableLocations`` minus the current viewpoint, best candidate first."""
+    vp = house.viewpoints[viewpoint_index]
+    adjusted = math.pi / 2 - heading_rad(heading_index)
+    cam_x, cam_y = math.cos(adjusted), math.sin(adjusted)
+    elevation = elevation_rad(elevation_index)
+    scored = []
+    for neighbor_id in vp.neighbors:
+        j = house.viewpoint_index[neighbor_id]
+        nx, ny, nz = house.viewpoints[j].position
+        dx, dy, dz = nx - vp.position[0], ny - vp.position[1], nz - vp.position[2]
+        horizontal = math.hypot(dx, dy)
+        if horizontal == 0.0:
+            continue
+        tx, ty = dx / horizontal, dy / horizontal
+        if tx * cam_x + ty * cam_y < COS_HALF_HFOV:
+            continue
+        rel_heading = math.atan2(tx * cam_y - ty * cam_x, tx * cam_x + ty * cam_y)
+        rel_elevation = math.atan2(dz, horizontal) - elevation
+        scored.append((math.sqrt(rel_heading**2 + rel_elevation**2), j))
+    scored.sort(key=lambda s: s[0])  # stable, like MatterSim's sort on distinct keys
+    return [j for _, j in scored]
+
+
+@dataclass(frozen=True)
+class TransitionTable:
+    """``next_pose[pose, action]`` for every pose and locomotive action (noise-free)."""
+
+    next_pose: NDArray[np.int32]
+    """shape (n_poses, 5)"""
+
+    @property
+    def n_poses(self) -> int:
+        """Number of poses."""
+        return int(self.next_pose.shape[0])
+
+    @property
+    def flat(self) -> NDArray[np.int32]:
+        """The table flattened to ``next_pose[5 * pose + action]`` (for batched gathers)."""
+        return self.next_pose.reshape(-1)
+
+
+def build_transitions(house: House) -> TransitionTable:
+    """Compute the transition table of a house (MatterSim rules, no noise)."""
+    table = np.empty((house.n_poses, N_MOVES), dtype=np.int32)
+    for v in range(house.n_viewpoints):
+        for e in range(N_ELEVATIONS):
+            for h in range(N_HEADINGS):
+                pose = pose_index(v, h, e)
+                candidates = navigable(house, v, h, e)
+                table[pose, Move.LEFT] = pose_index(v, (h - 1) % N_HEADINGS, e)
+                table[pose, Move.RIGHT] = pose_index(v, (h + 1) % N_HEADINGS, e)
+                table[pose, Move.UP] = pose_index(v, h, min(e + 1, N_ELEVATIONS - 1))
+                table[pose, Move.DOWN] = pose_index(v, h, max(e - 1, 0))
+                table[pose, Move.FORWARD] = pose_index(candidates[0], h, e) if candidates else pose
+    table.setflags(write=False)
+    return TransitionTable(table)
+
+
+def transitions(house: House) -> TransitionTable:
+    """The house's transition table, built once and cached on the house."""
+    if "transitions" not in house.cache:
+        house.cache["transitions"] = build_transitions(house)
+    return house.cache["transitions"]
+
+
+def step_poses(
+    table: TransitionTable,
+    poses: NDArray[np.integer],
+    actions: NDArray[np.integer],
+    rng: np.random.Generator,
+    noise: float = ACTION_NOISE,
+) -> NDArray[np.int32]:
+    """Step a batch of robots: each action fails (robot stays) with probability ``noise``."""
+    moved = table.flat[poses * N_MOVES + actions]
+    if noise <= 0.0:
+        return moved
+    failed = rng.random(poses.shape[0], dtype=np.float32) < noise
+    return np.where(failed, poses, moved).astype(np.int32, copy=False)

@@ -1,0 +1,153 @@
+"""Targets, target poses and start poses: the GVDN task as pure functions of a house.
+
+Target rule (SPEC §3, deterministic from the data): among the *single-instance* categories,
+keep those whose target poses can be reached within ``max_start_distance`` (15) actions from
+at least ``min_reachable_fraction`` (10 %) of the house's poses; rank them by the number of
+views whose box contains the image centre (320, 240), ties by largest single box area, then by
+name; take the first ``n_targets`` (4). A target's poses are the views whose box contains the
+image centre (if none, its largest-box view): arriving there is "standing in front of and
+facing the target". Start poses are the poses 1..15 optimal actions away, never at a viewpoint
+without neighbours.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.errors import ConfigError
+from gvdn.world.house import IMAGE_HEIGHT_PX, IMAGE_WIDTH_PX, N_VIEWS, House, HouseObject
+from gvdn.world.navigation import transitions
+from gvdn.world.paths import UNREACHABLE, distances_to
+
+IMAGE_CENTRE_PX = (IMAGE_WIDTH_PX // 2, IMAGE_HEIGHT_PX // 2)
+MAX_START_DISTANCE = 15
+MIN_REACHABLE_FRACTION = 0.10
+N_TARGETS = 4
+
+
+@dataclass(frozen=True)
+class Target:
+    """One target object with its target poses and every pose's distance to them."""
+
+    category: str
+    object_id: int
+    poses: NDArray[np.int32]
+    """target pose integers"""
+    distance: NDArray[np.int16]
+    """fewest noise-free actions from each pose to a target pose"""
+    start_poses: NDArray[np.int32]
+    """poses 1..max_start_distance actions away, at viewpoints with neighbours"""
+    centred_views: int
+    """views whose box contains the image centre (the ranking key)"""
+
+    @property
+    def mean_optimal_distance(self) -> float:
+        """Mean optimal distance over the start poses (uniform start sampling)."""
+        if self.start_poses.size == 0:
+            return float("nan")
+        return float(self.distance[self.start_poses].mean())
+
+
+def box_contains_centre(box: Sequence[int]) -> bool:
+    """Whether a box ``(x, y, w, h)`` contains the image centre (edges inclusive)."""
+    x, y, w, h = box
+    cx, cy = IMAGE_CENTRE_PX
+    return x <= cx <= x + w and y <= cy <= y + h
+
+
+def target_poses(house: House, obj: HouseObject) -> NDArray[np.int32]:
+    """The poses facing an object: views whose box holds the image centre, else its largest."""
+    centred, largest, largest_area = [], None, -1
+    for vp_id, views in obj.views.items():
+        v = house.viewpoint_index[vp_id]
+        for view, box in zip(views.view_indices, views.boxes, strict=True):
+            pose = v * N_VIEWS + view
+            if box_contains_centre(box):
+                centred.append(pose)
+            if box[2] * box[3] > largest_area:
+                largest, largest_area = pose, box[2] * box[3]
+    poses = centred or ([largest] if largest is not None else [])
+    return np.array(sorted(poses), dtype=np.int32)
+
+
+def _start_poses(house: House, distance: NDArray[np.int16], max_distance: int) -> NDArray[np.int32]:
+    connected = np.repeat([len(vp.neighbors) > 0 for vp in house.viewpoints], N_VIEWS)
+    ok = (distance >= 1) & (distance <= max_distance) & connected
+    return np.flatnonzero(ok).astype(np.int32)
+
+
+def make_target(house: House, category: str, max_distance: int = MAX_START_DISTANCE) -> Target:
+    """The target for one single-instance category."""
+    ids = house.categories.get(category)
+    if not ids:
+        raise ConfigError(f"{house.name} has no object of category {category!r}")
+    if len(ids) != 1:
+        raise ConfigError(f"category {category!r} has {len(ids)} objects in {house.name}; need 1")
+    obj = house.objects[ids[0]]
+    poses = target_poses(house, obj)
+    if poses.size == 0:
+        raise ConfigError(f"{category!r} is never seen in {house.name}: no target pose")
+    distance = distances_to(transitions(house), poses)
+    centred = sum(box_contains_centre(b) for vw in obj.views.values() for b in vw.boxes)
+    return Target(category, obj.id, poses, distance, _start_poses(house, distance, max_distance), centred)
+
+
+def candidate_targets(house: House, max_distance: int = MAX_START_DISTANCE) -> list[Target]:
+    """Every single-instance category that has at least one target pose, ranked by the rule."""
+    out = []
+    for category, ids in house.categories.items():
+        obj = house.objects[ids[0]]
+        if len(ids) == 1 and obj.views:
+            out.append(make_target(house, category, max_distance))
+
+    def rank(t: Target) -> tuple[int, int, str]:
+        largest = max(vw.largest_area() for vw in house.objects[t.object_id].views.values())
+        return (-t.centred_views, -largest, t.category)
+
+    return sorted(out, key=rank)
+
+
+def choose_targets(
+    house: House,
+    n_targets: int = N_TARGETS,
+    max_distance: int = MAX_START_DISTANCE,
+    min_reachable_fraction: float = MIN_REACHABLE_FRACTION,
+    categories: Sequence[str] | None = None,
+) -> list[Target]:
+    """The house's targets: the given categories, or the default rule's top ``n_targets``."""
+    key = ("targets", n_targets, max_distance, min_reachable_fraction, tuple(categories or ()))
+    if key in house.cache:
+        return house.cache[key]
+    if categories:
+        chosen = [make_target(house, c, max_distance) for c in categories]
+    else:
+        enough = min_reachable_fraction * house.n_poses
+        chosen = [
+            t for t in candidate_targets(house, max_distance) if t.start_poses.size >= enough
+        ][:n_targets]
+    if not chosen:
+        raise ConfigError(f"{house.name}: no category satisfies the target rule")
+    house.cache[key] = chosen
+    return chosen
+
+
+def graph_diameter(house: House) -> int:
+    """Largest shortest-path length in hops over connected viewpoint pairs."""
+    import networkx as nx
+
+    graph = nx.Graph()
+    graph.add_nodes_from(vp.id for vp in house.viewpoints)
+    graph.add_edges_from((vp.id, n) for vp in house.viewpoints for n in vp.neighbors)
+    return max(
+        max(nx.single_source_shortest_path_length(graph, vp.id).values())
+        for vp in house.viewpoints
+    )
+
+
+def is_reachable(distance: NDArray[np.int16]) -> NDArray[np.bool_]:
+    """Which poses can reach the target at all."""
+    return distance < UNREACHABLE
