@@ -1,16 +1,56 @@
-"""``gvdn evaluate``: not yet available."""
+"""``gvdn evaluate``: re-evaluate a run's saved checkpoint."""
 
 from __future__ import annotations
 
 import argparse
 
+from gvdn.cli.common import positive_int, print_json
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the command."""
-    p = sub.add_parser("evaluate", help="(not yet available)")
+    p = sub.add_parser(
+        "evaluate",
+        help="re-evaluate a saved checkpoint",
+        description="Load DIR/checkpoint.pt and evaluate the greedy policy (noise on) on the "
+        "run's fixed evaluation episodes, or on --episodes freshly seeded ones; print the "
+        "success rate with a 95 %% Wilson confidence interval.",
+    )
+    p.add_argument("run_dir", metavar="DIR", help="a run directory written by gvdn train")
+    p.add_argument("--episodes", type=positive_int, help="number of episodes (default: the run's)")
+    p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Not yet available."""
-    raise SystemExit("gvdn evaluate: not yet available")
+    """Evaluate."""
+    from gvdn.experiments.metrics import total_cost, wilson_interval
+    from gvdn.experiments.runner import load_run
+
+    trainer = load_run(args.run_dir)
+    result = trainer.evaluate(args.episodes)
+    n = len(result.success)
+    k = int(result.success.sum())
+    low, high = wilson_interval(k, n)
+    summary = {
+        "run": str(args.run_dir),
+        "method": trainer.config.method,
+        "house": trainer.config.house,
+        "frames": trainer.frames,
+        "episodes": n,
+        "success_rate": k / n,
+        "ci95": [round(low, 4), round(high, 4)],
+        "mean_reward": float(result.reward.mean()),
+        "mean_cost": float(total_cost(result.nav_steps, result.dialog_turns).mean()),
+        "dialogs_per_episode": float(result.dialogs.mean()),
+    }
+    if args.json:
+        print_json(summary)
+    else:
+        print(
+            f"{trainer.config.method} on {trainer.config.house} at {trainer.frames} frames: "
+            f"success rate {k / n:.3f} (95 % CI {low:.3f}–{high:.3f}, {n} episodes), "
+            f"mean reward {summary['mean_reward']:.2f}, mean cost {summary['mean_cost']:.1f}, "
+            f"dialogs per episode {summary['dialogs_per_episode']:.2f}"
+        )
+    return 0

@@ -1,0 +1,1 @@
+"""Running, measuring and plotting experiments: configs, the training loop, metrics, the grid."""

@@ -1,0 +1,254 @@
+"""Typed experiment configuration, loadable from and savable to TOML.
+
+One `ExperimentConfig` describes a run (method × house × seed). Every field has a docstring
+naming its source: a paper section, or "our choice" with the reason. `method_config` gives
+the defaults of each of the six methods; a TOML file (``gvdn train --config FILE``) and
+command-line flags override them; the resolved config is saved as ``config.toml`` in the run.
+"""
+
+from __future__ import annotations
+
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field, fields, is_dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from gvdn.agents.a2c import A2CConfig
+from gvdn.agents.dqn import DQNConfig
+from gvdn.agents.hierarchy import DialogLearning, TriggerConfig
+from gvdn.dialog.operator import OperatorConfig
+from gvdn.dialog.rule_policy import RuleDialogPolicy
+from gvdn.dialog.session import DialogRewards
+from gvdn.envs.rewards import NavigationRewards
+from gvdn.errors import ConfigError
+from gvdn.experiments.methods import METHODS, MethodSpec
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """The navigation task (paper §3, SPEC §3)."""
+
+    noise: float = 0.1
+    """probability that a locomotive action fails (paper §3)"""
+    max_steps: int = 50
+    """central steps per episode ("in < 50 steps", §3)"""
+    max_start_distance: int = 15
+    """start poses at most this many optimal actions away ("no more than 15 steps", §3)"""
+    targets: tuple[str, ...] = ()
+    """target categories; empty = the SPEC §3 rule (4 per house)"""
+    visual: str = "semantic"
+    """visual features: semantic (default, annotation-derived) or resnet-tsv[:PATH]"""
+
+
+def default_dialog_dqn() -> DQNConfig:
+    """The dialog DQN of paper A.2."""
+    return DQNConfig(
+        hidden=60,
+        gamma=0.9,
+        buffer_size=8000,
+        lr=1e-4,
+        batch_size=16,
+        gradient_steps=20,
+        update_every_episodes=20,
+        target_every_episodes=200,
+        learning_starts=100,
+    )
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A run: one method × one house × one seed (paper §3.3, SPEC §7)."""
+
+    method: str = "gvdn-a"
+    """nav-dqn, nav-a2c, nav-rbd-dqn, nav-rbd-a2c, gvdn-d or gvdn-a (paper §3.2)"""
+    house: str = "house-I"
+    """house-I, house-II, a scan id or procedural-<seed>"""
+    seed: int = 0
+    """seeds every random choice of the run"""
+    frames: int = 1_750_000
+    """navigation frames = central environment steps ("1,750,000 navigation frames", §3.3)"""
+    eval_every: int = 5000
+    """frames between evaluations ("after every 5000 training frames", §3.3)"""
+    eval_episodes: int = 100
+    """evaluation episodes ("interact with the 3D environment 100 times", §3.3)"""
+    eval_seed: int = 20240
+    """seed of the fixed (target, start) evaluation set and its action noise (our choice: the
+    same set for every method and seed of a house, so curves compare like with like)"""
+    n_envs: int = 20
+    """robots stepped in lockstep during training (our choice: batched acting for speed;
+    every robot runs Algorithm 1, all share the buffers)"""
+    data_dir: str = ""
+    """data directory; empty = --data-dir / $GVDN_DATA_DIR / cache"""
+    task: TaskConfig = field(default_factory=TaskConfig)
+    rewards: NavigationRewards = field(default_factory=NavigationRewards)
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    """the central DQN (paper A.2)"""
+    a2c: A2CConfig = field(default_factory=A2CConfig)
+    """the central A2C (paper A.2)"""
+    dialog_dqn: DQNConfig = field(default_factory=default_dialog_dqn)
+    """the dialog DQN (paper A.2: 60 units, batch 16, lr 1e-4, target every 200 dialogs);
+    it is updated together with the central agent, every 20 navigation episodes"""
+    dialog_learning: DialogLearning = field(default_factory=DialogLearning)
+    dialog_rewards: DialogRewards = field(default_factory=DialogRewards)
+    operator: OperatorConfig = field(default_factory=OperatorConfig)
+    trigger: TriggerConfig = field(default_factory=TriggerConfig)
+    """when the RBD baselines ask (SPEC §5)"""
+    rule_dialog: RuleDialogPolicy = field(default_factory=RuleDialogPolicy)
+    """what the RBD baselines say (SPEC §5)"""
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ConfigError(f"unknown method {self.method!r}: use {', '.join(METHODS)}")
+        for name in ("frames", "eval_every", "eval_episodes", "n_envs"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.eval_every % self.n_envs:
+            raise ConfigError(f"eval_every ({self.eval_every}) must be a multiple of n_envs ({self.n_envs})")
+
+    @property
+    def spec(self) -> MethodSpec:
+        """The method's central agent and dialog kind."""
+        return METHODS[self.method]
+
+
+def method_config(method: str, **overrides: Any) -> ExperimentConfig:
+    """The default configuration of a method, with top-level fields overridden."""
+    return ExperimentConfig(method=method, **overrides)
+
+
+# -- TOML ---------------------------------------------------------------------------------
+
+
+def to_dict(config: Any) -> dict[str, Any]:
+    """A nested dict of a (nested) dataclass; tuples become lists."""
+    out: dict[str, Any] = {}
+    for f in fields(config):
+        value = getattr(config, f.name)
+        if is_dataclass(value):
+            out[f.name] = to_dict(value)
+        elif isinstance(value, tuple):
+            out[f.name] = list(value)
+        else:
+            out[f.name] = value
+    return out
+
+
+def from_dict(cls: type, data: dict[str, Any], where: str = "") -> Any:
+    """Build a (nested) dataclass from a dict; unknown keys and wrong types are ConfigErrors."""
+    hints = typing.get_type_hints(cls)
+    known = {f.name: f for f in fields(cls)}
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{where}{key}"
+        if key not in known:
+            raise ConfigError(f"unknown config field {name!r}")
+        kwargs[key] = _coerce(hints[key], value, name)
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:
+        raise ConfigError(f"bad config for {where or cls.__name__}: {exc}") from None
+
+
+def _coerce(hint: Any, value: Any, name: str) -> Any:
+    if is_dataclass(hint) and isinstance(hint, type):
+        if not isinstance(value, dict):
+            raise ConfigError(f"config field {name!r} must be a table")
+        return from_dict(hint, value, f"{name}.")
+    origin = typing.get_origin(hint)
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"config field {name!r} must be a list")
+        return tuple(value)
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in typing.get_args(hint) if a is not type(None)]
+        return _coerce(options[0], value, name) if value is not None else None
+    if hint is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if hint in (int, float, str, bool) and not (
+        isinstance(value, hint) and not (hint is int and isinstance(value, bool))
+    ):
+        raise ConfigError(f"config field {name!r} must be {hint.__name__}, got {value!r}")
+    return value
+
+
+def merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    """Deep-merge ``extra`` into ``base`` (new dict)."""
+    out = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def load_config(path: str | Path, **overrides: Any) -> ExperimentConfig:
+    """Read a TOML config over the defaults of its method; ``overrides`` win (None ignored)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: malformed TOML ({exc})") from None
+    data = merge(data, {k: v for k, v in overrides.items() if v is not None})
+    method = data.get("method", ExperimentConfig.method)
+    base = to_dict(method_config(method))
+    return from_dict(ExperimentConfig, merge(base, data))
+
+
+def build_config(config_file: str | Path | None = None, **overrides: Any) -> ExperimentConfig:
+    """A config from an optional TOML file and top-level overrides (None = not given)."""
+    if config_file is not None:
+        return load_config(config_file, **overrides)
+    given = {k: v for k, v in overrides.items() if v is not None}
+    return from_dict(ExperimentConfig, merge(to_dict(ExperimentConfig()), given))
+
+
+def dumps_toml(config: ExperimentConfig) -> str:
+    """The config as TOML (scalars first, then one table per nested dataclass)."""
+    return _toml_table(to_dict(config), [])
+
+
+def _toml_table(data: dict[str, Any], path: list[str]) -> str:
+    scalars = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict) and v is not None]
+    text = ""
+    if path:
+        text += f"\n[{'.'.join(path)}]\n"
+    text += "".join(line + "\n" for line in scalars)
+    for k, v in data.items():
+        if isinstance(v, dict):
+            text += _toml_table(v, [*path, k])
+    return text
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def with_updates(config: ExperimentConfig, **changes: Any) -> ExperimentConfig:
+    """A copy with top-level fields replaced."""
+    return replace(config, **changes)
+
+
+__all__ = [
+    "ExperimentConfig",
+    "TaskConfig",
+    "build_config",
+    "dumps_toml",
+    "from_dict",
+    "load_config",
+    "method_config",
+    "to_dict",
+    "with_updates",
+]

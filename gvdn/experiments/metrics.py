@@ -1,0 +1,43 @@
+"""Metrics of a run, each defined once (paper §3.3 and A.2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+METRIC_COLUMNS: tuple[str, ...] = (
+    "frames",
+    "success_rate",
+    "mean_reward",
+    "mean_cost",
+    "successful_dialogs_in_window",
+    "dialogs_in_window",
+    "mean_dialog_turns",
+    "episodes_in_window",
+    "dialogs_per_episode",
+    "train_success_rate",
+    "eval_dialogs_per_episode",
+    "wall_seconds",
+)
+"""columns of metrics.csv; every column but wall_seconds is a deterministic function of the seed"""
+NAV_STEP_COST = 2
+"""a navigation step costs 2 units (A.2, "Total Cost")"""
+DIALOG_TURN_COST = 1
+"""a dialog turn costs 1 unit (A.2)"""
+
+
+def total_cost(nav_steps: NDArray[np.integer], dialog_turns: NDArray[np.integer]) -> NDArray[np.int64]:
+    """Total cost per episode = 2 × locomotive steps + 1 × dialog turns (paper A.2)."""
+    return NAV_STEP_COST * np.asarray(nav_steps) + DIALOG_TURN_COST * np.asarray(dialog_turns)
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % for z = 1.96)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))

@@ -1,0 +1,57 @@
+"""A progress bar for runs: frames/s, latest success rate, ETA (tqdm), throttled."""
+
+from __future__ import annotations
+
+import sys
+from types import TracebackType
+from typing import Any
+
+from tqdm import tqdm
+
+from gvdn.experiments.config import ExperimentConfig
+
+
+class RunProgress:
+    """Context manager whose `update(frames, row)` drives a tqdm bar (every ~0.2 s)."""
+
+    def __init__(self, config: ExperimentConfig, enabled: bool = True) -> None:
+        self.config = config
+        self.enabled = enabled
+        self.bar: tqdm | None = None
+        self.last_frames = 0
+        self.success = float("nan")
+
+    def __enter__(self) -> RunProgress:
+        if self.enabled:
+            self.bar = tqdm(
+                total=self.config.frames,
+                desc=f"{self.config.method} {self.config.house} seed {self.config.seed}",
+                unit="frame",
+                unit_scale=True,
+                mininterval=0.5,
+                file=sys.stderr,
+                dynamic_ncols=True,
+            )
+        return self
+
+    def update(self, frames: int, row: dict[str, Any] | None) -> None:
+        """Advance to ``frames``; show the latest evaluation's success rate."""
+        if self.bar is None:
+            return
+        if frames < self.last_frames:  # resumed
+            self.last_frames = 0
+        if row is not None:
+            self.success = float(row["success_rate"])
+            self.bar.set_postfix(success=f"{self.success:.2f}", refresh=False)
+        if frames - self.last_frames >= 2000 or row is not None:
+            self.bar.update(frames - self.last_frames)
+            self.last_frames = frames
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if self.bar is not None:
+            self.bar.close()
