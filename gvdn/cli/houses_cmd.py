@@ -19,6 +19,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_houses(p)
     add_data_dir(p)
     p.add_argument("--json", action="store_true", help='print {"houses": [...]} as JSON')
+    p.add_argument(
+        "--no-verify",
+        action="store_true",
+        help="skip the sha256 check of the files against the manifest (for data edited on purpose)",
+    )
     p.set_defaults(run=run)
 
 
@@ -27,7 +32,10 @@ def run(args: argparse.Namespace) -> int:
     from gvdn.world.loaders import load_house
     from gvdn.world.stats import house_summary
 
-    summaries = [house_summary(load_house(h, args.data_dir)) for h in houses_of(args)]
+    summaries = [
+        house_summary(load_house(h, args.data_dir, verify=not args.no_verify))
+        for h in houses_of(args)
+    ]
     if args.json:
         print_json({"houses": summaries})
     else:

@@ -8,6 +8,7 @@ and writing each file atomically, so a partial download never looks complete.
 
 from __future__ import annotations
 
+import http.client
 import logging
 import os
 import tempfile
@@ -15,6 +16,7 @@ import urllib.error
 import urllib.request
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import BinaryIO
 
 import platformdirs
 
@@ -109,24 +111,17 @@ def download(
 
 
 def _fetch_atomically(url: str, target: Path, sha256: str) -> None:
-    """Fetch into a temporary file beside the target, verify, then rename into place."""
+    """Fetch into a temporary file beside the target, verify, then rename into place.
+
+    The temporary name (``.<name>.<random>.part``) is never a name the loader reads, and it
+    is removed on every failure, so a partial or corrupt file never appears as the target.
+    """
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
     tmp = Path(tmp_name)
     try:
         with os.fdopen(fd, "wb") as out:
-            try:
-                with urllib.request.urlopen(url, timeout=DOWNLOAD_TIMEOUT_S) as response:
-                    expected = response.headers.get("Content-Length")
-                    written = 0
-                    for chunk in iter(lambda: response.read(1 << 16), b""):
-                        out.write(chunk)
-                        written += len(chunk)
-            except (urllib.error.URLError, OSError, ValueError) as exc:
-                reason = getattr(exc, "reason", exc)
-                raise DownloadError(f"{url}: download failed ({reason})") from None
-            if expected is not None and written != int(expected):
-                raise DownloadError(f"{url}: connection closed after {written} of {expected} bytes")
+            _stream(url, out)
             out.flush()
             os.fsync(out.fileno())
         actual = sha256_of(tmp)
@@ -138,3 +133,29 @@ def _fetch_atomically(url: str, target: Path, sha256: str) -> None:
         log.info("downloaded %s", target)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _stream(url: str, out: BinaryIO) -> None:
+    """Copy the body at ``url`` into ``out``; a short body (the server died) is an error."""
+    try:
+        with urllib.request.urlopen(url, timeout=DOWNLOAD_TIMEOUT_S) as response:
+            expected = response.headers.get("Content-Length")
+            written = 0
+            for chunk in iter(lambda: response.read(1 << 16), b""):
+                out.write(chunk)
+                written += len(chunk)
+    except (urllib.error.URLError, http.client.HTTPException, OSError, ValueError) as exc:
+        raise DownloadError(f"{url}: download failed ({_reason(exc)})") from None
+    if expected is not None and expected.isdigit() and written != int(expected):
+        raise DownloadError(f"{url}: connection closed after {written} of {expected} bytes")
+
+
+def _reason(exc: Exception) -> str:
+    """A short reason: the HTTP status, the socket error, or the exception's name.
+
+    (IncompleteRead, an HTTPException, is what newer Pythons raise on a short body.)
+    """
+    if isinstance(exc, urllib.error.HTTPError):
+        return f"HTTP {exc.code} {exc.reason}"
+    reason = getattr(exc, "reason", None) or str(exc) or type(exc).__name__
+    return " ".join(str(reason).split())

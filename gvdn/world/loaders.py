@@ -88,6 +88,11 @@ def load_house(
     """
     house_name, scan = resolve_scan(name)
     root = resolve_data_dir(data_dir)
+    if not root.is_dir():
+        raise DataError(
+            f"{root}: data directory not found (run `gvdn data download`, or pass --data-dir "
+            "or set GVDN_DATA_DIR)"
+        )
     reader = _Reader(root, verify)
     conn = _read_connectivity(reader, scan)
     ids = [r["image_id"] for r in conn["records"]]
@@ -154,27 +159,33 @@ class _Reader:
         return self.root / relative
 
     def json(self, relative: str) -> Any:
-        return read_json(self.path(relative))
+        """Parse first, then verify: a malformed file is reported as malformed JSON."""
+        data = read_json(self.root / relative)
+        if self.verify:
+            verify_file(self.root, relative)
+        return data
 
     def regions_cvdn(self, scan: str, known: set[str]) -> dict[str, int]:
-        path = self.path(CVDN_REGIONS)
+        """Parse (malformed JSON is reported as such), verify, then check the viewpoints."""
+        path = self.root / CVDN_REGIONS
         regions = read_cvdn_regions(path, scan)
+        if self.verify:
+            verify_file(self.root, CVDN_REGIONS)
         _check_known(path, regions, known)
         return regions
 
     def labels(self, scan: str) -> tuple[dict[str, str], str | None]:
-        """Viewpoint labels: the classification lists where they cover the scan, else mele."""
-        images, label_list = self.root / CLASS_IMAGES, self.root / CLASS_LABELS
-        if images.exists() and label_list.exists():
-            found = read_classification_labels(
-                self.path(CLASS_IMAGES), self.path(CLASS_LABELS), scan
-            )
-            if found:
-                return found, "matterport_region_classification"
-        if (self.root / MELE).exists():
-            found = read_mele_labels(self.path(MELE), scan)
-            if found:
-                return found, "mele"
+        """Viewpoint labels: the classification lists where they cover the scan, else mele.
+
+        Both files are part of the layout: a missing one is an error, not "no labels"
+        (which would silently drop every room label of the house).
+        """
+        found = read_classification_labels(self.path(CLASS_IMAGES), self.path(CLASS_LABELS), scan)
+        if found:
+            return found, "matterport_region_classification"
+        found = read_mele_labels(self.path(MELE), scan)
+        if found:
+            return found, "mele"
         return {}, None
 
 
@@ -223,12 +234,22 @@ def _read_connectivity(reader: _Reader, scan: str) -> dict[str, Any]:
     }
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
 def _check_record(path: Path, i: int, rec: Any, n: int) -> None:
+    """One connectivity record must have the fields and types MatterSim writes."""
     keys = ("image_id", "pose", "included", "unobstructed", "height")
     if not isinstance(rec, dict) or any(k not in rec for k in keys):
         raise DataError(f"{path}: record {i} lacks one of {', '.join(keys)}")
-    if not isinstance(rec["pose"], list) or len(rec["pose"]) != 16:
-        raise DataError(f"{path}: record {i} ({rec['image_id']}) has no 4x4 pose")
+    if not isinstance(rec["image_id"], str):
+        raise DataError(f"{path}: record {i} has a non-string image_id")
+    pose = rec["pose"]
+    if not isinstance(pose, list) or len(pose) != 16 or not all(map(_is_number, pose)):
+        raise DataError(f"{path}: record {i} ({rec['image_id']}) has no 4x4 numeric pose")
+    if not _is_number(rec["height"]):
+        raise DataError(f"{path}: record {i} ({rec['image_id']}) has a non-numeric height")
     if not isinstance(rec["unobstructed"], list) or len(rec["unobstructed"]) != n:
         raise DataError(
             f"{path}: record {i} ({rec['image_id']}) references {len(rec['unobstructed'])}"
@@ -237,9 +258,8 @@ def _check_record(path: Path, i: int, rec: Any, n: int) -> None:
 
 
 def _read_sstk(reader: _Reader, scan: str) -> tuple[int | None, int]:
-    """(number of levels, number of regions) from sstk-metadata; (None, 0) if not listed."""
-    if not (reader.root / SSTK).exists():
-        return None, 0
+    """(number of levels, number of regions) from sstk-metadata; (None, 0) if the scan is not
+    listed. The file itself is required: without it rooms without viewpoints would vanish."""
     path = reader.path(SSTK)
     for row in csv.DictReader(read_text(path).splitlines()):
         if row.get("id") == scan:
@@ -296,9 +316,7 @@ def _objects(
     for vp in viewpoints:
         _read_bbox_file(reader, scan, vp.id, names, views, listed)
     out = []
-    for key, centre in sorted(objpos[scan].items(), key=lambda kv: int(kv[0])):
-        oid = int(key)
-        position = (float(centre[0]), float(centre[1]), float(centre[2]))
+    for oid, position in _object_centres(objpos_path, objpos[scan], scan):
         floor = derive.object_floor(position[2], floor_heights)
         obj_views = views.get(oid, {})
         region, method = derive.object_region(
@@ -323,6 +341,25 @@ def _objects(
     return tuple(out)
 
 
+def _object_centres(
+    path: Path, entries: Any, scan: str
+) -> list[tuple[int, tuple[float, float, float]]]:
+    """objpos.json's ``{object id: [x, y, z]}`` of one scan, sorted by id, validated."""
+    if not isinstance(entries, dict):
+        raise DataError(f"{path}: scan {scan} is not an {{object id: [x, y, z]}} map")
+    out = []
+    for key, centre in entries.items():
+        if not (
+            str(key).isdigit()
+            and isinstance(centre, list)
+            and len(centre) == 3
+            and all(map(_is_number, centre))
+        ):
+            raise DataError(f"{path}: scan {scan} object {key!r} is not an id with [x, y, z]")
+        out.append((int(key), (float(centre[0]), float(centre[1]), float(centre[2]))))
+    return sorted(out)
+
+
 def _read_bbox_file(
     reader: _Reader,
     scan: str,
@@ -334,8 +371,10 @@ def _read_bbox_file(
     relative = BBOX.format(scan=scan, viewpoint=viewpoint)
     path = reader.root / relative
     data = reader.json(relative)
-    if not isinstance(data, dict) or set(data) != {viewpoint}:
-        raise DataError(f"{path}: expected one key, the viewpoint {viewpoint}")
+    if not isinstance(data, dict) or set(data) != {viewpoint} or not isinstance(
+        data[viewpoint], dict
+    ):
+        raise DataError(f"{path}: expected one key, the viewpoint {viewpoint}, holding a map")
     for key, entry in data[viewpoint].items():
         try:
             oid = int(key)

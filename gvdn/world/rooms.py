@@ -125,11 +125,19 @@ def read_classification_labels(image_list: Path, label_list: Path, scan: str) ->
     return out
 
 
+class RefusedGlobalError(pickle.UnpicklingError):
+    """The pickle names a global (a class or function): refused before anything runs."""
+
+
 class _NoGlobalsUnpickler(pickle.Unpickler):
-    """An unpickler that refuses every global: the file may only hold builtin containers."""
+    """An unpickler that refuses every global: the file may only hold builtin containers.
+
+    Every opcode that could call code (GLOBAL, STACK_GLOBAL, INST, EXT*) must resolve its
+    callable through `find_class`, so refusing here means no pickle can run anything.
+    """
 
     def find_class(self, module: str, name: str) -> Any:
-        raise pickle.UnpicklingError(f"the pickle names a global ({module}.{name})")
+        raise RefusedGlobalError(f"the pickle names a global ({module}.{name})")
 
 
 def safe_unpickle(path: Path) -> Any:
@@ -142,10 +150,11 @@ def safe_unpickle(path: Path) -> Any:
         raise DataError(f"{path}: cannot read ({exc.strerror})") from None
     try:
         return _NoGlobalsUnpickler(io.BytesIO(raw)).load()
-    except pickle.UnpicklingError as exc:
+    except RefusedGlobalError as exc:
         raise DataError(f"{path}: refused: {exc}") from None
     except Exception as exc:  # truncated or not a pickle at all
-        raise DataError(f"{path}: not a readable pickle ({type(exc).__name__})") from None
+        reason = " ".join(str(exc).split())
+        raise DataError(f"{path}: not a readable pickle ({type(exc).__name__}: {reason})") from None
 
 
 def read_mele_labels(path: Path, scan: str) -> dict[str, str]:
