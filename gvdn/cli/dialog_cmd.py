@@ -1,16 +1,286 @@
-"""``gvdn dialog``: not yet available."""
+"""``gvdn dialog``: play one dialog with the simulated operator and print it readably.
+
+Two modes:
+
+* ``gvdn dialog --house house-I --pose VIEWPOINT,H,E --target fireplace`` plays the rule-based
+  dialog (RBD) from that pose and prints the transcript, the operator's commands, success and
+  the believed / true room;
+* ``gvdn dialog --interactive`` lets a person be the robot: a numbered menu lists the feasible
+  dialog actions, each line typed (a number or a name) is one turn, the operator answers, until
+  the dialog ends. ``quit`` or end of input stops cleanly. Without ``--pose``/``--target`` a
+  start is drawn at random (``--seed`` fixes it). It reads plain lines from stdin, so a program
+  can drive it through a pipe or a terminal.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from collections.abc import Callable
+from typing import TYPE_CHECKING, TextIO
+
+import numpy as np
+
+from gvdn.cli.common import add_data_dir
+from gvdn.errors import ConfigError
+
+if TYPE_CHECKING:
+    from gvdn.dialog.session import DialogResult
+    from gvdn.world.house import House
+    from gvdn.world.task import Target
+
+QUIT_WORDS = ("quit", "exit", "q")
+MENU_WORDS = ("menu", "help", "?")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the command."""
-    p = sub.add_parser("dialog", help="(not yet available)")
+    p = sub.add_parser(
+        "dialog",
+        help="play one dialog with the simulated operator (rule-based or typed by you)",
+        description="Play one dialog between the robot and the simulated remote operator and "
+        "print it in natural language. Without --interactive the robot follows the rule-based "
+        "dialog script; with it you choose the robot's dialog acts yourself.",
+    )
+    p.add_argument(
+        "--house",
+        default="house-I",
+        help="house-I, house-II, a scan id or procedural-<seed> (default: house-I)",
+    )
+    p.add_argument(
+        "--pose",
+        metavar="VIEWPOINT,H,E",
+        help="robot pose: viewpoint id (or a unique prefix), heading 0..11, elevation 0..2",
+    )
+    p.add_argument("--target", metavar="CATEGORY", help="target object category, e.g. fireplace")
+    p.add_argument(
+        "--interactive", action="store_true", help="type the robot's dialog acts yourself"
+    )
+    p.add_argument(
+        "--seed", type=int, default=None, help="seed of the random start in --interactive mode"
+    )
+    add_data_dir(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Not yet available."""
-    raise SystemExit("gvdn dialog: not yet available")
+    """Play the dialog (see the module docstring)."""
+    from gvdn.envs.setup import resolve_house
+
+    house = resolve_house(args.house, args.data_dir)
+    if not args.interactive:
+        if not args.pose:
+            raise ConfigError("--pose VIEWPOINT,H,E is required (or use --interactive)")
+        if not args.target:
+            raise ConfigError("--target CATEGORY is required (or use --interactive)")
+    rng = np.random.default_rng(args.seed)
+    target = _target(house, args.target, rng)
+    pose = parse_pose(house, args.pose) if args.pose else _random_start(house, target, rng)
+    if args.interactive:
+        return interactive(house, target, pose, sys.stdin, sys.stdout)
+    return play(house, target, pose, sys.stdout)
+
+
+# -- arguments ------------------------------------------------------------------------------
+
+
+def parse_pose(house: House, text: str) -> int:
+    """``VIEWPOINT,H,E`` → pose integer; the viewpoint may be a unique prefix of its id."""
+    from gvdn.world.house import N_ELEVATIONS, N_HEADINGS
+    from gvdn.world.navigation import pose_index
+
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 3 or not all(parts):
+        raise ConfigError(f"--pose must be VIEWPOINT,HEADING,ELEVATION, got {text!r}")
+    vp, heading, elevation = parts
+    if not (heading.isdigit() and elevation.isdigit()):
+        raise ConfigError(
+            f"--pose heading and elevation must be whole numbers, got {heading!r}, {elevation!r}"
+        )
+    h, e = int(heading), int(elevation)
+    if not (0 <= h < N_HEADINGS and 0 <= e < N_ELEVATIONS):
+        raise ConfigError(f"--pose heading must be 0..11 and elevation 0..2, got {h}, {e}")
+    return pose_index(_viewpoint(house, vp), h, e)
+
+
+def _viewpoint(house: House, text: str) -> int:
+    if text in house.viewpoint_index:
+        return house.viewpoint_index[text]
+    matches = [vp.id for vp in house.viewpoints if vp.id.startswith(text)]
+    if len(matches) == 1:
+        return house.viewpoint_index[matches[0]]
+    if matches:
+        raise ConfigError(
+            f"viewpoint prefix {text!r} matches {len(matches)} viewpoints of {house.name}"
+        )
+    raise ConfigError(f"viewpoint {text!r} is not in {house.name}")
+
+
+def _target(house: House, category: str | None, rng: np.random.Generator) -> Target:
+    from gvdn.world.task import choose_targets, make_target
+
+    targets = choose_targets(house)
+    if category is None:
+        return targets[int(rng.integers(len(targets)))]
+    for t in targets:
+        if t.category == category:
+            return t
+    try:
+        return make_target(house, category)
+    except ConfigError as exc:
+        names = ", ".join(t.category for t in targets)
+        raise ConfigError(f"--target: {exc} (default targets: {names})") from None
+
+
+def _random_start(house: House, target: Target, rng: np.random.Generator) -> int:
+    if target.start_poses.size == 0:
+        raise ConfigError(f"target {target.category!r} has no start pose in {house.name}")
+    return int(target.start_poses[int(rng.integers(target.start_poses.size))])
+
+
+# -- printing -------------------------------------------------------------------------------
+
+
+def describe_start(house: House, target: Target, pose: int) -> str:
+    """Where the robot stands and what it sees (not its room: the operator must find that)."""
+    from gvdn.dialog.state import visible_categories
+    from gvdn.world.navigation import pose_parts
+
+    v, h, e = pose_parts(pose)
+    seen = visible_categories(house, v)
+    return "\n".join(
+        [
+            f"{house.name}: target {target.category}",
+            f"robot at viewpoint {house.viewpoints[v].id}, heading {h} ({30 * h}°), "
+            f"elevation {e} ({30 * (e - 1):+d}°)",
+            f"target {int(target.distance[pose])} actions away",
+            "robot sees (all around, largest first): "
+            + (", ".join(seen) if seen else "nothing annotated"),
+        ]
+    )
+
+
+def _room(house: House, room: int | None) -> str:
+    if room is None:
+        return "none (no single room was left)"
+    return f"{house.rooms[room].name} (region {room})"
+
+
+def summary(house: House, result: DialogResult) -> str:
+    """Commands, success, believed and true room, turns and reward of a finished dialog."""
+    verdict = "yes" if result.success else "no"
+    if (
+        not result.success
+        and result.believed_room is not None
+        and result.believed_room != result.true_room
+    ):
+        verdict += " (wrong room: the commands mislead)"
+    return "\n".join(
+        [
+            f"commands:      {', '.join(result.commands) if result.commands else 'none'}",
+            f"success:       {verdict}",
+            f"believed room: {_room(house, result.believed_room)}",
+            f"true room:     {_room(house, result.true_room)}",
+            f"turns:         {result.turns}, dialog reward {result.total_reward:+g}",
+        ]
+    )
+
+
+def play(house: House, target: Target, pose: int, out: TextIO) -> int:
+    """The rule-based dialog from a pose, printed."""
+    from gvdn.dialog.nlg import render_transcript
+    from gvdn.dialog.rule_policy import RuleDialogPolicy
+    from gvdn.dialog.session import run_dialog
+
+    result = run_dialog(house, target, pose, RuleDialogPolicy())
+    out.write(describe_start(house, target, pose) + "\n\n")
+    out.write(render_transcript(result.transcript) + "\n\n")
+    out.write(summary(house, result) + "\n")
+    return 0
+
+
+# -- interactive ----------------------------------------------------------------------------
+
+
+def menu(names: tuple[str, ...], line_width: int = 80) -> str:
+    """The feasible dialog actions as a numbered menu."""
+    width = max(len(n) for n in names) + 6
+    columns = max(1, (line_width - 2) // width)
+    cells = [f"{i:>2} {n}".ljust(width) for i, n in enumerate(names)]
+    rows = [cells[i : i + columns] for i in range(0, len(cells), columns)]
+    return "\n".join("  " + "".join(row).rstrip() for row in rows)
+
+
+def parse_action(text: str, names: tuple[str, ...]) -> int | None:
+    """A typed action: its number, its name, ``inform X``/``inform(X)`` or just a category."""
+    text = " ".join(text.strip().split())
+    if text.isdigit():
+        return int(text) if int(text) < len(names) else None
+    lowered = text.lower()
+    for candidate in (lowered, f"inform({lowered})", _inform_words(lowered)):
+        if candidate in names:
+            return names.index(candidate)
+    return None
+
+
+def _inform_words(text: str) -> str:
+    """``inform sofa`` / ``inform ( sofa )`` → ``inform(sofa)``."""
+    if text.startswith("inform"):
+        rest = text.removeprefix("inform").strip().removeprefix("(").removesuffix(")").strip()
+        return f"inform({rest})"
+    return text
+
+
+def interactive(house: House, target: Target, pose: int, inp: TextIO, out: TextIO) -> int:
+    """A person plays the robot: one typed act per turn until the dialog ends or they quit."""
+    from gvdn.dialog.nlg import render
+    from gvdn.dialog.session import DialogSession
+
+    session = DialogSession(house, target, pose)
+    names = session.action_names
+    say = _writer(out)
+    say(describe_start(house, target, pose))
+    say(
+        "\nYou are the robot. Each turn, type one dialog act by number or name\n"
+        "('inform sofa' works too); 'menu' lists them again, 'quit' stops."
+    )
+    say(menu(names))
+    while not session.done:
+        line = _read(inp, out, f"turn {session.state.turn + 1}/{session.config.max_turns} robot> ")
+        if line is None or line.strip().lower() in QUIT_WORDS:
+            say("\nbye: dialog stopped before it ended")
+            return 0
+        if line.strip().lower() in MENU_WORDS or not line.strip():
+            say(menu(names))
+            continue
+        action = parse_action(line, names)
+        if action is None:
+            say(
+                f"unknown dialog act {line.strip()!r}: type a number 0..{len(names) - 1} "
+                "or a name ('menu' lists them)"
+            )
+            continue
+        session.step(action)
+        for speaker, act in session.transcript[-2:]:
+            say(f"{speaker.capitalize()}: {render(speaker, act)}")
+    say("\ndialog over\n" + summary(house, session.result()))
+    return 0
+
+
+def _writer(out: TextIO) -> Callable[[str], None]:
+    def say(text: str) -> None:
+        out.write(text + "\n")
+        out.flush()
+
+    return say
+
+
+def _read(inp: TextIO, out: TextIO, prompt: str) -> str | None:
+    """One line from the user (None at end of input); the prompt is flushed first."""
+    out.write(prompt)
+    out.flush()
+    line = inp.readline()
+    if not line:
+        out.write("\n")
+        return None
+    return line

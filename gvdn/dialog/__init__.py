@@ -7,7 +7,14 @@ from gvdn.dialog.acts import DialogAct, action_names, robot_actions
 from gvdn.dialog.nlg import render, render_transcript
 from gvdn.dialog.operator import Operator, OperatorConfig
 from gvdn.dialog.rule_policy import RuleDialogPolicy, RuleTrigger
-from gvdn.dialog.session import DialogPolicy, DialogResult, DialogRewards, DialogSession, Turn, run_dialog
+from gvdn.dialog.session import (
+    DialogPolicy,
+    DialogResult,
+    DialogRewards,
+    DialogSession,
+    Turn,
+    run_dialog,
+)
 from gvdn.dialog.state import DialogState, state_dim, visible_categories
 
 __all__ = [

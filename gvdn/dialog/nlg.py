@@ -19,13 +19,13 @@ ROBOT_TEMPLATES: dict[str, str] = {
     "not_clear": "Sorry, I did not understand that.",
     "closing": "Goodbye.",
     "you_just_said": "Could you say that again?",
-    "inform": "I can see {article} {object}.",
+    "inform": "I can see {object}.",
 }
 OPERATOR_TEMPLATES: dict[str, str] = {
-    "greeting": "Hello! Tell me what you can see.",
-    "request": "What else can you see?",
-    "inform": "I think you are in the {room}. {commands}",
-    "inform_no_commands": "I think you are in the {room}, but I have no directions for you.",
+    "greeting": "Hello! Which objects can you see around you?",
+    "request": "Which objects can you see around you?",
+    "inform": "I think you are {where}. {commands}",
+    "inform_no_commands": "I think you are {where}, but I have no directions for you.",
     "not_clear": "Sorry, I can't tell where you are.",
     "welcome": "You're welcome.",
     "closing": "Goodbye, good luck!",
@@ -41,9 +41,37 @@ _PHRASES = {
 }
 
 
+_VOWEL_LETTERS = "aefhilmnorsx"
+"""single letters whose spoken name starts with a vowel ("an L shape sofa")"""
+
+
 def article(noun: str) -> str:
-    """``a`` or ``an`` for a noun."""
+    """``a`` or ``an`` for a noun (``some`` for a plural such as ``weights``)."""
+    words = noun.split() or [""]
+    if words[-1].endswith("s") and not words[-1].endswith(("ss", "us", "is")):
+        return "some"
+    if len(words[0]) == 1:
+        return "an" if words[0].lower() in _VOWEL_LETTERS else "a"
     return "an" if noun[:1].lower() in "aeiou" else "a"
+
+
+def spoken_object(category: str) -> str:
+    """A category as a phrase: ``a fireplace``, ``some weights``, ``a handrail in another room``
+    (REVERIE marks objects annotated from another room with ``/otherroom``)."""
+    noun, _, rest = category.partition("/")
+    noun = noun.strip()
+    if rest.replace(" ", "") == "otherroom":
+        return f"{article(noun)} {noun} in another room"
+    return f"{article(category)} {category}"
+
+
+def spoken_room(label: str) -> str:
+    """Where a room is: ``in the kitchen``, ``on the stairs``, ``in region 5`` (no label)."""
+    if label.startswith("region "):
+        return f"in {label}"
+    if label == "stairs":
+        return "on the stairs"
+    return f"in the {label.replace('/', ' / ')}"
 
 
 def describe_commands(commands: Sequence[str]) -> str:
@@ -66,17 +94,21 @@ def render(speaker: str, act: DialogAct) -> str:
     if speaker == "robot":
         template = ROBOT_TEMPLATES[act.act]
         if act.act == "inform":
-            obj = str(act.inform_slots.get("object", "something"))
-            return template.format(article=article(obj), object=obj)
+            obj = act.inform_slots.get("object")
+            return template.format(object=spoken_object(str(obj)) if obj else "something")
         return template
     if act.act == "inform":
-        room = str(act.inform_slots.get("room", "somewhere"))
+        where = spoken_room(str(act.inform_slots.get("room", "region ?")))
         commands = list(act.inform_slots.get("commands", ()))
         if not commands:
-            return OPERATOR_TEMPLATES["inform_no_commands"].format(room=room)
-        return OPERATOR_TEMPLATES["inform"].format(room=room, commands=describe_commands(commands))
+            return OPERATOR_TEMPLATES["inform_no_commands"].format(where=where)
+        return OPERATOR_TEMPLATES["inform"].format(
+            where=where, commands=describe_commands(commands)
+        )
     if act.act == "you_just_said":
-        repeated = render("operator", DialogAct(_repeated_act(act), act.inform_slots, act.request_slots))
+        repeated = render(
+            "operator", DialogAct(_repeated_act(act), act.inform_slots, act.request_slots)
+        )
         return OPERATOR_TEMPLATES["you_just_said"].format(repeated=repeated)
     return OPERATOR_TEMPLATES[act.act]
 
@@ -89,4 +121,6 @@ def _repeated_act(act: DialogAct) -> str:
 
 def render_transcript(transcript: Sequence[tuple[str, DialogAct]]) -> str:
     """A transcript as lines ``Robot: ...`` / ``Operator: ...``."""
-    return "\n".join(f"{speaker.capitalize()}: {render(speaker, act)}" for speaker, act in transcript)
+    return "\n".join(
+        f"{speaker.capitalize()}: {render(speaker, act)}" for speaker, act in transcript
+    )

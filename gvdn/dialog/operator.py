@@ -6,7 +6,20 @@ the room of the viewpoint from which it appears largest, so an object seen throu
 point at the wrong room). When exactly one room is left it plans the shortest action path to
 the target — from the robot's true pose if that is the robot's room, otherwise from the
 believed room's representative pose, so the commands mislead — informs the first ≤ 3 actions
-and the dialog is over. Every rule is listed in ``docs/dialog.md``.
+and the dialog is over. Every rule is listed in ``docs/dialog.md``; in short:
+
+* ``inform(object=c)``: keep the candidate rooms holding a ``c``; one left → commands (end);
+  several left → ``request(object)``; none left → ``not_clear`` (for good: candidates only
+  shrink, so every later inform is answered ``not_clear`` too);
+* ``greeting`` → ``greeting`` + ``request(object)``; ``thanks`` → ``welcome``;
+  ``closing`` → ``closing`` (end); ``not_clear`` → its last act again; ``you_just_said`` →
+  ``you_just_said`` carrying its last act's slots; ``request_next_act`` and ``ok`` →
+  ``request(object)``, or ``not_clear`` when no room is left (a house with one room: commands).
+
+Commands follow one shortest path: at each pose the lowest-numbered locomotive action
+(left, right, up, down, forward) that brings the target one action closer. No path (the
+target is unreachable, or the start is already a target pose) means no commands, and a
+dialog without commands is a failure even when the room is right.
 """
 
 from __future__ import annotations
@@ -107,6 +120,8 @@ class Operator:
 
     def reply(self, act: DialogAct) -> DialogAct:
         """The operator's answer to one robot act (the dialog may end: see `done`)."""
+        if self.done:
+            raise RuntimeError("the operator has ended this dialog")
         answer = self._answer(act)
         self.last_act = answer
         return answer
@@ -124,13 +139,19 @@ class Operator:
             return DialogAct("welcome")
         if kind in ("not_clear", "you_just_said"):
             return self._repeat(kind)
-        return self._ask_for_more()  # request_next_act, ok
+        if kind == "request_next_act" and (room := self._single_room()) is not None:
+            return self._give_commands(room)  # only a one-room house gets here
+        return self._ask_for_more()  # request_next_act with several or no rooms left, ok
+
+    def _single_room(self) -> int | None:
+        """The one candidate room, or None when several or none are left."""
+        c = self.candidates
+        return c.bit_length() - 1 if c and c & (c - 1) == 0 else None
 
     def _on_inform(self, category: str) -> DialogAct:
         self.candidates &= room_masks(self.house).get(category, 0)
-        if self.candidates and self.candidates & (self.candidates - 1) == 0:
-            return self._give_commands(self.candidates.bit_length() - 1)
-        return self._ask_for_more()
+        room = self._single_room()
+        return self._ask_for_more() if room is None else self._give_commands(room)
 
     def _ask_for_more(self) -> DialogAct:
         if self.candidates == 0:

@@ -49,7 +49,7 @@ class RuleDialogPolicy:
             script.append("request_next_act")
         if self.thank:
             script.append("thanks")
-        return script + ["closing"]
+        return [*script, "closing"]
 
 
 @dataclass
@@ -57,7 +57,8 @@ class RuleTrigger:
     """When the RBD baselines start a dialog (policy side: the env only offers the action)."""
 
     ask_first: bool = True
-    """ask on the episode's first step (VNLA's ask_first)"""
+    """ask on the episode's first step (VNLA's ask_first); False only skips that step, so the
+    robot may still ask at its start viewpoint later"""
     once_per_viewpoint: bool = True
     """ask at most once at each viewpoint (HANNA's already_asked)"""
     max_dialogs: int | None = None

@@ -52,6 +52,8 @@ class DialogResult:
     transcript: tuple[tuple[str, DialogAct], ...]
     """(speaker, act) pairs, speaker ``robot`` or ``operator``"""
     total_reward: float
+    candidate_rooms: tuple[int, ...] = ()
+    """the operator's candidate rooms at the end (empty: what the robot said fits no room)"""
 
 
 @dataclass(frozen=True)
@@ -131,6 +133,7 @@ class DialogSession:
             turns=self.state.turn,
             transcript=tuple(self.transcript),
             total_reward=self.total_reward,
+            candidate_rooms=tuple(op.candidate_rooms),
         )
 
 

@@ -69,7 +69,8 @@ class DialogState:
 
     def vector(self) -> NDArray[np.float32]:
         """The state vector (see the module docstring for its layout)."""
-        n_op, n_slots, n_robot, n_cat = len(OPERATOR_ACTS), len(SLOTS), len(ROBOT_ACTS), len(self.vocabulary)
+        n_op, n_slots, n_robot = len(OPERATOR_ACTS), len(SLOTS), len(ROBOT_ACTS)
+        n_cat = len(self.vocabulary)
         out = np.zeros(state_dim(n_cat, self.max_turns), dtype=np.float32)
         if self.operator_act is not None:
             out[OPERATOR_ACTS.index(self.operator_act.act)] = 1.0

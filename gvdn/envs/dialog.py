@@ -16,6 +16,7 @@ from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.session import DialogRewards, DialogSession
 from gvdn.dialog.state import state_dim
 from gvdn.envs.setup import resolve_house, resolve_start_pose
+from gvdn.errors import ConfigError
 from gvdn.world.house import House
 from gvdn.world.task import MAX_START_DISTANCE, choose_targets, make_target
 
@@ -49,8 +50,10 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
     ``closing``. Truncation: 20 turns.
 
     ## Information
-    ``commands`` (locomotive action names, empty when none), ``success``, ``believed_room``
-    (None until one room is left) and ``true_room`` (Matterport region indices),
+    ``commands`` (locomotive action names, empty when none; when the operator settled on a
+    wrong room they are planned from that room and mislead — paper A.2), ``success``,
+    ``believed_room`` (None until one room is left) and ``true_room`` (Matterport region
+    indices),
     ``transcript`` (natural-language lines), ``utterances`` of the last turn, ``visible``,
     ``informed``, ``history``, ``operator_act``, ``turn``, ``action_names``.
 
@@ -76,7 +79,9 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
         render_mode: str | None = None,
     ) -> None:
         self.house = resolve_house(house, data_dir)
-        self.targets = list(choose_targets(self.house, max_distance=max_start_distance, categories=targets))
+        self.targets = list(
+            choose_targets(self.house, max_distance=max_start_distance, categories=targets)
+        )
         self.max_start_distance = max_start_distance
         self.operator_config = operator or OperatorConfig()
         self.rewards = rewards or DialogRewards()
@@ -101,6 +106,8 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
             target = self.targets[int(self.np_random.integers(len(self.targets)))]
         if options.get("start_pose") is not None:
             pose = resolve_start_pose(self.house, options["start_pose"])
+        elif target.start_poses.size == 0:
+            raise ConfigError(f"target {target.category!r} has no start pose in {self.house.name}")
         else:
             pose = int(target.start_poses[self.np_random.integers(target.start_poses.size)])
         self._session = DialogSession(self.house, target, pose, self.operator_config, self.rewards)

@@ -14,6 +14,7 @@ import numpy as np
 
 from gvdn.dialog.rule_policy import RuleTrigger
 from gvdn.envs.navigation import DIALOG_ACTION
+from gvdn.errors import ConfigError
 from gvdn.world.navigation import MOVE_NAMES
 
 _MOVE_INDEX = {name: i for i, name in enumerate(MOVE_NAMES)}
@@ -61,10 +62,13 @@ class AskByRule(gym.Wrapper):
     Wrap a `FollowCommands`-wrapped navigation env with a dialog mode:
     ``AskByRule(FollowCommands(env))``. The action space becomes the 5 locomotive actions;
     when the trigger fires the wrapper steps ``dialog`` instead of the policy's action.
+    ``info`` adds ``asked_by_rule`` (whether this step was a triggered dialog).
     """
 
     def __init__(self, env: gym.Env, trigger: RuleTrigger | None = None) -> None:
         super().__init__(env)
+        if getattr(env.action_space, "n", 0) != DIALOG_ACTION + 1:
+            raise ConfigError("AskByRule needs a navigation env with a dialog mode (6 actions)")
         self.trigger = trigger or RuleTrigger()
         self.action_space = gym.spaces.Discrete(DIALOG_ACTION)
         self._viewpoint = ""
@@ -80,10 +84,16 @@ class AskByRule(gym.Wrapper):
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """Step ``dialog`` when the trigger fires, else the policy's action."""
         a = int(np.asarray(action))
-        if self.trigger.should_ask(self._viewpoint, self._pending > 0):
+        if not 0 <= a < DIALOG_ACTION:
+            raise ValueError(
+                f"expected a locomotive action in [0, {DIALOG_ACTION}), got {action!r}"
+            )
+        asked = self.trigger.should_ask(self._viewpoint, self._pending > 0)
+        if asked:
             a = DIALOG_ACTION
         obs, reward, terminated, truncated, info = self.env.step(a)
         info.setdefault("executed_action", a)
+        info["asked_by_rule"] = asked
         self._viewpoint = info["pose"][0]
         self._pending = info.get("commands_pending", 0)
         return obs, reward, terminated, truncated, info

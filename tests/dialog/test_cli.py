@@ -1,0 +1,191 @@
+"""``gvdn dialog``: one rule-based dialog printed, errors, and the interactive mode driven by a
+program through a pipe and through a pseudo-terminal, as a person would use it."""
+
+from __future__ import annotations
+
+import io
+import os
+import select
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gvdn.cli import main
+from gvdn.cli.dialog_cmd import interactive, parse_action
+from gvdn.dialog import action_names
+from gvdn.world.house import House
+from gvdn.world.task import make_target
+
+LOUNGE_VP = "c9e8dc09263e4d0da77d16de0ecddd39"
+
+
+def gvdn(data_dir: Path, *args: str, stdin: str = "") -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "GVDN_DATA_DIR": str(data_dir)}
+    return subprocess.run(
+        [sys.executable, "-m", "gvdn", "dialog", *args],
+        input=stdin, capture_output=True, text=True, env=env, timeout=60,
+    )  # fmt: skip
+
+
+def test_plays_one_rule_based_dialog(data_dir: Path) -> None:
+    out = gvdn(
+        data_dir, "--house", "house-I", "--pose", f"{LOUNGE_VP},3,1", "--target", "fireplace"
+    )
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert "Robot: Hello! I am lost, could you help me?" in lines
+    assert "Robot: I can see an armchair." in lines
+    assert "Operator: I think you are in the lounge. Turn right three times." in lines
+    assert "commands:      right, right, right" in lines
+    assert "success:       yes" in lines
+    assert (
+        "believed room: lounge (region 4)" in lines and "true room:     lounge (region 4)" in lines
+    )
+
+
+def test_prefix_of_a_viewpoint_and_a_failing_dialog(
+    data_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(
+        ["dialog", "--data-dir", str(data_dir), "--pose", "286b0c2d,0,1", "--target", "fireplace"]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "robot sees (all around, largest first): nothing annotated" in out
+    assert "success:       no" in out and "believed room: none" in out
+    assert "true room:     workout/gym/exercise (region 0)" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--target", "fireplace"], "--pose VIEWPOINT,H,E is required"),
+        (["--pose", f"{LOUNGE_VP},3,1"], "--target CATEGORY is required"),
+        (
+            ["--pose", "nowhere,3,1", "--target", "fireplace"],
+            "viewpoint 'nowhere' is not in house-I",
+        ),
+        (["--pose", f"{LOUNGE_VP},12,1", "--target", "fireplace"], "heading must be 0..11"),
+        (
+            ["--pose", f"{LOUNGE_VP},3", "--target", "fireplace"],
+            "must be VIEWPOINT,HEADING,ELEVATION",
+        ),
+        (["--pose", f"{LOUNGE_VP},a,1", "--target", "fireplace"], "whole numbers"),
+        (["--pose", f"{LOUNGE_VP},3,1", "--target", "unicorn"], "no object of category 'unicorn'"),
+        (["--pose", f"{LOUNGE_VP},3,1", "--target", "chair"], "has 5 objects"),
+    ],
+)
+def test_bad_pose_or_target_is_a_one_line_error(
+    data_dir: Path, capsys: pytest.CaptureFixture[str], args: list[str], message: str
+) -> None:
+    assert main(["dialog", "--data-dir", str(data_dir), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("gvdn dialog: error: ") and message in err
+    assert err.count("\n") == 1
+
+
+def test_error_from_a_process_has_no_traceback(data_dir: Path) -> None:
+    out = gvdn(data_dir, "--pose", "x,1,1", "--target", "fireplace")
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr
+
+
+def test_parse_action(house_i: House) -> None:
+    names = action_names(house_i.vocabulary)
+    assert parse_action("0", names) == 0
+    assert parse_action(" greeting ", names) == 0
+    assert parse_action("inform(fireplace)", names) == names.index("inform(fireplace)")
+    assert parse_action("inform  kitchen   counter", names) == names.index(
+        "inform(kitchen counter)"
+    )
+    assert parse_action("Fireplace", names) == names.index("inform(fireplace)")
+    assert parse_action(str(len(names)), names) is None
+    assert parse_action("dance", names) is None
+
+
+def test_interactive_through_a_pipe(data_dir: Path) -> None:
+    typed = "menu\n0\ndance\n99\ninform light\n1\n7\n"  # 7 = inform(armchair)
+    out = gvdn(
+        data_dir,
+        "--interactive",
+        "--pose",
+        f"{LOUNGE_VP},3,1",
+        "--target",
+        "fireplace",
+        stdin=typed,
+    )
+    assert out.returncode == 0, out.stderr
+    text = out.stdout
+    assert text.count(" 7 inform(armchair)") == 2  # the menu at the start and on "menu"
+    assert "Operator: Hello! Which objects can you see around you?" in text
+    assert "unknown dialog act 'dance'" in text and "unknown dialog act '99'" in text
+    assert "Robot: I can see a light." in text and "Robot: What should I do next?" in text
+    assert "Operator: I think you are in the lounge. Turn right three times." in text
+    assert "turn 4/20 robot> " in text and "turn 5/20" not in text
+    assert text.rstrip().endswith("turns:         4, dialog reward +36")
+
+
+@pytest.mark.parametrize("typed", ["", "0\n", "0\nquit\nthis line is never read\n"])
+def test_interactive_eof_or_quit_exits_cleanly(data_dir: Path, typed: str) -> None:
+    out = gvdn(data_dir, "--interactive", "--seed", "3", stdin=typed)
+    assert out.returncode == 0 and out.stderr == ""
+    assert "bye: dialog stopped before it ended" in out.stdout
+
+
+def test_interactive_random_start_is_seeded(house_i: House, data_dir: Path) -> None:
+    first = gvdn(data_dir, "--interactive", "--seed", "5").stdout.splitlines()[:3]
+    again = gvdn(data_dir, "--interactive", "--seed", "5").stdout.splitlines()[:3]
+    assert first == again and first[0].startswith("house-I: target ")
+
+
+def test_interactive_until_twenty_turns(house_i: House) -> None:
+    target = make_target(house_i, "fireplace")
+    out = io.StringIO()
+    assert interactive(house_i, target, 0, io.StringIO("ok\n" * 25), out) == 0
+    text = out.getvalue()
+    assert "turn 20/20 robot> " in text and "turn 21" not in text
+    assert "dialog over" in text and "turns:         20, dialog reward -40" in text
+
+
+def _read_until(fd: int, needle: str, timeout: float = 20.0) -> str:
+    """Read a pseudo-terminal until ``needle`` appears (fails after ``timeout``)."""
+    seen, end = "", time.monotonic() + timeout
+    while needle not in seen:
+        ready, _, _ = select.select([fd], [], [], max(0.0, end - time.monotonic()))
+        assert ready, f"timed out waiting for {needle!r}; got {seen[-300:]!r}"
+        try:
+            chunk = os.read(fd, 4096)
+        except OSError:  # the child closed the terminal
+            break
+        if not chunk:
+            break
+        seen += chunk.decode(errors="replace")
+    assert needle in seen, seen[-300:]
+    return seen
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="needs a pseudo-terminal")
+def test_interactive_through_a_terminal(data_dir: Path) -> None:
+    master, slave = os.openpty()
+    env = {**os.environ, "GVDN_DATA_DIR": str(data_dir), "TERM": "dumb"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gvdn", "dialog", "--interactive", "--pose", f"{LOUNGE_VP},3,1",
+         "--target", "fireplace"],
+        stdin=slave, stdout=slave, stderr=slave, env=env, close_fds=True,
+    )  # fmt: skip
+    os.close(slave)
+    try:
+        _read_until(master, "turn 1/20 robot> ")
+        os.write(master, b"greeting\n")
+        assert "Operator: Hello!" in _read_until(master, "turn 2/20 robot> ")
+        os.write(master, b"inform armchair\n")
+        screen = _read_until(master, "dialog reward")
+        assert "I think you are in the lounge" in screen and "success:       yes" in screen
+        assert proc.wait(timeout=20) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        os.close(master)

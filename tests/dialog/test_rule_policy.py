@@ -1,0 +1,108 @@
+"""The rule-based dialog (RBD): its script, its trigger, and how well it does on house-I."""
+
+from __future__ import annotations
+
+from gvdn.dialog import RuleDialogPolicy, RuleTrigger, run_dialog, visible_categories
+from gvdn.world.house import N_VIEWS, House
+from gvdn.world.navigation import MOVE_NAMES, pose_index, transitions
+from gvdn.world.task import choose_targets, make_target
+
+MEASURED_HOUSE_I = 0.845
+"""RBD success over all poses × default targets of house-I (benchmarks/rbd_success.py)"""
+
+
+def robot_acts(result) -> list[str]:
+    return [act.name for speaker, act in result.transcript if speaker == "robot"]
+
+
+def test_script_greets_then_informs_largest_first(door_house: House) -> None:
+    # vp0 sees sink (largest), chair, lamp; the sink alone singles out the kitchen
+    assert visible_categories(door_house, 0) == ["sink", "chair", "lamp"]
+    result = run_dialog(
+        door_house, make_target(door_house, "clock"), pose_index(0, 0, 1), RuleDialogPolicy()
+    )
+    assert robot_acts(result) == ["greeting", "inform(sink)"] and result.success
+
+
+def test_script_runs_to_request_thanks_closing_when_unresolved(door_house: House) -> None:
+    # vp3 sees the clock first (largest box), which only the living room holds
+    result = run_dialog(
+        door_house, make_target(door_house, "clock"), pose_index(3, 0, 1), RuleDialogPolicy()
+    )
+    assert robot_acts(result) == ["greeting", "inform(clock)"]
+    # without informs nothing narrows: greeting, request_next_act, thanks, closing
+    quiet = RuleDialogPolicy(max_informs=0)
+    result = run_dialog(door_house, make_target(door_house, "clock"), pose_index(0, 0, 1), quiet)
+    assert robot_acts(result) == ["greeting", "request_next_act", "thanks", "closing"]
+    assert result.turns == 4 and result.total_reward == -20 - 4
+    ops = [act.act for speaker, act in result.transcript if speaker == "operator"]
+    assert ops == ["greeting", "request", "welcome", "closing"]
+
+
+def test_script_is_configurable(door_house: House) -> None:
+    policy = RuleDialogPolicy(greet=False, request_next_act=False, thank=False, max_informs=1)
+    result = run_dialog(door_house, make_target(door_house, "clock"), pose_index(1, 0, 1), policy)
+    # vp1: chair first (ambiguous), then the script has nothing left but closing
+    assert robot_acts(result) == ["inform(chair)", "closing"]
+
+
+def test_rbd_succeeds_from_most_house_i_poses(house_i: House) -> None:
+    policy = RuleDialogPolicy()
+    wins = total = 0
+    for target in choose_targets(house_i):
+        for pose in range(house_i.n_poses):
+            wins += run_dialog(house_i, target, pose, policy).success
+            total += 1
+    assert total == 20 * N_VIEWS * 4
+    assert wins / total >= MEASURED_HOUSE_I - 0.03
+
+
+def test_rbd_succeeds_from_most_house_i_viewpoints(house_i: House) -> None:
+    target = make_target(house_i, "fireplace")
+    wins = sum(
+        run_dialog(house_i, target, pose_index(v, 0, 1), RuleDialogPolicy()).success
+        for v in range(house_i.n_viewpoints)
+    )
+    assert wins >= 16  # measured 17 of 20; the 3 others see nothing that singles out a room
+
+
+def test_commands_of_a_correct_dialog_strictly_reduce_the_distance(real_house: House) -> None:
+    table = transitions(real_house).next_pose
+    checked = 0
+    for target in choose_targets(real_house):
+        for v in range(real_house.n_viewpoints):
+            for view in range(0, N_VIEWS, 5):
+                pose = v * N_VIEWS + view
+                result = run_dialog(real_house, target, pose, RuleDialogPolicy())
+                if not result.success:
+                    continue
+                assert 1 <= len(result.commands) <= 3
+                for command in result.commands:  # noise 0: every command one action closer
+                    after = int(table[pose, MOVE_NAMES.index(command)])
+                    assert target.distance[after] == target.distance[pose] - 1
+                    pose = after
+                checked += 1
+    assert checked > 100
+
+
+def test_trigger_asks_on_the_first_step_and_once_per_viewpoint() -> None:
+    trigger = RuleTrigger()
+    assert trigger.should_ask("a", commands_pending=False)  # first step
+    assert not trigger.should_ask("a", commands_pending=False)  # already asked here
+    assert not trigger.should_ask("b", commands_pending=True)  # never while commands pending
+    assert trigger.should_ask("b", commands_pending=False)
+    assert not trigger.should_ask("a", commands_pending=False)
+    trigger.reset()
+    assert trigger.should_ask("a", commands_pending=False)  # a new episode
+
+
+def test_trigger_is_configurable() -> None:
+    late = RuleTrigger(ask_first=False)
+    assert not late.should_ask("a", commands_pending=False)
+    assert late.should_ask("a", commands_pending=False)  # not yet asked at a
+    always = RuleTrigger(once_per_viewpoint=False)
+    assert all(always.should_ask("a", commands_pending=False) for _ in range(5))
+    assert not always.should_ask("a", commands_pending=True)
+    capped = RuleTrigger(max_dialogs=2)
+    asked = [capped.should_ask(vp, commands_pending=False) for vp in "abcd"]
+    assert asked == [True, True, False, False]
