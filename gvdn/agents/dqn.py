@@ -52,8 +52,9 @@ class DQNConfig:
     """final ε (our choice)"""
     eps_decay_fraction: float = 0.3
     """fraction of the training budget over which ε decays linearly (our choice)"""
-    max_grad_norm: float = 10.0
-    """gradient-norm clip (our choice, for stability)"""
+    max_grad_norm: float = 0.0
+    """gradient-norm clip, 0 = none (our choice: the paper clips nothing, and clipping costs
+    as much as the rest of a minibatch step on these tiny networks)"""
 
     def epsilon(self, progress: float) -> float:
         """ε after a fraction ``progress`` of the budget (linear decay, then constant)."""
@@ -74,7 +75,11 @@ class DQNAgent:
         self.target = mlp(obs_dim, config.hidden, n_actions)
         copy_into(self.target, self.q)
         self.optimizer = torch.optim.RMSprop(
-            self.q.parameters(), lr=config.lr, alpha=config.rmsprop_alpha, eps=config.rmsprop_eps
+            self.q.parameters(),
+            lr=config.lr,
+            alpha=config.rmsprop_alpha,
+            eps=config.rmsprop_eps,
+            foreach=True,
         )
         self.buffer = ReplayBuffer(config.buffer_size, obs_dim)
         self.rng = np.random.default_rng(seed)
@@ -117,9 +122,10 @@ class DQNAgent:
                 td_target = b.reward + c.gamma * next_q * (1.0 - b.terminated)
             q = self.q(b.obs).gather(1, b.action[:, None]).squeeze(1)
             loss = F.mse_loss(q, td_target)
-            self.optimizer.zero_grad()
+            self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
-            torch.nn.utils.clip_grad_norm_(self.q.parameters(), c.max_grad_norm)
+            if c.max_grad_norm > 0:
+                torch.nn.utils.clip_grad_norm_(self.q.parameters(), c.max_grad_norm)
             self.optimizer.step()
             losses.append(loss.item())
         self.updates += 1

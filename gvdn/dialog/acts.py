@@ -81,3 +81,11 @@ def robot_actions(vocabulary: Sequence[str]) -> tuple[DialogAct, ...]:
 def action_names(vocabulary: Sequence[str]) -> tuple[str, ...]:
     """Names of the feasible actions (``"greeting"``, ..., ``"inform(fireplace)"``)."""
     return tuple(a.name for a in robot_actions(vocabulary))
+
+
+def house_actions(house: Any) -> tuple[tuple[DialogAct, ...], tuple[str, ...]]:
+    """The feasible actions of a house and their names, built once and cached on the house."""
+    if "dialog_actions" not in house.cache:
+        acts = robot_actions(house.vocabulary)
+        house.cache["dialog_actions"] = (acts, tuple(a.name for a in acts))
+    return house.cache["dialog_actions"]

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.dialog.acts import DialogAct, action_names, robot_actions
+from gvdn.dialog.acts import DialogAct, house_actions
 from gvdn.dialog.operator import Operator, OperatorConfig
 from gvdn.dialog.state import DialogState
 from gvdn.world.house import House
@@ -81,8 +81,7 @@ class DialogSession:
         self.house = house
         self.config = config or OperatorConfig()
         self.rewards = rewards or DialogRewards()
-        self.actions = robot_actions(house.vocabulary)
-        self.action_names = action_names(house.vocabulary)
+        self.actions, self.action_names = house_actions(house)
         self.operator = Operator(house, target, robot_pose, self.config)
         self.state = DialogState(house, robot_pose, self.config.max_turns)
         self.transcript: list[tuple[str, DialogAct]] = []

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -14,18 +15,29 @@ from gvdn.world.loaders import load_house
 from gvdn.world.navigation import pose_index
 
 _HOUSES: dict[tuple[str, str | None], House] = {}
+_PROCEDURAL = re.compile(r"^procedural-(\d+)(?:-(\d+)x(\d+)x(\d+))?$")
+"""``procedural-<seed>`` or ``procedural-<seed>-<floors>x<rooms per floor>x<viewpoints per room>``"""
 
 
 def resolve_house(house: str | House, data_dir: str | Path | None = None) -> House:
-    """A `House` as given, or loaded by name once per process (``procedural-<seed>`` too)."""
+    """A `House` as given, or loaded by name once per process.
+
+    Names: ``house-I``, ``house-II``, a scan id, ``procedural-<seed>`` (a generated house) or
+    ``procedural-<seed>-<floors>x<rooms>x<viewpoints>`` (a generated house of that size).
+    """
     if isinstance(house, House):
         return house
     key = (house, None if data_dir is None else str(data_dir))
     if key not in _HOUSES:
-        if house.startswith("procedural-") and house.removeprefix("procedural-").isdigit():
+        match = _PROCEDURAL.match(house)
+        if match:
             from gvdn.world.procedural import generate_house
 
-            _HOUSES[key] = generate_house(int(house.removeprefix("procedural-")))
+            seed, floors, rooms, viewpoints = match.groups()
+            sizes = {}
+            if floors:
+                sizes = dict(n_floors=int(floors), rooms_per_floor=int(rooms), viewpoints_per_room=int(viewpoints))
+            _HOUSES[key] = generate_house(int(seed), name=house, **sizes)
         else:
             _HOUSES[key] = load_house(house, data_dir)
     return _HOUSES[key]

@@ -1,0 +1,91 @@
+"""The training loop: every method runs, runs are deterministic, resume equals no interruption."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gvdn.experiments.config import build_config
+from gvdn.experiments.methods import METHODS
+from gvdn.experiments.runner import CHECKPOINT_FILE, DONE_FILE, METRICS_FILE, train
+
+from ..conftest import DATA_DIR, requires_data
+
+
+def _rows(run: Path) -> list[dict[str, str]]:
+    with (run / METRICS_FILE).open() as f:
+        return [{k: v for k, v in row.items() if k != "wall_seconds"} for row in csv.DictReader(f)]
+
+
+def _small(method: str, **kw: object) -> object:
+    defaults = dict(method=method, house="house-I", frames=3000, eval_every=1000, eval_episodes=20,
+                    data_dir=str(DATA_DIR))  # fmt: skip
+    defaults.update(kw)
+    return build_config(**defaults)
+
+
+@requires_data
+@pytest.mark.parametrize("method", sorted(METHODS))
+def test_every_method_trains_on_house_i(method: str, tmp_path: Path) -> None:
+    run = train(_small(method), tmp_path / method)
+    rows = _rows(run)
+    assert [int(r["frames"]) for r in rows] == [0, 1000, 2000, 3000]
+    assert all(0.0 <= float(r["success_rate"]) <= 1.0 for r in rows)
+    asks = sum(int(r["dialogs_in_window"]) for r in rows)
+    assert (asks > 0) == (METHODS[method].dialog != "none")
+    assert (run / DONE_FILE).exists() and (run / CHECKPOINT_FILE).exists()
+
+
+@requires_data
+@pytest.mark.parametrize("method", ["gvdn-d", "nav-rbd-a2c"])
+def test_resumed_run_equals_uninterrupted_run(method: str, tmp_path: Path) -> None:
+    config = _small(method, frames=4000)
+    whole = train(config, tmp_path / "whole")
+    part = tmp_path / "part"
+    train(config, part, stop_after_evals=2)
+    assert not (part / DONE_FILE).exists()
+    assert len(_rows(part)) == 3
+    train(config, part)
+    assert _rows(part) == _rows(whole)
+
+
+@requires_data
+def test_same_seed_same_numbers_other_seed_other_numbers(tmp_path: Path) -> None:
+    a = _rows(train(_small("gvdn-a", seed=1), tmp_path / "a"))
+    b = _rows(train(_small("gvdn-a", seed=1), tmp_path / "b"))
+    c = _rows(train(_small("gvdn-a", seed=2), tmp_path / "c"))
+    assert a == b
+    assert a != c
+
+
+@requires_data
+def test_killed_run_resumes_from_its_checkpoint(tmp_path: Path) -> None:
+    """SIGKILL in the middle of a run, then the same command: same metrics as no kill."""
+    args = ["--method", "nav-dqn", "--frames", "6000", "--eval-every", "1000", "--eval-episodes",
+            "20", "--data-dir", str(DATA_DIR), "--no-progress"]  # fmt: skip
+    whole = tmp_path / "whole"
+    subprocess.run([sys.executable, "-m", "gvdn", "train", *args, "--out", str(whole)], check=True)
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "gvdn", "train", *args, "--out", str(killed)])
+    for _ in range(600):
+        if (killed / METRICS_FILE).exists() and len(_rows(killed)) >= 3:
+            break
+        proc.poll()
+        subprocess.run(["sleep", "0.05"])
+    proc.kill()
+    proc.wait()
+    subprocess.run([sys.executable, "-m", "gvdn", "train", *args, "--out", str(killed)], check=True)
+    assert _rows(killed) == _rows(whole)
+
+
+def test_changed_config_in_an_existing_run_dir_is_refused(tmp_path: Path) -> None:
+    from gvdn.errors import ConfigError
+    from gvdn.experiments.runner import prepare_run_dir
+
+    prepare_run_dir(build_config(method="nav-dqn", house="procedural-0"), tmp_path)
+    with pytest.raises(ConfigError, match="different config"):
+        prepare_run_dir(build_config(method="nav-dqn", house="procedural-0", seed=4), tmp_path)
