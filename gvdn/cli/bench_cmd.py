@@ -1,16 +1,109 @@
-"""``gvdn bench``: not yet available."""
+"""``gvdn bench``: simulator throughput, printed as a table or as JSON.
+
+Each measurement is one function returning a JSON-ready dict section (`_navigation` today);
+`run` pins the process to one core, collects the sections and prints them. A further
+measurement (e.g. training throughput behind ``--train``) is one more option, one more section
+function and one more table printer.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from typing import Any
+
+from gvdn.cli.common import add_data_dir, positive_int, print_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the command."""
-    p = sub.add_parser("bench", help="(not yet available)")
+    from gvdn.envs.benchmark import DEFAULT_HOUSE, DEFAULT_N_ENVS, DEFAULT_SECONDS
+
+    p = sub.add_parser(
+        "bench",
+        help="measure navigation throughput (steps per second)",
+        description="Navigation throughput on one core: one env through gymnasium.make "
+        "(random actions, resets included) and BatchedNavigation with 1, 64, 1024 and 65536 "
+        "envs (pose transitions with noise, rewards, done flags and resets; and the same with "
+        "the observation features gathered). The process pins itself to one CPU.",
+    )
+    p.add_argument(
+        "--house", default=DEFAULT_HOUSE, help=f"house name or scan id (default {DEFAULT_HOUSE})"
+    )
+    p.add_argument(
+        "--seconds",
+        type=_positive_float,
+        default=DEFAULT_SECONDS,
+        help=f"duration of each measurement in seconds (default {DEFAULT_SECONDS})",
+    )
+    p.add_argument(
+        "--n-envs",
+        type=positive_int,
+        nargs="+",
+        default=list(DEFAULT_N_ENVS),
+        metavar="N",
+        help=f"batch sizes (default {' '.join(map(str, DEFAULT_N_ENVS))})",
+    )
+    add_data_dir(p)
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help='print {"house", "single_env_steps_per_s", "batched": [{"n_envs", "steps_per_s", '
+        '"with_features_steps_per_s"}]} as JSON',
+    )
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Not yet available."""
-    raise SystemExit("gvdn bench: not yet available")
+    """Measure and print."""
+    from gvdn.envs.benchmark import pin_to_one_core
+
+    pin_to_one_core()
+    result = _navigation(args)
+    if args.json:
+        print_json(result)
+    else:
+        print(navigation_table(result))
+    return 0
+
+
+def _navigation(args: argparse.Namespace) -> dict[str, Any]:
+    """The navigation section (the whole ``--json`` document today)."""
+    from gvdn.envs.benchmark import navigation_benchmark
+
+    return navigation_benchmark(
+        args.house, args.seconds, args.n_envs, args.data_dir, progress=_progress
+    )
+
+
+def _progress(message: str) -> None:
+    print(f"gvdn bench: measuring {message} ...", file=sys.stderr, flush=True)
+
+
+def navigation_table(result: dict[str, Any]) -> str:
+    """The navigation figures as an aligned text table (steps per second)."""
+    rows = [("gymnasium.make, 1 env", result["single_env_steps_per_s"], None)]
+    rows += [
+        (f"BatchedNavigation, {b['n_envs']} envs", b["steps_per_s"], b["with_features_steps_per_s"])
+        for b in result["batched"]
+    ]
+    width = max(len(r[0]) for r in rows)
+    lines = [
+        f"navigation throughput on {result['house']}, one core (steps per second)",
+        f"{'':<{width}}  {'steps/s':>14}  {'with features':>14}",
+    ]
+    for label, plain, features in rows:
+        with_features = "-" if features is None else f"{features:,.0f}"
+        lines.append(f"{label:<{width}}  {plain:>14,.0f}  {with_features:>14}")
+    return "\n".join(lines)
+
+
+def _positive_float(text: str) -> float:
+    """argparse type: a number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {value}")
+    return value

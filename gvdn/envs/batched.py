@@ -41,6 +41,8 @@ class BatchedNavigation:
         self.rewards = rewards or NavigationRewards()
         self.max_steps = max_steps
         self.rng = np.random.default_rng(seed)
+        self._table_for: NavigationRewards | None = None
+        self._table = np.zeros(12)
         self.next_flat = transitions(house).flat.astype(np.int64)
         n_poses = house.n_poses
         self.is_target = np.zeros((len(targets), n_poses), dtype=bool)
@@ -106,14 +108,38 @@ class BatchedNavigation:
         self.nav_steps += moving
         terminated = self.is_target_flat[self.target_index * self.house.n_poses + self.poses]
         truncated = ~terminated & (self.steps >= self.max_steps)
+        return self._rewards(moving, dialog_success, terminated, truncated), terminated, truncated
+
+    def _rewards(
+        self,
+        moving: NDArray[np.bool_],
+        dialog_success: NDArray[np.bool_] | None,
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+    ) -> NDArray[np.float64]:
+        """Each robot's reward as one look-up of (step kind, episode end) in a 12-entry table.
+
+        Kind 0 moved, 1 dialog that succeeded, 2 dialog that failed, 3 dialog with no outcome
+        given; end 0 running, 1 terminated, 2 truncated. A single gather instead of five
+        full-size ``np.where``s; the entries add up in the same order as `NavigationEnv`'s.
+        """
+        asked = (~moving).view(np.uint8)
+        if dialog_success is None:
+            kind = asked * np.uint8(3)
+        else:
+            kind = asked * (np.uint8(2) - np.asarray(dialog_success, dtype=bool).view(np.uint8))
+        end = terminated.view(np.uint8) + truncated.view(np.uint8) * np.uint8(2)
+        return self._reward_table().take(kind + end * np.uint8(4))
+
+    def _reward_table(self) -> NDArray[np.float64]:
+        """The 12 rewards, rebuilt whenever `rewards` is replaced."""
         r = self.rewards
-        rewards = np.where(moving, r.step, 0.0)
-        if dialog_success is not None:
-            asked = ~moving
-            rewards += np.where(asked & dialog_success, r.dialog_ok, 0.0)
-            rewards += np.where(asked & ~dialog_success, r.dialog_fail, 0.0)
-        rewards += np.where(terminated, r.success, 0.0) + np.where(truncated, r.failure, 0.0)
-        return rewards, terminated, truncated
+        if self._table_for is not r:
+            base = [r.step, 0.0 + r.dialog_ok, 0.0 + r.dialog_fail, 0.0]
+            ends = [0.0 + 0.0, r.success + 0.0, 0.0 + r.failure]
+            self._table = np.array([b + e for e in ends for b in base], dtype=np.float64)
+            self._table_for = r
+        return self._table
 
     def observations(self, out: NDArray[np.float32] | None = None) -> NDArray[np.float32]:
         """The (n_envs, obs_dim) observations: visual feature of the pose ⊕ target word."""

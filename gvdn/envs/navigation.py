@@ -18,11 +18,11 @@ from gvdn.dialog.session import DialogPolicy, DialogResult, DialogRewards, run_d
 from gvdn.envs.rewards import NavigationRewards
 from gvdn.envs.setup import resolve_house, resolve_start_pose
 from gvdn.errors import ConfigError
+from gvdn.world.features import feature_table
 from gvdn.world.glove import GLOVE_DIM, embed
 from gvdn.world.house import House
 from gvdn.world.navigation import ACTION_NOISE, MOVE_NAMES, N_MOVES, pose_parts, transitions
 from gvdn.world.task import MAX_START_DISTANCE, Target, choose_targets, make_target
-from gvdn.world.features import feature_table
 
 MAX_STEPS = 50
 DIALOG_ACTION = N_MOVES
@@ -198,24 +198,26 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """One central decision: a locomotive action or (action 5) a whole dialog."""
         a = int(action)
+        result: DialogResult | None = None
         if 0 <= a < N_MOVES:
             reward = self._move(a)
-            info = self._info()
         elif a == DIALOG_ACTION and self.dialog_mode != "none":
             result = self._dialog()
             reward = self.rewards.dialog_ok if result.success else self.rewards.dialog_fail
-            info = self._info()
-            self._dialog_info(info, result)
         else:
             raise ValueError(f"expected an action in [0, {self.action_space.n}), got {action!r}")
         self._steps += 1
+        # judged after every step, dialogs included: a dialog from a target start pose succeeds
+        self._success = self._pose in self._target_sets[self._target_index]
         terminated = self._success
         truncated = not terminated and self._steps >= self.max_steps
         if terminated:
             reward += self.rewards.success
         elif truncated:
             reward += self.rewards.failure
-        info["steps"] = self._steps
+        info = self._info()
+        if result is not None:
+            self._dialog_info(info, result)
         return self._obs[self._target_index][self._pose].copy(), reward, terminated, truncated, info
 
     def _move(self, action: int) -> float:
@@ -224,7 +226,6 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         if self._uniforms.pop() >= self.noise:
             self._pose = self._next[self._pose][action]
         self._nav_steps += 1
-        self._success = self._pose in self._target_sets[self._target_index]
         return self.rewards.step
 
     def _dialog(self) -> DialogResult:

@@ -29,9 +29,13 @@ MIN_REACHABLE_FRACTION = 0.10
 N_TARGETS = 4
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Target:
-    """One target object with its target poses and every pose's distance to them."""
+    """One target object with its target poses and every pose's distance to them.
+
+    Compared and hashed by identity (``eq=False``): the generated ``==`` would compare the
+    arrays and raise, breaking ``targets.index(t)`` and ``t in targets``.
+    """
 
     category: str
     object_id: int
