@@ -30,16 +30,18 @@ class DQNConfig:
     """discount factor (A.2)"""
     buffer_size: int = 8000
     """replay capacity ("the experience buffer size is 8000", A.2)"""
-    lr: float = 1e-3
-    """RMSProp learning rate (our choice: the paper gives none for the central DQN)"""
+    lr: float = 5e-4
+    """RMSProp learning rate (our choice: the paper gives none for the central DQN; 1e-3 and
+    5e-4 learn alike on house-I, 2e-3 is unstable)"""
     rmsprop_alpha: float = 0.95
     """RMSProp smoothing (our choice, as in Mnih et al. 2015)"""
     rmsprop_eps: float = 1e-5
     """RMSProp epsilon (our choice)"""
-    batch_size: int = 64
+    batch_size: int = 128
     """minibatch size (our choice for the central agent; the paper states 16 for the dialog DQN)"""
-    gradient_steps: int = 50
-    """minibatch updates per network update (our choice: the paper leaves it open)"""
+    gradient_steps: int = 100
+    """minibatch updates per network update (our choice: the paper leaves it open; with the
+    target network synced only every 200 episodes, values need many steps per sync)"""
     update_every_episodes: int = 20
     """network update period ("updated every 20 navigation episodes", A.2)"""
     target_every_episodes: int = 200

@@ -176,9 +176,9 @@ class Trainer:
         actions = decision.actions
         asked = actions == DIALOG
         learn_dialog = isinstance(self.dialog_agent, LearnedDialogAgent)
+        if learn_dialog:
+            self.dialog_agent.progress = self.progress  # its ε schedule follows the frames
         outcome = coord.talk(actions, explore=True, record=learn_dialog) if asked.any() else None
-        if isinstance(self.dialog_agent, LearnedDialogAgent):
-            self.dialog_agent.progress = self.progress
         success = outcome.success if outcome is not None else None
         rewards, terminated, truncated = envs.step(actions, success)
         next_obs = envs.observations()
