@@ -34,8 +34,13 @@ class A2CConfig:
     """hidden units of actor and critic ("a hidden layer of 64 units", A.2)"""
     n_steps: int = 5
     """forward steps per update ("the number of forward steps in A2C is 5", A.2)"""
-    lr: float = 5e-5
-    """RMSProp learning rate ("the learning rate is set 0.00005", A.2)"""
+    lr: float = 1e-3
+    """RMSProp learning rate. DEVIATION from the paper's 0.00005 (A.2): measured on house-I,
+    nav-a2c with 5e-5 stays at the random policy's success (0.06 after 600 000 frames; also
+    with a 1e-3 critic, 10 or 4 envs), 3e-4 barely moves (0.08), 1e-3 learns (0.53 after
+    300 000 frames with 10 envs). Set ``a2c.lr = 5e-5`` for the paper's value."""
+    critic_lr: float = 0.0
+    """RMSProp learning rate of the critic, 0 = the same as ``lr`` (our choice: one rate)"""
     gamma: float = 0.9
     """discount factor (our choice: the paper's γ for its DQNs)"""
     entropy_coef: float = 0.01
@@ -82,7 +87,10 @@ class A2CAgent:
         self.actor = mlp(obs_dim, config.hidden, n_actions)
         self.critic = mlp(obs_dim, config.hidden, 1)
         self.optimizer = torch.optim.RMSprop(
-            [*self.actor.parameters(), *self.critic.parameters()],
+            [
+                {"params": self.actor.parameters(), "lr": config.lr},
+                {"params": self.critic.parameters(), "lr": config.critic_lr or config.lr},
+            ],
             lr=config.lr,
             alpha=config.rmsprop_alpha,
             eps=config.rmsprop_eps,

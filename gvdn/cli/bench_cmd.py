@@ -28,7 +28,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "the observation features gathered). The process pins itself to one CPU.",
     )
     p.add_argument(
-        "--house", default=DEFAULT_HOUSE, help=f"house name or scan id (default {DEFAULT_HOUSE})"
+        "--house",
+        help=f"house name or scan id (default {DEFAULT_HOUSE}; house-I with --train)",
     )
     p.add_argument(
         "--seconds",
@@ -44,6 +45,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help=f"batch sizes (default {' '.join(map(str, DEFAULT_N_ENVS))})",
     )
+    p.add_argument(
+        "--train",
+        action="store_true",
+        help="measure training frames/s per method instead (default house house-I)",
+    )
+    p.add_argument(
+        "--frames",
+        type=positive_int,
+        default=100_000,
+        help="with --train: frames trained per method (default 100000)",
+    )
+    p.add_argument("--methods", nargs="+", metavar="M", help="with --train: methods (default all six)")
     add_data_dir(p)
     p.add_argument(
         "--json",
@@ -59,6 +72,10 @@ def run(args: argparse.Namespace) -> int:
     from gvdn.envs.benchmark import pin_to_one_core
 
     pin_to_one_core()
+    if args.train:
+        result = _training(args)
+        print_json(result) if args.json else print(training_table(result))
+        return 0
     result = _navigation(args)
     if args.json:
         print_json(result)
@@ -67,12 +84,39 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _training(args: argparse.Namespace) -> dict[str, Any]:
+    """The training section: frames/s of each method's training loop."""
+    from gvdn.errors import ConfigError
+    from gvdn.experiments.benchmark import DEFAULT_TRAIN_HOUSE, training_benchmark
+    from gvdn.experiments.methods import METHODS
+
+    unknown = [m for m in args.methods or () if m not in METHODS]
+    if unknown:
+        raise ConfigError(f"unknown method {unknown[0]!r}: use {', '.join(METHODS)}")
+    return training_benchmark(
+        args.house or DEFAULT_TRAIN_HOUSE, args.frames, args.methods, args.data_dir, _progress
+    )
+
+
+def training_table(result: dict[str, Any]) -> str:
+    """Training throughput per method as a text table."""
+    lines = [
+        f"training throughput on {result['house']}, one core, first {result['frames']} frames",
+        f"{'method':<12}  {'frames/s':>10}  {'without evaluations':>20}",
+    ]
+    for row in result["train"]:
+        lines.append(
+            f"{row['method']:<12}  {row['frames_per_s']:>10,.0f}  {row['train_only_frames_per_s']:>20,.0f}"
+        )
+    return "\n".join(lines)
+
+
 def _navigation(args: argparse.Namespace) -> dict[str, Any]:
-    """The navigation section (the whole ``--json`` document today)."""
-    from gvdn.envs.benchmark import navigation_benchmark
+    """The navigation section (the whole ``--json`` document without ``--train``)."""
+    from gvdn.envs.benchmark import DEFAULT_HOUSE, navigation_benchmark
 
     return navigation_benchmark(
-        args.house, args.seconds, args.n_envs, args.data_dir, progress=_progress
+        args.house or DEFAULT_HOUSE, args.seconds, args.n_envs, args.data_dir, progress=_progress
     )
 
 

@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     """Train."""
     from gvdn.experiments.config import build_config
     from gvdn.experiments.progress import RunProgress
-    from gvdn.experiments.runner import train
+    from gvdn.experiments.runner import prepare_run_dir, train
 
     config = build_config(
         args.config,
@@ -51,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
         data_dir=args.data_dir,
     )
     out = Path(args.out or f"runs/{config.method}__{config.house}__{config.seed}")
+    prepare_run_dir(config, out)  # a mismatching run directory fails before any work
     with RunProgress(config, enabled=not args.no_progress) as bar:
         train(config, out, progress=bar.update)
     rows = _last_row(out)

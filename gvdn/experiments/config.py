@@ -76,9 +76,10 @@ class ExperimentConfig:
     eval_seed: int = 20240
     """seed of the fixed (target, start) evaluation set and its action noise (our choice: the
     same set for every method and seed of a house, so curves compare like with like)"""
-    n_envs: int = 20
+    n_envs: int = 10
     """robots stepped in lockstep during training (our choice: batched acting for speed;
-    every robot runs Algorithm 1, all share the buffers)"""
+    every robot runs Algorithm 1, all share the buffers; A2C learns faster per frame with 10
+    than with 20)"""
     data_dir: str = ""
     """data directory; empty = --data-dir / $GVDN_DATA_DIR / cache"""
     task: TaskConfig = field(default_factory=TaskConfig)

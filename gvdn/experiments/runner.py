@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -372,14 +372,17 @@ def prepare_run_dir(config: ExperimentConfig, out: Path) -> None:
     """Create the run directory with its config, or check that an existing one matches."""
     out.mkdir(parents=True, exist_ok=True)
     path = out / CONFIG_FILE
-    text = dumps_toml(config)
     if path.exists():
-        if path.read_text(encoding="utf-8") != text:
+        import tomllib
+
+        saved = from_dict(ExperimentConfig, tomllib.loads(path.read_text(encoding="utf-8")))
+        # where the data lives is not part of the experiment: a resume may point elsewhere
+        if replace(saved, data_dir="") != replace(config, data_dir=""):
             raise ConfigError(
                 f"{out} holds a run with a different config; use another --out or delete it"
             )
         return
-    atomic_write_text(path, text)
+    atomic_write_text(path, dumps_toml(config))
 
 
 def train(
