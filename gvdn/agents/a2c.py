@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 from numpy.typing import NDArray
 
-from gvdn.agents.networks import mlp
+from gvdn.agents.networks import forward, mlp
 
 
 @dataclass(frozen=True)
@@ -100,9 +100,8 @@ class A2CAgent:
 
     def probabilities(self, obs: NDArray[np.float32], n_valid: int | None = None) -> NDArray[np.float64]:
         """π(· | s) over the first ``n_valid`` actions."""
-        with torch.no_grad():
-            logits = self.actor(torch.from_numpy(obs))[:, : n_valid or self.n_actions]
-            return torch.softmax(logits.double(), dim=1).numpy()
+        logits = forward(self.actor, torch.from_numpy(obs))[:, : n_valid or self.n_actions]
+        return torch.softmax(logits.double(), dim=1).numpy()
 
     def act(self, obs: NDArray[np.float32], explore: bool = True, n_valid: int | None = None) -> NDArray[np.int64]:
         """Sample from π (``explore``) or take its most likely action."""
@@ -118,8 +117,7 @@ class A2CAgent:
 
     def values(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
         """V(s) for a batch."""
-        with torch.no_grad():
-            return self.critic(torch.from_numpy(obs)).squeeze(1).double().numpy()
+        return forward(self.critic, torch.from_numpy(obs)).squeeze(1).double().numpy()
 
     def returns(self, rollout: Rollout, last_obs: NDArray[np.float32]) -> NDArray[np.float64]:
         """n-step returns, (n_steps, n_envs): bootstrap at the end and through truncation."""

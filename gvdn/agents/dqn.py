@@ -16,7 +16,7 @@ import torch
 import torch.nn.functional as F
 from numpy.typing import NDArray
 
-from gvdn.agents.networks import copy_into, mlp
+from gvdn.agents.networks import copy_into, forward, mlp
 from gvdn.agents.replay import ReplayBuffer
 
 
@@ -89,8 +89,7 @@ class DQNAgent:
 
     def q_values(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """Q(s, ·) for a batch of observations."""
-        with torch.no_grad():
-            return self.q(torch.from_numpy(obs)).numpy()
+        return forward(self.q, torch.from_numpy(obs)).numpy()
 
     def act(
         self,

@@ -20,3 +20,11 @@ def set_torch_determinism(threads: int = 1) -> None:
 def copy_into(target: nn.Module, source: nn.Module) -> None:
     """Copy parameters (a target-network sync)."""
     target.load_state_dict(source.state_dict())
+
+
+def forward(net: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """``net(x)`` for an `mlp`, without autograd and module-call overhead (the acting path)."""
+    first, _, last = net
+    with torch.inference_mode():
+        hidden = torch.relu(torch.nn.functional.linear(x, first.weight, first.bias))
+        return torch.nn.functional.linear(hidden, last.weight, last.bias)

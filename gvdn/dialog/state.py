@@ -46,46 +46,52 @@ def visible_categories(house: House, viewpoint_index: int) -> list[str]:
 
 
 class DialogState:
-    """Tracks one dialog and encodes it as the state vector."""
+    """Tracks one dialog and encodes it as the state vector (kept up to date turn by turn)."""
 
     def __init__(self, house: House, robot_pose: int, max_turns: int = MAX_TURNS) -> None:
         self.vocabulary = house.vocabulary
-        self.index = {c: i for i, c in enumerate(self.vocabulary)}
+        self.index = _category_index(house)
         self.max_turns = max_turns
         self.visible = visible_categories(house, robot_pose // N_VIEWS)
         self.turn = 0
         self.informed: list[str] = []
         self.robot_act: DialogAct | None = None
         self.operator_act: DialogAct | None = None
+        n_cat = len(self.vocabulary)
+        self._robot_base = len(OPERATOR_ACTS) + len(SLOTS)
+        self._informed_base = self._robot_base + len(ROBOT_ACTS)
+        self._turn_base = self._informed_base + 2 * n_cat
+        self._vec = np.zeros(state_dim(n_cat, max_turns), dtype=np.float32)
+        self._vec[[self._informed_base + n_cat + self.index[c] for c in self.visible]] = 1.0
+        self._vec[self._turn_base] = 1.0
+        self._set: list[int] = [self._turn_base]  # entries to clear at the next turn
 
     def update(self, robot_act: DialogAct, operator_act: DialogAct) -> None:
         """Record one turn."""
         self.turn += 1
         self.robot_act, self.operator_act = robot_act, operator_act
+        vec = self._vec
+        vec[self._set] = 0.0  # the previous turn's acts, slots and turn
+        on = [OPERATOR_ACTS.index(operator_act.act), self._robot_base + ROBOT_ACTS.index(robot_act.act)]
+        on += [len(OPERATOR_ACTS) + SLOTS.index(slot) for slot in (*operator_act.inform_slots, *operator_act.request_slots)]
+        on.append(self._turn_base + min(self.turn, self.max_turns - 1))
+        vec[on] = 1.0
+        self._set = on
         if robot_act.act == "inform":
             category = str(robot_act.inform_slots.get("object"))
             if category not in self.informed:
                 self.informed.append(category)
+                vec[self._informed_base + self.index[category]] = 1.0
 
     def vector(self) -> NDArray[np.float32]:
         """The state vector (see the module docstring for its layout)."""
-        n_op, n_slots, n_robot = len(OPERATOR_ACTS), len(SLOTS), len(ROBOT_ACTS)
-        n_cat = len(self.vocabulary)
-        out = np.zeros(state_dim(n_cat, self.max_turns), dtype=np.float32)
-        if self.operator_act is not None:
-            out[OPERATOR_ACTS.index(self.operator_act.act)] = 1.0
-            for slot in (*self.operator_act.inform_slots, *self.operator_act.request_slots):
-                out[n_op + SLOTS.index(slot)] = 1.0
-        base = n_op + n_slots
-        if self.robot_act is not None:
-            out[base + ROBOT_ACTS.index(self.robot_act.act)] = 1.0
-        base += n_robot
-        out[[base + self.index[c] for c in self.informed]] = 1.0
-        base += n_cat
-        out[[base + self.index[c] for c in self.visible]] = 1.0
-        base += n_cat
-        out[base + min(self.turn, self.max_turns - 1)] = 1.0
-        return out
+        return self._vec.copy()
+
+
+def _category_index(house: House) -> dict[str, int]:
+    if "category_index" not in house.cache:
+        house.cache["category_index"] = {c: i for i, c in enumerate(house.vocabulary)}
+    return house.cache["category_index"]
 
 
 def encode_many(states: Sequence[DialogState]) -> NDArray[np.float32]:
