@@ -1,16 +1,60 @@
-"""``gvdn demo``: not yet available."""
+"""``gvdn demo``: one narrated episode of a trained agent and a top-down map (the paper's Fig. 3)."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from gvdn.cli.common import add_data_dir, positive_int
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the command."""
-    p = sub.add_parser("demo", help="(not yet available)")
+    from gvdn.experiments.demo import DEMO_FRAMES, DEMO_METHOD
+
+    p = sub.add_parser(
+        "demo",
+        help="one narrated episode of a trained agent, with a map picture",
+        description="Load a run's checkpoint (--run) or, without one, first train a small "
+        f"{DEMO_METHOD} run ({DEMO_FRAMES:,} frames, reused if present) into OUT; then play one greedy "
+        "episode with action noise on, print every step (marking executed operator commands) and "
+        "each dialog in natural language, and save a top-down map of the house with the path, "
+        "the dialogs, the start and the target as OUT/demo_<house>_<target>_seed<S>.png "
+        "(the narration beside it as .txt).",
+    )
+    p.add_argument("--run", dest="run_dir", metavar="DIR", help="a run directory (gvdn train / gvdn reproduce)")
+    p.add_argument("--house", help="house to train on without --run (default house-I)")
+    p.add_argument("--target", help="target category or index (default: drawn by --seed)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the start pose and the action noise (default 0)")
+    p.add_argument("--out", metavar="DIR", help="where the picture goes (default runs/demo)")
+    p.add_argument("--method", choices=["gvdn-d", "gvdn-a"], help=f"method to train without --run (default {DEMO_METHOD})")
+    p.add_argument("--frames", type=positive_int, help=f"frames to train without --run (default {DEMO_FRAMES:,})")
+    add_data_dir(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Not yet available."""
-    raise SystemExit("gvdn demo: not yet available")
+    """Train if needed, play, narrate, draw."""
+    from gvdn.errors import ConfigError
+    from gvdn.experiments.demo import DEMO_FRAMES, DEMO_METHOD, narrate, run_episode, save_demo, train_demo_run
+    from gvdn.experiments.runner import load_run
+
+    out = Path(args.out or "runs/demo")
+    if args.run_dir:
+        if args.method or args.frames:
+            raise ConfigError("--method and --frames are for training without --run")
+        run_dir = Path(args.run_dir)
+    else:
+        house = args.house or "house-I"
+        method, frames = args.method or DEMO_METHOD, args.frames or DEMO_FRAMES
+        print(f"no --run given: training {method} on {house} for {frames:,} frames first "
+              f"(reused if already there) into {out}")  # fmt: skip
+        run_dir = train_demo_run(house, out, method=method, frames=frames, data_dir=args.data_dir)
+    trainer = load_run(run_dir)
+    if args.run_dir and args.house and args.house != trainer.config.house:
+        raise ConfigError(f"{run_dir} was trained on {trainer.config.house}, not {args.house}")
+    episode = run_episode(trainer, args.target, args.seed)
+    print(narrate(episode))
+    png, text = save_demo(episode, out, args.seed)
+    print(f"map: {png}\nnarration: {text}")
+    return 0

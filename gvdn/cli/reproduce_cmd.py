@@ -1,16 +1,220 @@
-"""``gvdn reproduce``: not yet available."""
+"""``gvdn reproduce``: run the paper's grid (or a quick one), then draw the figures and RESULTS.md."""
 
 from __future__ import annotations
 
 import argparse
+import datetime
+import json
+import platform
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from gvdn.cli.common import add_data_dir, positive_int
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the command."""
-    p = sub.add_parser("reproduce", help="(not yet available)")
+    from gvdn.experiments.grid import (
+        BACKENDS,
+        PAPER_FRAMES,
+        QUICK_EVAL_EPISODES,
+        QUICK_EVAL_EVERY,
+        QUICK_FRAMES,
+    )
+    from gvdn.experiments.methods import METHODS
+
+    p = sub.add_parser(
+        "reproduce",
+        help="run the paper's experiment grid, then plot and write RESULTS.md",
+        description="Train every method × house × seed of the paper's grid (6 methods × house-I, "
+        f"house-II × seeds 0 1 2 × {PAPER_FRAMES:,} frames) into OUT/<method>__<house>__<seed>/, "
+        "skipping complete runs and resuming interrupted ones, then draw the figures into "
+        "OUT/figures/ and write OUT/RESULTS.md. The command line and wall time go to "
+        "OUT/reproduce.json. Exit status 1 if a run failed (the others still run).",
+    )
+    p.add_argument("--out", metavar="DIR",
+                   help="grid directory (default runs/reproduce, or runs/reproduce-quick with --quick)")  # fmt: skip
+    p.add_argument("--quick", action="store_true",
+                   help=f"a first look in a few minutes: seeds 0 1, {QUICK_FRAMES:,} frames, evaluation "
+                   f"every {QUICK_EVAL_EVERY:,} frames on {QUICK_EVAL_EPISODES} episodes")  # fmt: skip
+    p.add_argument("--methods", nargs="+", choices=list(METHODS), metavar="METHOD",
+                   help=f"methods (default all: {' '.join(METHODS)})")  # fmt: skip
+    p.add_argument("--houses", nargs="+", metavar="HOUSE",
+                   help="houses: house-I, house-II, a scan id or procedural-<seed>[-FxRxV] (default house-I house-II)")  # fmt: skip
+    p.add_argument("--seeds", nargs="+", type=int, metavar="SEED", help="seeds (default 0 1 2; --quick 0 1)")
+    p.add_argument("--frames", type=positive_int, help="frames per run (overrides --quick's too)")
+    p.add_argument("--eval-every", type=positive_int, help="frames between evaluations (default 5000)")
+    p.add_argument("--eval-episodes", type=positive_int, help="episodes per evaluation (default 100; --quick 50)")
+    p.add_argument("--config", metavar="FILE", help="a TOML config applied to every run before the grid's settings")
+    p.add_argument("--backend", choices=BACKENDS, default="local",
+                   help="local: a process pool on this machine (default); ray: one Ray task per run")  # fmt: skip
+    p.add_argument("--address", metavar="ADDR",
+                   help="Ray cluster address (e.g. auto or ray://host:10001); default: a local Ray instance")  # fmt: skip
+    p.add_argument("--workers", type=positive_int,
+                   help="parallel runs (local) or CPUs of the local Ray instance (default: the cores)")  # fmt: skip
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (per-run lines still print)")
+    add_data_dir(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Not yet available."""
-    raise SystemExit("gvdn reproduce: not yet available")
+    """Run the grid, plot, report."""
+    from gvdn.errors import ConfigError
+    from gvdn.experiments.grid import check_backend, check_houses, paper_grid, plan_grid, quick_grid, run_grid
+
+    if args.address and args.backend != "ray":
+        raise ConfigError("--address needs --backend ray")
+    check_backend(args.backend, args.address)
+    make = quick_grid if args.quick else paper_grid
+    spec = make(
+        methods=tuple(args.methods) if args.methods else None,
+        houses=tuple(args.houses) if args.houses else None,
+        seeds=tuple(args.seeds) if args.seeds else None,
+        frames=args.frames,
+        eval_every=args.eval_every,
+        eval_episodes=args.eval_episodes,
+        data_dir=args.data_dir,
+        config_file=args.config,
+    )
+    out = Path(args.out or ("runs/reproduce-quick" if args.quick else "runs/reproduce"))
+    configs = spec.configs()
+    check_houses(spec.houses, spec.data_dir)
+    plan = plan_grid(configs, out)
+    started_at = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
+    started = time.perf_counter()
+    print(_header(spec, out, plan, args))
+    with GridDisplay(plan, enabled=not args.no_progress) as display:
+        result = run_grid(configs, out, backend=args.backend, workers=args.workers,
+                          address=args.address, on_event=display, plan=plan)  # fmt: skip
+    _record(out, args, spec, result, started_at)
+    figures = _plot_and_report(out)
+    wall = time.perf_counter() - started
+    counts = result.counts()
+    print(f"grid done in {wall / 60:.1f} min: {counts['trained']} trained, {counts['skipped']} skipped, "
+          f"{counts['failed']} failed; {out / 'RESULTS.md'}, {len(figures)} figures in {out / 'figures'}")  # fmt: skip
+    for o in result.failed:
+        print(f"failed: {o.name}: {o.error}", file=sys.stderr)
+    return 1 if result.failed else 0
+
+
+def _header(spec: Any, out: Path, plan: Any, args: argparse.Namespace) -> str:
+    resumed = sum(1 for job in plan.jobs if job.frames_done > 0)
+    skipped = sum(1 for o in plan.finished if o.status == "skipped")
+    where = args.address or "local"
+    workers = args.workers or "all cores"
+    backend = f"{args.backend} ({where}, {workers})" if args.backend == "ray" else f"local ({workers})"
+    return (f"gvdn reproduce: {spec.size} runs ({len(set(spec.methods))} methods × {len(set(spec.houses))} "
+            f"houses × {len(set(spec.seeds))} seeds) × {spec.frames:,} frames into {out}; "
+            f"{skipped} complete, {resumed} to resume, {len(plan.jobs) - resumed} new; backend {backend}")  # fmt: skip
+
+
+def _record(out: Path, args: argparse.Namespace, spec: Any, result: Any, started_at: str) -> None:
+    """Append this invocation (command line, wall time, grid, machine) to OUT/reproduce.json."""
+    import torch
+
+    from gvdn.experiments.report import read_invocations
+    from gvdn.experiments.storage import atomic_write_text
+
+    entry = {
+        "command": "gvdn " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "gvdn reproduce",
+        "started": started_at,
+        "wall_seconds": round(result.wall_seconds, 1),
+        "backend": result.backend,
+        "address": args.address,
+        "workers": result.workers,
+        "grid": {"methods": list(spec.methods), "houses": list(spec.houses), "seeds": list(spec.seeds),
+                 "frames": spec.frames, "eval_every": spec.eval_every, "eval_episodes": spec.eval_episodes},
+        "runs": result.counts(),
+        "failed": {o.name: o.error for o in result.failed},
+        "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                    "torch": torch.__version__, "cpus": _cpus()},
+    }  # fmt: skip
+    history = read_invocations(out) + [entry]
+    atomic_write_text(out / "reproduce.json", json.dumps({"invocations": history}, indent=2) + "\n")
+
+
+def _cpus() -> int:
+    from gvdn.experiments.grid import default_workers
+
+    return default_workers()
+
+
+def _plot_and_report(out: Path) -> list[Path]:
+    from gvdn.experiments.plots import plot_all
+    from gvdn.experiments.report import load_runs, write_report
+
+    if not load_runs(out):
+        print(f"no run of {out} has metrics yet: no figures, no report", file=sys.stderr)
+        return []
+    figures = plot_all(out, out)
+    write_report(out, out, [str(p.relative_to(out)) for p in figures])
+    return figures
+
+
+class GridDisplay:
+    """One tqdm bar for the whole grid (frames, frames/s, ETA, runs done) and a line per run."""
+
+    def __init__(self, plan: Any, enabled: bool = True) -> None:
+        self.plan = plan
+        self.enabled = enabled
+        self.frames = {job.name: job.frames_done for job in plan.jobs}
+        self.budget = {job.name: job.config.frames for job in plan.jobs}
+        self.total_runs = len(plan.names)
+        self.finished = 0
+        self.bar: Any = None
+
+    def __enter__(self) -> GridDisplay:
+        if self.enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.plan.total_frames, initial=self.plan.frames_done, unit="frame",
+                            unit_scale=True, mininterval=0.5, file=sys.stderr, dynamic_ncols=True,
+                            smoothing=0.05)  # fmt: skip
+            self._describe()
+        return self
+
+    def _describe(self) -> None:
+        if self.bar is not None:
+            self.bar.set_description(f"runs {self.finished}/{self.total_runs}", refresh=False)
+
+    def __call__(self, event: Any) -> None:
+        """Take a `GridEvent`."""
+        if event.kind == "progress":
+            self._advance(event.name, event.frames)
+            return
+        o = event.outcome
+        if o.status == "trained":
+            self._advance(o.name, self.budget.get(o.name, o.frames))
+        self.finished += 1
+        self._describe()
+        self._line(_run_line(o, self.finished, self.total_runs))
+
+    def _advance(self, name: str, frames: int) -> None:
+        before = self.frames.get(name, 0)
+        if frames > before:
+            self.frames[name] = frames
+            if self.bar is not None:
+                self.bar.update(frames - before)
+
+    def _line(self, text: str) -> None:
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stdout)
+        else:
+            print(text, flush=True)
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _run_line(o: Any, i: int, n: int) -> str:
+    head = f"[{i}/{n}] {o.method} {o.house} seed {o.seed}:"
+    if o.status == "failed":
+        return f"{head} FAILED ({o.error}); see {o.run_dir}"
+    success = "—" if o.success_rate != o.success_rate else f"{o.success_rate:.2f}"
+    if o.status == "skipped":
+        return f"{head} complete already (final success rate {success})"
+    return f"{head} final success rate {success}, {o.wall_seconds:.0f} s"

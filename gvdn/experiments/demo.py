@@ -1,0 +1,358 @@
+"""One narrated episode of a trained agent and a top-down map of it (the paper's Fig. 3).
+
+The episode is stepped exactly as an evaluation episode is (`Trainer.evaluate`): one robot in a
+`BatchedNavigation`, the run's `Coordinator` with greedy policies and action noise on. Only the
+dialog is played here turn by turn instead of through `run_dialogs`, so that its transcript can
+be printed; the operator's commands go into the same command queue. The map shows viewpoints
+coloured by room, one panel per floor, the unobstructed edges, the path, where dialogs
+happened, the start and the target's viewpoints.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from gvdn.dialog.nlg import describe_commands, render_transcript
+from gvdn.dialog.session import DialogResult, DialogSession
+from gvdn.errors import ConfigError
+from gvdn.experiments.methods import METHODS
+from gvdn.world.house import N_VIEWS, House
+from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts
+from gvdn.world.task import Target
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+log = logging.getLogger(__name__)
+
+DEMO_METHOD = "gvdn-d"
+"""trained when no run is given: the GVDN variant that learns fastest at small budgets here"""
+DEMO_FRAMES = 100_000
+"""about 15 s on one core of this machine"""
+_ACTION_WORDS = {"left": "turn left", "right": "turn right", "up": "look up", "down": "look down",
+                 "forward": "go forward", "dialog": "talk to the operator"}  # fmt: skip
+
+
+@dataclass
+class DemoStep:
+    """One central step of the episode."""
+
+    number: int
+    action: str
+    """a move name or ``dialog``"""
+    source: str
+    """``policy``, ``operator command`` (an executed advised action) or ``rule trigger``"""
+    pose_before: int
+    pose_after: int
+    note: str = ""
+    """``action noise: stayed still``, ``no effect: ...`` or empty"""
+    dialog: DialogResult | None = None
+
+
+@dataclass
+class DemoEpisode:
+    """A whole narrated episode."""
+
+    house: House
+    method: str
+    frames_trained: int
+    target: Target
+    start_pose: int
+    optimal_distance: int
+    steps: list[DemoStep] = field(default_factory=list)
+    success: bool = False
+
+    @property
+    def dialogs(self) -> list[DemoStep]:
+        """The steps that were dialogs."""
+        return [s for s in self.steps if s.dialog is not None]
+
+    @property
+    def cost(self) -> int:
+        """Total cost: 2 per locomotive step, 1 per dialog turn (paper A.2)."""
+        moves = sum(1 for s in self.steps if s.dialog is None)
+        return 2 * moves + sum(s.dialog.turns for s in self.dialogs if s.dialog is not None)
+
+
+def choose_episode(targets: list[Target], target: str | None, seed: int) -> tuple[int, int]:
+    """(target index, start pose): the named target (or one drawn by ``seed``), a seeded start."""
+    rng = np.random.default_rng(seed)
+    if target is None:
+        index = int(rng.integers(len(targets)))
+    else:
+        names = [t.category for t in targets]
+        matches = [i for i, name in enumerate(names) if name.lower() == target.lower()]
+        if target.isdigit() and int(target) < len(targets):
+            matches = [int(target)]
+        if not matches:
+            raise ConfigError(f"unknown target {target!r}: this house's targets are {', '.join(names)}")
+        index = matches[0]
+    starts = targets[index].start_poses
+    return index, int(starts[rng.integers(starts.size)])
+
+
+def run_episode(trainer: object, target: str | None = None, seed: int = 0) -> DemoEpisode:
+    """Step one greedy episode (noise on) of a trained `Trainer`, recording every step."""
+    from gvdn.agents.hierarchy import DIALOG, Coordinator
+    from gvdn.envs.batched import BatchedNavigation
+
+    t = trainer  # gvdn.experiments.runner.Trainer (typed loosely: keep torch out of the signature)
+    config = t.config  # type: ignore[attr-defined]
+    index, start = choose_episode(t.targets, target, seed)  # type: ignore[attr-defined]
+    envs = BatchedNavigation(t.house, t.targets, t.visual, 1, noise=config.task.noise,  # type: ignore[attr-defined]
+                             rewards=config.rewards, max_steps=config.task.max_steps, seed=seed)  # fmt: skip
+    envs.set_episodes(np.array([index]), np.array([start]))
+    rule = config.spec.dialog == "rule"
+    coord = Coordinator(envs, t.central, t.dialog_agent, central_dialog_action=config.spec.dialog == "learned",  # type: ignore[attr-defined]
+                        trigger=config.trigger if rule else None, operator=config.operator,
+                        dialog_rewards=config.dialog_rewards)  # fmt: skip
+    episode = DemoEpisode(t.house, config.method, t.frames, t.targets[index], start,  # type: ignore[attr-defined]
+                          int(envs.optimal_distance()[0]))  # fmt: skip
+    for number in range(1, config.task.max_steps + 1):
+        pending = bool(coord.queues.pending[0])
+        decision = coord.decide(envs.observations(), explore=False, progress=t.progress)  # type: ignore[attr-defined]
+        action = int(decision.actions[0])
+        source = "operator command" if pending else "rule trigger" if rule and action == DIALOG else "policy"
+        before = int(envs.poses[0])
+        dialog = _talk(t, envs, coord) if action == DIALOG else None
+        success = np.array([dialog.success]) if dialog is not None else None
+        _, terminated, truncated = envs.step(np.array([action]), success)
+        after = int(envs.poses[0])
+        name = "dialog" if action == DIALOG else MOVE_NAMES[action]
+        note = _move_note(envs.next_flat, before, after, action) if action < N_MOVES else ""
+        episode.steps.append(DemoStep(number, name, source, before, after, note, dialog))
+        if terminated[0] or truncated[0]:
+            episode.success = bool(terminated[0])
+            break
+    return episode
+
+
+def _talk(trainer: object, envs: object, coord: object) -> DialogResult:
+    """One dialog of robot 0, turn by turn, as `run_dialogs` plays it (greedy, not recorded)."""
+    t = trainer
+    config = t.config  # type: ignore[attr-defined]
+    session = DialogSession(t.house, envs.targets[int(envs.target_index[0])], int(envs.poses[0]),  # type: ignore[attr-defined]
+                            config.operator, config.dialog_rewards)  # fmt: skip
+    while not session.done:
+        state = session.observation()
+        action = t.dialog_agent.choose([session], state[None], False)[0]  # type: ignore[attr-defined]
+        session.step(int(action))
+    result = session.result()
+    if result.commands:
+        coord.queues.push(0, result.commands)  # type: ignore[attr-defined]
+    return result
+
+
+def _move_note(next_flat: np.ndarray, before: int, after: int, action: int) -> str:
+    expected = int(next_flat[before * N_MOVES + action])
+    if expected == before:
+        return "no effect: " + ("no viewpoint ahead" if MOVE_NAMES[action] == "forward" else "elevation at its limit")
+    if after == before:
+        return "action noise: the robot stayed still"
+    return ""
+
+
+# -- narration ---------------------------------------------------------------------------------
+
+
+def plural(n: int, noun: str) -> str:
+    """``1 dialog``, ``2 dialogs``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def describe_pose(house: House, pose: int) -> str:
+    """``viewpoint 7 (kitchen, floor 0), heading 120°, elevation 0°``."""
+    v, heading, elevation = pose_parts(pose)
+    vp = house.viewpoints[v]
+    room = house.rooms[vp.region].name
+    return f"viewpoint {v} ({room}, floor {vp.floor}), heading {heading * 30}°, elevation {_signed((elevation - 1) * 30)}°"
+
+
+def narrate(episode: DemoEpisode) -> str:
+    """The episode as text: the task, every step, each dialog's transcript, the outcome."""
+    house = episode.house
+    name = METHODS[episode.method].label if episode.method in METHODS else episode.method
+    lines = [
+        f"{name} on {house.name} (trained {episode.frames_trained:,} frames): find the {episode.target.category}.",
+        f"Start: {describe_pose(house, episode.start_pose)}; {episode.optimal_distance} optimal actions from the target.",
+    ]
+    for s in episode.steps:
+        lines += _narrate_step(house, s)
+    moves = sum(1 for s in episode.steps if s.dialog is None)
+    turns = sum(s.dialog.turns for s in episode.dialogs if s.dialog is not None)
+    outcome = "Success: the robot faces the" if episode.success else "Failure: the episode ended without reaching the"
+    lines.append(f"{outcome} {episode.target.category} after {plural(len(episode.steps), 'step')} ({moves} "
+                 f"locomotive, {plural(len(episode.dialogs), 'dialog')} with {plural(turns, 'turn')}; total cost "
+                 f"{episode.cost}).")  # fmt: skip
+    return "\n".join(lines)
+
+
+def _narrate_step(house: House, s: DemoStep) -> list[str]:
+    tag = {"policy": "", "operator command": " [executed operator command]", "rule trigger": " [rule trigger]"}[s.source]
+    head = f"{s.number:2d}. {_ACTION_WORDS.get(s.action, s.action)}{tag}"
+    if s.dialog is None:
+        where = describe_pose(house, s.pose_after)
+        return [f"{head}: {s.note + '; ' if s.note else ''}now at {where}"]
+    d = s.dialog
+    turns = plural(d.turns, "turn")
+    if d.success:
+        result = f"dialog succeeded in {turns}: {describe_commands(d.commands)}"
+    elif d.commands:
+        result = (f"dialog failed in {turns}: the operator placed the robot in the wrong room and said: "
+                  f"{describe_commands(d.commands)}")  # fmt: skip
+    else:
+        result = f"dialog failed in {turns}: no commands"
+    transcript = ["      " + line for line in render_transcript(d.transcript).splitlines()]
+    return [f"{head}: {result}", *transcript]
+
+
+# -- the map -----------------------------------------------------------------------------------
+
+
+def room_labels(house: House) -> dict[int, str]:
+    """Room id → legend label (duplicated names get their room id)."""
+    names = [r.name for r in house.rooms]
+    return {r.id: (f"{r.name} (room {r.id})" if names.count(r.name) > 1 else r.name) for r in house.rooms}
+
+
+def plot_map(episode: DemoEpisode) -> Figure:
+    """Top-down map: floors side by side, rooms coloured, edges, path, dialogs, start, target."""
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    house = episode.house
+    floors = sorted({vp.floor for vp in house.viewpoints})
+    fig = Figure(figsize=(6.0 * len(floors), 6.4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(floors), squeeze=False)[0])
+    rooms = sorted({vp.region for vp in house.viewpoints})
+    palette = list(colormaps["tab10"].colors) + list(colormaps["tab20"].colors[1::2])  # strong, then light
+    colors = {r: palette[i % len(palette)] for i, r in enumerate(rooms)}
+    xy = np.array([vp.position[:2] for vp in house.viewpoints])
+    path = [episode.start_pose // N_VIEWS] + [s.pose_after // N_VIEWS for s in episode.steps]
+    targets = sorted({int(p) // N_VIEWS for p in episode.target.poses})
+    for ax, floor in zip(axes, floors, strict=True):
+        on = [i for i, vp in enumerate(house.viewpoints) if vp.floor == floor]
+        _draw_edges(ax, house, xy, floor)
+        ax.scatter(xy[on, 0], xy[on, 1], s=70, c=[colors[house.viewpoints[i].region] for i in on],
+                   edgecolors="black", linewidths=0.5, zorder=3)  # fmt: skip
+        _draw_path(ax, house, xy, path, floor)
+        _draw_markers(ax, house, xy, episode, targets, floor)
+        ax.set_title(f"floor {floor}")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.2)
+    labels = room_labels(house)
+    handles = [Line2D([], [], marker="o", linestyle="", markersize=8, markerfacecolor=colors[r],
+                      markeredgecolor="black", label=labels[r]) for r in rooms]  # fmt: skip
+    handles += _marker_handles()
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(6, len(handles)), frameon=False, fontsize="small")
+    name = METHODS[episode.method].label if episode.method in METHODS else episode.method
+    outcome = "reached" if episode.success else "did not reach"
+    fig.suptitle(f"{house.name}: {name} {outcome} the {episode.target.category} in {plural(len(episode.steps), 'step')} "
+                 f"({plural(len(episode.dialogs), 'dialog')}, total cost {episode.cost})")  # fmt: skip
+    return fig
+
+
+def _draw_edges(ax: object, house: House, xy: np.ndarray, floor: int) -> None:
+    index = house.viewpoint_index
+    for i, vp in enumerate(house.viewpoints):
+        if vp.floor != floor:
+            continue
+        for nb in vp.neighbors:
+            j = index[nb]
+            other = house.viewpoints[j]
+            if other.floor == floor and j > i:
+                ax.plot(xy[[i, j], 0], xy[[i, j], 1], color="#bbbbbb", linewidth=0.8, zorder=1)  # type: ignore[attr-defined]
+            elif other.floor != floor:  # stairs: the edge leaves this panel
+                ax.scatter(*xy[i], marker="^", s=140, facecolors="none", edgecolors="#7f3fbf",  # type: ignore[attr-defined]
+                           linewidths=1.2, zorder=2)  # fmt: skip
+
+
+def _draw_path(ax: object, house: House, xy: np.ndarray, path: list[int], floor: int) -> None:
+    for a, b in zip(path, path[1:], strict=False):
+        if a == b or house.viewpoints[a].floor != floor or house.viewpoints[b].floor != floor:
+            continue
+        ax.annotate("", xy=xy[b], xytext=xy[a], zorder=4,  # type: ignore[attr-defined]
+                    arrowprops={"arrowstyle": "-|>", "color": "black", "linewidth": 1.8,
+                                "shrinkA": 6, "shrinkB": 6})  # fmt: skip
+
+
+def _draw_markers(ax: object, house: House, xy: np.ndarray, episode: DemoEpisode, targets: list[int], floor: int) -> None:
+    start = episode.start_pose // N_VIEWS
+    if house.viewpoints[start].floor == floor:
+        ax.scatter(*xy[start], marker="o", s=320, facecolors="none", edgecolors="#2ca02c", linewidths=2.5, zorder=5)  # type: ignore[attr-defined]
+    for t in targets:
+        if house.viewpoints[t].floor == floor:
+            ax.scatter(*xy[t], marker="*", s=520, color="#d62728", edgecolors="black", linewidths=0.6, zorder=2.5)  # type: ignore[attr-defined]
+    for s in episode.dialogs:
+        v = s.pose_before // N_VIEWS
+        if house.viewpoints[v].floor == floor and s.dialog is not None:
+            color = "#1f77b4" if s.dialog.success else "#ff7f0e"
+            ax.scatter(*xy[v], marker="s", s=200, facecolors="none", edgecolors=color, linewidths=2, zorder=5)  # type: ignore[attr-defined]
+            ax.annotate(f"dialog at step {s.number}", xy[v], xytext=(8, 8), textcoords="offset points",  # type: ignore[attr-defined]
+                        fontsize="small", color=color, zorder=7)  # fmt: skip
+
+
+def _marker_handles() -> list[Line2D]:
+    from matplotlib.lines import Line2D
+
+    def h(**kw: object) -> Line2D:
+        return Line2D([], [], linestyle="", **kw)  # type: ignore[arg-type]
+
+    return [
+        Line2D([], [], color="#bbbbbb", linewidth=0.8, label="unobstructed edge"),
+        Line2D([], [], color="black", linewidth=1.8, marker=">", label="path taken"),
+        h(marker="o", markersize=14, markerfacecolor="none", markeredgecolor="#2ca02c", markeredgewidth=2.5, label="start"),
+        h(marker="*", markersize=16, color="#d62728", markeredgecolor="black", label="target's viewpoints"),
+        h(marker="s", markersize=11, markerfacecolor="none", markeredgecolor="#1f77b4", markeredgewidth=2, label="dialog (succeeded)"),
+        h(marker="s", markersize=11, markerfacecolor="none", markeredgecolor="#ff7f0e", markeredgewidth=2, label="dialog (failed)"),
+        h(marker="^", markersize=10, markerfacecolor="none", markeredgecolor="#7f3fbf", label="stairs to another floor"),
+    ]
+
+
+# -- putting it together -----------------------------------------------------------------------
+
+
+def train_demo_run(house: str, out: str | Path, *, method: str = DEMO_METHOD, frames: int = DEMO_FRAMES,
+                   data_dir: str | None = None) -> Path:  # fmt: skip
+    """Train (or reuse) a small run for the demo into ``out/<method>__<house>__0``."""
+    from gvdn.experiments.config import build_config
+    from gvdn.experiments.runner import train
+
+    if METHODS.get(method) is None:
+        raise ConfigError(f"unknown method {method!r}: use {', '.join(METHODS)}")
+    config = build_config(method=method, house=house, frames=frames, data_dir=data_dir)
+    return train(config, Path(out) / f"{method}__{house}__0")
+
+
+def demo_name(episode: DemoEpisode, seed: int) -> str:
+    """A file stem naming the house, target and seed."""
+    target = episode.target.category.replace(" ", "-").replace("/", "-")
+    return f"demo_{episode.house.name}_{target}_seed{seed}"
+
+
+def save_demo(episode: DemoEpisode, out: str | Path, seed: int) -> tuple[Path, Path]:
+    """Write the map (PNG) and the narration (text) into ``out``; return both paths."""
+    from gvdn.experiments.storage import atomic_write_text
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = demo_name(episode, seed)
+    png = out / f"{stem}.png"
+    plot_map(episode).savefig(png, dpi=150)
+    text = out / f"{stem}.txt"
+    atomic_write_text(text, narrate(episode) + "\n")
+    return png, text
+
+
+def _signed(degrees: int) -> str:
+    return f"{degrees:+d}" if degrees else "0"

@@ -1,0 +1,68 @@
+"""gvdn demo: a narrated greedy episode on a procedural house and its map picture."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from gvdn.cli import main
+from gvdn.errors import ConfigError
+from gvdn.experiments.demo import narrate, run_episode, save_demo, train_demo_run
+from gvdn.experiments.runner import load_run
+from gvdn.world.house import N_VIEWS
+
+SEED = 0
+HOUSE = "procedural-1-1x2x2"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def rbd_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A tiny Nav-RBD-DQN run: its rule trigger asks on the first step, so a dialog happens."""
+    return train_demo_run(HOUSE, tmp_path_factory.mktemp("demo"), method="nav-rbd-dqn", frames=1000)
+
+
+def test_episode_is_consistent_and_narrated(rbd_run: Path, tmp_path: Path) -> None:
+    trainer = load_run(rbd_run)
+    episode = run_episode(trainer, seed=SEED)
+    steps = episode.steps
+    assert 1 <= len(steps) <= trainer.config.task.max_steps
+    assert steps[0].pose_before == episode.start_pose
+    for a, b in zip(steps, steps[1:], strict=False):
+        assert b.pose_before == a.pose_after
+    assert steps[0].action == "dialog" and steps[0].source == "rule trigger"
+    for s in episode.dialogs:
+        assert s.pose_after == s.pose_before and s.dialog is not None
+    first = steps[0].dialog
+    if first.commands:  # the operator's commands are executed next, in order
+        executed = [s.action for s in steps[1 : 1 + len(first.commands)]]
+        assert executed == list(first.commands)[: len(executed)]
+        assert all(s.source == "operator command" for s in steps[1 : 1 + len(executed)])
+    reached = int(steps[-1].pose_after) in set(episode.target.poses.tolist())
+    assert episode.success == reached
+    text = narrate(episode)
+    assert " 1. talk to the operator [rule trigger]" in text
+    assert "Robot: " in text and "Operator: " in text
+    assert ("Success:" if episode.success else "Failure:") in text
+    png, txt = save_demo(episode, tmp_path, SEED)
+    assert png.read_bytes()[:8] == PNG_MAGIC and txt.read_text() == text + "\n"
+    assert all(0 <= s.pose_after // N_VIEWS < episode.house.n_viewpoints for s in steps)
+
+
+def test_unknown_target_lists_the_houses_targets(rbd_run: Path) -> None:
+    trainer = load_run(rbd_run)
+    with pytest.raises(ConfigError, match="this house's targets are"):
+        run_episode(trainer, target="no such thing")
+    name = trainer.targets[0].category
+    assert run_episode(trainer, target=name.upper()).target.category == name
+
+
+def test_gvdn_demo_trains_a_small_run_first(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["demo", "--house", HOUSE, "--frames", "1000", "--out", str(tmp_path), "--seed", "1"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "no --run given: training gvdn-d" in out and "\n 1. " in out
+    [png] = list(tmp_path.glob("demo_*.png"))
+    assert png.read_bytes()[:8] == PNG_MAGIC and (tmp_path / f"gvdn-d__{HOUSE}__0" / "done").exists()
+    assert main(["demo", "--run", str(tmp_path / "missing"), "--out", str(tmp_path)]) == 2

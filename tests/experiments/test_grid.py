@@ -1,0 +1,164 @@
+"""The reproduce grid: local pool, skip and resume, failures isolated, Ray = local, the CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gvdn.cli import main
+from gvdn.experiments.config import build_config
+from gvdn.experiments.grid import (
+    PAPER_FRAMES,
+    DependencyNotInstalled,
+    GridSpec,
+    import_ray,
+    paper_grid,
+    plan_grid,
+    quick_grid,
+    run_grid,
+)
+from gvdn.experiments.plots import plot_all
+from gvdn.experiments.report import write_report
+from gvdn.experiments.runner import DONE_FILE, METRICS_FILE, train
+
+SEED = 0
+HOUSE = "procedural-1-1x2x2"
+TINY = GridSpec(methods=("nav-dqn", "gvdn-a"), houses=(HOUSE,), seeds=(0,), frames=2000,
+                eval_every=1000, eval_episodes=10)  # fmt: skip
+
+
+def _rows(run: Path) -> list[dict[str, str]]:
+    with (run / METRICS_FILE).open() as f:
+        return [{k: v for k, v in row.items() if k != "wall_seconds"} for row in csv.DictReader(f)]
+
+
+def test_paper_and_quick_grids() -> None:
+    paper = paper_grid()
+    assert (paper.size, paper.frames, paper.houses, paper.seeds) == (36, PAPER_FRAMES, ("house-I", "house-II"), (0, 1, 2))
+    quick = quick_grid()
+    assert (quick.size, quick.frames, quick.seeds, quick.eval_every, quick.eval_episodes) == (24, 100_000, (0, 1), 5000, 50)
+    narrowed = quick_grid(methods=("gvdn-a",), frames=3000)
+    assert (narrowed.size, narrowed.frames, narrowed.eval_episodes) == (2 * 2, 3000, 50)
+    names = [f"{c.method}__{c.house}__{c.seed}" for c in TINY.configs()]
+    assert names == [f"nav-dqn__{HOUSE}__0", f"gvdn-a__{HOUSE}__0"]
+
+
+def test_local_grid_trains_then_skips_and_plots(tmp_path: Path) -> None:
+    events: list[str] = []
+    result = run_grid(TINY.configs(), tmp_path, workers=2, on_event=lambda e: events.append(e.kind))
+    assert [o.status for o in result.outcomes] == ["trained", "trained"]
+    assert all(o.frames == 2000 and 0.0 <= o.success_rate <= 1.0 for o in result.outcomes)
+    assert events.count("finished") == 2 and "progress" in events
+    runs = sorted(p.name for p in tmp_path.iterdir())
+    assert runs == [f"gvdn-a__{HOUSE}__0", f"nav-dqn__{HOUSE}__0"]
+    assert all((tmp_path / r / DONE_FILE).exists() for r in runs)
+    stamps = {r: (tmp_path / r / METRICS_FILE).stat().st_mtime_ns for r in runs}
+
+    again = run_grid(TINY.configs(), tmp_path, workers=2)
+    assert [o.status for o in again.outcomes] == ["skipped", "skipped"]
+    assert again.wall_seconds < 5
+    assert stamps == {r: (tmp_path / r / METRICS_FILE).stat().st_mtime_ns for r in runs}
+
+    pngs = plot_all(tmp_path)
+    assert {p.name for p in pngs} >= {"fig2_success_rate.png", "final_success.png", f"total_cost_{HOUSE}.png"}
+    assert all(p.exists() and p.with_suffix(".pdf").exists() for p in pngs)
+    report = write_report(tmp_path, figures=[str(p.relative_to(tmp_path)) for p in pngs]).read_text()
+    assert "| GVDN-A |" in report and "| Nav-DQN |" in report
+
+
+def test_grid_resumes_an_interrupted_run_to_the_same_numbers(tmp_path: Path) -> None:
+    [config] = GridSpec(methods=("gvdn-a",), houses=(HOUSE,), seeds=(3,), frames=3000, eval_every=1000,
+                        eval_episodes=10).configs()  # fmt: skip
+    whole = train(config, tmp_path / "whole")
+    grid = tmp_path / "grid"
+    train(config, grid / f"gvdn-a__{HOUSE}__3", stop_after_evals=1)
+    plan = plan_grid([config], grid)
+    assert [j.frames_done for j in plan.jobs] == [1000]
+    [outcome] = run_grid([config], grid, workers=1).outcomes
+    assert outcome.status == "trained"
+    assert _rows(grid / f"gvdn-a__{HOUSE}__3") == _rows(whole)
+
+
+def test_a_failing_run_is_reported_and_the_others_finish(tmp_path: Path) -> None:
+    good = build_config(method="nav-dqn", house=HOUSE, frames=1000, eval_every=500, eval_episodes=5)
+    bad = build_config(method="nav-dqn", house="no-such-house", frames=1000, eval_every=500, eval_episodes=5)
+    clash = tmp_path / f"gvdn-a__{HOUSE}__0"
+    clash.mkdir()
+    (clash / "config.toml").write_text('method = "gvdn-a"\nhouse = "%s"\nframes = 7\n' % HOUSE)
+    other = build_config(method="gvdn-a", house=HOUSE, frames=1000, eval_every=500, eval_episodes=5)
+    result = run_grid([good, bad, other], tmp_path, workers=2)
+    status = {o.name: o for o in result.outcomes}
+    assert status[f"nav-dqn__{HOUSE}__0"].status == "trained"
+    failed = status["nav-dqn__no-such-house__0"]
+    assert failed.status == "failed" and "no-such-house" in failed.error and "\n" not in failed.error
+    assert "Traceback" in (tmp_path / "nav-dqn__no-such-house__0" / "error.txt").read_text()
+    assert "different config" in status[clash.name].error
+    assert len(result.failed) == 2
+
+
+def test_reproduce_quick_narrowed_runs_plots_and_records(tmp_path: Path) -> None:
+    out = tmp_path / "quick"
+    args = ["reproduce", "--quick", "--out", str(out), "--methods", "nav-rbd-a2c", "gvdn-d", "--houses", HOUSE,
+            "--frames", "2000", "--eval-every", "1000", "--eval-episodes", "10", "--no-progress"]  # fmt: skip
+    started = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "gvdn", *args], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert time.perf_counter() - started < 120
+    assert "[4/4] gvdn-d" in proc.stdout and "final success rate" in proc.stdout
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(
+        [f"{m}__{HOUSE}__{s}" for m in ("nav-rbd-a2c", "gvdn-d") for s in (0, 1)] + ["figures"])  # fmt: skip
+    record = json.loads((out / "reproduce.json").read_text())["invocations"][-1]
+    assert record["command"].startswith("gvdn reproduce --quick") and record["wall_seconds"] > 0
+    assert record["runs"] == {"trained": 4, "skipped": 0, "failed": 0}
+    assert (out / "figures" / "fig4_successful_dialogs.png").exists()
+    report = (out / "RESULTS.md").read_text()
+    assert "gvdn reproduce --quick" in report and "## The paper's claims, checked" in report
+    # a second call skips everything and says so
+    proc = subprocess.run([sys.executable, "-m", "gvdn", *args], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and "4 complete" in proc.stdout and "4 skipped" in proc.stdout
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--houses", "no-such-house"], "no-such-house"),
+        (["--address", "auto"], "--address needs --backend ray"),
+        (["--frames", "1000", "--eval-every", "7"], "multiple of n_envs"),
+    ],
+)
+def test_reproduce_bad_options_are_one_line_errors(argv: list[str], message: str, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    code = main(["reproduce", "--quick", "--out", str(tmp_path), "--methods", "nav-dqn", *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_ray_missing_is_a_one_line_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)
+    with pytest.raises(DependencyNotInstalled, match=r"pip install 'gvdn\[ray\]'"):
+        import_ray()
+
+
+def test_ray_backend_gives_the_same_metrics_as_local(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    configs = TINY.configs()
+    local = run_grid(configs, tmp_path / "local", backend="local", workers=2)
+    ray = run_grid(configs, tmp_path / "ray", backend="ray", workers=2)
+    assert [o.status for o in ray.outcomes] == ["trained", "trained"] == [o.status for o in local.outcomes]
+    for o in local.outcomes:
+        assert _rows(tmp_path / "ray" / o.name) == _rows(tmp_path / "local" / o.name)
+
+
+def test_unreachable_ray_cluster_fails_fast(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("ray")
+    started = time.perf_counter()
+    code = main(["reproduce", "--backend", "ray", "--address", "127.0.0.1:1", "--out", str(tmp_path),
+                 "--methods", "nav-dqn", "--houses", HOUSE, "--seeds", "0", "--frames", "1000"])  # fmt: skip
+    assert code == 2 and "no Ray cluster answers at 127.0.0.1:1" in capsys.readouterr().err
+    assert time.perf_counter() - started < 10
