@@ -37,11 +37,16 @@ class DQNConfig:
     """RMSProp smoothing (our choice, as in Mnih et al. 2015)"""
     rmsprop_eps: float = 1e-5
     """RMSProp epsilon (our choice)"""
-    batch_size: int = 128
+    batch_size: int = 256
     """minibatch size (our choice for the central agent; the paper states 16 for the dialog DQN)"""
-    gradient_steps: int = 100
-    """minibatch updates per network update (our choice: the paper leaves it open; with the
-    target network synced only every 200 episodes, values need many steps per sync)"""
+    gradient_steps: int = 0
+    """minibatch steps per network update; 0 = ``steps_per_frame`` × the frames collected since
+    the previous update (our choice: the paper leaves the number open)"""
+    steps_per_frame: float = 0.05
+    """with ``gradient_steps = 0``: minibatch steps per collected frame (our choice: one step of
+    256 per 20 frames keeps the cost per frame constant while episodes shorten. Measured on
+    house-I, nav-dqn after 600 000 frames: 0.92 at 13 200 frames/s; one step of 128 per 4
+    frames learns alike (0.88) at 4 100 frames/s)"""
     update_every_episodes: int = 20
     """network update period ("updated every 20 navigation episodes", A.2)"""
     target_every_episodes: int = 200
@@ -110,13 +115,20 @@ class DQNAgent:
         """The coordinator's interface: ε-greedy by the schedule when exploring, else greedy."""
         return self.act(obs, self.config.epsilon(progress) if explore else 0.0)
 
-    def update(self, steps: int | None = None) -> dict[str, float]:
-        """Minibatch TD updates from the buffer: ``y = r + γ (1 − terminated) max_a Q⁻(s', a)``."""
+    def update(self, steps: int | None = None, frames: int = 0) -> dict[str, float]:
+        """Minibatch TD updates from the buffer: ``y = r + γ (1 − terminated) max_a Q⁻(s', a)``.
+
+        Args:
+            steps: minibatch steps; default ``gradient_steps`` or, if that is 0,
+                ``steps_per_frame × frames``.
+            frames: frames collected since the previous update.
+        """
         c = self.config
         if len(self.buffer) < max(c.learning_starts, c.batch_size):
             return {}
+        steps = steps or c.gradient_steps or max(1, round(c.steps_per_frame * frames))
         losses = []
-        for _ in range(steps or c.gradient_steps):
+        for _ in range(steps):
             b = self.buffer.sample(c.batch_size, self.rng)
             with torch.no_grad():
                 next_q = self.target(b.next_obs).max(dim=1).values

@@ -188,6 +188,7 @@ class LearnedDialogAgent:
         self.learning = learning or DialogLearning()
         self.progress = 0.0
         self.dialog_episodes = 0
+        self.turns_since_update = 0
         self._since_sync = 0
 
     def epsilon(self) -> float:
@@ -203,6 +204,12 @@ class LearnedDialogAgent:
     def record(self, states: NDArray[np.float32], actions: NDArray[np.int64], rewards: NDArray[np.float64], next_states: NDArray[np.float32], done: NDArray[np.bool_]) -> None:
         """Algorithm 2 line 6: add each turn to B^D."""
         self.dqn.buffer.add(states, actions, rewards, next_states, done)
+        self.turns_since_update += len(actions)
+
+    def update(self) -> dict[str, float]:
+        """Train on B^D: ``steps_per_frame`` minibatch steps per turn collected since last time."""
+        turns, self.turns_since_update = self.turns_since_update, 0
+        return self.dqn.update(frames=turns) if turns else {}
 
     def end_dialogs(self, n: int) -> None:
         """Count dialog episodes; sync the target network every ``target_every_episodes``."""
@@ -214,12 +221,18 @@ class LearnedDialogAgent:
 
     def state_dict(self) -> dict[str, Any]:
         """DQN state and counters."""
-        return {"dqn": self.dqn.state_dict(), "dialog_episodes": self.dialog_episodes, "since_sync": self._since_sync}
+        return {
+            "dqn": self.dqn.state_dict(),
+            "dialog_episodes": self.dialog_episodes,
+            "turns_since_update": self.turns_since_update,
+            "since_sync": self._since_sync,
+        }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore."""
         self.dqn.load_state_dict(state["dqn"])
         self.dialog_episodes = int(state["dialog_episodes"])
+        self.turns_since_update = int(state["turns_since_update"])
         self._since_sync = int(state["since_sync"])
 
 

@@ -1,4 +1,9 @@
-"""Uniform experience replay with numpy storage (paper: buffer 8000, uniform sampling)."""
+"""Uniform experience replay (paper: buffer 8000, uniform sampling).
+
+Storage is preallocated torch tensors, so that a minibatch is five ``index_select`` calls on
+indices drawn by a numpy Generator (seeded, checkpointed): sampling costs a few microseconds
+instead of numpy fancy indexing plus conversions.
+"""
 
 from __future__ import annotations
 
@@ -19,6 +24,9 @@ class Batch(NamedTuple):
     terminated: torch.Tensor
 
 
+_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
+
+
 class ReplayBuffer:
     """A ring buffer of (s, a, r, s', terminated); sampling is uniform with a numpy Generator."""
 
@@ -26,11 +34,11 @@ class ReplayBuffer:
         if capacity < 1:
             raise ValueError(f"capacity must be >= 1, got {capacity}")
         self.capacity = capacity
-        self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
-        self.next_obs = np.zeros((capacity, obs_dim), dtype=np.float32)
-        self.action = np.zeros(capacity, dtype=np.int64)
-        self.reward = np.zeros(capacity, dtype=np.float32)
-        self.terminated = np.zeros(capacity, dtype=np.float32)
+        self.obs = torch.zeros((capacity, obs_dim), dtype=torch.float32)
+        self.next_obs = torch.zeros((capacity, obs_dim), dtype=torch.float32)
+        self.action = torch.zeros(capacity, dtype=torch.int64)
+        self.reward = torch.zeros(capacity, dtype=torch.float32)
+        self.terminated = torch.zeros(capacity, dtype=torch.float32)
         self.position = 0
         self.size = 0
 
@@ -49,47 +57,32 @@ class ReplayBuffer:
         n = len(action)
         if n == 0:
             return
+        columns = [obs, action, reward, next_obs, terminated]
         if n > self.capacity:  # keep the newest
-            obs, action, reward, next_obs, terminated = (
-                x[-self.capacity :] for x in (obs, action, reward, next_obs, terminated)
-            )
+            columns = [x[-self.capacity :] for x in columns]
             n = self.capacity
-        idx = (self.position + np.arange(n)) % self.capacity
-        self.obs[idx] = obs
-        self.next_obs[idx] = next_obs
-        self.action[idx] = action
-        self.reward[idx] = reward
-        self.terminated[idx] = terminated
+        idx = torch.from_numpy((self.position + np.arange(n)) % self.capacity)
+        for name, values in zip(_FIELDS, columns, strict=True):
+            store = getattr(self, name)
+            store[idx] = torch.from_numpy(np.asarray(values)).to(store.dtype)
         self.position = int((self.position + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
         """A uniform minibatch (with replacement)."""
-        idx = rng.integers(self.size, size=batch_size)
-        return Batch(
-            torch.from_numpy(self.obs[idx]),
-            torch.from_numpy(self.action[idx]),
-            torch.from_numpy(self.reward[idx]),
-            torch.from_numpy(self.next_obs[idx]),
-            torch.from_numpy(self.terminated[idx]),
-        )
+        idx = torch.from_numpy(rng.integers(self.size, size=batch_size))
+        return Batch(*(getattr(self, name).index_select(0, idx) for name in _FIELDS))
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to restore the buffer exactly (tensors, for torch.save)."""
         n = self.size
-        return {
-            "obs": torch.from_numpy(self.obs[:n].copy()),
-            "next_obs": torch.from_numpy(self.next_obs[:n].copy()),
-            "action": torch.from_numpy(self.action[:n].copy()),
-            "reward": torch.from_numpy(self.reward[:n].copy()),
-            "terminated": torch.from_numpy(self.terminated[:n].copy()),
-            "position": self.position,
-            "size": self.size,
-        }
+        state: dict[str, Any] = {name: getattr(self, name)[:n].clone() for name in _FIELDS}
+        state.update(position=self.position, size=self.size)
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore from `state_dict`."""
         n = int(state["size"])
-        for name in ("obs", "next_obs", "action", "reward", "terminated"):
-            getattr(self, name)[:n] = state[name].numpy()
+        for name in _FIELDS:
+            getattr(self, name)[:n] = state[name]
         self.position, self.size = int(state["position"]), n

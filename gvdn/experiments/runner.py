@@ -117,7 +117,7 @@ class Trainer:
         self.coordinator = self._coordinator(self.envs)
         self.frames = 0
         self.episodes = 0
-        self.updates_due = 0
+        self.last_update_frames = 0
         self.window = Window()
         self.rollout = Rollout.empty()
         self.rows: list[dict[str, Any]] = []
@@ -231,9 +231,10 @@ class Trainer:
         rounds = self.episodes // period - before // period
         for _ in range(rounds):
             if isinstance(self.central, DQNAgent):
-                self.central.update()
+                self.central.update(frames=self.frames - self.last_update_frames)
             if isinstance(self.dialog_agent, LearnedDialogAgent):
-                self.dialog_agent.dqn.update()
+                self.dialog_agent.update()
+            self.last_update_frames = self.frames
         if isinstance(self.central, DQNAgent):
             target = self.config.dqn.target_every_episodes
             if self.episodes // target > before // target:
@@ -309,6 +310,7 @@ class Trainer:
             "config": to_dict(self.config),
             "frames": self.frames,
             "episodes": self.episodes,
+            "last_update_frames": self.last_update_frames,
             "window": self.window.as_dict(),
             "rows": self.rows,
             "wall_seconds": self.wall_seconds,
@@ -330,6 +332,7 @@ class Trainer:
         """Restore from `state_dict`."""
         self.frames = int(state["frames"])
         self.episodes = int(state["episodes"])
+        self.last_update_frames = int(state["last_update_frames"])
         self.window = Window(**state["window"])
         self.rows = [dict(row) for row in state["rows"]]
         self.wall_seconds = float(state["wall_seconds"])

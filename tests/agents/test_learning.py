@@ -24,8 +24,8 @@ SMALL_HOUSE = "procedural-1-1x2x2"
 """4 viewpoints, 144 poses, 4 targets; the uniformly random policy succeeds about 20 %"""
 
 
-def _train(method: str, frames: int, **sections: dict[str, object]) -> Trainer:
-    config = build_config(method=method, house=SMALL_HOUSE, frames=frames, eval_every=1000)
+def _train(method: str, frames: int, n_envs: int = 10, **sections: dict[str, object]) -> Trainer:
+    config = build_config(method=method, house=SMALL_HOUSE, frames=frames, eval_every=1000, n_envs=n_envs)
     for name, changes in sections.items():
         config = dataclasses.replace(config, **{name: dataclasses.replace(getattr(config, name), **changes)})
     trainer = Trainer(config)
@@ -36,16 +36,18 @@ def _train(method: str, frames: int, **sections: dict[str, object]) -> Trainer:
 
 @pytest.mark.slow
 def test_dqn_solves_a_small_house() -> None:
-    """Budget: 50 000 frames; target network every 20 episodes, updates every 10."""
-    dqn = {"target_every_episodes": 20, "update_every_episodes": 10, "eps_decay_fraction": 0.5}
+    """Budget: 50 000 frames; target network every 20 episodes, updates every 10 with one
+    minibatch of 128 per 4 frames."""
+    dqn = {"target_every_episodes": 20, "update_every_episodes": 10, "eps_decay_fraction": 0.5,
+           "steps_per_frame": 0.25, "batch_size": 128}  # fmt: skip
     trainer = _train("nav-dqn", 50_000, dqn=dqn)
     assert trainer.evaluate(200).success_rate >= 0.9
 
 
 @pytest.mark.slow
 def test_a2c_solves_a_small_house() -> None:
-    """Budget: 150 000 frames at A2C's learning rate 1e-3."""
-    trainer = _train("nav-a2c", 150_000, a2c={"lr": 1e-3})
+    """Budget: 150 000 frames with 20 robots at A2C's learning rate 1e-3."""
+    trainer = _train("nav-a2c", 150_000, n_envs=20, a2c={"lr": 1e-3})
     assert trainer.evaluate(200).success_rate >= 0.9
 
 

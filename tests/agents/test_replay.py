@@ -18,13 +18,13 @@ def test_buffer_overwrites_oldest_when_full() -> None:
     _fill(buffer, 0, 7)
     _fill(buffer, 7, 7)
     assert len(buffer) == 10
-    assert sorted(buffer.reward.astype(int).tolist()) == list(range(4, 14))
+    assert sorted(buffer.reward.int().tolist()) == list(range(4, 14))
 
 
 def test_batch_larger_than_capacity_keeps_newest() -> None:
     buffer = ReplayBuffer(4, 3)
     _fill(buffer, 0, 9)
-    assert sorted(buffer.reward.astype(int).tolist()) == [5, 6, 7, 8]
+    assert sorted(buffer.reward.int().tolist()) == [5, 6, 7, 8]
 
 
 def test_sample_returns_consistent_rows() -> None:

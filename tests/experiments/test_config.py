@@ -29,7 +29,8 @@ def test_paper_numbers_are_the_defaults() -> None:
     c = ExperimentConfig()
     assert (c.dqn.hidden, c.dqn.gamma, c.dqn.buffer_size) == (100, 0.9, 8000)
     assert (c.dqn.update_every_episodes, c.dqn.target_every_episodes) == (20, 200)
-    assert (c.a2c.hidden, c.a2c.n_steps, c.a2c.lr) == (64, 5, 5e-5)
+    assert (c.a2c.hidden, c.a2c.n_steps) == (64, 5)
+    assert c.a2c.lr == 1e-3  # the one deliberate departure (paper: 5e-5), see docs/agents.md
     d = c.dialog_dqn
     assert (d.hidden, d.gamma, d.buffer_size, d.batch_size, d.lr, d.target_every_episodes) == (
         60, 0.9, 8000, 16, 1e-4, 200,
