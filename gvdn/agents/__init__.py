@@ -1,4 +1,7 @@
-"""Decision makers: DQN and A2C central agents, the dialog DQN and the hierarchy (torch lives here)."""
+"""Decision makers: DQN and A2C central agents, the dialog DQN and the hierarchy.
+
+The only package that imports torch.
+"""
 
 from __future__ import annotations
 

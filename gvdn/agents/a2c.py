@@ -98,12 +98,16 @@ class A2CAgent:
         self.rng = np.random.default_rng(seed)
         self.updates = 0
 
-    def probabilities(self, obs: NDArray[np.float32], n_valid: int | None = None) -> NDArray[np.float64]:
+    def probabilities(
+        self, obs: NDArray[np.float32], n_valid: int | None = None
+    ) -> NDArray[np.float64]:
         """π(· | s) over the first ``n_valid`` actions."""
         logits = forward(self.actor, torch.from_numpy(obs))[:, : n_valid or self.n_actions]
         return torch.softmax(logits.double(), dim=1).numpy()
 
-    def act(self, obs: NDArray[np.float32], explore: bool = True, n_valid: int | None = None) -> NDArray[np.int64]:
+    def act(
+        self, obs: NDArray[np.float32], explore: bool = True, n_valid: int | None = None
+    ) -> NDArray[np.int64]:
         """Sample from π (``explore``) or take its most likely action."""
         p = self.probabilities(obs, n_valid)
         if not explore:

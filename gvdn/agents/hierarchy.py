@@ -17,9 +17,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.agents.dqn import DQNAgent
+from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleDialogPolicy
 from gvdn.dialog.session import DialogRewards, DialogSession
-from gvdn.dialog.operator import OperatorConfig
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.world.house import N_VIEWS
 from gvdn.world.navigation import MOVE_NAMES, N_MOVES
@@ -69,11 +69,19 @@ class CommandQueues:
 
     def state_dict(self) -> dict[str, Any]:
         """Queue contents."""
-        return {"actions": self.actions.copy(), "length": self.length.copy(), "head": self.head.copy()}
+        return {
+            "actions": self.actions.copy(),
+            "length": self.length.copy(),
+            "head": self.head.copy(),
+        }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore queue contents."""
-        self.actions[:], self.length[:], self.head[:] = state["actions"], state["length"], state["head"]
+        self.actions[:], self.length[:], self.head[:] = (
+            state["actions"],
+            state["length"],
+            state["head"],
+        )
 
 
 @dataclass(frozen=True)
@@ -118,11 +126,19 @@ class BatchedTrigger:
 
     def state_dict(self) -> dict[str, Any]:
         """Trigger memory."""
-        return {"asked": self.asked.copy(), "dialogs": self.dialogs.copy(), "first": self.first.copy()}
+        return {
+            "asked": self.asked.copy(),
+            "dialogs": self.dialogs.copy(),
+            "first": self.first.copy(),
+        }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore trigger memory."""
-        self.asked[:], self.dialogs[:], self.first[:] = state["asked"], state["dialogs"], state["first"]
+        self.asked[:], self.dialogs[:], self.first[:] = (
+            state["asked"],
+            state["dialogs"],
+            state["first"],
+        )
 
 
 @dataclass
@@ -138,11 +154,20 @@ class DialogOutcome:
 class DialogAgent(Protocol):
     """What plays the robot's side of a batch of dialogs."""
 
-    def choose(self, sessions: list[DialogSession], states: NDArray[np.float32], explore: bool) -> NDArray[np.int64]:
+    def choose(
+        self, sessions: list[DialogSession], states: NDArray[np.float32], explore: bool
+    ) -> NDArray[np.int64]:
         """One dialog action per active session."""
         ...
 
-    def record(self, states: NDArray[np.float32], actions: NDArray[np.int64], rewards: NDArray[np.float64], next_states: NDArray[np.float32], done: NDArray[np.bool_]) -> None:
+    def record(
+        self,
+        states: NDArray[np.float32],
+        actions: NDArray[np.int64],
+        rewards: NDArray[np.float64],
+        next_states: NDArray[np.float32],
+        done: NDArray[np.bool_],
+    ) -> None:
         """Store the robot's dialog turns (s, a, r, s', done)."""
         ...
 
@@ -157,9 +182,13 @@ class RuleDialogAgent:
     def __init__(self, policy: RuleDialogPolicy | None = None) -> None:
         self.policy = policy or RuleDialogPolicy()
 
-    def choose(self, sessions: list[DialogSession], states: NDArray[np.float32], explore: bool) -> NDArray[np.int64]:
+    def choose(
+        self, sessions: list[DialogSession], states: NDArray[np.float32], explore: bool
+    ) -> NDArray[np.int64]:
         """The script's next act for each session."""
-        return np.array([self.policy(states[i], s.info()) for i, s in enumerate(sessions)], dtype=np.int64)
+        return np.array(
+            [self.policy(states[i], s.info()) for i, s in enumerate(sessions)], dtype=np.int64
+        )
 
     def record(self, *args: Any) -> None:
         """Nothing to learn."""
@@ -197,11 +226,20 @@ class LearnedDialogAgent:
         t = min(1.0, self.progress / c.eps_decay_fraction) if c.eps_decay_fraction > 0 else 1.0
         return c.eps_start + t * (c.eps_end - c.eps_start)
 
-    def choose(self, sessions: list[DialogSession], states: NDArray[np.float32], explore: bool) -> NDArray[np.int64]:
+    def choose(
+        self, sessions: list[DialogSession], states: NDArray[np.float32], explore: bool
+    ) -> NDArray[np.int64]:
         """ε-greedy (greedy when not exploring) actions from the dialog Q-network."""
         return self.dqn.act(states, self.epsilon() if explore else 0.0)
 
-    def record(self, states: NDArray[np.float32], actions: NDArray[np.int64], rewards: NDArray[np.float64], next_states: NDArray[np.float32], done: NDArray[np.bool_]) -> None:
+    def record(
+        self,
+        states: NDArray[np.float32],
+        actions: NDArray[np.int64],
+        rewards: NDArray[np.float64],
+        next_states: NDArray[np.float32],
+        done: NDArray[np.bool_],
+    ) -> None:
         """Algorithm 2 line 6: add each turn to B^D."""
         self.dqn.buffer.add(states, actions, rewards, next_states, done)
         self.turns_since_update += len(actions)
@@ -252,14 +290,18 @@ def run_dialogs(
     if robots.size == 0:
         return outcome
     sessions = [
-        DialogSession(envs.house, envs.targets[envs.target_index[r]], int(envs.poses[r]), operator, rewards)
+        DialogSession(
+            envs.house, envs.targets[envs.target_index[r]], int(envs.poses[r]), operator, rewards
+        )
         for r in robots
     ]
     states = np.stack([s.observation() for s in sessions])
     active = list(range(len(sessions)))
     while active:
         actions = agent.choose([sessions[i] for i in active], states[active], explore)
-        turn_rewards = np.array([sessions[i].step(int(a)) for i, a in zip(active, actions, strict=True)])
+        turn_rewards = np.array(
+            [sessions[i].step(int(a)) for i, a in zip(active, actions, strict=True)]
+        )
         next_states = np.stack([sessions[i].observation() for i in active])
         done = np.array([sessions[i].done for i in active])
         if record:
@@ -310,7 +352,9 @@ class Coordinator:
         self.dialog_rewards = dialog_rewards or DialogRewards()
         self.queues = CommandQueues(envs.n_envs, self.operator.max_commands)
         self.trigger = (
-            BatchedTrigger(envs.n_envs, envs.house.n_viewpoints, trigger) if trigger is not None else None
+            BatchedTrigger(envs.n_envs, envs.house.n_viewpoints, trigger)
+            if trigger is not None
+            else None
         )
 
     def decide(self, obs: NDArray[np.float32], explore: bool, progress: float) -> StepDecision:

@@ -56,7 +56,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=100_000,
         help="with --train: frames trained per method (default 100000)",
     )
-    p.add_argument("--methods", nargs="+", metavar="M", help="with --train: methods (default all six)")
+    p.add_argument(
+        "--methods", nargs="+", metavar="M", help="with --train: methods (default all six)"
+    )
     add_data_dir(p)
     p.add_argument(
         "--json",
@@ -106,7 +108,8 @@ def training_table(result: dict[str, Any]) -> str:
     ]
     for row in result["train"]:
         lines.append(
-            f"{row['method']:<12}  {row['frames_per_s']:>10,.0f}  {row['train_only_frames_per_s']:>20,.0f}"
+            f"{row['method']:<12}  {row['frames_per_s']:>10,.0f}"
+            f"  {row['train_only_frames_per_s']:>20,.0f}"
         )
     return "\n".join(lines)
 

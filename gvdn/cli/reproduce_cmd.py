@@ -103,9 +103,11 @@ def run(args: argparse.Namespace) -> int:
 def _header(spec: Any, out: Path, plan: Any, args: argparse.Namespace) -> str:
     resumed = sum(1 for job in plan.jobs if job.frames_done > 0)
     skipped = sum(1 for o in plan.finished if o.status == "skipped")
+    from gvdn.experiments.grid import default_workers
+
     where = args.address or "local"
-    workers = args.workers or "all cores"
-    backend = f"{args.backend} ({where}, {workers})" if args.backend == "ray" else f"local ({workers})"
+    workers = f"{args.workers or default_workers()} workers"
+    backend = f"ray ({where})" if args.address else f"{args.backend} ({workers})"
     return (f"gvdn reproduce: {spec.size} runs ({len(set(spec.methods))} methods × {len(set(spec.houses))} "
             f"houses × {len(set(spec.seeds))} seeds) × {spec.frames:,} frames into {out}; "
             f"{skipped} complete, {resumed} to resume, {len(plan.jobs) - resumed} new; backend {backend}")  # fmt: skip
@@ -119,7 +121,7 @@ def _record(out: Path, args: argparse.Namespace, spec: Any, result: Any, started
     from gvdn.experiments.storage import atomic_write_text
 
     entry = {
-        "command": "gvdn " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "gvdn reproduce",
+        "command": command_line(args),
         "started": started_at,
         "wall_seconds": round(result.wall_seconds, 1),
         "backend": result.backend,
@@ -134,6 +136,23 @@ def _record(out: Path, args: argparse.Namespace, spec: Any, result: Any, started
     }  # fmt: skip
     history = read_invocations(out) + [entry]
     atomic_write_text(out / "reproduce.json", json.dumps({"invocations": history}, indent=2) + "\n")
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The invocation rebuilt from the parsed options (right however the CLI was called)."""
+    parts = ["gvdn", "reproduce"]
+    if args.quick:
+        parts.append("--quick")
+    for flag in ("out", "methods", "houses", "seeds", "frames", "eval_every", "eval_episodes", "config",
+                 "backend", "address", "workers", "data_dir"):  # fmt: skip
+        value = getattr(args, flag)
+        if value is None or (flag == "backend" and value == "local"):
+            continue
+        values = value if isinstance(value, list) else [value]
+        parts += ["--" + flag.replace("_", "-"), *(shlex.quote(str(v)) for v in values)]
+    if args.no_progress:
+        parts.append("--no-progress")
+    return " ".join(parts)
 
 
 def _cpus() -> int:

@@ -20,11 +20,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "DIR/metrics.csv and a checkpoint written; re-running the same command resumes.",
     )
     p.add_argument("--method", choices=sorted(METHODS), help="method (default gvdn-a)")
-    p.add_argument("--house", help="house-I, house-II, a scan id or procedural-<seed> (default house-I)")
+    p.add_argument(
+        "--house", help="house-I, house-II, a scan id or procedural-<seed> (default house-I)"
+    )
     p.add_argument("--seed", type=int, help="random seed (default 0)")
     p.add_argument("--frames", type=positive_int, help="navigation frames (default 1750000)")
-    p.add_argument("--eval-every", type=positive_int, help="frames between evaluations (default 5000)")
-    p.add_argument("--eval-episodes", type=positive_int, help="episodes per evaluation (default 100)")
+    p.add_argument(
+        "--eval-every", type=positive_int, help="frames between evaluations (default 5000)"
+    )
+    p.add_argument(
+        "--eval-episodes", type=positive_int, help="episodes per evaluation (default 100)"
+    )
     p.add_argument("--n-envs", type=positive_int, help="robots stepped together (default 20)")
     p.add_argument("--config", metavar="FILE", help="a TOML config; flags override it")
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/METHOD__HOUSE__SEED)")

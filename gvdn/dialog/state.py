@@ -72,8 +72,14 @@ class DialogState:
         self.robot_act, self.operator_act = robot_act, operator_act
         vec = self._vec
         vec[self._set] = 0.0  # the previous turn's acts, slots and turn
-        on = [OPERATOR_ACTS.index(operator_act.act), self._robot_base + ROBOT_ACTS.index(robot_act.act)]
-        on += [len(OPERATOR_ACTS) + SLOTS.index(slot) for slot in (*operator_act.inform_slots, *operator_act.request_slots)]
+        on = [
+            OPERATOR_ACTS.index(operator_act.act),
+            self._robot_base + ROBOT_ACTS.index(robot_act.act),
+        ]
+        on += [
+            len(OPERATOR_ACTS) + SLOTS.index(slot)
+            for slot in (*operator_act.inform_slots, *operator_act.request_slots)
+        ]
         on.append(self._turn_base + min(self.turn, self.max_turns - 1))
         vec[on] = 1.0
         self._set = on

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -83,7 +83,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
     v0: initial release.
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi"], "render_fps": 4}
 
     def __init__(
         self,
@@ -120,7 +120,9 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         self.max_start_distance = max_start_distance
         self.render_mode = render_mode
         self._initial_seed = seed
-        self.targets: list[Target] = list(choose_targets(self.house, max_distance=max_start_distance, categories=targets))
+        self.targets: list[Target] = list(
+            choose_targets(self.house, max_distance=max_start_distance, categories=targets)
+        )
         self._visual = feature_table(self.house, visual)
         self._next = transitions(self.house).next_pose.tolist()
         self._pose_tuples = [self._pose_tuple(p) for p in range(self.house.n_poses)]
@@ -185,7 +187,9 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
             self._pose = resolve_start_pose(self.house, options["start_pose"])
         else:
             if target.start_poses.size == 0:
-                raise ConfigError(f"target {target.category!r} has no start pose in {self.house.name}")
+                raise ConfigError(
+                    f"target {target.category!r} has no start pose in {self.house.name}"
+                )
             self._pose = int(target.start_poses[self.np_random.integers(target.start_poses.size)])
         self._episode_policy = options.get("dialog_policy", self.dialog_policy)
         self._steps = self._nav_steps = self._dialogs = self._dialog_turns = 0

@@ -22,6 +22,7 @@ class NavigationRewards:
     step: float = -0.01
     """r_nav, per locomotive step ("a small time penalty", A.1; our value)"""
     dialog_ok: float = 0.2
-    """r_dialog_ok, a dialog activation whose dialog succeeded (A.1: 4 × r_dialog_fail; our value)"""
+    """r_dialog_ok, a dialog activation whose dialog succeeded (A.1: 4 × r_dialog_fail;
+    our value)"""
     dialog_fail: float = 0.05
     """r_dialog_fail, a dialog activation whose dialog failed (our value)"""

@@ -16,7 +16,7 @@ from gvdn.world.navigation import pose_index
 
 _HOUSES: dict[tuple[str, str | None], House] = {}
 _PROCEDURAL = re.compile(r"^procedural-(\d+)(?:-(\d+)x(\d+)x(\d+))?$")
-"""``procedural-<seed>`` or ``procedural-<seed>-<floors>x<rooms per floor>x<viewpoints per room>``"""
+"""``procedural-<seed>`` or ``procedural-<seed>-<floors>x<rooms per floor>x<viewpoints/room>``"""
 
 
 def resolve_house(house: str | House, data_dir: str | Path | None = None) -> House:
@@ -36,7 +36,11 @@ def resolve_house(house: str | House, data_dir: str | Path | None = None) -> Hou
             seed, floors, rooms, viewpoints = match.groups()
             sizes = {}
             if floors:
-                sizes = dict(n_floors=int(floors), rooms_per_floor=int(rooms), viewpoints_per_room=int(viewpoints))
+                sizes = dict(
+                    n_floors=int(floors),
+                    rooms_per_floor=int(rooms),
+                    viewpoints_per_room=int(viewpoints),
+                )
             _HOUSES[key] = generate_house(int(seed), name=house, **sizes)
         else:
             _HOUSES[key] = load_house(house, data_dir)
@@ -60,4 +64,3 @@ def resolve_start_pose(house: House, start: Any) -> int:
     except KeyError:
         raise ConfigError(f"viewpoint {viewpoint!r} is not in {house.name}") from None
     return pose_index(v, int(heading), int(elevation))
-

@@ -108,7 +108,9 @@ class ExperimentConfig:
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.eval_every % self.n_envs:
-            raise ConfigError(f"eval_every ({self.eval_every}) must be a multiple of n_envs ({self.n_envs})")
+            raise ConfigError(
+                f"eval_every ({self.eval_every}) must be a multiple of n_envs ({self.n_envs})"
+            )
 
     @property
     def spec(self) -> MethodSpec:
@@ -216,7 +218,11 @@ def dumps_toml(config: ExperimentConfig) -> str:
 
 
 def _toml_table(data: dict[str, Any], path: list[str]) -> str:
-    scalars = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict) and v is not None]
+    scalars = [
+        f"{k} = {_toml_value(v)}"
+        for k, v in data.items()
+        if not isinstance(v, dict) and v is not None
+    ]
     text = ""
     if path:
         text += f"\n[{'.'.join(path)}]\n"

@@ -28,7 +28,9 @@ DIALOG_TURN_COST = 1
 """a dialog turn costs 1 unit (A.2)"""
 
 
-def total_cost(nav_steps: NDArray[np.integer], dialog_turns: NDArray[np.integer]) -> NDArray[np.int64]:
+def total_cost(
+    nav_steps: NDArray[np.integer], dialog_turns: NDArray[np.integer]
+) -> NDArray[np.int64]:
     """Total cost per episode = 2 × locomotive steps + 1 × dialog turns (paper A.2)."""
     return NAV_STEP_COST * np.asarray(nav_steps) + DIALOG_TURN_COST * np.asarray(dialog_turns)
 

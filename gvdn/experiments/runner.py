@@ -103,7 +103,9 @@ class Trainer:
         self.envs = self._batched(config.n_envs, env_seed)
         obs_dim = self.envs.obs_dim
         if spec.central == "dqn":
-            self.central: DQNAgent | A2CAgent = DQNAgent(obs_dim, spec.n_actions, config.dqn, central_seed)
+            self.central: DQNAgent | A2CAgent = DQNAgent(
+                obs_dim, spec.n_actions, config.dqn, central_seed
+            )
         else:
             self.central = A2CAgent(obs_dim, spec.n_actions, config.a2c, central_seed)
         self.dialog_agent: DialogAgent | None = None
@@ -156,7 +158,10 @@ class Trainer:
         n = self.config.eval_episodes
         targets = rng.integers(len(self.targets), size=n)
         poses = np.array(
-            [self.targets[t].start_poses[rng.integers(self.targets[t].start_poses.size)] for t in targets],
+            [
+                self.targets[t].start_poses[rng.integers(self.targets[t].start_poses.size)]
+                for t in targets
+            ],
             dtype=np.int64,
         )
         return targets, poses
@@ -209,7 +214,9 @@ class Trainer:
         """Central transitions: into B^C (DQN) or the current rollout (A2C)."""
         if isinstance(self.central, DQNAgent):
             keep = stored & (actions < self.central.n_actions)
-            self.central.buffer.add(obs[keep], actions[keep], rewards[keep], next_obs[keep], terminated[keep])
+            self.central.buffer.add(
+                obs[keep], actions[keep], rewards[keep], next_obs[keep], terminated[keep]
+            )
             return
         r = self.rollout
         r.obs.append(obs)
@@ -227,7 +234,11 @@ class Trainer:
             self.rollout = Rollout.empty()
         before = self.episodes
         self.episodes += finished
-        period = self.config.dqn.update_every_episodes if isinstance(self.central, DQNAgent) else self.config.dialog_dqn.update_every_episodes
+        period = (
+            self.config.dqn.update_every_episodes
+            if isinstance(self.central, DQNAgent)
+            else self.config.dialog_dqn.update_every_episodes
+        )
         rounds = self.episodes // period - before // period
         for _ in range(rounds):
             if isinstance(self.central, DQNAgent):
@@ -248,7 +259,12 @@ class Trainer:
         if n_episodes is not None and n_episodes != len(targets):
             rng = np.random.default_rng(self.config.eval_seed + 1)
             targets = rng.integers(len(self.targets), size=n_episodes)
-            poses = np.array([self.targets[t].start_poses[rng.integers(self.targets[t].start_poses.size)] for t in targets])
+            poses = np.array(
+                [
+                    self.targets[t].start_poses[rng.integers(self.targets[t].start_poses.size)]
+                    for t in targets
+                ]
+            )
         envs = self._batched(len(targets), self.config.eval_seed)
         envs.set_episodes(targets, poses)
         coord = self._coordinator(envs)
@@ -263,7 +279,9 @@ class Trainer:
             actions = np.where(done, 0, decision.actions)
             asked = actions == DIALOG
             outcome = coord.talk(actions, explore=False, record=False) if asked.any() else None
-            rewards, terminated, truncated = envs.step(actions, outcome.success if outcome else None)
+            rewards, terminated, truncated = envs.step(
+                actions, outcome.success if outcome else None
+            )
             live = ~done
             result.reward += np.where(live, rewards, 0.0)
             result.nav_steps += live & (actions < N_MOVES)
@@ -304,7 +322,11 @@ class Trainer:
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue the run exactly."""
         envs = self.envs
-        dialog = self.dialog_agent.state_dict() if isinstance(self.dialog_agent, LearnedDialogAgent) else None
+        dialog = (
+            self.dialog_agent.state_dict()
+            if isinstance(self.dialog_agent, LearnedDialogAgent)
+            else None
+        )
         r = self.rollout
         return {
             "config": to_dict(self.config),
@@ -324,7 +346,10 @@ class Trainer:
             "coordinator": _tensors(self.coordinator.state_dict()),
             "central": self.central.state_dict(),
             "dialog": dialog,
-            "rollout": {k: [torch.from_numpy(np.asarray(x)) for x in getattr(r, k)] for k in r.__dataclass_fields__},
+            "rollout": {
+                k: [torch.from_numpy(np.asarray(x)) for x in getattr(r, k)]
+                for k in r.__dataclass_fields__
+            },
             "torch_rng": torch.get_rng_state(),
         }
 

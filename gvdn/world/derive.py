@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import statistics
 from collections.abc import Mapping, Sequence
@@ -43,7 +44,7 @@ def floors(
     values = [floor_z[vp] for vp in ids]
     if n_levels is None:
         order = sorted(values)
-        n_levels = 1 + sum(b - a > FLOOR_GAP_M for a, b in zip(order, order[1:], strict=False))
+        n_levels = 1 + sum(b - a > FLOOR_GAP_M for a, b in itertools.pairwise(order))
     k = max(1, min(n_levels, len(set(values))))
     labels = kmeans_1d(values, k)
     floor_of = dict(zip(ids, labels, strict=True))

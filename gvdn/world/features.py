@@ -76,7 +76,9 @@ class SemanticFeatures:
         area = np.minimum(area, 1.0)
         total = area.sum(axis=1, keepdims=True)
         word_matrix = np.stack([vectors[c] for c in vocab]) if vocab else np.zeros((0, GLOVE_DIM))
-        semantic = np.divide(area @ word_matrix, total, out=np.zeros((house.n_poses, GLOVE_DIM)), where=total > 0)
+        semantic = np.divide(
+            area @ word_matrix, total, out=np.zeros((house.n_poses, GLOVE_DIM)), where=total > 0
+        )
         return np.concatenate(
             [semantic, np.sqrt(area), appearance_codes(house, self.appearance_dim)], axis=1
         ).astype(np.float32)
@@ -124,7 +126,9 @@ def read_resnet_tsv(path: Path, scan: str) -> dict[str, NDArray[np.float32]]:
                     raw = base64.b64decode(row["features"], validate=True)
                     feats = np.frombuffer(raw, dtype=np.float32).reshape(N_VIEWS, RESNET_DIM)
                 except (ValueError, TypeError):
-                    raise DataError(f"{path}: row {n + 1} has no 36x2048 float32 features") from None
+                    raise DataError(
+                        f"{path}: row {n + 1} has no 36x2048 float32 features"
+                    ) from None
                 out[row["viewpointId"]] = feats
     except FileNotFoundError:
         raise DataError(f"{path}: file not found") from None
@@ -142,7 +146,9 @@ def make_visual(spec: str | VisualFeatures = "semantic") -> VisualFeatures:
     if kind == "resnet-tsv":
         path = arg or os.environ.get(RESNET_TSV_ENV)
         if not path:
-            raise ConfigError(f"resnet-tsv needs a file: use resnet-tsv:PATH or set {RESNET_TSV_ENV}")
+            raise ConfigError(
+                f"resnet-tsv needs a file: use resnet-tsv:PATH or set {RESNET_TSV_ENV}"
+            )
         return ResNetTSVFeatures(Path(path))
     raise ConfigError(f"unknown visual features {spec!r}: use semantic or resnet-tsv[:PATH]")
 

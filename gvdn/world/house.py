@@ -190,8 +190,6 @@ class House:
     def room_categories(self) -> dict[int, frozenset[str]]:
         """Room id → the categories of the objects lying in it (what the operator's map holds)."""
         return {
-            r: frozenset(
-                c for c in (self.objects[i].category for i in ids) if c is not None
-            )
+            r: frozenset(c for c in (self.objects[i].category for i in ids) if c is not None)
             for r, ids in self.room_objects.items()
         }

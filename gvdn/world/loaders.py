@@ -371,8 +371,10 @@ def _read_bbox_file(
     relative = BBOX.format(scan=scan, viewpoint=viewpoint)
     path = reader.root / relative
     data = reader.json(relative)
-    if not isinstance(data, dict) or set(data) != {viewpoint} or not isinstance(
-        data[viewpoint], dict
+    if (
+        not isinstance(data, dict)
+        or set(data) != {viewpoint}
+        or not isinstance(data[viewpoint], dict)
     ):
         raise DataError(f"{path}: expected one key, the viewpoint {viewpoint}, holding a map")
     for key, entry in data[viewpoint].items():
@@ -392,4 +394,3 @@ def _read_bbox_file(
             views.setdefault(oid, {})[viewpoint] = ObjectViews(indices, boxes)  # type: ignore[arg-type]
         else:
             listed.setdefault(oid, []).append(viewpoint)
-

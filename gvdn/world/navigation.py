@@ -76,7 +76,9 @@ def elevation_rad(elevation_index: int) -> float:
     return (elevation_index - 1) * HEADING_STEP_RAD
 
 
-def navigable(house: House, viewpoint_index: int, heading_index: int, elevation_index: int) -> list[int]:
+def navigable(
+    house: House, viewpoint_index: int, heading_index: int, elevation_index: int
+) -> list[int]:
     """MatterSim's ``navigableLocations`` minus the current viewpoint, best candidate first."""
     vp = house.viewpoints[viewpoint_index]
     adjusted = math.pi / 2 - heading_rad(heading_index)

@@ -39,6 +39,8 @@ def house_summary(house: House) -> dict[str, Any]:
             }
             for t in targets
         ],
-        "mean_optimal_distance": round(float(np.mean([t.mean_optimal_distance for t in targets])), 3),
+        "mean_optimal_distance": round(
+            float(np.mean([t.mean_optimal_distance for t in targets])), 3
+        ),
         "diameter": graph_diameter(house),
     }

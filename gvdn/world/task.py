@@ -97,7 +97,9 @@ def make_target(house: House, category: str, max_distance: int = MAX_START_DISTA
         raise ConfigError(f"{category!r} is never seen in {house.name}: no target pose")
     distance = distances_to(transitions(house), poses)
     centred = sum(box_contains_centre(b) for vw in obj.views.values() for b in vw.boxes)
-    return Target(category, obj.id, poses, distance, _start_poses(house, distance, max_distance), centred)
+    return Target(
+        category, obj.id, poses, distance, _start_poses(house, distance, max_distance), centred
+    )
 
 
 def candidate_targets(house: House, max_distance: int = MAX_START_DISTANCE) -> list[Target]:
@@ -147,8 +149,7 @@ def graph_diameter(house: House) -> int:
     graph.add_nodes_from(vp.id for vp in house.viewpoints)
     graph.add_edges_from((vp.id, n) for vp in house.viewpoints for n in vp.neighbors)
     return max(
-        max(nx.single_source_shortest_path_length(graph, vp.id).values())
-        for vp in house.viewpoints
+        max(nx.single_source_shortest_path_length(graph, vp.id).values()) for vp in house.viewpoints
     )
 
 

@@ -13,7 +13,9 @@ def test_td_update_moves_q_towards_the_target() -> None:
     agent = DQNAgent(2, 2, config, seed=0)
     obs = np.array([[1.0, 0.0]] * 4, dtype=np.float32)
     nxt = np.array([[0.0, 1.0]] * 4, dtype=np.float32)
-    agent.buffer.add(obs, np.zeros(4, dtype=np.int64), np.full(4, 1.0), nxt, np.zeros(4, dtype=bool))
+    agent.buffer.add(
+        obs, np.zeros(4, dtype=np.int64), np.full(4, 1.0), nxt, np.zeros(4, dtype=bool)
+    )
     with torch.no_grad():
         expected = 1.0 + 0.9 * agent.target(torch.from_numpy(nxt[:1])).max().item()
     agent.update()

@@ -25,9 +25,13 @@ SMALL_HOUSE = "procedural-1-1x2x2"
 
 
 def _train(method: str, frames: int, n_envs: int = 10, **sections: dict[str, object]) -> Trainer:
-    config = build_config(method=method, house=SMALL_HOUSE, frames=frames, eval_every=1000, n_envs=n_envs)
+    config = build_config(
+        method=method, house=SMALL_HOUSE, frames=frames, eval_every=1000, n_envs=n_envs
+    )
     for name, changes in sections.items():
-        config = dataclasses.replace(config, **{name: dataclasses.replace(getattr(config, name), **changes)})
+        config = dataclasses.replace(
+            config, **{name: dataclasses.replace(getattr(config, name), **changes)}
+        )
     trainer = Trainer(config)
     while trainer.frames < frames:
         trainer.train_step()
@@ -65,10 +69,20 @@ def _door_house() -> House:
         PlacedObject("chair", 1, (6.5, 4.0, 0.5), 0.4),
     ]
     edges = [(0, 1), (1, 2), (2, 3), (2, 4), (3, 4)]
-    return build_house("door", positions, [0, 0, 1, 1, 1], edges, ["kitchen", "living room"], objects, {(0, 1), (1, 0)})
+    return build_house(
+        "door",
+        positions,
+        [0, 0, 1, 1, 1],
+        edges,
+        ["kitchen", "living room"],
+        objects,
+        {(0, 1), (1, 0)},
+    )
 
 
-def _dialog_success(house: House, agent: object, envs: BatchedNavigation, explore: bool, record: bool) -> float:
+def _dialog_success(
+    house: House, agent: object, envs: BatchedNavigation, explore: bool, record: bool
+) -> float:
     robots = np.arange(envs.n_envs)
     return float(run_dialogs(envs, robots, agent, explore, record).success.mean())
 
@@ -76,11 +90,15 @@ def _dialog_success(house: House, agent: object, envs: BatchedNavigation, explor
 def test_dialog_dqn_beats_the_rule_based_dialog() -> None:
     house = _door_house()
     target = make_target(house, "clock")
-    envs = BatchedNavigation(house, [target], feature_table(house), house.n_viewpoints * N_VIEWS, seed=0)
+    envs = BatchedNavigation(
+        house, [target], feature_table(house), house.n_viewpoints * N_VIEWS, seed=0
+    )
     every_pose = np.arange(house.n_poses)
     envs.set_episodes(np.zeros(house.n_poses, dtype=np.int64), every_pose)
     rule = _dialog_success(house, RuleDialogAgent(), envs, explore=False, record=False)
-    config = DQNConfig(hidden=60, lr=1e-3, batch_size=16, learning_starts=50, target_every_episodes=200)
+    config = DQNConfig(
+        hidden=60, lr=1e-3, batch_size=16, learning_starts=50, target_every_episodes=200
+    )
     dim = state_dim(len(house.vocabulary))
     agent = LearnedDialogAgent(DQNAgent(dim, len(robot_actions(house.vocabulary)), config, seed=0))
     for i in range(300):

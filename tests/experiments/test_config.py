@@ -37,7 +37,11 @@ def test_paper_numbers_are_the_defaults() -> None:
     )  # fmt: skip
     assert (c.frames, c.eval_every, c.eval_episodes) == (1_750_000, 5000, 100)
     assert (c.task.noise, c.task.max_steps, c.task.max_start_distance) == (0.1, 50, 15)
-    assert (c.dialog_rewards.success, c.dialog_rewards.failure, c.dialog_rewards.per_turn) == (40, -20, -1)
+    assert (c.dialog_rewards.success, c.dialog_rewards.failure, c.dialog_rewards.per_turn) == (
+        40,
+        -20,
+        -1,
+    )
     assert c.rewards.dialog_ok == pytest.approx(4 * c.rewards.dialog_fail)
 
 
@@ -45,7 +49,12 @@ def test_file_values_are_overridden_by_flags(tmp_path: Path) -> None:
     path = tmp_path / "c.toml"
     path.write_text('method = "nav-dqn"\nseed = 3\n[dqn]\nlr = 0.01\n')
     config = build_config(path, seed=5, house=None)
-    assert (config.method, config.seed, config.dqn.lr, config.dqn.hidden) == ("nav-dqn", 5, 0.01, 100)
+    assert (config.method, config.seed, config.dqn.lr, config.dqn.hidden) == (
+        "nav-dqn",
+        5,
+        0.01,
+        100,
+    )
 
 
 @pytest.mark.parametrize(
