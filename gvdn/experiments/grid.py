@@ -5,10 +5,12 @@ Each run trains into ``OUT/<method>__<house>__<seed>/`` through
 their last checkpoint. A run is a deterministic function of its config, so which backend ran
 it (a local process pool or a Ray task) does not change a single number of its metrics.csv.
 
-Workers report ``(run name, frames)`` on a queue (a multiprocessing manager queue locally, a
-Ray queue actor on Ray), at most twice a second, so the driver can show one overall progress
-display. A run that raises is reported (its traceback goes to ``<run dir>/error.txt``) and the
-grid goes on; a worker process that dies is restarted and its run resumed, once.
+Progress needs no messages: the driver polls the unfinished runs' ``metrics.csv`` (rewritten at
+every evaluation) twice a second, so a dying worker cannot take the progress display with it
+and nothing but files connects driver and workers. A run that raises is reported (its
+traceback goes to ``<run dir>/error.txt``) and the grid goes on; a worker process that dies
+(killed, out of memory) is replaced and its run resumed from its checkpoint, once: the runs it
+was training are the ones whose ``running`` marker it left behind.
 
 This module imports no torch at the top: spawned workers set their thread limits first.
 """
@@ -44,11 +46,13 @@ QUICK_EVAL_EVERY = 5000
 QUICK_EVAL_EPISODES = 50
 """half the paper's 100: evaluation is a third of a short run's time"""
 BACKENDS = ("local", "ray")
-REPORT_INTERVAL_S = 0.5
-"""how often a worker reports its frame count"""
+POLL_INTERVAL_S = 0.5
+"""how often the driver looks at the runs' metrics.csv"""
 MAX_CRASHES = 2
 """a run whose worker process died this many times is given up"""
 ERROR_FILE = "error.txt"
+RUNNING_FILE = "running"
+"""written by a worker when it starts a run, removed when the run returns or raises"""
 COLLECTED_FILES = ("config.toml", "metrics.csv", "done")
 """what a Ray task sends back, so that results reach the driver without a shared filesystem"""
 
@@ -349,34 +353,18 @@ def run_grid(
 # -- the worker side -------------------------------------------------------------------------
 
 
-class _Reporter:
-    """The `train` progress callback of a worker: puts (name, frames) on the queue, throttled."""
-
-    def __init__(self, queue: Any, name: str) -> None:
-        self.queue = queue
-        self.name = name
-        self.last = 0.0
-
-    def __call__(self, frames: int, row: dict[str, Any] | None) -> None:
-        now = time.monotonic()
-        if self.queue is not None and (row is not None or now - self.last >= REPORT_INTERVAL_S):
-            self.queue.put((self.name, frames))
-            self.last = now
-
-
 def _init_worker() -> None:
     """One thread per worker process: the pool already uses every core."""
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = "1"
 
 
-def run_one(config: ExperimentConfig, run_dir: str, queue: Any = None, collect: bool = False) -> dict[str, Any]:
+def run_one(config: ExperimentConfig, run_dir: str, collect: bool = False) -> dict[str, Any]:
     """Train one run (in a worker); return a plain dict of its outcome, never raise.
 
     Args:
         config: the run.
         run_dir: its directory.
-        queue: where progress messages go (anything with ``put``), or None.
         collect: also return the small result files (`COLLECTED_FILES`) for the driver.
     """
     from gvdn.experiments.runner import train
@@ -384,11 +372,11 @@ def run_one(config: ExperimentConfig, run_dir: str, queue: Any = None, collect: 
     path = Path(run_dir)
     started = time.perf_counter()
     result: dict[str, Any] = {"name": path.name, "status": "trained", "error": ""}
+    marker = path / RUNNING_FILE
     try:
-        frames, _ = _last_evaluation(path)
-        if queue is not None:
-            queue.put((path.name, frames))  # "started": the driver now knows the run is running
-        train(config, path, progress=_Reporter(queue, path.name))
+        path.mkdir(parents=True, exist_ok=True)
+        marker.write_text(f"{os.getpid()}\n", encoding="utf-8")
+        train(config, path)
     except Exception as exc:
         result["status"] = "failed"
         result["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
@@ -396,6 +384,8 @@ def run_one(config: ExperimentConfig, run_dir: str, queue: Any = None, collect: 
             (path / ERROR_FILE).write_text(traceback.format_exc(), encoding="utf-8")
         except OSError:
             pass
+    finally:
+        marker.unlink(missing_ok=True)
     result["frames"], result["success_rate"] = _last_evaluation(path)
     result["wall_seconds"] = time.perf_counter() - started
     if collect:
@@ -419,17 +409,31 @@ def _to_outcome(job: _Job, result: dict[str, Any]) -> RunOutcome:
     )
 
 
-def _drain(queue: Any, emit: EventCallback, started: set[str]) -> None:
-    """Turn every queued (name, frames) message into a progress event."""
-    import queue as queue_module
+class _Poller:
+    """Progress events from the unfinished runs' metrics.csv files (read when they change)."""
 
-    while True:
-        try:
-            name, frames = queue.get_nowait()
-        except (queue_module.Empty, EOFError, OSError):  # ray.util.queue.Empty subclasses Empty
-            return
-        started.add(name)
-        emit(GridEvent("progress", name, int(frames)))
+    def __init__(self, jobs: list[_Job], emit: EventCallback) -> None:
+        self.emit = emit
+        self.jobs = {job.name: job for job in jobs}
+        self.stamps: dict[str, int] = {}
+
+    def done(self, name: str) -> None:
+        """Stop watching a finished run."""
+        self.jobs.pop(name, None)
+
+    def poll(self) -> None:
+        """Emit a progress event for every run whose metrics.csv changed."""
+        from gvdn.experiments.runner import METRICS_FILE
+
+        for name, job in list(self.jobs.items()):
+            try:
+                stamp = (job.run_dir / METRICS_FILE).stat().st_mtime_ns
+            except OSError:
+                continue
+            if self.stamps.get(name) != stamp:
+                self.stamps[name] = stamp
+                frames, _ = _last_evaluation(job.run_dir)
+                self.emit(GridEvent("progress", name, frames))
 
 
 # -- local backend ---------------------------------------------------------------------------
@@ -443,25 +447,19 @@ def _run_local(
 
     ctx = multiprocessing.get_context("spawn")
     crashes: dict[str, int] = {}
+    poller = _Poller(jobs, emit)
     remaining = list(jobs)
-    with ctx.Manager() as manager:
-        queue = manager.Queue()
-        while remaining:
-            started: set[str] = set()
-            left = _pool_round(remaining, workers, ctx, queue, emit, finish, started)
-            if not left:
-                return
-            remaining = _after_crash(left, started, crashes, finish)
+    while remaining:
+        for job in remaining:  # markers of an earlier, interrupted invocation
+            (job.run_dir / RUNNING_FILE).unlink(missing_ok=True)
+        left = _pool_round(remaining, workers, ctx, poller, finish)
+        if not left:
+            return
+        remaining = _after_crash(left, crashes, finish)
 
 
 def _pool_round(
-    jobs: list[_Job],
-    workers: int,
-    ctx: Any,
-    queue: Any,
-    emit: EventCallback,
-    finish: Callable[[RunOutcome], None],
-    started: set[str],
+    jobs: list[_Job], workers: int, ctx: Any, poller: _Poller, finish: Callable[[RunOutcome], None]
 ) -> list[_Job]:
     """Run jobs in one pool; return those cut short by a broken pool (a worker died)."""
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -469,27 +467,28 @@ def _pool_round(
 
     broken: list[_Job] = []
     with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=ctx, initializer=_init_worker) as pool:
-        futures = {pool.submit(run_one, job.config, str(job.run_dir), queue): job for job in jobs}
+        futures = {pool.submit(run_one, job.config, str(job.run_dir)): job for job in jobs}
         pending = set(futures)
         while pending:
-            done, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
-            _drain(queue, emit, started)
+            done, pending = wait(pending, timeout=POLL_INTERVAL_S, return_when=FIRST_COMPLETED)
+            poller.poll()
             for future in done:
                 job = futures[future]
                 try:
-                    finish(_to_outcome(job, future.result()))
+                    outcome = _to_outcome(job, future.result())
                 except BrokenProcessPool:
                     broken.append(job)
+                    continue
                 except Exception as exc:  # e.g. the config could not be sent to the worker
-                    finish(_to_outcome(job, {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}))
+                    outcome = _to_outcome(job, {"status": "failed", "error": f"{type(exc).__name__}: {exc}"})
+                poller.done(job.name)
+                finish(outcome)
     return broken
 
 
-def _after_crash(
-    left: list[_Job], started: set[str], crashes: dict[str, int], finish: Callable[[RunOutcome], None]
-) -> list[_Job]:
-    """Charge a crash to the runs that were running; give up on repeat offenders."""
-    running = [job for job in left if job.name in started] or left
+def _after_crash(left: list[_Job], crashes: dict[str, int], finish: Callable[[RunOutcome], None]) -> list[_Job]:
+    """Charge a crash to the runs whose worker died (their marker is left); give up on repeats."""
+    running = [job for job in left if (job.run_dir / RUNNING_FILE).exists()] or left
     again = []
     for job in left:
         if job in running:
@@ -497,10 +496,11 @@ def _after_crash(
         if crashes.get(job.name, 0) >= MAX_CRASHES:
             frames, success = _last_evaluation(job.run_dir)
             finish(_outcome(job.config, job.run_dir, "failed", frames=frames, success_rate=success,
-                            error="its worker process died (killed or crashed) twice"))  # fmt: skip
+                            error=f"its worker process died (killed or crashed) {MAX_CRASHES} times"))  # fmt: skip
         else:
             again.append(job)
-    log.warning("a worker process died; restarting the pool for %d runs", len(again))
+    names = ", ".join(job.name for job in running)
+    log.warning("a worker process died while training %s; %d runs left to go", names, len(again))
     return again
 
 
@@ -538,20 +538,19 @@ def _run_ray(
     emit: EventCallback,
     finish: Callable[[RunOutcome], None],
 ) -> None:
-    """One Ray task per run; results files come back with the task's return value."""
+    """One Ray task per run; its result files come back with the task's return value."""
     ray = import_ray()
     own = _init_ray(ray, workers, address)
+    for job in jobs:
+        (job.run_dir / RUNNING_FILE).unlink(missing_ok=True)
     try:
-        from ray.util.queue import Queue
-
-        queue = Queue(actor_options={"num_cpus": 0})
         task = ray.remote(num_cpus=1, max_retries=MAX_CRASHES - 1)(run_one)
-        refs = {task.remote(job.config, str(job.run_dir), queue, True): job for job in jobs}
+        refs = {task.remote(job.config, str(job.run_dir), True): job for job in jobs}
+        poller = _Poller(jobs, emit)  # sees progress where --out is shared with the workers
         pending = list(refs)
-        started: set[str] = set()
         while pending:
-            done, pending = ray.wait(pending, num_returns=len(pending), timeout=0.25)
-            _drain(queue, emit, started)
+            done, pending = ray.wait(pending, num_returns=len(pending), timeout=POLL_INTERVAL_S)
+            poller.poll()
             for ref in done:
                 job = refs[ref]
                 try:
@@ -559,8 +558,8 @@ def _run_ray(
                 except Exception as exc:  # the task's worker died more often than max_retries
                     result = {"status": "failed", "error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
                 _store_files(job.run_dir, result.pop("files", {}))
+                poller.done(job.name)
                 finish(_to_outcome(job, result))
-        _drain(queue, emit, started)
     finally:
         if own:
             ray.shutdown()

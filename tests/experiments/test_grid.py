@@ -162,3 +162,19 @@ def test_unreachable_ray_cluster_fails_fast(tmp_path: Path, capsys: pytest.Captu
                  "--methods", "nav-dqn", "--houses", HOUSE, "--seeds", "0", "--frames", "1000"])  # fmt: skip
     assert code == 2 and "no Ray cluster answers at 127.0.0.1:1" in capsys.readouterr().err
     assert time.perf_counter() - started < 10
+
+
+def test_a_dead_worker_is_charged_to_the_runs_it_left_marked(tmp_path: Path) -> None:
+    from gvdn.experiments.grid import RUNNING_FILE, _after_crash, _Job
+
+    jobs = [_Job(c, tmp_path / c.method, c.method) for c in TINY.configs()]
+    for job in jobs:
+        job.run_dir.mkdir()
+    (jobs[0].run_dir / RUNNING_FILE).write_text("123\n")
+    crashes: dict[str, int] = {}
+    finished: list[object] = []
+    assert _after_crash(jobs, crashes, finished.append) == jobs  # first death: both go again
+    assert crashes == {"nav-dqn": 1}
+    again = _after_crash(jobs, crashes, finished.append)  # the same run dies again: given up
+    assert again == [jobs[1]] and [o.status for o in finished] == ["failed"]
+    assert "died" in finished[0].error
