@@ -126,7 +126,8 @@ def _random_line(ax: Axes, house: str, annotate: bool = True) -> Line2D | None:
     ax.axhline(ref, color="black", linestyle=(0, (1, 2)), linewidth=1.0)
     if annotate:
         ax.annotate(f"random {ref * 100:.1f} %", (1.0, ref), xycoords=("axes fraction", "data"),
-                    xytext=(-4, 3), textcoords="offset points", ha="right", va="bottom", fontsize="small")  # fmt: skip
+                    xytext=(-4, 3), textcoords="offset points", ha="right", va="bottom", fontsize="small",
+                    bbox={"facecolor": "white", "alpha": 0.7, "edgecolor": "none", "pad": 1})  # fmt: skip
     return Line2D([], [], color="black", linestyle=(0, (1, 2)), linewidth=1.0,
                   label=f"uniformly random policy{'' if annotate else f' ({ref * 100:.1f} %)'}")
 
