@@ -25,7 +25,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--run", dest="run_dir", metavar="DIR", help="a run directory (gvdn train / gvdn reproduce)")
     p.add_argument("--house", help="house to train on without --run (default house-I)")
     p.add_argument("--target", help="target category or index (default: drawn by --seed)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the start pose and the action noise (default 0)")
+    p.add_argument("--seed", type=int, help="seed of the start pose and the action noise (default: the first "
+                   "of 0-19 whose episode succeeds with a dialog, as the paper's example does; said so)")  # fmt: skip
     p.add_argument("--out", metavar="DIR", help="where the picture goes (default runs/demo)")
     p.add_argument("--method", choices=["gvdn-d", "gvdn-a"], help=f"method to train without --run (default {DEMO_METHOD})")
     p.add_argument("--frames", type=positive_int, help=f"frames to train without --run (default {DEMO_FRAMES:,})")
@@ -36,7 +37,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Train if needed, play, narrate, draw."""
     from gvdn.errors import ConfigError
-    from gvdn.experiments.demo import DEMO_FRAMES, DEMO_METHOD, narrate, run_episode, save_demo, train_demo_run
+    from gvdn.experiments.demo import (
+        DEMO_FRAMES,
+        DEMO_METHOD,
+        narrate,
+        pick_episode,
+        run_episode,
+        save_demo,
+        train_demo_run,
+    )
     from gvdn.experiments.runner import load_run
 
     out = Path(args.out or "runs/demo")
@@ -53,8 +62,12 @@ def run(args: argparse.Namespace) -> int:
     trainer = load_run(run_dir)
     if args.run_dir and args.house and args.house != trainer.config.house:
         raise ConfigError(f"{run_dir} was trained on {trainer.config.house}, not {args.house}")
-    episode = run_episode(trainer, args.target, args.seed)
+    if args.seed is None:
+        episode, seed, why = pick_episode(trainer, args.target)
+        print(f"episode chosen by {why} (--seed S plays another)")
+    else:
+        episode, seed = run_episode(trainer, args.target, args.seed), args.seed
     print(narrate(episode))
-    png, text = save_demo(episode, out, args.seed)
+    png, text = save_demo(episode, out, seed)
     print(f"map: {png}\nnarration: {text}")
     return 0

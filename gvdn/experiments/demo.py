@@ -134,6 +134,23 @@ def run_episode(trainer: object, target: str | None = None, seed: int = 0) -> De
     return episode
 
 
+SEED_SEARCH = 20
+"""seeds `pick_episode` tries when none is given"""
+
+
+def pick_episode(trainer: object, target: str | None = None) -> tuple[DemoEpisode, int, str]:
+    """An illustrative episode like the paper's Fig. 3: the first of seeds 0..19 that succeeds
+    with a dialog, else the first that succeeds, else seed 0; with the seed and why it was chosen."""
+    episodes = [run_episode(trainer, target, seed) for seed in range(SEED_SEARCH)]
+    for seed, e in enumerate(episodes):
+        if e.success and e.dialogs:
+            return e, seed, f"seed {seed}: the first of seeds 0-{SEED_SEARCH - 1} whose episode succeeds with a dialog"
+    for seed, e in enumerate(episodes):
+        if e.success:
+            return e, seed, f"seed {seed}: no episode of seeds 0-{SEED_SEARCH - 1} succeeds with a dialog; the first that succeeds"
+    return episodes[0], 0, f"seed 0: no episode of seeds 0-{SEED_SEARCH - 1} succeeds"
+
+
 def _talk(trainer: object, envs: object, coord: object) -> DialogResult:
     """One dialog of robot 0, turn by turn, as `run_dialogs` plays it (greedy, not recorded)."""
     t = trainer
@@ -289,10 +306,10 @@ def _draw_path(ax: object, house: House, xy: np.ndarray, path: list[int], floor:
 def _draw_markers(ax: object, house: House, xy: np.ndarray, episode: DemoEpisode, targets: list[int], floor: int) -> None:
     start = episode.start_pose // N_VIEWS
     if house.viewpoints[start].floor == floor:
-        ax.scatter(*xy[start], marker="o", s=320, facecolors="none", edgecolors="#2ca02c", linewidths=2.5, zorder=5)  # type: ignore[attr-defined]
+        ax.scatter(*xy[start], marker="o", s=340, facecolors="none", edgecolors="black", linewidths=2.5, zorder=5)  # type: ignore[attr-defined]
     for t in targets:
         if house.viewpoints[t].floor == floor:
-            ax.scatter(*xy[t], marker="*", s=520, color="#d62728", edgecolors="black", linewidths=0.6, zorder=2.5)  # type: ignore[attr-defined]
+            ax.scatter(*xy[t], marker="*", s=560, color="#ffd700", edgecolors="black", linewidths=0.8, zorder=2.5)  # type: ignore[attr-defined]
     for s in episode.dialogs:
         v = s.pose_before // N_VIEWS
         if house.viewpoints[v].floor == floor and s.dialog is not None:
@@ -311,8 +328,8 @@ def _marker_handles() -> list[Line2D]:
     return [
         Line2D([], [], color="#bbbbbb", linewidth=0.8, label="unobstructed edge"),
         Line2D([], [], color="black", linewidth=1.8, marker=">", label="path taken"),
-        h(marker="o", markersize=14, markerfacecolor="none", markeredgecolor="#2ca02c", markeredgewidth=2.5, label="start"),
-        h(marker="*", markersize=16, color="#d62728", markeredgecolor="black", label="target's viewpoints"),
+        h(marker="o", markersize=14, markerfacecolor="none", markeredgecolor="black", markeredgewidth=2.5, label="start"),
+        h(marker="*", markersize=17, color="#ffd700", markeredgecolor="black", label="target's viewpoints"),
         h(marker="s", markersize=11, markerfacecolor="none", markeredgecolor="#1f77b4", markeredgewidth=2, label="dialog (succeeded)"),
         h(marker="s", markersize=11, markerfacecolor="none", markeredgecolor="#ff7f0e", markeredgewidth=2, label="dialog (failed)"),
         h(marker="^", markersize=10, markerfacecolor="none", markeredgecolor="#7f3fbf", label="stairs to another floor"),

@@ -66,3 +66,14 @@ def test_gvdn_demo_trains_a_small_run_first(tmp_path: Path, capsys: pytest.Captu
     [png] = list(tmp_path.glob("demo_*.png"))
     assert png.read_bytes()[:8] == PNG_MAGIC and (tmp_path / f"gvdn-d__{HOUSE}__0" / "done").exists()
     assert main(["demo", "--run", str(tmp_path / "missing"), "--out", str(tmp_path)]) == 2
+
+
+def test_without_a_seed_the_demo_picks_and_explains_an_illustrative_episode(rbd_run: Path) -> None:
+    from gvdn.experiments.demo import pick_episode
+
+    trainer = load_run(rbd_run)
+    episode, seed, why = pick_episode(trainer)
+    assert why.startswith(f"seed {seed}: ")
+    if "succeeds with a dialog" in why and "no episode" not in why:
+        assert episode.success and episode.dialogs
+    assert narrate(episode) == narrate(run_episode(trainer, seed=seed))  # replayable with --seed
