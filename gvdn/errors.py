@@ -39,3 +39,7 @@ class UnknownViewpointError(GvdnError, KeyError):
 
 class ConfigError(GvdnError, ValueError):
     """A configuration value or command-line option is invalid."""
+
+
+class DependencyNotInstalled(GvdnError):
+    """An optional dependency (an extra of the package) is not installed."""

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from gvdn.errors import ConfigError, GvdnError
+from gvdn.errors import ConfigError, DependencyNotInstalled, GvdnError
 from gvdn.experiments.methods import METHODS
 
 if TYPE_CHECKING:
@@ -55,10 +55,6 @@ RUNNING_FILE = "running"
 """written by a worker when it starts a run, removed when the run returns or raises"""
 COLLECTED_FILES = ("config.toml", "metrics.csv", "done")
 """what a Ray task sends back, so that results reach the driver without a shared filesystem"""
-
-
-class DependencyNotInstalled(GvdnError):
-    """An optional dependency (an extra of the package) is not installed."""
 
 
 # -- the grid --------------------------------------------------------------------------------
