@@ -36,8 +36,25 @@ class CentralAgent(Protocol):
         ...
 
 
-class CommandQueues:
+class _ArrayState:
+    """``state_dict`` / ``load_state_dict`` for state that is a few numpy arrays."""
+
+    _state_fields: tuple[str, ...] = ()
+
+    def state_dict(self) -> dict[str, Any]:
+        """Copies of the state arrays."""
+        return {name: getattr(self, name).copy() for name in self._state_fields}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore the state arrays in place."""
+        for name in self._state_fields:
+            getattr(self, name)[:] = state[name]
+
+
+class CommandQueues(_ArrayState):
     """Per robot, the operator's commands still to execute (at most ``capacity``)."""
+
+    _state_fields = ("actions", "length", "head")
 
     def __init__(self, n_envs: int, capacity: int = 3) -> None:
         self.actions = np.zeros((n_envs, max(1, capacity)), dtype=np.int64)
@@ -67,21 +84,6 @@ class CommandQueues:
         self.length[mask] = 0
         self.head[mask] = 0
 
-    def state_dict(self) -> dict[str, Any]:
-        """Queue contents."""
-        return {
-            "actions": self.actions.copy(),
-            "length": self.length.copy(),
-            "head": self.head.copy(),
-        }
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore queue contents."""
-        self.actions[:], self.length[:], self.head[:] = (
-            state["actions"],
-            state["length"],
-            state["head"],
-        )
 
 
 @dataclass(frozen=True)
@@ -96,8 +98,10 @@ class TriggerConfig:
     """cap on dialogs per episode, 0 = none"""
 
 
-class BatchedTrigger:
+class BatchedTrigger(_ArrayState):
     """`RuleTrigger` for N robots at once (a test checks the two agree)."""
+
+    _state_fields = ("asked", "dialogs", "first")
 
     def __init__(self, n_envs: int, n_viewpoints: int, config: TriggerConfig) -> None:
         self.config = config
@@ -124,21 +128,6 @@ class BatchedTrigger:
         self.dialogs[mask] = 0
         self.first[mask] = True
 
-    def state_dict(self) -> dict[str, Any]:
-        """Trigger memory."""
-        return {
-            "asked": self.asked.copy(),
-            "dialogs": self.dialogs.copy(),
-            "first": self.first.copy(),
-        }
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore trigger memory."""
-        self.asked[:], self.dialogs[:], self.first[:] = (
-            state["asked"],
-            state["dialogs"],
-            state["first"],
-        )
 
 
 @dataclass
