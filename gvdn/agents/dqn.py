@@ -47,6 +47,9 @@ class DQNConfig:
     256 per 20 frames keeps the cost per frame constant while episodes shorten. Measured on
     house-I, nav-dqn after 600 000 frames: 0.92 at 13 200 frames/s; one step of 128 per 4
     frames learns alike (0.88) at 4 100 frames/s)"""
+    max_gradient_steps: int = 0
+    """cap on minibatch steps per update, 0 = none (our choice for the dialog DQN: 20, so that
+    long dialog loops early in training do not multiply its cost)"""
     update_every_episodes: int = 20
     """network update period ("updated every 20 navigation episodes", A.2)"""
     target_every_episodes: int = 200
@@ -127,6 +130,8 @@ class DQNAgent:
         if len(self.buffer) < max(c.learning_starts, c.batch_size):
             return {}
         steps = steps or c.gradient_steps or max(1, round(c.steps_per_frame * frames))
+        if c.max_gradient_steps > 0:
+            steps = min(steps, c.max_gradient_steps)
         losses = []
         for _ in range(steps):
             b = self.buffer.sample(c.batch_size, self.rng)

@@ -52,6 +52,7 @@ def default_dialog_dqn() -> DQNConfig:
         batch_size=16,
         gradient_steps=0,
         steps_per_frame=0.5,
+        max_gradient_steps=20,
         update_every_episodes=20,
         target_every_episodes=200,
         learning_starts=100,
@@ -92,7 +93,8 @@ class ExperimentConfig:
     dialog_dqn: DQNConfig = field(default_factory=default_dialog_dqn)
     """the dialog DQN (paper A.2: 60 units, batch 16, lr 1e-4, target every 200 dialogs);
     it is updated together with the central agent, every 20 navigation episodes, with
-    ``steps_per_frame`` minibatch steps per dialog turn collected since (our choice: 0.5)"""
+    ``steps_per_frame`` minibatch steps per dialog turn collected since (our choice: 0.5),
+    at most ``max_gradient_steps`` (20)"""
     dialog_learning: DialogLearning = field(default_factory=DialogLearning)
     dialog_rewards: DialogRewards = field(default_factory=DialogRewards)
     operator: OperatorConfig = field(default_factory=OperatorConfig)

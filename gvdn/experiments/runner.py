@@ -39,6 +39,7 @@ from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig, dumps_toml, from_dict, to_dict
 from gvdn.experiments.metrics import METRIC_COLUMNS, total_cost
 from gvdn.experiments.storage import atomic_write_text, load_torch, read_csv, save_torch, write_csv
+from gvdn.experiments.tensorboard import TensorBoardLog
 from gvdn.world.features import feature_table
 from gvdn.world.house import House
 from gvdn.world.navigation import N_MOVES
@@ -419,6 +420,7 @@ def train(
     *,
     progress: ProgressCallback | None = None,
     stop_after_evals: int | None = None,
+    tensorboard: bool = True,
 ) -> Path:
     """Train (or resume) a run into ``out``; return the run directory.
 
@@ -427,34 +429,53 @@ def train(
         out: run directory; an existing checkpoint there is resumed.
         progress: called as ``progress(frames, row_or_None)`` after every step.
         stop_after_evals: stop after this many new evaluations (tests of resume).
+        tensorboard: also log the rows to ``out/tensorboard`` when tensorboard is installed.
     """
     out = Path(out)
     prepare_run_dir(config, out)
-    trainer = Trainer(config)
-    checkpoint = out / CHECKPOINT_FILE
     if (out / DONE_FILE).exists():
         return out
-    if checkpoint.exists():
-        trainer.load_state_dict(load_torch(checkpoint))
-        log.info("resumed %s at %d frames", out, trainer.frames)
-    else:
-        _evaluate_and_save(trainer, out)
+    trainer = Trainer(config)
+    checkpoint = out / CHECKPOINT_FILE
+    board = TensorBoardLog(out, enabled=tensorboard)
+    try:
+        if checkpoint.exists():
+            trainer.load_state_dict(load_torch(checkpoint))
+            log.info("resumed %s at %d frames", out, trainer.frames)
+        else:
+            board.row(_evaluate_and_save(trainer, out))
+        if not _train_loop(trainer, out, board, progress, stop_after_evals):
+            return out
+    finally:
+        board.close()
+    atomic_write_text(out / DONE_FILE, f"{trainer.frames}\n")
+    return out
+
+
+def _train_loop(
+    trainer: Trainer,
+    out: Path,
+    board: TensorBoardLog,
+    progress: ProgressCallback | None,
+    stop_after_evals: int | None,
+) -> bool:
+    """Train to the frame budget, evaluating and checkpointing; False if stopped early."""
+    config = trainer.config
     started = time.perf_counter() - trainer.wall_seconds
     evals = 0
-    every = config.eval_every
     while trainer.frames < config.frames:
         trainer.train_step()
         trainer.wall_seconds = time.perf_counter() - started
         row = None
-        if trainer.frames % every == 0 or trainer.frames >= config.frames:
+        if trainer.frames % config.eval_every == 0 or trainer.frames >= config.frames:
             row = _evaluate_and_save(trainer, out)
+            board.row(row)
             evals += 1
         if progress is not None:
             progress(trainer.frames, row)
         if stop_after_evals is not None and evals >= stop_after_evals:
-            return out
-    atomic_write_text(out / DONE_FILE, f"{trainer.frames}\n")
-    return out
+            return False
+    return True
 
 
 def _evaluate_and_save(trainer: Trainer, out: Path) -> dict[str, Any]:
