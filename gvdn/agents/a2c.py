@@ -7,10 +7,10 @@ are separate MLPs with one hidden layer of 64 units (A.2).
 
 Time limits: the 50-step truncation is not part of the state, so returns bootstrap through it
 (``R = r + γ V(s_final)``, Pardo et al. 2018); only reaching the target terminates. Steps the
-policy did not choose (a dialog started by the RBD trigger) have ``mask = 0``: they pass the
-return through but add no loss. Advised commands (paper Eq. 3) do count: the policy is pushed
-towards the operator's actions in proportion to their advantage, the A2C analogue of storing
-them in the replay buffer.
+policy is not accountable for (a dialog started by the RBD trigger) have ``mask = 0``: they
+pass the return through but add no loss. Executed operator commands (paper Eq. 3) train the
+critic, and the actor only with ``imitate_commands`` (off by default: they were not drawn
+from π, and the biased gradient hurts, see `A2CConfig.imitate_commands`).
 """
 
 from __future__ import annotations
@@ -53,6 +53,11 @@ class A2CConfig:
     """RMSProp smoothing (our choice, as in OpenAI baselines' A2C)"""
     rmsprop_eps: float = 1e-5
     """RMSProp epsilon (our choice)"""
+    imitate_commands: bool = False
+    """whether the actor's loss includes the operator's commands the robot executed (our
+    choice: no; the critic learns from them either way). They were not drawn from π, so an
+    on-policy gradient on them is biased: measured on house-I, gvdn-a seed 0 ends at 0.68
+    with them and 0.99 without (seed 1: 1.0)"""
 
 
 @dataclass
@@ -67,11 +72,14 @@ class Rollout:
     final_obs: list[NDArray[np.float32]]
     """the last observation of episodes that were truncated at this step (rows as obs)"""
     mask: list[NDArray[np.bool_]]
+    """steps the policy is accountable for (a triggered dialog is not)"""
+    chosen: list[NDArray[np.bool_]]
+    """steps whose action the policy chose (not an executed operator command)"""
 
     @classmethod
     def empty(cls) -> Rollout:
         """A rollout with no steps."""
-        return cls([], [], [], [], [], [], [])
+        return cls([], [], [], [], [], [], [], [])
 
     def __len__(self) -> int:
         return len(self.actions)
@@ -144,16 +152,20 @@ class A2CAgent:
         obs = torch.from_numpy(np.concatenate(rollout.obs))
         actions = torch.from_numpy(np.concatenate(rollout.actions))
         mask = torch.from_numpy(np.concatenate(rollout.mask).astype(np.float32))
+        actor_mask = mask
+        if not c.imitate_commands:
+            actor_mask = mask * torch.from_numpy(np.concatenate(rollout.chosen).astype(np.float32))
         n = mask.sum().clamp(min=1.0)
+        n_actor = actor_mask.sum().clamp(min=1.0)
         logits = self.actor(obs)
         values = self.critic(obs).squeeze(1)
         log_probs = F.log_softmax(logits, dim=1)
         safe_actions = actions.clamp(max=self.n_actions - 1)
         chosen = log_probs.gather(1, safe_actions[:, None]).squeeze(1)
         advantages = (returns - values).detach()
-        policy_loss = -(advantages * chosen * mask).sum() / n
+        policy_loss = -(advantages * chosen * actor_mask).sum() / n_actor
         value_loss = (((returns - values) ** 2) * mask).sum() / n
-        entropy = (-(log_probs.exp() * log_probs).sum(dim=1) * mask).sum() / n
+        entropy = (-(log_probs.exp() * log_probs).sum(dim=1) * actor_mask).sum() / n_actor
         loss = policy_loss + c.value_coef * value_loss - c.entropy_coef * entropy
         self.optimizer.zero_grad()
         loss.backward()

@@ -317,6 +317,8 @@ class StepDecision:
     """what the central policy chose"""
     stored: NDArray[np.bool_]
     """which transitions belong to the central agent's action space (to learn from)"""
+    commanded: NDArray[np.bool_]
+    """which robots executed an operator command instead of the policy's choice"""
 
 
 class Coordinator:
@@ -358,7 +360,7 @@ class Coordinator:
             ask = self.trigger.fire(self.envs.poses // N_VIEWS, pending)
             actions[ask] = DIALOG
             stored &= ~ask
-        return StepDecision(actions, policy_actions, stored)
+        return StepDecision(actions, policy_actions, stored, pending)
 
     def talk(self, actions: NDArray[np.int64], explore: bool, record: bool) -> DialogOutcome:
         """Run the dialogs of the robots that asked and queue the operator's commands."""

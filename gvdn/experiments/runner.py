@@ -29,6 +29,7 @@ from gvdn.agents.hierarchy import (
     DialogAgent,
     LearnedDialogAgent,
     RuleDialogAgent,
+    StepDecision,
 )
 from gvdn.agents.networks import set_torch_determinism
 from gvdn.dialog.acts import robot_actions
@@ -188,7 +189,7 @@ class Trainer:
         success = outcome.success if outcome is not None else None
         rewards, terminated, truncated = envs.step(actions, success)
         next_obs = envs.observations()
-        self._store(obs, decision.stored, actions, rewards, next_obs, terminated, truncated)
+        self._store(obs, decision, rewards, next_obs, terminated, truncated)
         if outcome is not None:
             self.window.dialogs += int(asked.sum())
             self.window.successful_dialogs += int(outcome.success[asked].sum())
@@ -205,14 +206,14 @@ class Trainer:
     def _store(
         self,
         obs: NDArray[np.float32],
-        stored: NDArray[np.bool_],
-        actions: NDArray[np.int64],
+        decision: StepDecision,
         rewards: NDArray[np.float64],
         next_obs: NDArray[np.float32],
         terminated: NDArray[np.bool_],
         truncated: NDArray[np.bool_],
     ) -> None:
         """Central transitions: into B^C (DQN) or the current rollout (A2C)."""
+        actions, stored = decision.actions, decision.stored
         if isinstance(self.central, DQNAgent):
             keep = stored & (actions < self.central.n_actions)
             self.central.buffer.add(
@@ -227,6 +228,7 @@ class Trainer:
         r.truncated.append(truncated)
         r.final_obs.append(next_obs)  # before the reset: what truncated episodes bootstrap from
         r.mask.append(stored & (actions < self.central.n_actions))
+        r.chosen.append(~decision.commanded)
 
     def _learn(self, finished: int) -> None:
         """A2C every n_steps; DQNs every `update_every_episodes` navigation episodes."""
