@@ -374,7 +374,10 @@ class Trainer:
         self.central.load_state_dict(state["central"])
         if isinstance(self.dialog_agent, LearnedDialogAgent):
             self.dialog_agent.load_state_dict(state["dialog"])
-        self.rollout = Rollout(**{k: [x.numpy() for x in v] for k, v in state["rollout"].items()})
+        saved = {k: [x.numpy() for x in v] for k, v in state["rollout"].items()}
+        # checkpoints of version 0.1.0 before `chosen` existed: every step was the policy's
+        saved.setdefault("chosen", [np.ones_like(m) for m in saved["mask"]])
+        self.rollout = Rollout(**saved)
         torch.set_rng_state(state["torch_rng"])
 
 
