@@ -102,6 +102,7 @@ class A2CAgent:
             lr=config.lr,
             alpha=config.rmsprop_alpha,
             eps=config.rmsprop_eps,
+            foreach=True,
         )
         self.rng = np.random.default_rng(seed)
         self.updates = 0

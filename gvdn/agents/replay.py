@@ -39,6 +39,8 @@ class ReplayBuffer:
         self.action = torch.zeros(capacity, dtype=torch.int64)
         self.reward = torch.zeros(capacity, dtype=torch.float32)
         self.terminated = torch.zeros(capacity, dtype=torch.float32)
+        # numpy views of the same memory: appending through them skips torch's per-call cost
+        self._views = {name: getattr(self, name).numpy() for name in _FIELDS}
         self.position = 0
         self.size = 0
 
@@ -61,10 +63,14 @@ class ReplayBuffer:
         if n > self.capacity:  # keep the newest
             columns = [x[-self.capacity :] for x in columns]
             n = self.capacity
-        idx = torch.from_numpy((self.position + np.arange(n)) % self.capacity)
+        start = self.position
+        rows: slice | np.ndarray = (
+            slice(start, start + n)
+            if start + n <= self.capacity
+            else (start + np.arange(n)) % self.capacity
+        )
         for name, values in zip(_FIELDS, columns, strict=True):
-            store = getattr(self, name)
-            store[idx] = torch.from_numpy(np.asarray(values)).to(store.dtype)
+            self._views[name][rows] = values
         self.position = int((self.position + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
 
