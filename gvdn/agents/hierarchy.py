@@ -297,7 +297,8 @@ def run_dialogs(
             agent.record(states[active], actions, turn_rewards, next_states, done)
         states[active] = next_states
         active = [i for i, d in zip(active, done, strict=True) if not d]
-    agent.end_dialogs(len(sessions)) if record else None
+    if record:
+        agent.end_dialogs(len(sessions))
     for r, s in zip(robots, sessions, strict=True):
         result = s.result()
         outcome.success[r] = result.success
@@ -312,9 +313,7 @@ class StepDecision:
     """What the coordinator decided for one batched step."""
 
     actions: NDArray[np.int64]
-    """the actions to step (commands and triggered dialogs substituted)"""
-    policy_actions: NDArray[np.int64]
-    """what the central policy chose"""
+    """the actions to step: the policy's, with commands and triggered dialogs substituted"""
     stored: NDArray[np.bool_]
     """which transitions belong to the central agent's action space (to learn from)"""
     commanded: NDArray[np.bool_]
@@ -350,8 +349,7 @@ class Coordinator:
 
     def decide(self, obs: NDArray[np.float32], explore: bool, progress: float) -> StepDecision:
         """Eq. 3 plus the trigger: commands first, then the rule trigger, then the policy."""
-        policy_actions = self.central.select(obs, explore, progress)
-        actions = policy_actions.copy()
+        actions = self.central.select(obs, explore, progress).copy()
         pending = self.queues.pending
         if pending.any():
             actions[pending] = self.queues.pop(pending)
@@ -360,7 +358,7 @@ class Coordinator:
             ask = self.trigger.fire(self.envs.poses // N_VIEWS, pending)
             actions[ask] = DIALOG
             stored &= ~ask
-        return StepDecision(actions, policy_actions, stored, pending)
+        return StepDecision(actions, stored, pending)
 
     def talk(self, actions: NDArray[np.int64], explore: bool, record: bool) -> DialogOutcome:
         """Run the dialogs of the robots that asked and queue the operator's commands."""

@@ -24,7 +24,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Plot and report."""
     from gvdn.experiments.plots import plot_all
-    from gvdn.experiments.report import REPRODUCE_FILE, read_invocations, render_report, load_runs
+    from gvdn.experiments.report import REPRODUCE_FILE, load_runs, read_invocations, render_report
     from gvdn.experiments.storage import atomic_write_text
 
     runs_dir = Path(args.runs_dir)

@@ -63,7 +63,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the grid, plot, report."""
     from gvdn.errors import ConfigError
-    from gvdn.experiments.grid import check_backend, check_houses, paper_grid, plan_grid, quick_grid, run_grid
+    from gvdn.experiments.grid import (
+        check_backend,
+        check_houses,
+        paper_grid,
+        plan_grid,
+        quick_grid,
+        run_grid,
+    )
 
     if args.address and args.backend != "ray":
         raise ConfigError("--address needs --backend ray")

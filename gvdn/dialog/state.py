@@ -15,8 +15,6 @@ turn                  one-hot over the 20 turns
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -98,8 +96,3 @@ def _category_index(house: House) -> dict[str, int]:
     if "category_index" not in house.cache:
         house.cache["category_index"] = {c: i for i, c in enumerate(house.vocabulary)}
     return house.cache["category_index"]
-
-
-def encode_many(states: Sequence[DialogState]) -> NDArray[np.float32]:
-    """Stack the vectors of several dialogs."""
-    return np.stack([s.vector() for s in states])

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from gvdn.envs.rewards import NavigationRewards
 from gvdn.world.glove import embed
 from gvdn.world.house import House
-from gvdn.world.navigation import ACTION_NOISE, N_MOVES, transitions
+from gvdn.world.navigation import ACTION_NOISE, N_MOVES, step_poses, transitions
 from gvdn.world.task import Target
 
 
@@ -43,7 +43,7 @@ class BatchedNavigation:
         self.rng = np.random.default_rng(seed)
         self._table_for: NavigationRewards | None = None
         self._table = np.zeros(12)
-        self.next_flat = transitions(house).flat.astype(np.int64)
+        self.table = transitions(house)
         n_poses = house.n_poses
         self.is_target = np.zeros((len(targets), n_poses), dtype=bool)
         for i, t in enumerate(targets):
@@ -98,12 +98,8 @@ class BatchedNavigation:
             dialog_success: per robot, whether its dialog succeeded (read where it asked).
         """
         moving = actions < N_MOVES
-        moved = self.next_flat[self.poses * N_MOVES + np.minimum(actions, N_MOVES - 1)]
-        if self.noise > 0.0:
-            moving_ok = moving & (self.rng.random(self.n_envs, dtype=np.float32) >= self.noise)
-        else:
-            moving_ok = moving
-        self.poses = np.where(moving_ok, moved, self.poses)
+        locomotive = np.minimum(actions, N_MOVES - 1)
+        self.poses = step_poses(self.table, self.poses, locomotive, self.rng, self.noise, moving)
         self.steps += 1
         self.nav_steps += moving
         terminated = self.is_target_flat[self.target_index * self.house.n_poses + self.poses]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import tomllib
 import types
 import typing
-from dataclasses import dataclass, field, fields, is_dataclass, replace
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -247,11 +247,6 @@ def _toml_value(value: Any) -> str:
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
-def with_updates(config: ExperimentConfig, **changes: Any) -> ExperimentConfig:
-    """A copy with top-level fields replaced."""
-    return replace(config, **changes)
-
-
 __all__ = [
     "ExperimentConfig",
     "TaskConfig",
@@ -261,5 +256,4 @@ __all__ = [
     "load_config",
     "method_config",
     "to_dict",
-    "with_updates",
 ]

@@ -13,7 +13,6 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -126,7 +125,7 @@ def run_episode(trainer: object, target: str | None = None, seed: int = 0) -> De
         _, terminated, truncated = envs.step(np.array([action]), success)
         after = int(envs.poses[0])
         name = "dialog" if action == DIALOG else MOVE_NAMES[action]
-        note = _move_note(envs.next_flat, before, after, action) if action < N_MOVES else ""
+        note = _move_note(envs.table.flat, before, after, action) if action < N_MOVES else ""
         episode.steps.append(DemoStep(number, name, source, before, after, note, dialog))
         if terminated[0] or truncated[0]:
             episode.success = bool(terminated[0])

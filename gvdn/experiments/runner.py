@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -78,7 +78,12 @@ class EvalResult:
     nav_steps: NDArray[np.int64]
     dialog_turns: NDArray[np.int64]
     dialogs: NDArray[np.int64]
-    steps: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @classmethod
+    def zeros(cls, n: int) -> EvalResult:
+        """An empty result for ``n`` episodes."""
+        counts = [np.zeros(n, dtype=np.int64) for _ in range(3)]
+        return cls(np.zeros(n, dtype=bool), np.zeros(n), *counts)
 
     @property
     def success_rate(self) -> float:
@@ -154,10 +159,12 @@ class Trainer:
             dialog_rewards=self.config.dialog_rewards,
         )
 
-    def _evaluation_set(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        """The fixed (target, start pose) pairs, drawn as training episodes are drawn."""
-        rng = np.random.default_rng(self.config.eval_seed)
-        n = self.config.eval_episodes
+    def _evaluation_set(
+        self, seed: int | None = None, n: int | None = None
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Fixed (target, start pose) pairs, drawn as training episodes are drawn."""
+        rng = np.random.default_rng(self.config.eval_seed if seed is None else seed)
+        n = self.config.eval_episodes if n is None else n
         targets = rng.integers(len(self.targets), size=n)
         poses = np.array(
             [
@@ -260,23 +267,13 @@ class Trainer:
         """Greedy policies, noise on, the fixed evaluation set, all episodes stepped together."""
         targets, poses = self.eval_targets, self.eval_poses
         if n_episodes is not None and n_episodes != len(targets):
-            rng = np.random.default_rng(self.config.eval_seed + 1)
-            targets = rng.integers(len(self.targets), size=n_episodes)
-            poses = np.array(
-                [
-                    self.targets[t].start_poses[rng.integers(self.targets[t].start_poses.size)]
-                    for t in targets
-                ]
-            )
+            targets, poses = self._evaluation_set(self.config.eval_seed + 1, n_episodes)
         envs = self._batched(len(targets), self.config.eval_seed)
         envs.set_episodes(targets, poses)
         coord = self._coordinator(envs)
         n = len(targets)
         done = np.zeros(n, dtype=bool)
-        result = EvalResult(
-            np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n, dtype=np.int64),
-            np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
-        )  # fmt: skip
+        result = EvalResult.zeros(n)
         for _ in range(self.config.task.max_steps):
             decision = coord.decide(envs.observations(), explore=False, progress=self.progress)
             actions = np.where(done, 0, decision.actions)
@@ -288,7 +285,6 @@ class Trainer:
             live = ~done
             result.reward += np.where(live, rewards, 0.0)
             result.nav_steps += live & (actions < N_MOVES)
-            result.steps += live
             if outcome is not None:
                 result.dialog_turns += np.where(live, outcome.turns, 0)
                 result.dialogs += live & asked

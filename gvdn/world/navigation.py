@@ -150,10 +150,17 @@ def step_poses(
     actions: NDArray[np.integer],
     rng: np.random.Generator,
     noise: float = ACTION_NOISE,
-) -> NDArray[np.int32]:
-    """Step a batch of robots: each action fails (robot stays) with probability ``noise``."""
+    moving: NDArray[np.bool_] | None = None,
+) -> NDArray[np.integer]:
+    """Step a batch of robots: each action fails (robot stays) with probability ``noise``.
+
+    Robots whose ``moving`` entry is False stay where they are (a dialog step); their
+    ``actions`` entry must still be a valid locomotive action. One uniform is drawn per robot
+    whenever ``noise > 0``, moving or not, so the random stream does not depend on who moved.
+    """
     moved = table.flat[poses * N_MOVES + actions]
-    if noise <= 0.0:
-        return moved
-    failed = rng.random(poses.shape[0], dtype=np.float32) < noise
-    return np.where(failed, poses, moved).astype(np.int32, copy=False)
+    go = moving
+    if noise > 0.0:
+        ok = rng.random(poses.shape[0], dtype=np.float32) >= noise
+        go = ok if go is None else go & ok
+    return moved if go is None else np.where(go, moved, poses)

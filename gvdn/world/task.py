@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from gvdn.errors import ConfigError
 from gvdn.world.house import IMAGE_HEIGHT_PX, IMAGE_WIDTH_PX, N_VIEWS, House, HouseObject
 from gvdn.world.navigation import transitions
-from gvdn.world.paths import UNREACHABLE, distances_to
+from gvdn.world.paths import distances_to
 
 IMAGE_CENTRE_PX = (IMAGE_WIDTH_PX // 2, IMAGE_HEIGHT_PX // 2)
 MAX_START_DISTANCE = 15
@@ -151,8 +151,3 @@ def graph_diameter(house: House) -> int:
     return max(
         max(nx.single_source_shortest_path_length(graph, vp.id).values()) for vp in house.viewpoints
     )
-
-
-def is_reachable(distance: NDArray[np.int16]) -> NDArray[np.bool_]:
-    """Which poses can reach the target at all."""
-    return distance < UNREACHABLE

@@ -17,7 +17,6 @@ from gvdn.experiments.config import build_config
 from gvdn.experiments.runner import Trainer
 from gvdn.world.features import feature_table
 from gvdn.world.house import N_VIEWS, House
-from gvdn.world.procedural import PlacedObject, build_house
 from gvdn.world.task import make_target
 
 SMALL_HOUSE = "procedural-1-1x2x2"
@@ -55,31 +54,6 @@ def test_a2c_solves_a_small_house() -> None:
     assert trainer.evaluate(200).success_rate >= 0.9
 
 
-def _door_house() -> House:
-    """Kitchen (vp0, vp1) and living room (vp2–vp4) joined by a door. From vp1 the living
-    room's lamp, seen through the door, has a larger box than the kitchen's sink: the rule
-    script (largest box first, after the uninformative chair) names the lamp and misleads."""
-    z = 1.5
-    positions = [(1.0, 2.5, z), (3.0, 2.5, z), (5.5, 2.5, z), (7.5, 2.5, z), (6.5, 1.0, z)]
-    objects = [
-        PlacedObject("sink", 0, (0.3, 2.5, 1.0), 0.3),
-        PlacedObject("lamp", 1, (4.6, 2.5, 1.5), 0.3),
-        PlacedObject("clock", 1, (8.5, 2.5, 1.5), 0.3),
-        PlacedObject("chair", 0, (2.0, 4.0, 0.5), 0.4),
-        PlacedObject("chair", 1, (6.5, 4.0, 0.5), 0.4),
-    ]
-    edges = [(0, 1), (1, 2), (2, 3), (2, 4), (3, 4)]
-    return build_house(
-        "door",
-        positions,
-        [0, 0, 1, 1, 1],
-        edges,
-        ["kitchen", "living room"],
-        objects,
-        {(0, 1), (1, 0)},
-    )
-
-
 def _dialog_success(
     house: House, agent: object, envs: BatchedNavigation, explore: bool, record: bool
 ) -> float:
@@ -87,8 +61,11 @@ def _dialog_success(
     return float(run_dialogs(envs, robots, agent, explore, record).success.mean())
 
 
-def test_dialog_dqn_beats_the_rule_based_dialog() -> None:
-    house = _door_house()
+def test_dialog_dqn_beats_the_rule_based_dialog(door_house: House) -> None:
+    """From vp1 of ``door_house`` the living room's lamp, seen through the door, has a larger
+    box than the kitchen's sink: the rule script (largest box first, after the uninformative
+    chair) names the lamp and misleads; a learned dialog can name the sink instead."""
+    house = door_house
     target = make_target(house, "clock")
     envs = BatchedNavigation(
         house, [target], feature_table(house), house.n_viewpoints * N_VIEWS, seed=0

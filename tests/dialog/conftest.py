@@ -1,16 +1,4 @@
-"""Fixtures of the dialog tests: a two-room procedural house built for hand-worked cases.
-
-``door_house``: a kitchen (room 0: vp0 at x=1, vp1 at x=3) and a living room (room 1: vp2 at
-x=5.5, vp3 at x=7.5, vp4 at (6.5, 1.0)), joined by a door, all at y=2.5 except vp4, in a
-chain vp0–vp1–vp2 and a triangle vp2–vp3–vp4. Objects:
-
-* ``sink`` in the kitchen near vp0 — only the kitchen holds one;
-* ``lamp`` in the living room just past the door (x=4.6): seen from both kitchen viewpoints
-  through the door, but largest from vp2, so its room is the living room;
-* ``clock`` at the living room's far wall (x=8.5): the single-instance target, faced from vp2
-  and vp3 at heading 3 (90°, +x);
-* a ``chair`` in each room: informing it narrows nothing.
-"""
+"""Fixtures of the dialog tests (``door_house`` lives in tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -20,32 +8,7 @@ import pytest
 
 from gvdn.world.house import House
 from gvdn.world.navigation import N_MOVES, transitions
-from gvdn.world.procedural import PlacedObject, build_house
 from gvdn.world.task import Target
-
-Z = 1.5
-
-
-@pytest.fixture(scope="session")
-def door_house() -> House:
-    """The two-room house of the module docstring."""
-    positions = [(1.0, 2.5, Z), (3.0, 2.5, Z), (5.5, 2.5, Z), (7.5, 2.5, Z), (6.5, 1.0, Z)]
-    objects = [
-        PlacedObject("sink", 0, (0.3, 2.5, 1.0), 0.3),
-        PlacedObject("lamp", 1, (4.6, 2.5, 1.5), 0.3),
-        PlacedObject("clock", 1, (8.5, 2.5, 1.5), 0.3),
-        PlacedObject("chair", 0, (2.0, 4.0, 0.5), 0.4),
-        PlacedObject("chair", 1, (6.5, 4.0, 0.5), 0.4),
-    ]
-    return build_house(
-        "door-test",
-        positions,
-        [0, 0, 1, 1, 1],
-        [(0, 1), (1, 2), (2, 3), (2, 4), (3, 4)],
-        ["kitchen", "living room"],
-        objects,
-        {(0, 1), (1, 0)},
-    )
 
 
 @pytest.fixture(scope="session")

@@ -146,7 +146,6 @@ def test_ray_missing_is_a_one_line_error(monkeypatch: pytest.MonkeyPatch) -> Non
 
 
 def test_ray_backend_gives_the_same_metrics_as_local(tmp_path: Path) -> None:
-    pytest.importorskip("ray")
     configs = TINY.configs()
     local = run_grid(configs, tmp_path / "local", backend="local", workers=2)
     ray = run_grid(configs, tmp_path / "ray", backend="ray", workers=2)
@@ -156,7 +155,6 @@ def test_ray_backend_gives_the_same_metrics_as_local(tmp_path: Path) -> None:
 
 
 def test_unreachable_ray_cluster_fails_fast(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    pytest.importorskip("ray")
     started = time.perf_counter()
     code = main(["reproduce", "--backend", "ray", "--address", "127.0.0.1:1", "--out", str(tmp_path),
                  "--methods", "nav-dqn", "--houses", HOUSE, "--seeds", "0", "--frames", "1000"])  # fmt: skip

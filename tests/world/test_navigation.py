@@ -39,9 +39,9 @@ from gvdn.world.navigation import (
 from gvdn.world.paths import UNREACHABLE, distances_to, optimal_actions, shortest_path
 from gvdn.world.task import choose_targets
 
-from ..conftest import DATA_DIR, MATTERSIM_DIR
+from ..conftest import DATA_DIR, MATTERSIM_ORACLE
 
-ORACLE = MATTERSIM_DIR / "8194nk5LbLH_transitions.json"
+ORACLE = MATTERSIM_ORACLE
 HOUSE_I_SCAN = "8194nk5LbLH"
 ISOLATED_VIEWPOINT = "2ade9ff61be94782b425dd9f04d7847d"
 """house-II's viewpoint without any unobstructed neighbour"""
@@ -391,10 +391,9 @@ def test_ten_thousand_random_actions_never_raise(name: str, request: pytest.Fixt
 
 
 @pytest.fixture(scope="module")
-def oracle() -> dict[str, Any]:
-    """The recorded MatterSim table (see shared/data/mattersim/README.md)."""
-    if not ORACLE.is_file():
-        pytest.skip(f"MatterSim oracle not found at {ORACLE}")
+def oracle(data_dir: Path) -> dict[str, Any]:
+    """The recorded MatterSim table (see shared/data/mattersim/README.md); it ships with the
+    house data, so it is there whenever `data_dir` is."""
     return json.loads(ORACLE.read_text())
 
 
