@@ -11,6 +11,10 @@ policy is not accountable for (a dialog started by the RBD trigger) have ``mask 
 pass the return through but add no loss. Executed operator commands (paper Eq. 3) train the
 critic, and the actor only with ``imitate_commands`` (off by default: they were not drawn
 from π, and the biased gradient hurts, see `A2CConfig.imitate_commands`).
+
+All seeds of a group collect their rollouts in lockstep, so every seed updates at the same
+step: one batched forward and backward over the stacked actor and critic networks, with the
+gradient norm clipped per seed.
 """
 
 from __future__ import annotations
@@ -23,7 +27,18 @@ import torch
 import torch.nn.functional as F
 from numpy.typing import NDArray
 
-from gvdn.agents.networks import forward, mlp
+from gvdn.agents.base import Logs, Transitions, nan_logs
+from gvdn.agents.stacked import (
+    StackedMLP,
+    StackedRMSprop,
+    clip_grad_norm,
+    mlp_forward,
+    seed_generators,
+    trainable,
+)
+
+LOG_KEYS = ("policy_loss", "value_loss", "entropy")
+"""what an update logs, per seed"""
 
 
 @dataclass(frozen=True)
@@ -60,141 +75,168 @@ class A2CConfig:
     with them and 0.99 without (seed 1: 1.0)"""
 
 
-@dataclass
-class Rollout:
-    """``n_steps`` × ``n_envs`` of experience for one A2C update."""
+class A2CGroup:
+    """Actors, critics and their optimizer for a group of seeds; rollouts of ``n_steps``."""
 
-    obs: list[NDArray[np.float32]]
-    actions: list[NDArray[np.int64]]
-    rewards: list[NDArray[np.float64]]
-    terminated: list[NDArray[np.bool_]]
-    truncated: list[NDArray[np.bool_]]
-    final_obs: list[NDArray[np.float32]]
-    """the last observation of episodes that were truncated at this step (rows as obs)"""
-    mask: list[NDArray[np.bool_]]
-    """steps the policy is accountable for (a triggered dialog is not)"""
-    chosen: list[NDArray[np.bool_]]
-    """steps whose action the policy chose (not an executed operator command)"""
-
-    @classmethod
-    def empty(cls) -> Rollout:
-        """A rollout with no steps."""
-        return cls([], [], [], [], [], [], [], [])
-
-    def __len__(self) -> int:
-        return len(self.actions)
-
-
-class A2CAgent:
-    """Actor, critic and their optimizer."""
-
-    def __init__(self, obs_dim: int, n_actions: int, config: A2CConfig, seed: int) -> None:
+    def __init__(self, obs_dim: int, n_actions: int, config: A2CConfig, seeds: list[int]) -> None:
         self.config = config
         self.n_actions = n_actions
-        torch.manual_seed(seed)
-        self.actor = mlp(obs_dim, config.hidden, n_actions)
-        self.critic = mlp(obs_dim, config.hidden, 1)
-        self.optimizer = torch.optim.RMSprop(
-            [
-                {"params": self.actor.parameters(), "lr": config.lr},
-                {"params": self.critic.parameters(), "lr": config.critic_lr or config.lr},
-            ],
-            lr=config.lr,
-            alpha=config.rmsprop_alpha,
-            eps=config.rmsprop_eps,
-            foreach=True,
-        )
-        self.rng = np.random.default_rng(seed)
-        self.updates = 0
+        self.n_seeds = len(seeds)
+        generators = seed_generators(seeds)  # the actor draws first, then the critic
+        self.actor = StackedMLP(obs_dim, config.hidden, n_actions, generators)
+        self.critic = StackedMLP(obs_dim, config.hidden, 1, generators)
+        a, e = config.rmsprop_alpha, config.rmsprop_eps
+        self.actor_optimizer = StackedRMSprop(self.actor, config.lr, a, e)
+        self.critic_optimizer = StackedRMSprop(self.critic, config.critic_lr or config.lr, a, e)
+        self.rngs = [np.random.default_rng(s) for s in seeds]
+        self.rollout: list[Transitions] = []
+        self.updates = np.zeros(self.n_seeds, dtype=np.int64)
 
-    def probabilities(
-        self, obs: NDArray[np.float32], n_valid: int | None = None
-    ) -> NDArray[np.float64]:
-        """π(· | s) over the first ``n_valid`` actions."""
-        logits = forward(self.actor, torch.from_numpy(obs))[:, : n_valid or self.n_actions]
+    def _by_seed(self, x: NDArray[np.float32]) -> torch.Tensor:
+        """Rows laid out seed-major with equal counts (the central agent's layout) as (S, N, d)."""
+        return torch.from_numpy(np.ascontiguousarray(x)).view(self.n_seeds, -1, x.shape[-1])
+
+    def probabilities(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
+        """π(· | s) of every row (rows seed-major, the same number per seed)."""
+        logits = self.actor.forward(self._by_seed(obs)).reshape(len(obs), -1)
         return torch.softmax(logits.double(), dim=1).numpy()
 
     def act(
-        self, obs: NDArray[np.float32], explore: bool = True, n_valid: int | None = None
+        self,
+        obs: NDArray[np.float32],
+        seeds: NDArray[np.int64],
+        explore: bool,
+        progress: float,
+        context: Any = None,
     ) -> NDArray[np.int64]:
         """Sample from π (``explore``) or take its most likely action."""
-        p = self.probabilities(obs, n_valid)
+        p = self.probabilities(obs)
         if not explore:
             return p.argmax(axis=1)
-        u = self.rng.random((len(obs), 1))
+        n = len(obs) // self.n_seeds
+        u = np.concatenate([rng.random((n, 1)) for rng in self.rngs])
         return np.minimum((p.cumsum(axis=1) < u).sum(axis=1), p.shape[1] - 1)
 
-    def select(self, obs: NDArray[np.float32], explore: bool, progress: float) -> NDArray[np.int64]:
-        """The coordinator's interface: sample when exploring, else the most likely action."""
-        return self.act(obs, explore)
-
     def values(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
-        """V(s) for a batch."""
-        return forward(self.critic, torch.from_numpy(obs)).squeeze(1).double().numpy()
+        """V(s) of every row (seed-major, equal counts)."""
+        return self.critic.forward(self._by_seed(obs)).reshape(-1).double().numpy()
 
-    def returns(self, rollout: Rollout, last_obs: NDArray[np.float32]) -> NDArray[np.float64]:
-        """n-step returns, (n_steps, n_envs): bootstrap at the end and through truncation."""
+    def observe(self, step: Transitions) -> None:
+        """Add one step of every robot to the rollout."""
+        self.rollout.append(step)
+
+    def end_episodes(self, navigation: NDArray[np.int64], dialogs: NDArray[np.int64]) -> None:
+        """A2C's schedule counts steps, not episodes."""
+
+    def returns(self) -> NDArray[np.float64]:
+        """n-step returns ``(n_steps, rows)``, bootstrapping at the end and through truncation.
+
+        The rollout ends on the observation after its last step; where an episode ended there,
+        it was terminated (no bootstrap) or truncated (bootstrap from its final observation,
+        which is that same observation), so no post-reset observation is needed.
+        """
         gamma = self.config.gamma
-        ret = self.values(last_obs)
-        out = np.zeros((len(rollout), len(last_obs)))
-        for t in reversed(range(len(rollout))):
-            trunc = rollout.truncated[t]
+        ret = self.values(self.rollout[-1].next_obs)
+        out = np.zeros((len(self.rollout), len(ret)))
+        for t in reversed(range(len(self.rollout))):
+            step = self.rollout[t]
             boot = ret.copy()
-            if trunc.any():
-                boot[trunc] = self.values(rollout.final_obs[t][trunc])
-            ret = rollout.rewards[t] + gamma * boot * (1.0 - rollout.terminated[t])
+            if step.truncated.any():
+                boot[step.truncated] = self.values(step.next_obs)[step.truncated]
+            ret = step.rewards + gamma * boot * (1.0 - step.terminated)
             out[t] = ret
         return out
 
-    def update(self, rollout: Rollout, last_obs: NDArray[np.float32]) -> dict[str, float]:
-        """One A2C step on a rollout."""
-        c = self.config
-        returns = torch.from_numpy(self.returns(rollout, last_obs).reshape(-1)).float()
-        obs = torch.from_numpy(np.concatenate(rollout.obs))
-        actions = torch.from_numpy(np.concatenate(rollout.actions))
-        mask = torch.from_numpy(np.concatenate(rollout.mask).astype(np.float32))
-        actor_mask = mask
-        if not c.imitate_commands:
-            actor_mask = mask * torch.from_numpy(np.concatenate(rollout.chosen).astype(np.float32))
-        n = mask.sum().clamp(min=1.0)
-        n_actor = actor_mask.sum().clamp(min=1.0)
-        logits = self.actor(obs)
-        values = self.critic(obs).squeeze(1)
-        log_probs = F.log_softmax(logits, dim=1)
-        safe_actions = actions.clamp(max=self.n_actions - 1)
-        chosen = log_probs.gather(1, safe_actions[:, None]).squeeze(1)
-        advantages = (returns - values).detach()
-        policy_loss = -(advantages * chosen * actor_mask).sum() / n_actor
-        value_loss = (((returns - values) ** 2) * mask).sum() / n
-        entropy = (-(log_probs.exp() * log_probs).sum(dim=1) * actor_mask).sum() / n_actor
-        loss = policy_loss + c.value_coef * value_loss - c.entropy_coef * entropy
-        self.optimizer.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(
-            [*self.actor.parameters(), *self.critic.parameters()], c.max_grad_norm
-        )
-        self.optimizer.step()
+    def update(self) -> Logs:
+        """One A2C step for every seed once the rollout holds ``n_steps`` steps."""
+        logs = nan_logs(self.n_seeds, *LOG_KEYS)
+        if len(self.rollout) < self.config.n_steps:
+            return logs
+        values = self._learn()
+        self.rollout = []
         self.updates += 1
+        for key, v in values.items():
+            logs[key] = v
+        return logs
+
+    def _learn(self) -> dict[str, NDArray[np.float64]]:
+        c, s = self.config, self.n_seeds
+        steps = self.rollout
+
+        def stacked(name: str, dtype: Any = None) -> torch.Tensor:
+            """(S, T·N) of one field: seed-major within each step, then steps."""
+            x = np.stack([getattr(st, name) for st in steps])  # (T, S·N, ...)
+            x = x.reshape(len(steps), s, -1, *x.shape[2:]).swapaxes(0, 1)
+            return torch.from_numpy(np.ascontiguousarray(x.reshape(s, -1, *x.shape[3:]), dtype=dtype))
+
+        returns = torch.from_numpy(
+            self.returns().reshape(len(steps), s, -1).swapaxes(0, 1).reshape(s, -1).copy()
+        ).float()
+        obs = stacked("obs")
+        actions = stacked("actions").clamp(max=self.n_actions - 1)
+        mask = stacked("learn", np.float32) * (stacked("actions") < self.n_actions).float()
+        actor_mask = mask if c.imitate_commands else mask * stacked("chosen", np.float32)
+        n = mask.sum(dim=1).clamp(min=1.0)
+        n_actor = actor_mask.sum(dim=1).clamp(min=1.0)
+        actor_leaf, actor = trainable(self.actor, None)
+        critic_leaf, critic = trainable(self.critic, None)
+        logits = mlp_forward(actor, obs)
+        values = mlp_forward(critic, obs).squeeze(2)
+        log_probs = F.log_softmax(logits, dim=2)
+        chosen = log_probs.gather(2, actions[:, :, None]).squeeze(2)
+        advantages = (returns - values).detach()
+        policy_loss = -(advantages * chosen * actor_mask).sum(dim=1) / n_actor
+        value_loss = (((returns - values) ** 2) * mask).sum(dim=1) / n
+        entropy = (-(log_probs.exp() * log_probs).sum(dim=2) * actor_mask).sum(dim=1) / n_actor
+        loss = policy_loss + c.value_coef * value_loss - c.entropy_coef * entropy
+        loss.sum().backward()
+        grads = [actor_leaf.grad, critic_leaf.grad]
+        clip_grad_norm(grads, c.max_grad_norm)  # type: ignore[arg-type]
+        self.actor_optimizer.step(None, actor_leaf, grads[0])  # type: ignore[arg-type]
+        self.critic_optimizer.step(None, critic_leaf, grads[1])  # type: ignore[arg-type]
         return {
-            "losses/policy_loss": policy_loss.item(),
-            "losses/value_loss": value_loss.item(),
-            "losses/entropy": entropy.item(),
+            "policy_loss": policy_loss.detach().double().numpy(),
+            "value_loss": value_loss.detach().double().numpy(),
+            "entropy": entropy.detach().double().numpy(),
         }
 
-    def state_dict(self) -> dict[str, Any]:
-        """Networks, optimizer, RNG and counters."""
-        return {
-            "actor": self.actor.state_dict(),
-            "critic": self.critic.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
-            "rng": self.rng.bit_generator.state,
-            "updates": self.updates,
-        }
+    # -- checkpoints ---------------------------------------------------------------------------
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore from `state_dict`."""
-        self.actor.load_state_dict(state["actor"])
-        self.critic.load_state_dict(state["critic"])
-        self.optimizer.load_state_dict(state["optimizer"])
-        self.rng.bit_generator.state = state["rng"]
-        self.updates = int(state["updates"])
+    def state_dict(self) -> list[dict[str, Any]]:
+        """One dict per seed: networks, optimizer, RNG, counters and its part of the rollout."""
+        out = []
+        for i in range(self.n_seeds):
+            rows = [self._seed_rows(st, i) for st in self.rollout]
+            out.append({
+                "actor": self.actor.seed_state(i),
+                "critic": self.critic.seed_state(i),
+                "actor_optimizer": self.actor_optimizer.seed_state(i),
+                "critic_optimizer": self.critic_optimizer.seed_state(i),
+                "rng": self.rngs[i].bit_generator.state,
+                "updates": int(self.updates[i]),
+                "rollout": [{k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in r.items()} for r in rows],
+            })  # fmt: skip
+        return out
+
+    def _seed_rows(self, step: Transitions, i: int) -> dict[str, np.ndarray]:
+        rows = step.seeds == i
+        return {k: getattr(step, k)[rows] for k in step.__dataclass_fields__}
+
+    def load_state_dict(self, states: list[dict[str, Any]]) -> None:
+        """Restore every seed; the seeds' rollouts are merged back seed-major."""
+        for i, state in enumerate(states):
+            self.actor.load_seed_state(i, state["actor"])
+            self.critic.load_seed_state(i, state["critic"])
+            self.actor_optimizer.load_seed_state(i, state["actor_optimizer"])
+            self.critic_optimizer.load_seed_state(i, state["critic_optimizer"])
+            self.rngs[i].bit_generator.state = state["rng"]
+            self.updates[i] = int(state["updates"])
+        lengths = {len(s["rollout"]) for s in states}
+        if len(lengths) != 1:
+            raise ValueError("the seeds of a group must be at the same step of their rollouts")
+        self.rollout = []
+        for t in range(lengths.pop()):
+            parts = [states[i]["rollout"][t] for i in range(self.n_seeds)]
+            merged = {k: np.concatenate([p[k].numpy() for p in parts]) for k in parts[0]}
+            merged["seeds"] = np.repeat(np.arange(self.n_seeds), [len(p["seeds"]) for p in parts])
+            self.rollout.append(Transitions(**merged))

@@ -3,21 +3,38 @@
 Paper: https://doi.org/10.1038/nature14236. One hidden layer, uniform replay, a target
 network, RMSProp, ε-greedy exploration, mean-squared TD loss (paper A.1: "minimize the
 mean-squared loss function"). The same class serves the central agent (100 hidden units,
-6 actions) and the dialog agent (60 hidden units, one action per feasible dialog act).
+6 actions) and the dialog agent (60 hidden units, one action per feasible dialog act), for a
+group of seeds at once (`gvdn.agents.stacked`).
+
+The schedule is the paper's Algorithm 1: every ``update_every_episodes`` navigation episodes
+(of a seed) the network takes minibatch steps, ``steps_per_frame`` of them per transition
+collected since its previous update; the target network is synchronised every
+``target_every_episodes`` navigation episodes (the central agent) or dialogs (the dialog
+agent: "the target value function is updated after every 200 dialog episodes", A.2).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from numpy.typing import NDArray
 
-from gvdn.agents.networks import copy_into, forward, mlp
-from gvdn.agents.replay import ReplayBuffer
+from gvdn.agents.base import Logs, Transitions, nan_logs, stack_by_seed, unstack
+from gvdn.agents.replay import GroupReplay
+from gvdn.agents.stacked import (
+    StackedMLP,
+    StackedRMSprop,
+    clip_grad_norm,
+    mlp_forward,
+    seed_generators,
+    trainable,
+)
+
+LOG_KEYS = ("td_loss", "mean_q")
+"""what an update logs, per seed: mean TD loss and mean Q of the minibatches' actions"""
 
 
 @dataclass(frozen=True)
@@ -74,101 +91,174 @@ class DQNConfig:
         return self.eps_start + t * (self.eps_end - self.eps_start)
 
 
-class DQNAgent:
-    """A Q-network, its target network, its optimizer and its replay buffer."""
+class DQNGroup:
+    """The Q-networks, target networks, optimizers and replay buffers of a group of seeds."""
 
-    def __init__(self, obs_dim: int, n_actions: int, config: DQNConfig, seed: int) -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        n_actions: int,
+        config: DQNConfig,
+        seeds: list[int],
+        *,
+        sync_on: Literal["navigation", "dialogs"] = "navigation",
+        log_prefix: str = "",
+    ) -> None:
         self.config = config
         self.n_actions = n_actions
-        torch.manual_seed(seed)
-        self.q = mlp(obs_dim, config.hidden, n_actions)
-        self.target = mlp(obs_dim, config.hidden, n_actions)
-        copy_into(self.target, self.q)
-        self.optimizer = torch.optim.RMSprop(
-            self.q.parameters(),
-            lr=config.lr,
-            alpha=config.rmsprop_alpha,
-            eps=config.rmsprop_eps,
-            foreach=True,
-        )
-        self.buffer = ReplayBuffer(config.buffer_size, obs_dim)
-        self.rng = np.random.default_rng(seed)
-        self.updates = 0
+        self.n_seeds = len(seeds)
+        self.sync_on = sync_on
+        self.log_prefix = log_prefix
+        self.q = StackedMLP(obs_dim, config.hidden, n_actions, seed_generators(seeds))
+        self.target = StackedMLP(obs_dim, config.hidden, n_actions, seed_generators(seeds))
+        self.target.copy_from(self.q)
+        self.optimizer = StackedRMSprop(self.q, config.lr, config.rmsprop_alpha, config.rmsprop_eps)
+        self.buffer = GroupReplay(self.n_seeds, config.buffer_size, obs_dim)
+        self.rngs = [np.random.default_rng(s) for s in seeds]
+        s = self.n_seeds
+        self.collected = np.zeros(s, dtype=np.int64)
+        """transitions observed since the seed's previous update (its ``frames``)"""
+        self.episodes = np.zeros(s, dtype=np.int64)
+        self.dialogs = np.zeros(s, dtype=np.int64)
+        self.updated_at = np.zeros(s, dtype=np.int64)
+        """navigation episodes at the seed's previous update round"""
+        self.synced_at = np.zeros(s, dtype=np.int64)
+        """episodes (or dialogs) at the seed's previous target sync"""
+        self.updates = np.zeros(s, dtype=np.int64)
 
-    def q_values(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
-        """Q(s, ·) for a batch of observations."""
-        return forward(self.q, torch.from_numpy(obs)).numpy()
+    # -- acting --------------------------------------------------------------------------------
+
+    def q_values(self, obs: NDArray[np.float32], seeds: NDArray[np.int64]) -> NDArray[np.float32]:
+        """Q(s, ·) of each row under its seed's network."""
+        x, position = stack_by_seed(obs, seeds, self.n_seeds)
+        return unstack(self.q.forward(x), position).numpy()
 
     def act(
         self,
         obs: NDArray[np.float32],
-        epsilon: float = 0.0,
-        n_valid: int | None = None,
+        seeds: NDArray[np.int64],
+        explore: bool,
+        progress: float,
+        context: Any = None,
     ) -> NDArray[np.int64]:
-        """ε-greedy actions for a batch (greedy when ε = 0); only the first ``n_valid`` count."""
-        n_valid = n_valid or self.n_actions
-        greedy = self.q_values(obs)[:, :n_valid].argmax(axis=1)
-        if epsilon <= 0.0:
+        """ε-greedy actions by the schedule when exploring, else greedy."""
+        greedy = self.q_values(obs, seeds).argmax(axis=1)
+        eps = self.config.epsilon(progress) if explore else 0.0
+        if eps <= 0.0:
             return greedy
-        explore = self.rng.random(len(obs)) < epsilon
-        random = self.rng.integers(n_valid, size=len(obs))
-        return np.where(explore, random, greedy)
+        out = greedy.copy()
+        for s in np.unique(seeds).tolist():
+            rows = np.flatnonzero(seeds == s)
+            rng = self.rngs[s]
+            explore_rows = rng.random(len(rows)) < eps
+            random = rng.integers(self.n_actions, size=len(rows))
+            out[rows] = np.where(explore_rows, random, greedy[rows])
+        return out
 
-    def select(self, obs: NDArray[np.float32], explore: bool, progress: float) -> NDArray[np.int64]:
-        """The coordinator's interface: ε-greedy by the schedule when exploring, else greedy."""
-        return self.act(obs, self.config.epsilon(progress) if explore else 0.0)
+    # -- experience and schedule ---------------------------------------------------------------
 
-    def update(self, steps: int | None = None, frames: int = 0) -> dict[str, float]:
-        """Minibatch TD updates from the buffer: ``y = r + γ (1 − terminated) max_a Q⁻(s', a)``.
+    def observe(self, step: Transitions) -> None:
+        """Store the learnable rows in each seed's buffer; count every row as collected."""
+        self.collected += np.bincount(step.seeds, minlength=self.n_seeds)
+        keep = step.learn & (step.actions < self.n_actions)
+        for s in range(self.n_seeds):
+            rows = keep & (step.seeds == s)
+            if rows.any():
+                self.buffer.add(s, step.obs[rows], step.actions[rows], step.rewards[rows],
+                                step.next_obs[rows], step.terminated[rows])  # fmt: skip
 
-        Args:
-            steps: minibatch steps; default ``gradient_steps`` or, if that is 0,
-                ``steps_per_frame × frames``.
-            frames: frames collected since the previous update.
-        """
+    def end_episodes(self, navigation: NDArray[np.int64], dialogs: NDArray[np.int64]) -> None:
+        """Count ended navigation episodes and dialogs per seed."""
+        self.episodes += navigation
+        self.dialogs += dialogs
+
+    def update(self) -> Logs:
+        """Minibatch steps for the seeds whose update is due, then due target syncs."""
         c = self.config
-        if len(self.buffer) < max(c.learning_starts, c.batch_size):
-            return {}
-        steps = steps or c.gradient_steps or max(1, round(c.steps_per_frame * frames))
-        if c.max_gradient_steps > 0:
-            steps = min(steps, c.max_gradient_steps)
-        losses = []
-        for _ in range(steps):
-            b = self.buffer.sample(c.batch_size, self.rng)
-            with torch.no_grad():
-                next_q = self.target(b.next_obs).max(dim=1).values
-                td_target = b.reward + c.gamma * next_q * (1.0 - b.terminated)
-            q = self.q(b.obs).gather(1, b.action[:, None]).squeeze(1)
-            loss = F.mse_loss(q, td_target)
-            self.optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            if c.max_grad_norm > 0:
-                torch.nn.utils.clip_grad_norm_(self.q.parameters(), c.max_grad_norm)
-            self.optimizer.step()
-            losses.append(loss.item())
-        self.updates += 1
-        return {"losses/td_loss": float(np.mean(losses))}
+        period = c.update_every_episodes
+        rounds = self.episodes // period - self.updated_at // period
+        logs = self._learn(rounds)
+        due = rounds > 0
+        self.collected[due] = 0
+        self.updated_at[due] = self.episodes[due]
+        clock = self.episodes if self.sync_on == "navigation" else self.dialogs
+        sync = clock // c.target_every_episodes > self.synced_at // c.target_every_episodes
+        if sync.any():
+            self.target.copy_from(self.q, torch.from_numpy(np.flatnonzero(sync)))
+        self.synced_at = np.where(sync, clock, self.synced_at)
+        return logs
 
-    def sync_target(self) -> None:
-        """Copy the online network into the target network."""
-        copy_into(self.target, self.q)
+    def _learn(self, rounds: NDArray[np.int64]) -> Logs:
+        """``rounds`` update rounds per seed (usually 0 or 1), each of its minibatch steps."""
+        c = self.config
+        ready = self.buffer.size >= max(c.learning_starts, c.batch_size)
+        steps = np.zeros(self.n_seeds, dtype=np.int64)
+        for r in range(int(rounds.max(initial=0))):
+            frames = self.collected if r == 0 else np.zeros_like(self.collected)
+            per_round = np.full(self.n_seeds, c.gradient_steps) if c.gradient_steps else np.maximum(
+                1, np.round(c.steps_per_frame * frames).astype(np.int64))  # fmt: skip
+            if c.max_gradient_steps > 0:
+                per_round = np.minimum(per_round, c.max_gradient_steps)
+            steps += np.where((rounds > r) & ready, per_round, 0)
+        self.updates += (rounds > 0) & ready
+        logs = nan_logs(self.n_seeds, *(self.log_prefix + k for k in LOG_KEYS))
+        if not steps.any():
+            return logs
+        sums = np.zeros((2, self.n_seeds))
+        for k in range(int(steps.max())):
+            active = np.flatnonzero(steps > k)
+            loss, q_mean = self._minibatch_step(active)
+            sums[0, active] += loss
+            sums[1, active] += q_mean
+        did = steps > 0
+        for i, key in enumerate(LOG_KEYS):
+            logs[self.log_prefix + key][did] = sums[i, did] / steps[did]
+        return logs
 
-    def state_dict(self) -> dict[str, Any]:
-        """Networks, optimizer, buffer, RNG and counters."""
-        return {
-            "q": self.q.state_dict(),
-            "target": self.target.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
-            "buffer": self.buffer.state_dict(),
-            "rng": self.rng.bit_generator.state,
-            "updates": self.updates,
-        }
+    def _minibatch_step(self, seeds: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """One TD step for each of ``seeds``: ``y = r + γ (1 − terminated) max_a Q⁻(s', a)``."""
+        c = self.config
+        idx = None if len(seeds) == self.n_seeds else torch.from_numpy(seeds)
+        b = self.buffer.sample(seeds, c.batch_size, self.rngs)
+        with torch.no_grad():
+            next_q = mlp_forward(self.target.views(self.target.rows(idx)), b.next_obs).max(dim=2).values
+            td_target = b.reward + c.gamma * next_q * (1.0 - b.terminated)
+        leaf, params = trainable(self.q, idx)
+        q = mlp_forward(params, b.obs).gather(2, b.action[:, :, None]).squeeze(2)
+        loss = ((q - td_target) ** 2).mean(dim=1)
+        loss.sum().backward()
+        grad = leaf.grad
+        assert grad is not None
+        if c.max_grad_norm > 0:
+            clip_grad_norm([grad], c.max_grad_norm)
+        self.optimizer.step(idx, leaf, grad)
+        return loss.detach().double().numpy(), q.detach().mean(dim=1).double().numpy()
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore from `state_dict`."""
-        self.q.load_state_dict(state["q"])
-        self.target.load_state_dict(state["target"])
-        self.optimizer.load_state_dict(state["optimizer"])
-        self.buffer.load_state_dict(state["buffer"])
-        self.rng.bit_generator.state = state["rng"]
-        self.updates = int(state["updates"])
+    # -- checkpoints ---------------------------------------------------------------------------
+
+    _COUNTERS = ("collected", "episodes", "dialogs", "updated_at", "synced_at", "updates")
+
+    def state_dict(self) -> list[dict[str, Any]]:
+        """One dict per seed: networks, optimizer, buffer, RNG and counters."""
+        return [
+            {
+                "q": self.q.seed_state(i),
+                "target": self.target.seed_state(i),
+                "optimizer": self.optimizer.seed_state(i),
+                "buffer": self.buffer.seed_state(i),
+                "rng": self.rngs[i].bit_generator.state,
+                **{k: int(getattr(self, k)[i]) for k in self._COUNTERS},
+            }
+            for i in range(self.n_seeds)
+        ]
+
+    def load_state_dict(self, states: list[dict[str, Any]]) -> None:
+        """Restore every seed (from checkpoints of any group)."""
+        for i, state in enumerate(states):
+            self.q.load_seed_state(i, state["q"])
+            self.target.load_seed_state(i, state["target"])
+            self.optimizer.load_seed_state(i, state["optimizer"])
+            self.buffer.load_seed_state(i, state["buffer"])
+            self.rngs[i].bit_generator.state = state["rng"]
+            for k in self._COUNTERS:
+                getattr(self, k)[i] = int(state[k])

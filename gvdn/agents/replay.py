@@ -1,8 +1,10 @@
-"""Uniform experience replay (paper: buffer 8000, uniform sampling).
+"""Uniform experience replay for a group of seeds (paper: buffer 8000, uniform sampling).
 
-Storage is preallocated torch tensors, so that a minibatch is five ``index_select`` calls on
-indices drawn by a numpy Generator (seeded, checkpointed): sampling costs a few microseconds
-instead of numpy fancy indexing plus conversions.
+Each seed has its own ring buffer; they are stored as preallocated ``(S, capacity, ...)``
+torch tensors so that a minibatch for several seeds is one gather. Appends go through numpy
+views of the same memory (torch's per-call cost is the larger part of a small append).
+Sampling draws each seed's indices from that seed's own numpy Generator, so a seed's stream
+does not depend on the group it trains in.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from numpy.typing import NDArray
 
 
 class Batch(NamedTuple):
-    """A minibatch of transitions as torch tensors."""
+    """Minibatches of transitions, ``(S', B, ...)`` torch tensors."""
 
     obs: torch.Tensor
     action: torch.Tensor
@@ -27,35 +29,32 @@ class Batch(NamedTuple):
 _FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
 
 
-class ReplayBuffer:
-    """A ring buffer of (s, a, r, s', terminated); sampling is uniform with a numpy Generator."""
+class GroupReplay:
+    """One ring buffer of (s, a, r, s', terminated) per seed."""
 
-    def __init__(self, capacity: int, obs_dim: int) -> None:
+    def __init__(self, n_seeds: int, capacity: int, obs_dim: int) -> None:
         if capacity < 1:
             raise ValueError(f"capacity must be >= 1, got {capacity}")
         self.capacity = capacity
-        self.obs = torch.zeros((capacity, obs_dim), dtype=torch.float32)
-        self.next_obs = torch.zeros((capacity, obs_dim), dtype=torch.float32)
-        self.action = torch.zeros(capacity, dtype=torch.int64)
-        self.reward = torch.zeros(capacity, dtype=torch.float32)
-        self.terminated = torch.zeros(capacity, dtype=torch.float32)
-        # numpy views of the same memory: appending through them skips torch's per-call cost
+        self.obs = torch.zeros((n_seeds, capacity, obs_dim), dtype=torch.float32)
+        self.next_obs = torch.zeros((n_seeds, capacity, obs_dim), dtype=torch.float32)
+        self.action = torch.zeros((n_seeds, capacity), dtype=torch.int64)
+        self.reward = torch.zeros((n_seeds, capacity), dtype=torch.float32)
+        self.terminated = torch.zeros((n_seeds, capacity), dtype=torch.float32)
         self._views = {name: getattr(self, name).numpy() for name in _FIELDS}
-        self.position = 0
-        self.size = 0
-
-    def __len__(self) -> int:
-        return self.size
+        self.position = np.zeros(n_seeds, dtype=np.int64)
+        self.size = np.zeros(n_seeds, dtype=np.int64)
 
     def add(
         self,
+        seed: int,
         obs: NDArray[np.float32],
         action: NDArray[np.integer],
         reward: NDArray[np.floating],
         next_obs: NDArray[np.float32],
         terminated: NDArray[np.bool_],
     ) -> None:
-        """Append a batch of transitions (the oldest are overwritten when full)."""
+        """Append transitions to one seed's buffer (its oldest are overwritten when full)."""
         n = len(action)
         if n == 0:
             return
@@ -63,32 +62,40 @@ class ReplayBuffer:
         if n > self.capacity:  # keep the newest
             columns = [x[-self.capacity :] for x in columns]
             n = self.capacity
-        start = self.position
+        start = int(self.position[seed])
         rows: slice | np.ndarray = (
             slice(start, start + n)
             if start + n <= self.capacity
             else (start + np.arange(n)) % self.capacity
         )
         for name, values in zip(_FIELDS, columns, strict=True):
-            self._views[name][rows] = values
-        self.position = int((self.position + n) % self.capacity)
-        self.size = min(self.size + n, self.capacity)
+            self._views[name][seed, rows] = values
+        self.position[seed] = (start + n) % self.capacity
+        self.size[seed] = min(int(self.size[seed]) + n, self.capacity)
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
-        """A uniform minibatch (with replacement)."""
-        idx = torch.from_numpy(rng.integers(self.size, size=batch_size))
-        return Batch(*(getattr(self, name).index_select(0, idx) for name in _FIELDS))
+    def sample(
+        self, seeds: NDArray[np.int64], batch_size: int, rngs: list[np.random.Generator]
+    ) -> Batch:
+        """A uniform minibatch (with replacement) from each of ``seeds``' buffers."""
+        idx = np.stack([rngs[s].integers(self.size[s], size=batch_size) for s in seeds])
+        rows = torch.from_numpy(np.asarray(seeds)[:, None] * self.capacity + idx).reshape(-1)
+        out = []
+        for name in _FIELDS:
+            flat = getattr(self, name).flatten(0, 1)
+            picked = flat.index_select(0, rows)
+            out.append(picked.view(len(seeds), batch_size, *flat.shape[1:]))
+        return Batch(*out)
 
-    def state_dict(self) -> dict[str, Any]:
-        """Everything needed to restore the buffer exactly (tensors, for torch.save)."""
-        n = self.size
-        state: dict[str, Any] = {name: getattr(self, name)[:n].clone() for name in _FIELDS}
-        state.update(position=self.position, size=self.size)
+    def seed_state(self, seed: int) -> dict[str, Any]:
+        """Everything needed to restore one seed's buffer exactly."""
+        n = int(self.size[seed])
+        state: dict[str, Any] = {name: getattr(self, name)[seed, :n].clone() for name in _FIELDS}
+        state.update(position=int(self.position[seed]), size=n)
         return state
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore from `state_dict`."""
+    def load_seed_state(self, seed: int, state: dict[str, Any]) -> None:
+        """Restore one seed's buffer."""
         n = int(state["size"])
         for name in _FIELDS:
-            getattr(self, name)[:n] = state[name]
-        self.position, self.size = int(state["position"]), n
+            getattr(self, name)[seed, :n] = state[name]
+        self.position[seed], self.size[seed] = int(state["position"]), n

@@ -59,6 +59,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--methods", nargs="+", metavar="M", help="with --train: methods (default all six)"
     )
+    p.add_argument(
+        "--seeds",
+        type=positive_int,
+        default=1,
+        help="with --train: also train this many seeds as one seed group right after each single "
+        "seed, and report group_frames_per_s (frames summed over the seeds) and the ratio",
+    )
     add_data_dir(p)
     p.add_argument(
         "--json",
@@ -96,21 +103,25 @@ def _training(args: argparse.Namespace) -> dict[str, Any]:
     if unknown:
         raise ConfigError(f"unknown method {unknown[0]!r}: use {', '.join(METHODS)}")
     return training_benchmark(
-        args.house or DEFAULT_TRAIN_HOUSE, args.frames, args.methods, args.data_dir, _progress
+        args.house or DEFAULT_TRAIN_HOUSE, args.frames, args.methods, args.data_dir, _progress,
+        seeds=args.seeds,
     )
 
 
 def training_table(result: dict[str, Any]) -> str:
     """Training throughput per method as a text table."""
-    lines = [
-        f"training throughput on {result['house']}, one core, first {result['frames']} frames",
-        f"{'method':<12}  {'frames/s':>10}  {'without evaluations':>20}",
-    ]
+    group = any("seeds" in row for row in result["train"])
+    head = f"{'method':<12}  {'frames/s':>10}  {'without evaluations':>20}"
+    if group:
+        seeds = result["train"][0]["seeds"]
+        head += f"  {f'{seeds} seeds, frames/s':>20}  {'ratio':>6}"
+    lines = [f"training throughput on {result['house']}, one core, first {result['frames']} frames", head]
     for row in result["train"]:
-        lines.append(
-            f"{row['method']:<12}  {row['frames_per_s']:>10,.0f}"
-            f"  {row['train_only_frames_per_s']:>20,.0f}"
-        )
+        line = (f"{row['method']:<12}  {row['frames_per_s']:>10,.0f}"
+                f"  {row['train_only_frames_per_s']:>20,.0f}")  # fmt: skip
+        if group:
+            line += f"  {row['group_frames_per_s']:>20,.0f}  {row['ratio']:>6.2f}"
+        lines.append(line)
     return "\n".join(lines)
 
 

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from gvdn.cli.common import add_data_dir, positive_int
+from gvdn.cli.common import add_data_dir, positive_int, seed_list
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -31,6 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="run the paper's experiment grid, then plot and write RESULTS.md",
         description="Train every method × house × seed of the paper's grid (6 methods × house-I, "
         f"house-II × seeds 0 1 2 × {PAPER_FRAMES:,} frames) into OUT/<method>__<house>__<seed>/, "
+        "the seeds of a method and house as one seed group in one process, "
         "skipping complete runs and resuming interrupted ones, then draw the figures into "
         "OUT/figures/ and write OUT/RESULTS.md. The command line and wall time go to "
         "OUT/reproduce.json. Exit status 1 if a run failed (the others still run).",
@@ -44,7 +45,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help=f"methods (default all: {' '.join(METHODS)})")  # fmt: skip
     p.add_argument("--houses", nargs="+", metavar="HOUSE",
                    help="houses: house-I, house-II, a scan id or procedural-<seed>[-FxRxV] (default house-I house-II)")  # fmt: skip
-    p.add_argument("--seeds", nargs="+", type=int, metavar="SEED", help="seeds (default 0 1 2; --quick 0 1)")
+    p.add_argument("--seeds", type=seed_list, metavar="SEEDS",
+                   help="N (seeds 0..N-1), A-B or A,B,C (default 3; --quick 2); the seeds of each "
+                   "method and house train together as one seed group")  # fmt: skip
     p.add_argument("--frames", type=positive_int, help="frames per run (overrides --quick's too)")
     p.add_argument("--eval-every", type=positive_int, help="frames between evaluations (default 5000)")
     p.add_argument("--eval-episodes", type=positive_int, help="episodes per evaluation (default 100; --quick 50)")
@@ -155,6 +158,8 @@ def command_line(args: argparse.Namespace) -> str:
         value = getattr(args, flag)
         if value is None or (flag == "backend" and value == "local"):
             continue
+        if flag == "seeds":
+            value = ",".join(map(str, value))
         values = value if isinstance(value, list) else [value]
         parts += ["--" + flag.replace("_", "-"), *(shlex.quote(str(v)) for v in values)]
     if args.no_progress:

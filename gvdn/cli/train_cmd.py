@@ -1,11 +1,11 @@
-"""``gvdn train``: train one method on one house with one seed (resumes an interrupted run)."""
+"""``gvdn train``: train one method on one house, one seed or a seed group (resumes)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from gvdn.cli.common import add_data_dir, positive_int
+from gvdn.cli.common import add_data_dir, positive_int, seed_list
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -15,15 +15,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "train",
         help="train one method (resumes an interrupted run)",
-        description="Train one method on one house with one seed. Every --eval-every frames the "
-        "greedy policy is evaluated on 100 fixed episodes (noise on), a row is appended to "
-        "DIR/metrics.csv and a checkpoint written; re-running the same command resumes.",
+        description="Train one method on one house with one seed (--seed) or with many seeds at "
+        "once in one process (--seeds: a seed group, every seed's robots stepped and networks "
+        "computed as one batch, each seed with its own random streams and its own run directory "
+        "OUT/<method>__<house>__<seed>). Every --eval-every frames the greedy policy is "
+        "evaluated on 100 fixed episodes (noise on), a row is appended to metrics.csv and a "
+        "checkpoint written; re-running the same command resumes.",
     )
     p.add_argument("--method", choices=sorted(METHODS), help="method (default gvdn-a)")
     p.add_argument(
         "--house", help="house-I, house-II, a scan id or procedural-<seed> (default house-I)"
     )
-    p.add_argument("--seed", type=int, help="random seed (default 0)")
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=int, help="random seed (default 0)")
+    seeds.add_argument("--seeds", type=seed_list, metavar="SEEDS",
+                       help="a seed group: N (seeds 0..N-1), A-B or A,B,C; needs --out")  # fmt: skip
     p.add_argument("--frames", type=positive_int, help="navigation frames (default 1750000)")
     p.add_argument(
         "--eval-every", type=positive_int, help="frames between evaluations (default 5000)"
@@ -31,9 +37,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--eval-episodes", type=positive_int, help="episodes per evaluation (default 100)"
     )
-    p.add_argument("--n-envs", type=positive_int, help="robots stepped together (default 20)")
+    p.add_argument("--n-envs", type=positive_int, help="robots per seed stepped together (default 10)")
     p.add_argument("--config", metavar="FILE", help="a TOML config; flags override it")
-    p.add_argument("--out", metavar="DIR", help="run directory (default runs/METHOD__HOUSE__SEED)")
+    p.add_argument("--out", metavar="DIR", help="run directory (default runs/METHOD__HOUSE__SEED); "
+                   "with --seeds the directory that holds one run directory per seed")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_data_dir(p)
     p.set_defaults(run=run)
@@ -41,27 +48,33 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Train."""
+    from gvdn.errors import ConfigError
     from gvdn.experiments.config import build_config
+    from gvdn.experiments.grid import run_name
     from gvdn.experiments.progress import RunProgress
-    from gvdn.experiments.runner import prepare_run_dir, train
+    from gvdn.experiments.runner import prepare_run_dir, train_group
 
-    config = build_config(
-        args.config,
-        method=args.method,
-        house=args.house,
-        seed=args.seed,
-        frames=args.frames,
-        eval_every=args.eval_every,
-        eval_episodes=args.eval_episodes,
-        n_envs=args.n_envs,
-        data_dir=args.data_dir,
-    )
-    out = Path(args.out or f"runs/{config.method}__{config.house}__{config.seed}")
-    prepare_run_dir(config, out)  # a mismatching run directory fails before any work
-    with RunProgress(config, enabled=not args.no_progress) as bar:
-        train(config, out, progress=bar.update)
-    rows = _last_row(out)
-    print(f"{out}: {rows}")
+    def config(seed: int | None) -> object:
+        return build_config(args.config, method=args.method, house=args.house, seed=seed,
+                            frames=args.frames, eval_every=args.eval_every,
+                            eval_episodes=args.eval_episodes, n_envs=args.n_envs,
+                            data_dir=args.data_dir)  # fmt: skip
+
+    if args.seeds:
+        if not args.out:
+            raise ConfigError("--seeds needs --out DIR (one run directory per seed goes there)")
+        configs = [config(s) for s in args.seeds]
+        outs = [Path(args.out) / run_name(c) for c in configs]  # type: ignore[arg-type]
+    else:
+        configs = [config(args.seed)]
+        c = configs[0]
+        outs = [Path(args.out or f"runs/{c.method}__{c.house}__{c.seed}")]  # type: ignore[attr-defined]
+    for c, out in zip(configs, outs, strict=True):
+        prepare_run_dir(c, out)  # type: ignore[arg-type]  # a mismatching directory fails first
+    with RunProgress(configs[0], enabled=not args.no_progress, seeds=len(configs)) as bar:  # type: ignore[arg-type]
+        train_group(configs, outs, progress=bar.update)  # type: ignore[arg-type]
+    for out in outs:
+        print(f"{out}: {_last_row(out)}")
     return 0
 
 

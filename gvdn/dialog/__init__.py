@@ -6,7 +6,7 @@ from __future__ import annotations
 from gvdn.dialog.acts import DialogAct, action_names, robot_actions
 from gvdn.dialog.nlg import render, render_transcript
 from gvdn.dialog.operator import Operator, OperatorConfig
-from gvdn.dialog.rule_policy import RuleDialogPolicy, RuleTrigger
+from gvdn.dialog.rule_policy import RuleDialogPolicy, RuleTrigger, TriggerConfig
 from gvdn.dialog.session import (
     DialogPolicy,
     DialogResult,
@@ -28,6 +28,7 @@ __all__ = [
     "OperatorConfig",
     "RuleDialogPolicy",
     "RuleTrigger",
+    "TriggerConfig",
     "Turn",
     "action_names",
     "render",

@@ -26,11 +26,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
-from gvdn.dialog.acts import DialogAct
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.dialog.acts import ROBOT_ACTS, DialogAct
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, pose_index, transitions
-from gvdn.world.paths import shortest_path
+from gvdn.world.paths import UNREACHABLE, optimal_actions
 from gvdn.world.task import Target
 
 MAX_COMMANDS = 3
@@ -76,12 +80,93 @@ def representative_pose(house: House, room: int) -> int | None:
     return pose
 
 
+# -- the reply rule, shared by `Operator` and the batched `gvdn.dialog.batch.DialogBatch` ------
+
+GREETING, REQUEST, COMMANDS, NOT_CLEAR, WELCOME, CLOSING, REPEAT, YOU_JUST_SAID = range(8)
+"""what the operator answers: the codes of `reply_code`"""
+_ROBOT_KIND = {name: i for i, name in enumerate(ROBOT_ACTS)}
+
+
+def reply_code(kind: Any, n_left: Any) -> Any:
+    """The operator's reply to a robot act of ``kind`` (index in ROBOT_ACTS), given how many
+    candidate rooms are left after the act (an inform has already narrowed them).
+
+    Works on ints and on numpy arrays alike, so both operators apply the one rule:
+
+    * ``inform``: one room left → commands; none → not_clear; several → request(object);
+    * ``greeting`` → greeting + request(object); ``thanks`` → welcome; ``closing`` → closing;
+    * ``not_clear`` → the last act again; ``you_just_said`` → its slots again;
+    * ``request_next_act``: one room left (a one-room house) → commands, else as ``ok``;
+    * ``ok``: request(object), or not_clear when no room is left.
+    """
+    kind, n_left = np.asarray(kind), np.asarray(n_left)
+    ask = np.where(n_left == 0, NOT_CLEAR, REQUEST)
+    k = _ROBOT_KIND
+    code = np.select(
+        [
+            kind == k["inform"],
+            kind == k["greeting"],
+            kind == k["closing"],
+            kind == k["thanks"],
+            kind == k["not_clear"],
+            kind == k["you_just_said"],
+            (kind == k["request_next_act"]) & (n_left == 1),
+        ],
+        [np.where(n_left == 1, COMMANDS, ask), GREETING, CLOSING, WELCOME, REPEAT, YOU_JUST_SAID,
+         COMMANDS],  # fmt: skip
+        ask,
+    )
+    return code if code.ndim else int(code)
+
+
+ASK_FOR_OBJECTS = DialogAct("request", request_slots=("object",))
+
+
+def operator_act(name: str, last: DialogAct | None) -> DialogAct:
+    """The operator's frame for a reply other than commands, given its previous frame."""
+    if name == "greeting":
+        return DialogAct("greeting", request_slots=("object",))
+    if name == "request":
+        return ASK_FOR_OBJECTS
+    if name == "you_just_said":
+        last = last or ASK_FOR_OBJECTS
+        return DialogAct("you_just_said", last.inform_slots, last.request_slots)
+    return DialogAct(name)
+
+
+def commands_table(
+    house: House, target: Target, limit: int = MAX_COMMANDS
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """For every pose, the first ``limit`` actions of the operator's shortest path to the
+    target, padded with -1, and their number (0: unreachable, or already at a target pose).
+
+    The path is `gvdn.world.paths.shortest_path`'s: at each pose the lowest-numbered action
+    that brings the target one action closer. Cached on the house per (target, limit).
+    """
+    key = ("commands_table", target, limit)
+    if key in house.cache:
+        return house.cache[key]
+    table = transitions(house)
+    best = optimal_actions(table, target.distance)
+    dist = target.distance.astype(np.int64)
+    n = house.n_poses
+    actions = np.full((n, limit), -1, dtype=np.int64)
+    lengths = np.minimum(np.where(dist >= UNREACHABLE, 0, dist), limit)
+    pose = np.arange(n)
+    for step in range(limit):
+        go = lengths > step
+        actions[go, step] = best[pose[go]]
+        pose = np.where(go, table.next_pose[pose, np.maximum(actions[:, step], 0)], pose)
+    house.cache[key] = (actions, lengths)
+    return actions, lengths
+
+
 def plan_commands(house: House, target: Target, from_pose: int | None, limit: int) -> list[str]:
     """The first ``limit`` actions of a shortest path to the target (names), [] if none."""
     if from_pose is None:
         return []
-    actions = shortest_path(transitions(house), target.distance, from_pose, max_len=limit)
-    return [MOVE_NAMES[a] for a in actions]
+    actions, lengths = commands_table(house, target, limit)
+    return [MOVE_NAMES[a] for a in actions[from_pose, : lengths[from_pose]].tolist()]
 
 
 @dataclass
@@ -122,47 +207,24 @@ class Operator:
         """The operator's answer to one robot act (the dialog may end: see `done`)."""
         if self.done:
             raise RuntimeError("the operator has ended this dialog")
-        answer = self._answer(act)
+        if act.act == "inform":
+            category = str(act.inform_slots.get("object", ""))
+            self.candidates &= room_masks(self.house).get(category, 0)
+        code = reply_code(ROBOT_ACTS.index(act.act), self.candidates.bit_count())
+        answer = self._answer(code)
         self.last_act = answer
         return answer
 
-    def _answer(self, act: DialogAct) -> DialogAct:
-        kind = act.act
-        if kind == "inform":
-            return self._on_inform(str(act.inform_slots.get("object", "")))
-        if kind == "greeting":
-            return DialogAct("greeting", request_slots=("object",))
-        if kind == "closing":
+    def _answer(self, code: int) -> DialogAct:
+        if code == COMMANDS:
+            return self._give_commands(self.candidates.bit_length() - 1)
+        if code == CLOSING:
             self.done = True
-            return DialogAct("closing")
-        if kind == "thanks":
-            return DialogAct("welcome")
-        if kind in ("not_clear", "you_just_said"):
-            return self._repeat(kind)
-        if kind == "request_next_act" and (room := self._single_room()) is not None:
-            return self._give_commands(room)  # only a one-room house gets here
-        return self._ask_for_more()  # request_next_act with several or no rooms left, ok
-
-    def _single_room(self) -> int | None:
-        """The one candidate room, or None when several or none are left."""
-        c = self.candidates
-        return c.bit_length() - 1 if c and c & (c - 1) == 0 else None
-
-    def _on_inform(self, category: str) -> DialogAct:
-        self.candidates &= room_masks(self.house).get(category, 0)
-        room = self._single_room()
-        return self._ask_for_more() if room is None else self._give_commands(room)
-
-    def _ask_for_more(self) -> DialogAct:
-        if self.candidates == 0:
-            return DialogAct("not_clear")
-        return DialogAct("request", request_slots=("object",))
-
-    def _repeat(self, kind: str) -> DialogAct:
-        last = self.last_act or DialogAct("request", request_slots=("object",))
-        if kind == "you_just_said":
-            return DialogAct("you_just_said", last.inform_slots, last.request_slots)
-        return last
+        if code == REPEAT:
+            return self.last_act or ASK_FOR_OBJECTS
+        names = {GREETING: "greeting", REQUEST: "request", NOT_CLEAR: "not_clear",
+                 WELCOME: "welcome", CLOSING: "closing", YOU_JUST_SAID: "you_just_said"}  # fmt: skip
+        return operator_act(names[code], self.last_act)
 
     def _give_commands(self, room: int) -> DialogAct:
         self.believed_room = room

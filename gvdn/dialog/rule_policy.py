@@ -2,9 +2,9 @@
 
 After Nguyen et al.'s VNLA and HANNA, help is always on and follows a predefined pattern.
 
-* **Trigger** (`RuleTrigger`): start a dialog whenever no advised actions are pending and the
-  robot has not yet asked at its current viewpoint (HANNA's ``already_asked``), the episode's
-  first step included (VNLA's ``ask_first``).
+* **Trigger** (`RuleTrigger`, for N robots at once): start a dialog whenever no advised actions
+  are pending and the robot has not yet asked at its current viewpoint (HANNA's
+  ``already_asked``), the episode's first step included (VNLA's ``ask_first``).
 * **Script** (`RuleDialogPolicy`): ``greeting``; then ``inform`` the visible objects one per
   turn, largest on-screen box first; then, if the operator still has several rooms in mind,
   ``request_next_act``; then ``thanks``; then ``closing``.
@@ -12,7 +12,7 @@ After Nguyen et al.'s VNLA and HANNA, help is always on and follows a predefined
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -52,37 +52,79 @@ class RuleDialogPolicy:
         return [*script, "closing"]
 
 
-@dataclass
-class RuleTrigger:
-    """When the RBD baselines start a dialog (policy side: the env only offers the action)."""
+@dataclass(frozen=True)
+class TriggerConfig:
+    """When the RBD baselines start a dialog (SPEC §5)."""
 
     ask_first: bool = True
     """ask on the episode's first step (VNLA's ask_first); False only skips that step, so the
     robot may still ask at its start viewpoint later"""
     once_per_viewpoint: bool = True
-    """ask at most once at each viewpoint (HANNA's already_asked)"""
-    max_dialogs: int | None = None
-    """cap on dialogs per episode (None: no cap)"""
-    _asked: set[str] = field(default_factory=set, repr=False)
-    _dialogs: int = field(default=0, repr=False)
-    _steps: int = field(default=0, repr=False)
+    """ask at most once per viewpoint and episode (HANNA's already_asked)"""
+    max_dialogs: int = 0
+    """cap on dialogs per episode, 0 = none"""
 
-    def reset(self) -> None:
-        """Forget the previous episode."""
-        self._asked.clear()
-        self._dialogs = 0
-        self._steps = 0
 
-    def should_ask(self, viewpoint: str, commands_pending: bool) -> bool:
-        """Whether to start a dialog now; call once per central decision."""
-        first = self._steps == 0
-        self._steps += 1
-        if commands_pending or (first and not self.ask_first):
-            return False
-        if self.max_dialogs is not None and self._dialogs >= self.max_dialogs:
-            return False
-        if self.once_per_viewpoint and viewpoint in self._asked:
-            return False
-        self._asked.add(viewpoint)
-        self._dialogs += 1
-        return True
+class RuleTrigger:
+    """The RBD trigger for N robots at once (one robot is N = 1: the `AskByRule` wrapper).
+
+    Policy side: the env only offers the dialog action; the training loop and the wrapper use
+    this one class, so the rule lives once.
+    """
+
+    _state_fields = ("asked", "dialogs", "first")
+
+    def __init__(self, n_envs: int, n_viewpoints: int, config: TriggerConfig | None = None) -> None:
+        self.config = config or TriggerConfig()
+        self.asked = np.zeros((n_envs, n_viewpoints), dtype=bool)
+        self.dialogs = np.zeros(n_envs, dtype=np.int64)
+        self.first = np.ones(n_envs, dtype=bool)
+
+    def fire(self, viewpoints: NDArray[np.int64], pending: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        """Which robots start a dialog now (call once per central decision)."""
+        rows = np.arange(len(viewpoints))
+        ask = ~pending & ~(self.first & (not self.config.ask_first))
+        if self.config.once_per_viewpoint:
+            ask &= ~self.asked[rows, viewpoints]
+        if self.config.max_dialogs > 0:
+            ask &= self.dialogs < self.config.max_dialogs
+        self.asked[rows[ask], viewpoints[ask]] = True
+        self.dialogs += ask
+        self.first[:] = False
+        return ask
+
+    def reset(self, mask: NDArray[np.bool_] | None = None) -> None:
+        """New episodes where ``mask`` is set (all robots when None)."""
+        mask = np.ones(len(self.dialogs), dtype=bool) if mask is None else mask
+        self.asked[mask] = False
+        self.dialogs[mask] = 0
+        self.first[mask] = True
+
+    def state_dict(self) -> dict[str, Any]:
+        """Copies of the state arrays."""
+        return {name: getattr(self, name).copy() for name in self._state_fields}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore the state arrays in place."""
+        for name in self._state_fields:
+            getattr(self, name)[:] = state[name]
+
+
+def rule_scripts(house: Any, policy: RuleDialogPolicy, visible: Any) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The script of every viewpoint as action indices ``(viewpoints, longest)`` and lengths.
+
+    The RBD robot only says its own script, so its history is always a prefix of it and the
+    act of turn ``t`` is the script's ``t``-th (then ``closing``): the same acts `__call__`
+    chooses, without a Python call per turn. ``visible(v)`` gives viewpoint ``v``'s Objs.
+    """
+    from gvdn.dialog.acts import house_actions
+
+    _, names = house_actions(house)
+    scripts = [[names.index(a) for a in policy._script({"visible": visible(v)})]
+               for v in range(house.n_viewpoints)]  # fmt: skip
+    longest = max(len(s) for s in scripts)
+    closing = names.index("closing")
+    table = np.full((len(scripts), longest), closing, dtype=np.int64)
+    for v, s in enumerate(scripts):
+        table[v, : len(s)] = s
+    return table, np.array([len(s) for s in scripts], dtype=np.int64)

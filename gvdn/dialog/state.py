@@ -15,6 +15,8 @@ turn                  one-hot over the 20 turns
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -25,7 +27,40 @@ from gvdn.world.house import N_VIEWS, House
 
 def state_dim(n_categories: int, max_turns: int = MAX_TURNS) -> int:
     """Size of the dialog state for a vocabulary of ``n_categories``."""
-    return len(OPERATOR_ACTS) + len(SLOTS) + len(ROBOT_ACTS) + 2 * n_categories + max_turns
+    return StateLayout(n_categories, max_turns).dim
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Where each part of the state vector starts (shared with `gvdn.dialog.batch`)."""
+
+    n_categories: int
+    max_turns: int = MAX_TURNS
+
+    @property
+    def robot_act(self) -> int:
+        """Start of the robot act one-hot (the operator act and slots come first)."""
+        return len(OPERATOR_ACTS) + len(SLOTS)
+
+    @property
+    def informed(self) -> int:
+        """Start of the informed-so-far multi-hot."""
+        return self.robot_act + len(ROBOT_ACTS)
+
+    @property
+    def objs(self) -> int:
+        """Start of the Objs multi-hot."""
+        return self.informed + self.n_categories
+
+    @property
+    def turn(self) -> int:
+        """Start of the turn one-hot."""
+        return self.objs + self.n_categories
+
+    @property
+    def dim(self) -> int:
+        """Length of the vector."""
+        return self.turn + self.max_turns
 
 
 def visible_categories(house: House, viewpoint_index: int) -> list[str]:
@@ -55,12 +90,12 @@ class DialogState:
         self.informed: list[str] = []
         self.robot_act: DialogAct | None = None
         self.operator_act: DialogAct | None = None
-        n_cat = len(self.vocabulary)
-        self._robot_base = len(OPERATOR_ACTS) + len(SLOTS)
-        self._informed_base = self._robot_base + len(ROBOT_ACTS)
-        self._turn_base = self._informed_base + 2 * n_cat
-        self._vec = np.zeros(state_dim(n_cat, max_turns), dtype=np.float32)
-        self._vec[[self._informed_base + n_cat + self.index[c] for c in self.visible]] = 1.0
+        layout = StateLayout(len(self.vocabulary), max_turns)
+        self._robot_base = layout.robot_act
+        self._informed_base = layout.informed
+        self._turn_base = layout.turn
+        self._vec = np.zeros(layout.dim, dtype=np.float32)
+        self._vec[[layout.objs + self.index[c] for c in self.visible]] = 1.0
         self._vec[self._turn_base] = 1.0
         self._set: list[int] = [self._turn_base]  # entries to clear at the next turn
 

@@ -1,26 +1,30 @@
 """Many navigation episodes stepped together with array operations.
 
-`BatchedNavigation` follows exactly the rules of `NavigationEnv` (same transition table,
-targets, start-pose distribution, rewards, truncation) for N robots at once; the training loop
-and the benchmarks use it, and a test checks it against the Gymnasium env step by step.
+`BatchedNavigation` steps N robots by the rules of `EpisodeRules` (the same tables and the
+same judgement as `NavigationEnv`; a test checks the two step by step). Its robots may belong
+to several *streams* (the seeds of a seed group, SPEC §11): robots ``[s·n, (s+1)·n)`` draw their
+action noise and new episodes from stream ``s``'s own generator, in the same order as a batch
+with that stream alone, so a seed's episodes do not depend on the group it is trained in.
 Dialog activations are the caller's business: `step` takes the dialog outcome of the robots
 that asked (their pose does not change), and `observations` gathers the features.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.envs.rewards import NavigationRewards
-from gvdn.world.glove import embed
+from gvdn.envs.rules import DIALOG_UNJUDGED, EpisodeRules
 from gvdn.world.house import House
-from gvdn.world.navigation import ACTION_NOISE, N_MOVES, step_poses, transitions
+from gvdn.world.navigation import ACTION_NOISE, N_MOVES, move_poses
 from gvdn.world.task import Target
 
 
 class BatchedNavigation:
-    """N independent episodes of the navigation task, stepped in lockstep."""
+    """``n_envs`` robots per stream, ``len(seeds)`` streams, stepped in lockstep."""
 
     def __init__(
         self,
@@ -32,50 +36,59 @@ class BatchedNavigation:
         noise: float = ACTION_NOISE,
         rewards: NavigationRewards | None = None,
         max_steps: int = 50,
-        seed: int = 0,
+        seed: int | Sequence[int] = 0,
     ) -> None:
         self.house = house
-        self.targets = targets
-        self.n_envs = n_envs
+        self.rules = EpisodeRules(house, targets, visual, rewards, max_steps)
+        self.targets = self.rules.targets
+        seeds = [seed] if isinstance(seed, int | np.integer) else list(seed)
+        self.rngs = [np.random.default_rng(s) for s in seeds]
+        self.per_stream = n_envs
+        self.n_envs = n_envs * len(seeds)
         self.noise = noise
-        self.rewards = rewards or NavigationRewards()
         self.max_steps = max_steps
-        self.rng = np.random.default_rng(seed)
-        self._table_for: NavigationRewards | None = None
-        self._table = np.zeros(12)
-        self.table = transitions(house)
-        n_poses = house.n_poses
-        self.is_target = np.zeros((len(targets), n_poses), dtype=bool)
-        for i, t in enumerate(targets):
-            self.is_target[i, t.poses] = True
-        self.is_target_flat = self.is_target.reshape(-1)
-        self.distance = np.stack([t.distance for t in targets]).astype(np.int32)
-        longest = max(t.start_poses.size for t in targets)
-        self.starts = np.zeros((len(targets), longest), dtype=np.int64)
-        self.n_starts = np.array([t.start_poses.size for t in targets], dtype=np.int64)
-        for i, t in enumerate(targets):
-            self.starts[i, : t.start_poses.size] = t.start_poses
-        words = np.stack([embed(t.category) for t in targets]).astype(np.float32)
-        # one (targets × poses, dim) table, so that gathering observations is a single take
-        self.obs_table = np.concatenate(
-            [np.concatenate([visual, np.broadcast_to(w, (n_poses, w.size))], axis=1) for w in words]
-        ).astype(np.float32)
+        self.table = self.rules.table
+        self.is_target_flat, self.distance, self.starts, self.n_starts, self.obs_table = (
+            self.rules.arrays()
+        )
         self.obs_dim = int(self.obs_table.shape[1])
-        self.poses = np.zeros(n_envs, dtype=np.int64)
-        self.target_index = np.zeros(n_envs, dtype=np.int64)
-        self.steps = np.zeros(n_envs, dtype=np.int64)
-        self.nav_steps = np.zeros(n_envs, dtype=np.int64)
-        self.reset(np.ones(n_envs, dtype=bool))
+        self.poses = np.zeros(self.n_envs, dtype=np.int64)
+        self.target_index = np.zeros(self.n_envs, dtype=np.int64)
+        self.steps = np.zeros(self.n_envs, dtype=np.int64)
+        self.nav_steps = np.zeros(self.n_envs, dtype=np.int64)
+        self.stream = np.repeat(np.arange(len(seeds)), n_envs)
+        """the stream (seed) of each robot"""
+        self.reset(np.ones(self.n_envs, dtype=bool))
+
+    @property
+    def rewards(self) -> NavigationRewards:
+        """The rewards (replace through ``rules.rewards``)."""
+        return self.rules.rewards
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """The generator of a one-stream batch."""
+        if len(self.rngs) != 1:
+            raise AttributeError("a batch of several streams has one generator per stream: rngs")
+        return self.rngs[0]
+
+    def _streams(self, mask: NDArray[np.bool_]) -> list[tuple[int, NDArray[np.bool_]]]:
+        """(stream, its part of ``mask``) for the streams that have a robot in ``mask``."""
+        n = self.per_stream
+        parts = [(s, mask[s * n : (s + 1) * n]) for s in range(len(self.rngs))]
+        return [(s, m) for s, m in parts if m.any()]
 
     def reset(self, mask: NDArray[np.bool_]) -> None:
         """Start new episodes where ``mask`` is set: a uniform target, a uniform start pose."""
-        n = int(mask.sum())
-        if n == 0:
-            return
-        targets = self.rng.integers(len(self.targets), size=n)
-        picks = (self.rng.random(n) * self.n_starts[targets]).astype(np.int64)
-        self.target_index[mask] = targets
-        self.poses[mask] = self.starts[targets, picks]
+        n = self.per_stream
+        for s, part in self._streams(mask):
+            rng = self.rngs[s]
+            k = int(part.sum())
+            targets = rng.integers(len(self.targets), size=k)
+            picks = (rng.random(k) * self.n_starts[targets]).astype(np.int64)
+            rows = s * n + np.flatnonzero(part)
+            self.target_index[rows] = targets
+            self.poses[rows] = self.starts[targets, picks]
         self.steps[mask] = 0
         self.nav_steps[mask] = 0
 
@@ -85,6 +98,15 @@ class BatchedNavigation:
         self.poses[:] = poses
         self.steps[:] = 0
         self.nav_steps[:] = 0
+
+    def noise_ok(self) -> NDArray[np.bool_] | None:
+        """Which robots' actions succeed this step: one uniform per robot from its stream."""
+        if self.noise <= 0.0:
+            return None
+        if len(self.rngs) == 1:
+            return self.rngs[0].random(self.n_envs, dtype=np.float32) >= self.noise
+        draws = [rng.random(self.per_stream, dtype=np.float32) for rng in self.rngs]
+        return np.concatenate(draws) >= self.noise
 
     def step(
         self,
@@ -99,43 +121,15 @@ class BatchedNavigation:
         """
         moving = actions < N_MOVES
         locomotive = np.minimum(actions, N_MOVES - 1)
-        self.poses = step_poses(self.table, self.poses, locomotive, self.rng, self.noise, moving)
+        self.poses = move_poses(self.table, self.poses, locomotive, self.noise_ok(), moving)
         self.steps += 1
         self.nav_steps += moving
-        terminated = self.is_target_flat[self.target_index * self.house.n_poses + self.poses]
-        truncated = ~terminated & (self.steps >= self.max_steps)
-        return self._rewards(moving, dialog_success, terminated, truncated), terminated, truncated
-
-    def _rewards(
-        self,
-        moving: NDArray[np.bool_],
-        dialog_success: NDArray[np.bool_] | None,
-        terminated: NDArray[np.bool_],
-        truncated: NDArray[np.bool_],
-    ) -> NDArray[np.float64]:
-        """Each robot's reward as one look-up of (step kind, episode end) in a 12-entry table.
-
-        Kind 0 moved, 1 dialog that succeeded, 2 dialog that failed, 3 dialog with no outcome
-        given; end 0 running, 1 terminated, 2 truncated. A single gather instead of five
-        full-size ``np.where``s; the entries add up in the same order as `NavigationEnv`'s.
-        """
         asked = (~moving).view(np.uint8)
         if dialog_success is None:
-            kind = asked * np.uint8(3)
+            kind = asked * np.uint8(DIALOG_UNJUDGED)
         else:
             kind = asked * (np.uint8(2) - np.asarray(dialog_success, dtype=bool).view(np.uint8))
-        end = terminated.view(np.uint8) + truncated.view(np.uint8) * np.uint8(2)
-        return self._reward_table().take(kind + end * np.uint8(4))
-
-    def _reward_table(self) -> NDArray[np.float64]:
-        """The 12 rewards, rebuilt whenever `rewards` is replaced."""
-        r = self.rewards
-        if self._table_for is not r:
-            base = [r.step, 0.0 + r.dialog_ok, 0.0 + r.dialog_fail, 0.0]
-            ends = [0.0 + 0.0, r.success + 0.0, 0.0 + r.failure]
-            self._table = np.array([b + e for e in ends for b in base], dtype=np.float64)
-            self._table_for = r
-        return self._table
+        return self.rules.outcomes(kind, self.target_index, self.poses, self.steps)
 
     def observations(self, out: NDArray[np.float32] | None = None) -> NDArray[np.float32]:
         """The (n_envs, obs_dim) observations: visual feature of the pose ⊕ target word."""
@@ -148,3 +142,21 @@ class BatchedNavigation:
     def optimal_distance(self) -> NDArray[np.int32]:
         """Each robot's current optimal distance to its target."""
         return self.distance[self.target_index, self.poses]
+
+    def state_dict(self, stream: int) -> dict[str, object]:
+        """One stream's robots and generator (for its seed's checkpoint)."""
+        rows = slice(stream * self.per_stream, (stream + 1) * self.per_stream)
+        return {
+            "poses": self.poses[rows].copy(),
+            "target_index": self.target_index[rows].copy(),
+            "steps": self.steps[rows].copy(),
+            "nav_steps": self.nav_steps[rows].copy(),
+            "rng": self.rngs[stream].bit_generator.state,
+        }
+
+    def load_state_dict(self, stream: int, state: dict[str, object]) -> None:
+        """Restore one stream."""
+        rows = slice(stream * self.per_stream, (stream + 1) * self.per_stream)
+        for name in ("poses", "target_index", "steps", "nav_steps"):
+            getattr(self, name)[rows] = np.asarray(state[name])
+        self.rngs[stream].bit_generator.state = state["rng"]  # type: ignore[assignment]

@@ -16,12 +16,12 @@ from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleDialogPolicy
 from gvdn.dialog.session import DialogPolicy, DialogResult, DialogRewards, run_dialog
 from gvdn.envs.rewards import NavigationRewards
+from gvdn.envs.rules import DIALOG_FAILED, DIALOG_OK, MOVED, EpisodeRules
 from gvdn.envs.setup import resolve_house, resolve_start_pose
 from gvdn.errors import ConfigError
 from gvdn.world.features import feature_table
-from gvdn.world.glove import GLOVE_DIM, embed
 from gvdn.world.house import House
-from gvdn.world.navigation import ACTION_NOISE, MOVE_NAMES, N_MOVES, pose_parts, transitions
+from gvdn.world.navigation import ACTION_NOISE, MOVE_NAMES, N_MOVES, pose_parts
 from gvdn.world.task import MAX_START_DISTANCE, Target, choose_targets, make_target
 
 MAX_STEPS = 50
@@ -124,16 +124,12 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
             choose_targets(self.house, max_distance=max_start_distance, categories=targets)
         )
         self._visual = feature_table(self.house, visual)
-        self._next = transitions(self.house).next_pose.tolist()
+        self.rules = EpisodeRules(self.house, self.targets, self._visual, self.rewards, max_steps)
+        self.targets = self.rules.targets
         self._pose_tuples = [self._pose_tuple(p) for p in range(self.house.n_poses)]
-        self._obs: list[NDArray[np.float32]] = []
-        self._target_sets: list[frozenset[int]] = []
-        self._distances: list[list[int]] = []
-        for t in self.targets:
-            self._add_target_tables(t)
         self.action_names: tuple[str, ...] = MOVE_NAMES + (("dialog",) if dialog != "none" else ())
         self.action_space = spaces.Discrete(len(self.action_names))
-        dim = self._visual.shape[1] + GLOVE_DIM
+        dim = self.rules.obs_dim
         bound = float(np.ceil(max(np.abs(self._visual).max(), OBS_WORD_BOUND)))
         self.observation_space = spaces.Box(-bound, bound, shape=(dim,), dtype=np.float32)
         self._target_index = 0
@@ -152,21 +148,11 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         v, h, e = pose_parts(pose)
         return (self.house.viewpoints[v].id, h, e)
 
-    def _add_target_tables(self, target: Target) -> None:
-        word = np.broadcast_to(embed(target.category), (self.house.n_poses, GLOVE_DIM))
-        table = np.ascontiguousarray(np.concatenate([self._visual, word], axis=1), dtype=np.float32)
-        table.setflags(write=False)
-        self._obs.append(table)
-        self._target_sets.append(frozenset(int(p) for p in target.poses))
-        self._distances.append(target.distance.astype(int).tolist())
-
     def _target_named(self, category: str) -> int:
         for i, t in enumerate(self.targets):
             if t.category == category:
                 return i
-        self.targets.append(make_target(self.house, category, self.max_start_distance))
-        self._add_target_tables(self.targets[-1])
-        return len(self.targets) - 1
+        return self.rules.add_target(make_target(self.house, category, self.max_start_distance))
 
     # -- Gymnasium API ----------------------------------------------------------------------
 
@@ -195,7 +181,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         self._steps = self._nav_steps = self._dialogs = self._dialog_turns = 0
         self._success = False
         self._uniforms = []
-        return self._obs[self._target_index][self._pose].copy(), self._info()
+        return self.rules.obs[self._target_index][self._pose].copy(), self._info()
 
     def step(
         self, action: int | np.integer
@@ -204,33 +190,31 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         a = int(action)
         result: DialogResult | None = None
         if 0 <= a < N_MOVES:
-            reward = self._move(a)
+            self._move(a)
+            kind = MOVED
         elif a == DIALOG_ACTION and self.dialog_mode != "none":
             result = self._dialog()
-            reward = self.rewards.dialog_ok if result.success else self.rewards.dialog_fail
+            kind = DIALOG_OK if result.success else DIALOG_FAILED
         else:
             raise ValueError(f"expected an action in [0, {self.action_space.n}), got {action!r}")
         self._steps += 1
-        # judged after every step, dialogs included: a dialog from a target start pose succeeds
-        self._success = self._pose in self._target_sets[self._target_index]
-        terminated = self._success
-        truncated = not terminated and self._steps >= self.max_steps
-        if terminated:
-            reward += self.rewards.success
-        elif truncated:
-            reward += self.rewards.failure
+        self.rules.rewards = self.rewards
+        reward, terminated, truncated = self.rules.outcome(
+            kind, self._target_index, self._pose, self._steps
+        )
+        self._success = terminated
         info = self._info()
         if result is not None:
             self._dialog_info(info, result)
-        return self._obs[self._target_index][self._pose].copy(), reward, terminated, truncated, info
+        obs = self.rules.obs[self._target_index][self._pose].copy()
+        return obs, reward, terminated, truncated, info
 
-    def _move(self, action: int) -> float:
+    def _move(self, action: int) -> None:
         if not self._uniforms:
             self._uniforms = self.np_random.random(_NOISE_BLOCK).tolist()
         if self._uniforms.pop() >= self.noise:
-            self._pose = self._next[self._pose][action]
+            self._pose = self.rules.next_pose[self._pose][action]
         self._nav_steps += 1
-        return self.rewards.step
 
     def _dialog(self) -> DialogResult:
         policy = self._episode_policy or self._random_dialog_policy
@@ -257,7 +241,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
             "is_success": self._success,
             "nav_steps": self._nav_steps,
             "steps": self._steps,
-            "optimal_distance": self._distances[self._target_index][self._pose],
+            "optimal_distance": self.rules.distance_lists[self._target_index][self._pose],
             "dialog_turns": 0,
             "dialog_success": False,
             "dialogs": self._dialogs,
@@ -284,7 +268,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         return (
             f"{self.house.name} | {room.name} | viewpoint {vp[:8]} heading {30 * h}° "
             f"elevation {30 * (e - 1):+d}° | target {target.category} "
-            f"({self._distances[self._target_index][self._pose]} actions away)"
+            f"({self.rules.distance_lists[self._target_index][self._pose]} actions away)"
         )
 
     # -- helpers for wrappers and agents ----------------------------------------------------

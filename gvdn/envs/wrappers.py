@@ -1,23 +1,24 @@
 """Policy-side wrappers: following the operator's advice (paper Eq. 3) and the RBD trigger.
 
 Both substitute the action the policy chose, so any Gymnasium agent gets the paper's
-behaviour, and both report what really happened in ``info["executed_action"]``.
+behaviour, and both report what really happened in ``info["executed_action"]``. They are the
+one-robot case of the classes the training loop uses for all its robots (`CommandQueues`,
+`RuleTrigger`), so the rules are the same code.
 """
 
 from __future__ import annotations
 
-from collections import deque
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from gvdn.dialog.rule_policy import RuleTrigger
+from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
+from gvdn.envs.commands import CommandQueues
 from gvdn.envs.navigation import DIALOG_ACTION
 from gvdn.errors import ConfigError
-from gvdn.world.navigation import MOVE_NAMES
 
-_MOVE_INDEX = {name: i for i, name in enumerate(MOVE_NAMES)}
+_ONE = np.ones(1, dtype=bool)
 
 
 class FollowCommands(gym.Wrapper):
@@ -28,30 +29,30 @@ class FollowCommands(gym.Wrapper):
     ``followed_command`` and ``commands_pending``.
     """
 
-    def __init__(self, env: gym.Env) -> None:
+    def __init__(self, env: gym.Env, max_commands: int = 3) -> None:
         super().__init__(env)
-        self.pending: deque[int] = deque()
+        self.queue = CommandQueues(1, max_commands)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         """Reset and forget pending commands."""
-        self.pending.clear()
+        self.queue.clear()
         obs, info = self.env.reset(**kwargs)
         info["commands_pending"] = 0
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """Step the next pending command, or the policy's action when none is pending."""
-        followed = bool(self.pending)
-        executed = self.pending.popleft() if followed else int(action)
+        followed = bool(self.queue.pending[0])
+        executed = int(self.queue.pop(_ONE)[0]) if followed else int(action)
         obs, reward, terminated, truncated, info = self.env.step(executed)
-        if executed == DIALOG_ACTION:
-            self.pending.extend(_MOVE_INDEX[c] for c in info.get("commands", ()))
+        if executed == DIALOG_ACTION and info.get("commands"):
+            self.queue.push(0, info["commands"])
         if terminated or truncated:
-            self.pending.clear()
+            self.queue.clear()
         info.update(
             executed_action=executed,
             followed_command=followed,
-            commands_pending=len(self.pending),
+            commands_pending=self.queue.remaining(0),
         )
         return obs, reward, terminated, truncated, info
 
@@ -65,20 +66,21 @@ class AskByRule(gym.Wrapper):
     ``info`` adds ``asked_by_rule`` (whether this step was a triggered dialog).
     """
 
-    def __init__(self, env: gym.Env, trigger: RuleTrigger | None = None) -> None:
+    def __init__(self, env: gym.Env, trigger: TriggerConfig | None = None) -> None:
         super().__init__(env)
         if getattr(env.action_space, "n", 0) != DIALOG_ACTION + 1:
             raise ConfigError("AskByRule needs a navigation env with a dialog mode (6 actions)")
-        self.trigger = trigger or RuleTrigger()
+        self.house = env.unwrapped.house
+        self.trigger = RuleTrigger(1, self.house.n_viewpoints, trigger)
         self.action_space = gym.spaces.Discrete(DIALOG_ACTION)
-        self._viewpoint = ""
-        self._pending = 0
+        self._viewpoint = 0
+        self._pending = False
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         """Reset the episode and the trigger."""
         self.trigger.reset()
         obs, info = self.env.reset(**kwargs)
-        self._viewpoint, self._pending = info["pose"][0], 0
+        self._viewpoint, self._pending = self.house.viewpoint_index[info["pose"][0]], False
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
@@ -88,12 +90,12 @@ class AskByRule(gym.Wrapper):
             raise ValueError(
                 f"expected a locomotive action in [0, {DIALOG_ACTION}), got {action!r}"
             )
-        asked = self.trigger.should_ask(self._viewpoint, self._pending > 0)
+        asked = bool(self.trigger.fire(np.array([self._viewpoint]), np.array([self._pending]))[0])
         if asked:
             a = DIALOG_ACTION
         obs, reward, terminated, truncated, info = self.env.step(a)
         info.setdefault("executed_action", a)
         info["asked_by_rule"] = asked
-        self._viewpoint = info["pose"][0]
-        self._pending = info.get("commands_pending", 0)
+        self._viewpoint = self.house.viewpoint_index[info["pose"][0]]
+        self._pending = info.get("commands_pending", 0) > 0
         return obs, reward, terminated, truncated, info

@@ -17,9 +17,8 @@ from typing import Any
 
 from gvdn.agents.a2c import A2CConfig
 from gvdn.agents.dqn import DQNConfig
-from gvdn.agents.hierarchy import DialogLearning, TriggerConfig
 from gvdn.dialog.operator import OperatorConfig
-from gvdn.dialog.rule_policy import RuleDialogPolicy
+from gvdn.dialog.rule_policy import RuleDialogPolicy, TriggerConfig
 from gvdn.dialog.session import DialogRewards
 from gvdn.envs.rewards import NavigationRewards
 from gvdn.errors import ConfigError
@@ -92,10 +91,10 @@ class ExperimentConfig:
     """the central A2C (paper A.2)"""
     dialog_dqn: DQNConfig = field(default_factory=default_dialog_dqn)
     """the dialog DQN (paper A.2: 60 units, batch 16, lr 1e-4, target every 200 dialogs);
-    it is updated together with the central agent, every 20 navigation episodes, with
+    it is updated on its own period, every ``update_every_episodes`` (20) navigation episodes
+    (Algorithm 1 updates both agents at the end of navigation episodes), with
     ``steps_per_frame`` minibatch steps per dialog turn collected since (our choice: 0.5),
-    at most ``max_gradient_steps`` (20)"""
-    dialog_learning: DialogLearning = field(default_factory=DialogLearning)
+    at most ``max_gradient_steps`` (20); it explores by its own ``eps_*`` schedule"""
     dialog_rewards: DialogRewards = field(default_factory=DialogRewards)
     operator: OperatorConfig = field(default_factory=OperatorConfig)
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
@@ -203,7 +202,7 @@ def load_config(path: str | Path, **overrides: Any) -> ExperimentConfig:
     data = merge(data, {k: v for k, v in overrides.items() if v is not None})
     method = data.get("method", ExperimentConfig.method)
     base = to_dict(method_config(method))
-    return from_dict(ExperimentConfig, merge(base, data))
+    return from_dict(ExperimentConfig, merge(base, migrate(data)))
 
 
 def build_config(config_file: str | Path | None = None, **overrides: Any) -> ExperimentConfig:
@@ -214,37 +213,42 @@ def build_config(config_file: str | Path | None = None, **overrides: Any) -> Exp
     return from_dict(ExperimentConfig, merge(to_dict(ExperimentConfig()), given))
 
 
+def read_config(path: str | Path) -> ExperimentConfig:
+    """A run directory's saved ``config.toml`` (as written by `dumps_toml`; old layouts
+    migrated); a missing or malformed file is a ConfigError naming it."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: malformed TOML ({exc})") from None
+    return from_dict(ExperimentConfig, migrate(data))
+
+
 def dumps_toml(config: ExperimentConfig) -> str:
-    """The config as TOML (scalars first, then one table per nested dataclass)."""
-    return _toml_table(to_dict(config), [])
+    """The config as TOML (tomli-w; None values are left out, as TOML has no null)."""
+    import tomli_w
+
+    return tomli_w.dumps(_without_none(to_dict(config)))
 
 
-def _toml_table(data: dict[str, Any], path: list[str]) -> str:
-    scalars = [
-        f"{k} = {_toml_value(v)}"
-        for k, v in data.items()
-        if not isinstance(v, dict) and v is not None
-    ]
-    text = ""
-    if path:
-        text += f"\n[{'.'.join(path)}]\n"
-    text += "".join(line + "\n" for line in scalars)
-    for k, v in data.items():
-        if isinstance(v, dict):
-            text += _toml_table(v, [*path, k])
-    return text
+def _without_none(data: dict[str, Any]) -> dict[str, Any]:
+    return {
+        k: _without_none(v) if isinstance(v, dict) else v for k, v in data.items() if v is not None
+    }
 
 
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int | float):
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} as TOML")
+def migrate(data: dict[str, Any]) -> dict[str, Any]:
+    """A saved config of version 0.1 in today's layout: its ``[dialog_learning]`` table (the
+    dialog DQN's exploration, which was applied instead of ``dialog_dqn.eps_*``) becomes the
+    dialog DQN's own ``eps_*`` fields, so an old run reloads with what it trained with."""
+    if "dialog_learning" not in data:
+        return data
+    data = dict(data)
+    old = data.pop("dialog_learning")
+    data["dialog_dqn"] = merge(data.get("dialog_dqn", {}), old)
+    return data
 
 
 __all__ = [
@@ -254,6 +258,7 @@ __all__ = [
     "dumps_toml",
     "from_dict",
     "load_config",
+    "read_config",
     "method_config",
     "to_dict",
 ]

@@ -1,9 +1,8 @@
 """One narrated episode of a trained agent and a top-down map of it (the paper's Fig. 3).
 
-The episode is stepped exactly as an evaluation episode is (`Trainer.evaluate`): one robot in a
-`BatchedNavigation`, the run's `Coordinator` with greedy policies and action noise on. Only the
-dialog is played here turn by turn instead of through `run_dialogs`, so that its transcript can
-be printed; the operator's commands go into the same command queue. The map shows viewpoints
+The episode is an evaluation episode (`gvdn.experiments.evaluation.run_episodes`, the one
+evaluation path): one robot, the run's greedy policies and the operator, action noise on,
+with a recorder that keeps every step and each dialog's transcript. The map shows viewpoints
 coloured by room, one panel per floor, the unobstructed edges, the path, where dialogs
 happened, the start and the target's viewpoints.
 """
@@ -18,11 +17,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gvdn.dialog.nlg import describe_commands, render_transcript
-from gvdn.dialog.session import DialogResult, DialogSession
+from gvdn.dialog.session import DialogResult
 from gvdn.errors import ConfigError
 from gvdn.experiments.methods import METHODS
 from gvdn.world.house import N_VIEWS, House
-from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts
+from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts, transitions
 from gvdn.world.task import Target
 
 if TYPE_CHECKING:
@@ -98,38 +97,34 @@ def choose_episode(targets: list[Target], target: str | None, seed: int) -> tupl
 
 
 def run_episode(trainer: object, target: str | None = None, seed: int = 0) -> DemoEpisode:
-    """Step one greedy episode (noise on) of a trained `Trainer`, recording every step."""
-    from gvdn.agents.hierarchy import DIALOG, Coordinator
-    from gvdn.envs.batched import BatchedNavigation
+    """Play one greedy episode (noise on) of a trained run through the evaluation path
+    (`gvdn.experiments.evaluation.run_episodes`), recording every step and dialog."""
+    from gvdn.experiments.evaluation import StepRecord, run_episodes
 
-    t = trainer  # gvdn.experiments.runner.Trainer (typed loosely: keep torch out of the signature)
+    t = trainer  # gvdn.experiments.training.GroupTrainer of one seed (typed loosely: no torch here)
     config = t.config  # type: ignore[attr-defined]
     index, start = choose_episode(t.targets, target, seed)  # type: ignore[attr-defined]
-    envs = BatchedNavigation(t.house, t.targets, t.visual, 1, noise=config.task.noise,  # type: ignore[attr-defined]
-                             rewards=config.rewards, max_steps=config.task.max_steps, seed=seed)  # fmt: skip
-    envs.set_episodes(np.array([index]), np.array([start]))
-    rule = config.spec.dialog == "rule"
-    coord = Coordinator(envs, t.central, t.dialog_agent, central_dialog_action=config.spec.dialog == "learned",  # type: ignore[attr-defined]
-                        trigger=config.trigger if rule else None, operator=config.operator,
-                        dialog_rewards=config.dialog_rewards)  # fmt: skip
-    episode = DemoEpisode(t.house, config.method, t.frames, t.targets[index], start,  # type: ignore[attr-defined]
-                          int(envs.optimal_distance()[0]))  # fmt: skip
-    for number in range(1, config.task.max_steps + 1):
-        pending = bool(coord.queues.pending[0])
-        decision = coord.decide(envs.observations(), explore=False, progress=t.progress)  # type: ignore[attr-defined]
-        action = int(decision.actions[0])
-        source = "operator command" if pending else "rule trigger" if rule and action == DIALOG else "policy"
-        before = int(envs.poses[0])
-        dialog = _talk(t, envs, coord) if action == DIALOG else None
-        success = np.array([dialog.success]) if dialog is not None else None
-        _, terminated, truncated = envs.step(np.array([action]), success)
-        after = int(envs.poses[0])
-        name = "dialog" if action == DIALOG else MOVE_NAMES[action]
-        note = _move_note(envs.table.flat, before, after, action) if action < N_MOVES else ""
-        episode.steps.append(DemoStep(number, name, source, before, after, note, dialog))
-        if terminated[0] or truncated[0]:
-            episode.success = bool(terminated[0])
-            break
+    optimal = int(t.targets[index].distance[start])  # type: ignore[attr-defined]
+    episode = DemoEpisode(t.house, config.method, t.frames, t.targets[index], start, optimal)  # type: ignore[attr-defined]
+    table = transitions(t.house).flat  # type: ignore[attr-defined]
+
+    def record(step: StepRecord) -> None:
+        if not step.live[0]:
+            return
+        action = int(step.actions[0])
+        source = ("operator command" if step.decision.commanded[0]
+                  else "rule trigger" if step.decision.triggered[0] else "policy")  # fmt: skip
+        before, after = int(step.poses_before[0]), int(step.poses_after[0])
+        dialog = step.outcome.results.get(0) if step.outcome is not None else None
+        name = "dialog" if action == N_MOVES else MOVE_NAMES[action]
+        note = _move_note(table, before, after, action) if action < N_MOVES else ""
+        episode.steps.append(DemoStep(step.number, name, source, before, after, note, dialog))
+        if step.terminated[0] or step.truncated[0]:
+            episode.success = bool(step.terminated[0])
+
+    run_episodes(t.house, t.targets, t.visual, config, t.central, t.dialog_agent,  # type: ignore[attr-defined]
+                 (np.array([index]), np.array([start])), noise_seed=seed, progress=t.progress,  # type: ignore[attr-defined]
+                 recorder=record)  # fmt: skip
     return episode
 
 
@@ -148,22 +143,6 @@ def pick_episode(trainer: object, target: str | None = None) -> tuple[DemoEpisod
         if e.success:
             return e, seed, f"seed {seed}: no episode of seeds 0-{SEED_SEARCH - 1} succeeds with a dialog; the first that succeeds"
     return episodes[0], 0, f"seed 0: no episode of seeds 0-{SEED_SEARCH - 1} succeeds"
-
-
-def _talk(trainer: object, envs: object, coord: object) -> DialogResult:
-    """One dialog of robot 0, turn by turn, as `run_dialogs` plays it (greedy, not recorded)."""
-    t = trainer
-    config = t.config  # type: ignore[attr-defined]
-    session = DialogSession(t.house, envs.targets[int(envs.target_index[0])], int(envs.poses[0]),  # type: ignore[attr-defined]
-                            config.operator, config.dialog_rewards)  # fmt: skip
-    while not session.done:
-        state = session.observation()
-        action = t.dialog_agent.choose([session], state[None], False)[0]  # type: ignore[attr-defined]
-        session.step(int(action))
-    result = session.result()
-    if result.commands:
-        coord.queues.push(0, result.commands)  # type: ignore[attr-defined]
-    return result
 
 
 def _move_note(next_flat: np.ndarray, before: int, after: int, action: int) -> str:

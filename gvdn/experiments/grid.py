@@ -1,9 +1,10 @@
 """The experiment grid of `gvdn reproduce`: methods × houses × seeds, run locally or on Ray.
 
-Each run trains into ``OUT/<method>__<house>__<seed>/`` through
-`gvdn.experiments.runner.train`, which skips complete runs and resumes interrupted ones from
-their last checkpoint. A run is a deterministic function of its config, so which backend ran
-it (a local process pool or a Ray task) does not change a single number of its metrics.csv.
+Each run trains into ``OUT/<method>__<house>__<seed>/``. The seeds of a (method, house) cell
+train together as one seed group (SPEC §11; `gvdn.experiments.runner.train_group`), which
+skips complete runs and resumes interrupted ones from their last checkpoint. A run is a
+deterministic function of its config, so which backend ran it (a local process pool or a Ray
+task) does not change a single number of its metrics.csv.
 
 Progress needs no messages: the driver polls the unfinished runs' ``metrics.csv`` (rewritten at
 every evaluation) twice a second, so a dying worker cannot take the progress display with it
@@ -308,7 +309,7 @@ def run_grid(
     Args:
         configs: the runs (see `GridSpec.configs`).
         out: the grid directory; run ``r`` goes to ``out/run_name(r)``.
-        backend: ``local`` (a process pool) or ``ray`` (one Ray task per run).
+        backend: ``local`` (a process pool) or ``ray`` (one Ray task per seed group).
         workers: processes (local) or CPUs of the local Ray instance; default: the cores.
         address: a Ray cluster to join (``ray`` only); default: start a local instance.
         on_event: called with every progress and finished event, in the driver process.
@@ -355,42 +356,59 @@ def _init_worker() -> None:
         os.environ[var] = "1"
 
 
-def run_one(config: ExperimentConfig, run_dir: str, collect: bool = False) -> dict[str, Any]:
-    """Train one run (in a worker); return a plain dict of its outcome, never raise.
+def run_group(
+    configs: list[ExperimentConfig], run_dirs: list[str], collect: bool = False
+) -> list[dict[str, Any]]:
+    """Train one seed group (in a worker); return a plain dict per run, never raise.
 
     Args:
-        config: the run.
-        run_dir: its directory.
-        collect: also return the small result files (`COLLECTED_FILES`) for the driver.
+        configs: the runs of one (method, house) cell, one per seed.
+        run_dirs: their directories.
+        collect: also return each run's small result files (`COLLECTED_FILES`) for the driver.
     """
-    from gvdn.experiments.runner import train
+    from gvdn.experiments.runner import train_group
 
-    path = Path(run_dir)
+    paths = [Path(d) for d in run_dirs]
     started = time.perf_counter()
-    result: dict[str, Any] = {"name": path.name, "status": "trained", "error": ""}
-    marker = path / RUNNING_FILE
+    status, error, trace = "trained", "", ""
+    markers = [path / RUNNING_FILE for path in paths]
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        marker.write_text(f"{os.getpid()}\n", encoding="utf-8")
-        train(config, path)
+        for path, marker in zip(paths, markers, strict=True):
+            path.mkdir(parents=True, exist_ok=True)
+            marker.write_text(f"{os.getpid()}\n", encoding="utf-8")
+        train_group(configs, paths)
     except Exception as exc:
-        result["status"] = "failed"
-        result["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
-        try:
-            (path / ERROR_FILE).write_text(traceback.format_exc(), encoding="utf-8")
-        except OSError:
-            pass
+        status, error = "failed", f"{type(exc).__name__}: {exc}".splitlines()[0]
+        trace = traceback.format_exc()
     finally:
-        marker.unlink(missing_ok=True)
-    result["frames"], result["success_rate"] = _last_evaluation(path)
-    result["wall_seconds"] = time.perf_counter() - started
-    if collect:
-        result["files"] = {
-            name: (path / name).read_text(encoding="utf-8")
-            for name in COLLECTED_FILES
-            if (path / name).exists()
-        }
-    return result
+        for marker in markers:
+            marker.unlink(missing_ok=True)
+    results = []
+    for path in paths:
+        result: dict[str, Any] = {"name": path.name, "status": status, "error": error}
+        if trace:
+            try:
+                (path / ERROR_FILE).write_text(trace, encoding="utf-8")
+            except OSError:
+                pass
+        result["frames"], result["success_rate"] = _last_evaluation(path)
+        result["wall_seconds"] = time.perf_counter() - started
+        if collect:
+            result["files"] = {
+                name: (path / name).read_text(encoding="utf-8")
+                for name in COLLECTED_FILES
+                if (path / name).exists()
+            }
+        results.append(result)
+    return results
+
+
+def group_jobs(jobs: list[_Job]) -> list[list[_Job]]:
+    """The runs to train, as seed groups: one per (method, house), seeds in order."""
+    cells: dict[tuple[str, str], list[_Job]] = {}
+    for job in jobs:
+        cells.setdefault((job.config.method, job.config.house), []).append(job)
+    return [sorted(group, key=lambda j: j.config.seed) for group in cells.values()]
 
 
 def _to_outcome(job: _Job, result: dict[str, Any]) -> RunOutcome:
@@ -438,16 +456,18 @@ class _Poller:
 def _run_local(
     jobs: list[_Job], workers: int, emit: EventCallback, finish: Callable[[RunOutcome], None]
 ) -> None:
-    """A spawn-context process pool; a pool broken by a dying worker is rebuilt."""
+    """A spawn-context process pool, one task per seed group; a pool broken by a dying worker
+    is rebuilt."""
     import multiprocessing
 
     ctx = multiprocessing.get_context("spawn")
     crashes: dict[str, int] = {}
     poller = _Poller(jobs, emit)
-    remaining = list(jobs)
+    remaining = group_jobs(jobs)
     while remaining:
-        for job in remaining:  # markers of an earlier, interrupted invocation
-            (job.run_dir / RUNNING_FILE).unlink(missing_ok=True)
+        for group in remaining:  # markers of an earlier, interrupted invocation
+            for job in group:
+                (job.run_dir / RUNNING_FILE).unlink(missing_ok=True)
         left = _pool_round(remaining, workers, ctx, poller, finish)
         if not left:
             return
@@ -455,48 +475,59 @@ def _run_local(
 
 
 def _pool_round(
-    jobs: list[_Job], workers: int, ctx: Any, poller: _Poller, finish: Callable[[RunOutcome], None]
-) -> list[_Job]:
-    """Run jobs in one pool; return those cut short by a broken pool (a worker died)."""
+    groups: list[list[_Job]], workers: int, ctx: Any, poller: _Poller,
+    finish: Callable[[RunOutcome], None],
+) -> list[list[_Job]]:  # fmt: skip
+    """Run groups in one pool; return those cut short by a broken pool (a worker died)."""
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    broken: list[_Job] = []
-    with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=ctx, initializer=_init_worker) as pool:
-        futures = {pool.submit(run_one, job.config, str(job.run_dir)): job for job in jobs}
+    broken: list[list[_Job]] = []
+    with ProcessPoolExecutor(min(workers, len(groups)), mp_context=ctx, initializer=_init_worker) as pool:
+        futures = {
+            pool.submit(run_group, [j.config for j in g], [str(j.run_dir) for j in g]): g
+            for g in groups
+        }
         pending = set(futures)
         while pending:
             done, pending = wait(pending, timeout=POLL_INTERVAL_S, return_when=FIRST_COMPLETED)
             poller.poll()
             for future in done:
-                job = futures[future]
+                group = futures[future]
                 try:
-                    outcome = _to_outcome(job, future.result())
+                    results = future.result()
                 except BrokenProcessPool:
-                    broken.append(job)
+                    broken.append(group)
                     continue
                 except Exception as exc:  # e.g. the config could not be sent to the worker
-                    outcome = _to_outcome(job, {"status": "failed", "error": f"{type(exc).__name__}: {exc}"})
-                poller.done(job.name)
-                finish(outcome)
+                    error = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+                    results = [error] * len(group)
+                for job, result in zip(group, results, strict=True):
+                    poller.done(job.name)
+                    finish(_to_outcome(job, result))
     return broken
 
 
-def _after_crash(left: list[_Job], crashes: dict[str, int], finish: Callable[[RunOutcome], None]) -> list[_Job]:
-    """Charge a crash to the runs whose worker died (their marker is left); give up on repeats."""
-    running = [job for job in left if (job.run_dir / RUNNING_FILE).exists()] or left
+def _after_crash(
+    left: list[list[_Job]], crashes: dict[str, int], finish: Callable[[RunOutcome], None]
+) -> list[list[_Job]]:
+    """Charge a crash to the groups whose worker died (their markers are left); give up on
+    repeats."""
+    running = [g for g in left if any((j.run_dir / RUNNING_FILE).exists() for j in g)] or left
     again = []
-    for job in left:
-        if job in running:
-            crashes[job.name] = crashes.get(job.name, 0) + 1
-        if crashes.get(job.name, 0) >= MAX_CRASHES:
-            frames, success = _last_evaluation(job.run_dir)
-            finish(_outcome(job.config, job.run_dir, "failed", frames=frames, success_rate=success,
-                            error=f"its worker process died (killed or crashed) {MAX_CRASHES} times"))  # fmt: skip
+    for group in left:
+        key = group[0].name
+        if group in running:
+            crashes[key] = crashes.get(key, 0) + 1
+        if crashes.get(key, 0) >= MAX_CRASHES:
+            for job in group:
+                frames, success = _last_evaluation(job.run_dir)
+                finish(_outcome(job.config, job.run_dir, "failed", frames=frames, success_rate=success,
+                                error=f"its worker process died (killed or crashed) {MAX_CRASHES} times"))  # fmt: skip
         else:
-            again.append(job)
-    names = ", ".join(job.name for job in running)
-    log.warning("a worker process died while training %s; %d runs left to go", names, len(again))
+            again.append(group)
+    names = ", ".join(j.name for g in running for j in g)
+    log.warning("a worker process died while training %s; %d groups left to go", names, len(again))
     return again
 
 
@@ -540,22 +571,28 @@ def _run_ray(
     for job in jobs:
         (job.run_dir / RUNNING_FILE).unlink(missing_ok=True)
     try:
-        task = ray.remote(num_cpus=1, max_retries=MAX_CRASHES - 1)(run_one)
-        refs = {task.remote(job.config, str(job.run_dir), True): job for job in jobs}
+        task = ray.remote(num_cpus=1, max_retries=MAX_CRASHES - 1)(run_group)
+        groups = group_jobs(jobs)
+        refs = {
+            task.remote([j.config for j in g], [str(j.run_dir) for j in g], True): g
+            for g in groups
+        }
         poller = _Poller(jobs, emit)  # sees progress where --out is shared with the workers
         pending = list(refs)
         while pending:
             done, pending = ray.wait(pending, num_returns=len(pending), timeout=POLL_INTERVAL_S)
             poller.poll()
             for ref in done:
-                job = refs[ref]
+                group = refs[ref]
                 try:
-                    result = ray.get(ref)
+                    results = ray.get(ref)
                 except Exception as exc:  # the task's worker died more often than max_retries
-                    result = {"status": "failed", "error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
-                _store_files(job.run_dir, result.pop("files", {}))
-                poller.done(job.name)
-                finish(_to_outcome(job, result))
+                    error = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                    results = [{"status": "failed", "error": error}] * len(group)
+                for job, result in zip(group, results, strict=True):
+                    _store_files(job.run_dir, dict(result).pop("files", {}))
+                    poller.done(job.name)
+                    finish(_to_outcome(job, result))
     finally:
         if own:
             ray.shutdown()

@@ -19,9 +19,19 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "dialogs_per_episode",
     "train_success_rate",
     "eval_dialogs_per_episode",
+    "td_loss",
+    "mean_q",
+    "policy_loss",
+    "value_loss",
+    "entropy",
+    "dialog_td_loss",
+    "dialog_mean_q",
     "wall_seconds",
 )
-"""columns of metrics.csv; every column but wall_seconds is a deterministic function of the seed"""
+"""columns of metrics.csv; every column but wall_seconds is a deterministic function of the seed.
+The learning columns (``td_loss`` … ``dialog_mean_q``) are means over the updates of the
+evaluation window, empty where the method has no such learner or it did not update."""
+LEARNING_COLUMNS: tuple[str, ...] = METRIC_COLUMNS[METRIC_COLUMNS.index("td_loss") : -1]
 NAV_STEP_COST = 2
 """a navigation step costs 2 units (A.2, "Total Cost")"""
 DIALOG_TURN_COST = 1

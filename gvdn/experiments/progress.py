@@ -12,10 +12,12 @@ from gvdn.experiments.config import ExperimentConfig
 
 
 class RunProgress:
-    """Context manager whose `update(frames, row)` drives a tqdm bar (every ~0.2 s)."""
+    """Context manager whose `update(frames, row)` drives a tqdm bar (every ~0.2 s); for a seed
+    group the frames are each seed's and the success rate the first seed's."""
 
-    def __init__(self, config: ExperimentConfig, enabled: bool = True) -> None:
+    def __init__(self, config: ExperimentConfig, enabled: bool = True, seeds: int = 1) -> None:
         self.config = config
+        self.seeds = seeds
         self.enabled = enabled
         self.bar: tqdm | None = None
         self.last_frames = 0
@@ -25,7 +27,8 @@ class RunProgress:
         if self.enabled:
             self.bar = tqdm(
                 total=self.config.frames,
-                desc=f"{self.config.method} {self.config.house} seed {self.config.seed}",
+                desc=f"{self.config.method} {self.config.house} "
+                + (f"seed {self.config.seed}" if self.seeds == 1 else f"{self.seeds} seeds"),
                 unit="frame",
                 unit_scale=True,
                 mininterval=0.5,

@@ -102,7 +102,8 @@ def _load_run(run_dir: Path) -> RunRecord | None:
     rows = read_csv(run_dir / METRICS_FILE)
     if not rows:
         return None
-    data = {k: np.array([float(r[k]) for r in rows]) for k in rows[0] if k is not None}
+    data = {k: np.array([float(r[k]) if r[k] not in ("", None) else np.nan for r in rows])
+            for k in rows[0] if k is not None}  # fmt: skip
     if "frames" not in data or "success_rate" not in data:
         raise ConfigError(f"{run_dir / METRICS_FILE}: needs the columns frames and success_rate")
     return RunRecord(*ident, run_dir, data)

@@ -23,6 +23,13 @@ TAGS: dict[str, str] = {
     "episodes_in_window": "train/episodes",
     "dialogs_per_episode": "train/dialogs_per_episode",
     "train_success_rate": "train/success_rate",
+    "td_loss": "losses/td_loss",
+    "mean_q": "losses/q_values",
+    "policy_loss": "losses/policy_loss",
+    "value_loss": "losses/value_loss",
+    "entropy": "losses/entropy",
+    "dialog_td_loss": "losses/dialog_td_loss",
+    "dialog_mean_q": "losses/dialog_q_values",
     "wall_seconds": "time/wall_seconds",
 }
 LOG_DIR = "tensorboard"
@@ -47,7 +54,8 @@ class TensorBoardLog:
         if self.writer is None:
             return
         for column, tag in TAGS.items():
-            self.writer.add_scalar(tag, float(row[column]), int(row["frames"]))
+            if row.get(column, "") != "":
+                self.writer.add_scalar(tag, float(row[column]), int(row["frames"]))
         self.writer.flush()
 
     def close(self) -> None:

@@ -144,6 +144,25 @@ def transitions(house: House) -> TransitionTable:
     return house.cache["transitions"]
 
 
+def move_poses(
+    table: TransitionTable,
+    poses: NDArray[np.integer],
+    actions: NDArray[np.integer],
+    ok: NDArray[np.bool_] | None,
+    moving: NDArray[np.bool_] | None = None,
+) -> NDArray[np.integer]:
+    """Step a batch of robots whose actions succeed where ``ok`` (None: all succeed).
+
+    Robots whose ``moving`` entry is False stay where they are (a dialog step); their
+    ``actions`` entry must still be a valid locomotive action.
+    """
+    moved = table.flat[poses * N_MOVES + actions]
+    go = moving
+    if ok is not None:
+        go = ok if go is None else go & ok
+    return moved if go is None else np.where(go, moved, poses)
+
+
 def step_poses(
     table: TransitionTable,
     poses: NDArray[np.integer],
@@ -154,13 +173,8 @@ def step_poses(
 ) -> NDArray[np.integer]:
     """Step a batch of robots: each action fails (robot stays) with probability ``noise``.
 
-    Robots whose ``moving`` entry is False stay where they are (a dialog step); their
-    ``actions`` entry must still be a valid locomotive action. One uniform is drawn per robot
-    whenever ``noise > 0``, moving or not, so the random stream does not depend on who moved.
+    One uniform is drawn per robot whenever ``noise > 0``, moving or not, so the random stream
+    does not depend on who moved.
     """
-    moved = table.flat[poses * N_MOVES + actions]
-    go = moving
-    if noise > 0.0:
-        ok = rng.random(poses.shape[0], dtype=np.float32) >= noise
-        go = ok if go is None else go & ok
-    return moved if go is None else np.where(go, moved, poses)
+    ok = rng.random(poses.shape[0], dtype=np.float32) >= noise if noise > 0.0 else None
+    return move_poses(table, poses, actions, ok, moving)

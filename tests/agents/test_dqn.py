@@ -1,34 +1,52 @@
-"""DQN's update is the TD rule of the paper, with a target network."""
+"""DQN's update is the TD rule of the paper, with a target network, on the paper's schedule;
+the stacked networks and optimizer are exactly torch's, seed by seed."""
 
 from __future__ import annotations
 
 import numpy as np
 import torch
+from torch import nn
 
-from gvdn.agents.dqn import DQNAgent, DQNConfig
+from gvdn.agents.base import Transitions
+from gvdn.agents.dqn import DQNConfig, DQNGroup
+from gvdn.agents.stacked import StackedMLP, StackedRMSprop, mlp_forward, trainable
+
+
+def _fill(agent: DQNGroup, seed: int, obs: np.ndarray, action: int, reward: float,
+          nxt: np.ndarray, terminated: bool) -> None:  # fmt: skip
+    n = len(obs)
+    agent.buffer.add(seed, obs, np.full(n, action), np.full(n, reward), nxt, np.full(n, terminated))
+
+
+def _q(agent: DQNGroup, obs: np.ndarray, seed: int = 0) -> np.ndarray:
+    return agent.q_values(obs, np.full(len(obs), seed))
 
 
 def test_td_update_moves_q_towards_the_target() -> None:
-    config = DQNConfig(hidden=8, lr=1e-2, batch_size=4, gradient_steps=300, learning_starts=0)
-    agent = DQNAgent(2, 2, config, seed=0)
+    config = DQNConfig(hidden=8, lr=1e-2, batch_size=4, gradient_steps=300, learning_starts=0,
+                       update_every_episodes=1)  # fmt: skip
+    agent = DQNGroup(2, 2, config, [0])
     obs = np.array([[1.0, 0.0]] * 4, dtype=np.float32)
     nxt = np.array([[0.0, 1.0]] * 4, dtype=np.float32)
-    agent.buffer.add(
-        obs, np.zeros(4, dtype=np.int64), np.full(4, 1.0), nxt, np.zeros(4, dtype=bool)
-    )
+    _fill(agent, 0, obs, 0, 1.0, nxt, False)
     with torch.no_grad():
-        expected = 1.0 + 0.9 * agent.target(torch.from_numpy(nxt[:1])).max().item()
-    agent.update()
-    assert abs(agent.q_values(obs[:1])[0, 0] - expected) < 0.05
+        target = mlp_forward(agent.target.params, torch.from_numpy(nxt[None, :1]))
+    expected = 1.0 + 0.9 * target.max().item()
+    agent.end_episodes(np.array([1]), np.array([0]))
+    logs = agent.update()
+    assert abs(_q(agent, obs[:1])[0, 0] - expected) < 0.05
+    assert logs["td_loss"][0] >= 0 and np.isfinite(logs["mean_q"][0])
 
 
 def test_terminal_transitions_do_not_bootstrap() -> None:
-    config = DQNConfig(hidden=8, lr=1e-2, batch_size=4, gradient_steps=300, learning_starts=0)
-    agent = DQNAgent(2, 2, config, seed=1)
+    config = DQNConfig(hidden=8, lr=1e-2, batch_size=4, gradient_steps=300, learning_starts=0,
+                       update_every_episodes=1)  # fmt: skip
+    agent = DQNGroup(2, 2, config, [1])
     obs = np.array([[1.0, 0.0]] * 4, dtype=np.float32)
-    agent.buffer.add(obs, np.ones(4, dtype=np.int64), np.full(4, 10.0), obs, np.ones(4, dtype=bool))
+    _fill(agent, 0, obs, 1, 10.0, obs, True)
+    agent.end_episodes(np.array([1]), np.array([0]))
     agent.update()
-    assert abs(agent.q_values(obs[:1])[0, 1] - 10.0) < 0.2
+    assert abs(_q(agent, obs[:1])[0, 1] - 10.0) < 0.2
 
 
 def test_epsilon_schedule_decays_linearly_then_stays() -> None:
@@ -38,9 +56,90 @@ def test_epsilon_schedule_decays_linearly_then_stays() -> None:
     assert abs(config.epsilon(0.5) - 0.1) < 1e-12 and config.epsilon(0.9) == config.epsilon(0.5)
 
 
+def test_update_schedule_every_20_episodes_and_target_every_200() -> None:
+    """Paper A.2: the network is updated every 20 navigation episodes, the target every 200;
+    each update takes steps_per_frame minibatch steps per frame collected since the last."""
+    config = DQNConfig(hidden=4, batch_size=4, learning_starts=0, steps_per_frame=0.05)
+    agent = DQNGroup(2, 2, config, [0, 1])
+    rng = np.random.default_rng(0)
+    obs = rng.standard_normal((40, 2)).astype(np.float32)
+    for s in (0, 1):
+        _fill(agent, s, obs, 0, 1.0, obs, False)
+    seeds = np.repeat([0, 1], 20)
+    step = Transitions(seeds, obs, np.zeros(40, dtype=np.int64), np.zeros(40), obs,
+                       np.zeros(40, bool), np.zeros(40, bool), np.zeros(40, bool), np.ones(40, bool))  # fmt: skip
+    updates, syncs, targets = [], [], []
+    for k in range(1, 31):  # seed 0 ends 10 episodes a step, seed 1 ends 7
+        agent.observe(step)  # 20 frames of each seed, nothing stored
+        agent.end_episodes(np.array([10, 7]), np.array([0, 0]))
+        before = agent.target.flat.clone()
+        agent.update()
+        updates.append(agent.updates.tolist())
+        syncs.append((agent.target.flat != before).any(dim=1).tolist())
+        targets.append(agent.episodes.tolist())
+    assert [u[0] for u in updates] == [k // 2 for k in range(1, 31)]  # every 20 of its episodes
+    assert [u[1] for u in updates] == [(7 * k) // 20 for k in range(1, 31)]
+    synced_0 = [k for k, s in enumerate(syncs, start=1) if s[0]]
+    synced_1 = [k for k, s in enumerate(syncs, start=1) if s[1]]
+    assert synced_0 == [20] and synced_1 == [29]  # 200 episodes: 10 x 20 and 7 x 29 = 203
+    # steps per update: 0.05 x the frames since the last update (2 steps of 20 frames = 40 → 2)
+    assert agent.optimizer.steps[0].item() == 2 * 15
+
+
+def test_dialog_dqn_syncs_on_dialogs_not_episodes() -> None:
+    config = DQNConfig(hidden=4, target_every_episodes=3, learning_starts=10_000)
+    agent = DQNGroup(2, 2, config, [0], sync_on="dialogs")
+    before = agent.target.flat.clone()
+    agent.q.flat += 1.0
+    agent.end_episodes(np.array([500]), np.array([2]))
+    agent.update()
+    assert torch.equal(agent.target.flat, before)
+    agent.end_episodes(np.array([0]), np.array([1]))
+    agent.update()
+    assert torch.equal(agent.target.flat, agent.q.flat)
+
+
 def test_state_dict_round_trip_gives_the_same_actions() -> None:
-    agent = DQNAgent(3, 4, DQNConfig(), seed=2)
-    copy = DQNAgent(3, 4, DQNConfig(), seed=99)
+    agent = DQNGroup(3, 4, DQNConfig(), [2, 5])
+    copy = DQNGroup(3, 4, DQNConfig(), [9, 9])
     copy.load_state_dict(agent.state_dict())
     obs = np.random.default_rng(0).standard_normal((16, 3)).astype(np.float32)
-    assert np.array_equal(agent.act(obs, 0.5), copy.act(obs, 0.5))
+    seeds = np.repeat([0, 1], 8)
+    assert np.array_equal(agent.act(obs, seeds, True, 0.1), copy.act(obs, seeds, True, 0.1))
+
+
+def test_stacked_networks_are_nn_linear_seed_by_seed() -> None:
+    """Each seed's network starts as nn.Linear would after torch.manual_seed(seed), and its
+    forward pass is nn.Sequential's, whatever the other seeds of the stack."""
+    net = StackedMLP(5, 7, 3, [torch.Generator().manual_seed(s) for s in (11, 4)])
+    torch.manual_seed(4)
+    ref = nn.Sequential(nn.Linear(5, 7), nn.ReLU(), nn.Linear(7, 3))
+    w1, b1, w2, b2 = (p[1] for p in net.params)
+    torch.testing.assert_close(w1, ref[0].weight.t(), rtol=0, atol=0)
+    torch.testing.assert_close(b1[0], ref[0].bias, rtol=0, atol=0)
+    torch.testing.assert_close(w2, ref[2].weight.t(), rtol=0, atol=0)
+    x = torch.randn(2, 6, 5)
+    torch.testing.assert_close(net.forward(x)[1], ref(x[1]).detach(), rtol=1e-6, atol=1e-6)
+
+
+def test_stacked_rmsprop_is_torch_rmsprop_for_the_seeds_it_steps() -> None:
+    net = StackedMLP(4, 6, 2, [torch.Generator().manual_seed(s) for s in (0, 1, 2)])
+    torch.manual_seed(1)
+    ref = nn.Sequential(nn.Linear(4, 6), nn.ReLU(), nn.Linear(6, 2))
+    opt = torch.optim.RMSprop(ref.parameters(), lr=0.01, alpha=0.95, eps=1e-5)
+    mine = StackedRMSprop(net, 0.01, 0.95, 1e-5)
+    untouched = net.flat[[0, 2]].clone()
+    gen = torch.Generator().manual_seed(3)
+    for _ in range(5):
+        x = torch.randn(8, 4, generator=gen)
+        opt.zero_grad()
+        (ref(x) ** 2).mean().backward()
+        opt.step()
+        idx = torch.tensor([1])
+        leaf, params = trainable(net, idx)
+        (mlp_forward(params, x[None]) ** 2).mean().backward()
+        mine.step(idx, leaf, leaf.grad)  # type: ignore[arg-type]
+    w1 = net.params[0][1]
+    torch.testing.assert_close(w1, ref[0].weight.t(), rtol=1e-6, atol=1e-7)
+    torch.testing.assert_close(net.flat[[0, 2]], untouched, rtol=0, atol=0)
+    assert mine.steps.tolist() == [0, 5, 0] and (mine.square_avg[[0, 2]] == 0).all()

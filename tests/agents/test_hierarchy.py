@@ -1,39 +1,85 @@
-"""The hierarchy's batched pieces agree with their one-robot definitions."""
+"""The coordinator's precedence (commands, then the RBD trigger, then the policy) and its
+dialogs, and the command queues the FollowCommands wrapper shares."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
-from gvdn.agents.hierarchy import BatchedTrigger, CommandQueues, TriggerConfig
-from gvdn.dialog.rule_policy import RuleTrigger
+from gvdn.agents.base import Logs, Transitions
+from gvdn.agents.hierarchy import DIALOG, Coordinator
+from gvdn.agents.rule_dialog import RuleDialogAgent
+from gvdn.dialog.rule_policy import TriggerConfig
+from gvdn.envs.batched import BatchedNavigation
+from gvdn.envs.commands import CommandQueues
+from gvdn.world.features import feature_table
+from gvdn.world.house import N_VIEWS, House
+from gvdn.world.task import choose_targets
 
-
-@settings(max_examples=60, deadline=None)
-@given(
-    viewpoints=st.lists(st.integers(0, 3), min_size=1, max_size=25),
-    pending=st.lists(st.booleans(), min_size=25, max_size=25),
-    ask_first=st.booleans(),
-    once=st.booleans(),
-    cap=st.integers(0, 3),
-)
-def test_batched_trigger_matches_rule_trigger(
-    viewpoints: list[int], pending: list[bool], ask_first: bool, once: bool, cap: int
-) -> None:
-    config = TriggerConfig(ask_first=ask_first, once_per_viewpoint=once, max_dialogs=cap)
-    batched = BatchedTrigger(1, 4, config)
-    single = RuleTrigger(ask_first=ask_first, once_per_viewpoint=once, max_dialogs=cap or None)
-    for vp, busy in zip(viewpoints, pending, strict=False):
-        fired = batched.fire(np.array([vp]), np.array([busy]))[0]
-        assert fired == single.should_ask(str(vp), busy)
+UP = 2
 
 
-def test_trigger_reset_forgets_only_finished_robots() -> None:
-    trigger = BatchedTrigger(2, 3, TriggerConfig())
-    assert trigger.fire(np.array([0, 0]), np.zeros(2, dtype=bool)).tolist() == [True, True]
-    trigger.reset(np.array([True, False]))
-    assert trigger.fire(np.array([0, 0]), np.zeros(2, dtype=bool)).tolist() == [True, False]
+class Always:
+    """A central policy that always says ``action``."""
+
+    n_seeds = 1
+
+    def __init__(self, action: int) -> None:
+        self.action = action
+
+    def act(self, obs: np.ndarray, seeds: np.ndarray, explore: bool, progress: float,
+            context: Any = None) -> np.ndarray:  # fmt: skip
+        return np.full(len(obs), self.action, dtype=np.int64)
+
+    def observe(self, step: Transitions) -> None: ...
+    def end_episodes(self, navigation: np.ndarray, dialogs: np.ndarray) -> None: ...
+    def update(self) -> Logs:
+        return {}
+    def state_dict(self) -> list[dict[str, Any]]:
+        return [{}]
+    def load_state_dict(self, states: list[dict[str, Any]]) -> None: ...
+
+
+def _coordinator(house: House, trigger: TriggerConfig | None) -> Coordinator:
+    envs = BatchedNavigation(house, choose_targets(house), feature_table(house), 3, noise=0.0)
+    return Coordinator(envs, Always(UP), RuleDialogAgent(house, 1), trigger=trigger)
+
+
+def test_commands_then_trigger_then_policy(small_house: House) -> None:
+    coord = _coordinator(small_house, TriggerConfig())
+    envs = coord.envs
+    envs.set_episodes(np.zeros(3, dtype=np.int64), np.array([0, N_VIEWS, 2 * N_VIEWS]))
+    coord.trigger.asked[2, 2] = True  # robot 2 has asked at its viewpoint already
+    coord.trigger.first[:] = False
+    coord.queues.push(0, ("left", "forward"))  # robot 0 has the operator's commands
+    decision = coord.decide(envs.observations(), explore=False, progress=0.0)
+    assert decision.actions.tolist() == [0, DIALOG, UP]  # command, trigger, policy
+    assert decision.commanded.tolist() == [True, False, False]
+    assert decision.triggered.tolist() == [False, True, False]
+    assert decision.learn.tolist() == [True, False, True]
+    # a pending command also keeps the trigger quiet at a new viewpoint
+    coord.trigger.reset()
+    decision = coord.decide(envs.observations(), explore=False, progress=0.0)
+    assert decision.actions.tolist() == [4, DIALOG, DIALOG]
+
+
+def test_without_trigger_the_policy_decides(small_house: House) -> None:
+    coord = _coordinator(small_house, None)
+    decision = coord.decide(coord.envs.observations(), explore=False, progress=0.0)
+    assert decision.actions.tolist() == [UP] * 3 and not decision.triggered.any()
+
+
+def test_talk_queues_the_operators_commands(small_house: House) -> None:
+    coord = _coordinator(small_house, TriggerConfig())
+    actions = np.array([DIALOG, UP, DIALOG])
+    outcome = coord.talk(actions, explore=False, progress=0.0, learn=False)
+    assert outcome.asked.tolist() == [True, False, True] and outcome.per_seed.tolist() == [2]
+    batch = coord.dialogs
+    for r in (0, 2):
+        assert outcome.turns[r] == batch.turn[r] > 0
+        assert coord.queues.remaining(r) == batch.n_commands[r]
+    assert outcome.turns[1] == 0 and coord.queues.remaining(1) == 0
 
 
 def test_command_queues_pop_in_order_and_clear() -> None:

@@ -8,13 +8,16 @@ import dataclasses
 import numpy as np
 import pytest
 
-from gvdn.agents.dqn import DQNAgent, DQNConfig
-from gvdn.agents.hierarchy import LearnedDialogAgent, RuleDialogAgent, run_dialogs
+from gvdn.agents.base import Agent
+from gvdn.agents.dqn import DQNConfig
+from gvdn.agents.hierarchy import DIALOG, Coordinator
+from gvdn.agents.registry import build_learned_dialog
+from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.acts import robot_actions
 from gvdn.dialog.state import state_dim
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.experiments.config import build_config
-from gvdn.experiments.runner import Trainer
+from gvdn.experiments.training import GroupTrainer
 from gvdn.world.features import feature_table
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import make_target
@@ -23,7 +26,7 @@ SMALL_HOUSE = "procedural-1-1x2x2"
 """4 viewpoints, 144 poses, 4 targets; the uniformly random policy succeeds about 20 %"""
 
 
-def _train(method: str, frames: int, n_envs: int = 10, **sections: dict[str, object]) -> Trainer:
+def _train(method: str, frames: int, n_envs: int = 10, **sections: dict[str, object]) -> GroupTrainer:
     config = build_config(
         method=method, house=SMALL_HOUSE, frames=frames, eval_every=1000, n_envs=n_envs
     )
@@ -31,7 +34,7 @@ def _train(method: str, frames: int, n_envs: int = 10, **sections: dict[str, obj
         config = dataclasses.replace(
             config, **{name: dataclasses.replace(getattr(config, name), **changes)}
         )
-    trainer = Trainer(config)
+    trainer = GroupTrainer([config])
     while trainer.frames < frames:
         trainer.train_step()
     return trainer
@@ -54,11 +57,13 @@ def test_a2c_solves_a_small_house() -> None:
     assert trainer.evaluate(200).success_rate >= 0.9
 
 
-def _dialog_success(
-    house: House, agent: object, envs: BatchedNavigation, explore: bool, record: bool
-) -> float:
-    robots = np.arange(envs.n_envs)
-    return float(run_dialogs(envs, robots, agent, explore, record).success.mean())
+def _dialog_success(coord: Coordinator, explore: bool, learn: bool) -> float:
+    actions = np.full(coord.envs.n_envs, DIALOG)
+    return float(coord.talk(actions, explore, 0.5, learn).success.mean())
+
+
+def _coordinator(envs: BatchedNavigation, dialog: Agent) -> Coordinator:
+    return Coordinator(envs, RuleDialogAgent(envs.house, 1), dialog)
 
 
 def test_dialog_dqn_beats_the_rule_based_dialog(door_house: House) -> None:
@@ -67,22 +72,19 @@ def test_dialog_dqn_beats_the_rule_based_dialog(door_house: House) -> None:
     chair) names the lamp and misleads; a learned dialog can name the sink instead."""
     house = door_house
     target = make_target(house, "clock")
-    envs = BatchedNavigation(
-        house, [target], feature_table(house), house.n_viewpoints * N_VIEWS, seed=0
-    )
-    every_pose = np.arange(house.n_poses)
-    envs.set_episodes(np.zeros(house.n_poses, dtype=np.int64), every_pose)
-    rule = _dialog_success(house, RuleDialogAgent(), envs, explore=False, record=False)
-    config = DQNConfig(
-        hidden=60, lr=1e-3, batch_size=16, learning_starts=50, target_every_episodes=200
-    )
+    envs = BatchedNavigation(house, [target], feature_table(house), house.n_poses, seed=0)
+    envs.set_episodes(np.zeros(house.n_poses, dtype=np.int64), np.arange(house.n_poses))
+    rule = _dialog_success(_coordinator(envs, RuleDialogAgent(house, 1)), explore=False, learn=False)
+    config = DQNConfig(hidden=60, lr=1e-3, batch_size=16, learning_starts=50, gradient_steps=20,
+                       update_every_episodes=1, target_every_episodes=200, eps_decay_fraction=1.0)  # fmt: skip
     dim = state_dim(len(house.vocabulary))
-    agent = LearnedDialogAgent(DQNAgent(dim, len(robot_actions(house.vocabulary)), config, seed=0))
+    agent = build_learned_dialog(config, dim, len(robot_actions(house.vocabulary)), [0])
+    coord = _coordinator(envs, agent)
     for i in range(300):
-        agent.progress = i / 300
-        _dialog_success(house, agent, envs, explore=True, record=True)
-        agent.dqn.update(20)
-    learned = _dialog_success(house, agent, envs, explore=False, record=False)
+        coord.talk(np.full(envs.n_envs, DIALOG), True, i / 300, learn=True)
+        agent.end_episodes(np.array([1]), np.array([envs.n_envs]))
+        agent.update()
+    learned = _dialog_success(coord, explore=False, learn=False)
     print(f"dialog success over every pose: rule {rule:.3f}, learned {learned:.3f}")
     assert rule < 0.85
     assert learned > rule + 0.1

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from gvdn.dialog import RuleDialogPolicy, RuleTrigger, run_dialog, visible_categories
+import numpy as np
+
+from gvdn.dialog import RuleDialogPolicy, RuleTrigger, TriggerConfig, action_names, run_dialog, visible_categories
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, pose_index, transitions
 from gvdn.world.task import choose_targets, make_target
@@ -85,24 +87,50 @@ def test_commands_of_a_correct_dialog_strictly_reduce_the_distance(real_house: H
     assert checked > 100
 
 
+def _asks(trigger: RuleTrigger, viewpoint: int, pending: bool) -> bool:
+    return bool(trigger.fire(np.array([viewpoint]), np.array([pending]))[0])
+
+
 def test_trigger_asks_on_the_first_step_and_once_per_viewpoint() -> None:
-    trigger = RuleTrigger()
-    assert trigger.should_ask("a", commands_pending=False)  # first step
-    assert not trigger.should_ask("a", commands_pending=False)  # already asked here
-    assert not trigger.should_ask("b", commands_pending=True)  # never while commands pending
-    assert trigger.should_ask("b", commands_pending=False)
-    assert not trigger.should_ask("a", commands_pending=False)
+    trigger = RuleTrigger(1, 2)
+    assert _asks(trigger, 0, pending=False)  # first step
+    assert not _asks(trigger, 0, pending=False)  # already asked here
+    assert not _asks(trigger, 1, pending=True)  # never while commands pending
+    assert _asks(trigger, 1, pending=False)
+    assert not _asks(trigger, 0, pending=False)
     trigger.reset()
-    assert trigger.should_ask("a", commands_pending=False)  # a new episode
+    assert _asks(trigger, 0, pending=False)  # a new episode
 
 
 def test_trigger_is_configurable() -> None:
-    late = RuleTrigger(ask_first=False)
-    assert not late.should_ask("a", commands_pending=False)
-    assert late.should_ask("a", commands_pending=False)  # not yet asked at a
-    always = RuleTrigger(once_per_viewpoint=False)
-    assert all(always.should_ask("a", commands_pending=False) for _ in range(5))
-    assert not always.should_ask("a", commands_pending=True)
-    capped = RuleTrigger(max_dialogs=2)
-    asked = [capped.should_ask(vp, commands_pending=False) for vp in "abcd"]
+    late = RuleTrigger(1, 4, TriggerConfig(ask_first=False))
+    assert not _asks(late, 0, pending=False)
+    assert _asks(late, 0, pending=False)  # not yet asked at viewpoint 0
+    always = RuleTrigger(1, 4, TriggerConfig(once_per_viewpoint=False))
+    assert all(_asks(always, 0, pending=False) for _ in range(5))
+    assert not _asks(always, 0, pending=True)
+    capped = RuleTrigger(1, 4, TriggerConfig(max_dialogs=2))
+    asked = [_asks(capped, vp, pending=False) for vp in range(4)]
     assert asked == [True, True, False, False]
+
+
+def test_trigger_resets_only_the_robots_whose_episode_ended() -> None:
+    trigger = RuleTrigger(2, 3)
+    assert trigger.fire(np.array([0, 0]), np.zeros(2, dtype=bool)).tolist() == [True, True]
+    trigger.reset(np.array([True, False]))
+    assert trigger.fire(np.array([0, 0]), np.zeros(2, dtype=bool)).tolist() == [True, False]
+
+
+def test_rule_script_table_is_what_the_policy_says(real_house: House) -> None:
+    """The batched script (`rule_scripts`) plays the acts `RuleDialogPolicy` chooses."""
+    from gvdn.dialog.rule_policy import rule_scripts
+
+    policy = RuleDialogPolicy()
+    table, lengths = rule_scripts(real_house, policy, lambda v: visible_categories(real_house, v))
+    target = choose_targets(real_house)[0]
+    names = list(action_names(real_house.vocabulary))
+    for v in range(real_house.n_viewpoints):
+        said: list[int] = []
+        run_dialog(real_house, target, v * 36, lambda s, info: said.append(policy(s, info)) or said[-1])
+        assert said == table[v, : len(said)].tolist()
+        assert lengths[v] >= len(said) and names[table[v, lengths[v] - 1]] == "closing"

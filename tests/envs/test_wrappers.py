@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gvdn.dialog import RuleTrigger
+from gvdn.dialog.rule_policy import TriggerConfig
 from gvdn.envs import DIALOG_ACTION, AskByRule, FollowCommands, NavigationEnv
 from gvdn.errors import ConfigError
 from gvdn.world.house import House
@@ -110,7 +110,7 @@ def test_ask_by_rule_first_step_and_configurable_trigger(house_i: House) -> None
     env.reset(options={"target": "fireplace", "start_pose": LOUNGE})
     _, _, _, _, info = env.step(LEFT)
     assert info["executed_action"] == DIALOG_ACTION and info["commands"] == ["right"] * 3
-    late = AskByRule(FollowCommands(nav(house_i)), RuleTrigger(ask_first=False))
+    late = AskByRule(FollowCommands(nav(house_i)), TriggerConfig(ask_first=False))
     late.reset(options={"target": "fireplace", "start_pose": LOUNGE})
     _, _, _, _, info = late.step(LEFT)
     assert info["executed_action"] == LEFT and not info["asked_by_rule"]

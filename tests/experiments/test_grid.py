@@ -157,22 +157,24 @@ def test_ray_backend_gives_the_same_metrics_as_local(tmp_path: Path) -> None:
 def test_unreachable_ray_cluster_fails_fast(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     started = time.perf_counter()
     code = main(["reproduce", "--backend", "ray", "--address", "127.0.0.1:1", "--out", str(tmp_path),
-                 "--methods", "nav-dqn", "--houses", HOUSE, "--seeds", "0", "--frames", "1000"])  # fmt: skip
+                 "--methods", "nav-dqn", "--houses", HOUSE, "--seeds", "1", "--frames", "1000"])  # fmt: skip
     assert code == 2 and "no Ray cluster answers at 127.0.0.1:1" in capsys.readouterr().err
     assert time.perf_counter() - started < 10
 
 
-def test_a_dead_worker_is_charged_to_the_runs_it_left_marked(tmp_path: Path) -> None:
-    from gvdn.experiments.grid import RUNNING_FILE, _after_crash, _Job
+def test_a_dead_worker_is_charged_to_the_groups_it_left_marked(tmp_path: Path) -> None:
+    from gvdn.experiments.grid import RUNNING_FILE, _after_crash, _Job, group_jobs
 
     jobs = [_Job(c, tmp_path / c.method, c.method) for c in TINY.configs()]
     for job in jobs:
         job.run_dir.mkdir()
+    groups = group_jobs(jobs)
+    assert groups == [[jobs[0]], [jobs[1]]]  # one seed group per method
     (jobs[0].run_dir / RUNNING_FILE).write_text("123\n")
     crashes: dict[str, int] = {}
     finished: list[object] = []
-    assert _after_crash(jobs, crashes, finished.append) == jobs  # first death: both go again
+    assert _after_crash(groups, crashes, finished.append) == groups  # first death: both again
     assert crashes == {"nav-dqn": 1}
-    again = _after_crash(jobs, crashes, finished.append)  # the same run dies again: given up
-    assert again == [jobs[1]] and [o.status for o in finished] == ["failed"]
+    again = _after_crash(groups, crashes, finished.append)  # the same group dies again: given up
+    assert again == [groups[1]] and [o.status for o in finished] == ["failed"]
     assert "died" in finished[0].error

@@ -96,7 +96,8 @@ def write_grid(root: Path, curve: Curve, methods: tuple[str, ...] = METHODS6,
         for house in houses:
             for seed in seeds:
                 cols = curve(method, house, seed, frames)
-                rows = [{c: cols[c][i].item() for c in METRIC_COLUMNS} for i in range(frames.size)]
+                rows = [{c: cols[c][i].item() if c in cols else "" for c in METRIC_COLUMNS}
+                        for i in range(frames.size)]  # fmt: skip
                 write_csv(root / f"{method}__{house}__{seed}" / "metrics.csv", METRIC_COLUMNS, rows)
     return root
 

@@ -1,0 +1,67 @@
+"""The RBD script as a dialog agent of the training loop (it learns nothing).
+
+It says what `gvdn.dialog.rule_policy.RuleDialogPolicy` says, read from the per-viewpoint
+script table `rule_scripts` builds from that same policy: the act of a dialog's turn ``t`` at
+viewpoint ``v`` is ``table[v, t]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.agents.base import Logs, Transitions
+from gvdn.dialog.rule_policy import RuleDialogPolicy, rule_scripts
+from gvdn.world.house import House
+
+
+class RuleDialogAgent:
+    """The rule-based dialog for every seed of a group (seeds do not change a script)."""
+
+    def __init__(
+        self,
+        house: House,
+        n_seeds: int,
+        policy: RuleDialogPolicy | None = None,
+        visible: Callable[[int], list[str]] | None = None,
+    ) -> None:
+        from gvdn.dialog.state import visible_categories
+
+        self.n_seeds = n_seeds
+        self.policy = policy or RuleDialogPolicy()
+        see = visible or (lambda v: visible_categories(house, v))
+        self.table, self.lengths = rule_scripts(house, self.policy, see)
+
+    def act(
+        self,
+        obs: NDArray[np.float32],
+        seeds: NDArray[np.int64],
+        explore: bool,
+        progress: float,
+        context: dict[str, Any] | None = None,
+    ) -> NDArray[np.int64]:
+        """The script's act for each dialog's viewpoint and turn (``context`` from the batch)."""
+        if context is None:
+            raise ValueError("the rule-based dialog needs each dialog's viewpoint and turn")
+        v, turn = context["viewpoints"], context["turns"]
+        return self.table[v, np.minimum(turn, self.lengths[v] - 1)]
+
+    def observe(self, step: Transitions) -> None:
+        """Nothing to learn."""
+
+    def end_episodes(self, navigation: NDArray[np.int64], dialogs: NDArray[np.int64]) -> None:
+        """Nothing to count."""
+
+    def update(self) -> Logs:
+        """Nothing to update."""
+        return {}
+
+    def state_dict(self) -> list[dict[str, Any]]:
+        """No state."""
+        return [{} for _ in range(self.n_seeds)]
+
+    def load_state_dict(self, states: list[dict[str, Any]]) -> None:
+        """No state."""

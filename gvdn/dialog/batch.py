@@ -1,0 +1,310 @@
+"""Many dialogs at once, as arrays: the operator and the dialog state for the training loop.
+
+`DialogSession` plays one dialog with objects (acts as `DialogAct` frames, a transcript); the
+training loop plays hundreds per step, where that costs more than learning. `DialogBatch`
+plays them with array operations and the *same* rules: the operator's choice of reply is
+`gvdn.dialog.operator.reply_code` (one function for both), the candidate rooms shrink by
+`room_masks`, commands come from the operator's plan table, and the state vector has
+`gvdn.dialog.state`'s layout. A test plays every script of a hand-written SPEC operator
+through both and compares replies, states, rewards and outcomes.
+
+Rows are dialogs; `start` adds dialogs from robot poses, `step` plays one robot act in each
+given dialog. With ``record=True`` a row also keeps its transcript (as `DialogAct` pairs), so
+that evaluation and the demo can narrate what was said.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTS, DialogAct, house_actions
+from gvdn.dialog.operator import (
+    CLOSING,
+    COMMANDS,
+    GREETING,
+    REPEAT,
+    REQUEST,
+    YOU_JUST_SAID,
+    OperatorConfig,
+    commands_table,
+    operator_act,
+    reply_code,
+    representative_pose,
+    room_masks,
+)
+from gvdn.dialog.session import DialogResult, DialogRewards
+from gvdn.dialog.state import StateLayout, visible_categories
+from gvdn.world.house import N_VIEWS, House
+from gvdn.world.navigation import MOVE_NAMES
+from gvdn.world.task import Target
+
+_OP_INDEX = {name: i for i, name in enumerate(OPERATOR_ACTS)}
+_SLOT_BIT = {name: 1 << i for i, name in enumerate(SLOTS)}
+
+
+@dataclass(frozen=True)
+class HouseDialogTables:
+    """Per-house arrays the batched operator reads (built once and cached on the house)."""
+
+    kind: NDArray[np.int64]
+    """robot action → index of its act in ROBOT_ACTS"""
+    category: NDArray[np.int64]
+    """robot action → its inform category index, -1 for a slotless act"""
+    room_has: NDArray[np.bool_]
+    """(categories, rooms): which rooms hold an object of each category (the operator's map)"""
+    visible: NDArray[np.bool_]
+    """(viewpoints, categories): Objs, what the robot sees from each viewpoint"""
+    representative: NDArray[np.int64]
+    """room → the pose the operator plans from, -1 for a room without one"""
+
+
+def dialog_tables(house: House) -> HouseDialogTables:
+    """The house's batched-operator tables, cached on the house."""
+    if "dialog_tables" in house.cache:
+        return house.cache["dialog_tables"]
+    acts, _ = house_actions(house)
+    vocab = {c: i for i, c in enumerate(house.vocabulary)}
+    kind = np.array([ROBOT_ACTS.index(a.act) for a in acts], dtype=np.int64)
+    category = np.array(
+        [vocab.get(str(a.inform_slots.get("object")), -1) if a.act == "inform" else -1 for a in acts],
+        dtype=np.int64,
+    )
+    n_rooms = len(house.rooms)
+    masks = room_masks(house)
+    room_has = np.array(
+        [[bool(masks.get(c, 0) >> r & 1) for r in range(n_rooms)] for c in house.vocabulary],
+        dtype=bool,
+    ).reshape(len(vocab), n_rooms)
+    visible = np.zeros((house.n_viewpoints, len(vocab)), dtype=bool)
+    for v in range(house.n_viewpoints):
+        visible[v, [vocab[c] for c in visible_categories(house, v)]] = True
+    representative = np.array(
+        [-1 if (p := representative_pose(house, r)) is None else p for r in range(n_rooms)],
+        dtype=np.int64,
+    )
+    tables = HouseDialogTables(kind, category, room_has, visible, representative)
+    house.cache["dialog_tables"] = tables
+    return tables
+
+
+_KIND = {name: i for i, name in enumerate(ROBOT_ACTS)}
+_CODE_ACT = np.array([_OP_INDEX[name] for name in (
+    "greeting", "request", "inform", "not_clear", "welcome", "closing", "request", "you_just_said"
+)])  # fmt: skip
+"""reply code → operator act (REPEAT's entry is replaced by the act it repeats)"""
+_CODE_SLOTS = np.zeros(8, dtype=np.int64)
+_CODE_SLOTS[[GREETING, REQUEST]] = _SLOT_BIT["object"]
+_CODE_SLOTS[COMMANDS] = _SLOT_BIT["room"] | _SLOT_BIT["commands"]
+
+
+class DialogBatch:
+    """Up to ``capacity`` dialogs between robots and the operator, played with arrays."""
+
+    def __init__(
+        self,
+        house: House,
+        targets: list[Target],
+        capacity: int,
+        config: OperatorConfig | None = None,
+        rewards: DialogRewards | None = None,
+        record: bool = False,
+    ) -> None:
+        self.house = house
+        self.targets = targets
+        self.config = config or OperatorConfig()
+        self.rewards = rewards or DialogRewards()
+        self.record = record
+        self.tables = dialog_tables(house)
+        self.layout = StateLayout(len(house.vocabulary), self.config.max_turns)
+        self.plans = [commands_table(house, t, self.config.max_commands) for t in targets]
+        n_rooms, n_cat = len(house.rooms), len(house.vocabulary)
+        m = capacity
+        self.candidates = np.zeros((m, n_rooms), dtype=bool)
+        self.informed = np.zeros((m, n_cat), dtype=bool)
+        self.op_act = np.full(m, -1, dtype=np.int64)
+        """the operator's last act (index in OPERATOR_ACTS), -1 before the first turn"""
+        self.op_slots = np.zeros(m, dtype=np.int64)
+        """bit mask over SLOTS of the operator's last act"""
+        self.turn = np.zeros(m, dtype=np.int64)
+        self.done = np.ones(m, dtype=bool)
+        self.ended_by_operator = np.zeros(m, dtype=bool)
+        self.believed = np.full(m, -1, dtype=np.int64)
+        self.commands = np.full((m, self.config.max_commands), -1, dtype=np.int64)
+        self.n_commands = np.zeros(m, dtype=np.int64)
+        self.pose = np.zeros(m, dtype=np.int64)
+        self.target = np.zeros(m, dtype=np.int64)
+        self.true_room = np.zeros(m, dtype=np.int64)
+        self.total_reward = np.zeros(m)
+        self.vectors = np.zeros((m, self.layout.dim), dtype=np.float32)
+        self.history: list[list[str]] = [[] for _ in range(m)]
+        self.transcripts: list[list[tuple[str, DialogAct]]] = [[] for _ in range(m)]
+        self._last_acts: list[DialogAct | None] = [None] * m
+
+    @property
+    def capacity(self) -> int:
+        """Rows available."""
+        return len(self.done)
+
+    @property
+    def viewpoints(self) -> NDArray[np.int64]:
+        """Each row's robot viewpoint index."""
+        return self.pose // N_VIEWS
+
+    def start(
+        self, rows: NDArray[np.int64], poses: NDArray[np.integer], targets: NDArray[np.integer]
+    ) -> None:
+        """Begin dialogs in ``rows``: robots at ``poses`` asking the way to ``targets``."""
+        lay = self.layout
+        viewpoints = np.asarray(poses) // N_VIEWS
+        self.pose[rows] = poses
+        self.target[rows] = targets
+        self.true_room[rows] = [self.house.viewpoints[v].region for v in viewpoints]
+        self.candidates[rows] = True
+        self.informed[rows] = False
+        self.op_act[rows] = -1
+        self.op_slots[rows] = 0
+        self.turn[rows] = 0
+        self.done[rows] = False
+        self.ended_by_operator[rows] = False
+        self.believed[rows] = -1
+        self.commands[rows] = -1
+        self.n_commands[rows] = 0
+        self.total_reward[rows] = 0.0
+        vec = self.vectors
+        vec[rows] = 0.0
+        vec[rows, lay.objs : lay.objs + lay.n_categories] = self.tables.visible[viewpoints]
+        vec[rows, lay.turn] = 1.0
+        for r in rows.tolist():
+            self.history[r] = []
+            self.transcripts[r] = []
+            self._last_acts[r] = None
+
+    def step(self, rows: NDArray[np.int64], actions: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Play one robot act in each of ``rows`` (all still running); return each reward."""
+        t = self.tables
+        kind = t.kind[actions]
+        category = t.category[actions]
+        informs = kind == _KIND["inform"]
+        if informs.any():
+            narrowed = rows[informs]
+            self.candidates[narrowed] &= t.room_has[category[informs]]
+        n_left = self.candidates[rows].sum(axis=1)
+        code = reply_code(kind, n_left)
+        self._reply(rows, code, kind, category)
+        self.turn[rows] += 1
+        reward = np.full(len(rows), self.rewards.per_turn)
+        over = self.ended_by_operator[rows] | (self.turn[rows] >= self.config.max_turns)
+        if over.any():
+            ended = rows[over]
+            self.done[ended] = True
+            success = self.success[ended]
+            reward[over] += np.where(success, self.rewards.success, self.rewards.failure)
+        self.total_reward[rows] += reward
+        self._encode(rows, kind, category)
+        if self.record:
+            self._transcribe(rows, actions)
+        return reward
+
+    @property
+    def success(self) -> NDArray[np.bool_]:
+        """Per row: the operator found the robot's true room and gave commands."""
+        return (self.believed == self.true_room) & (self.n_commands > 0)
+
+    # -- the operator's reply ----------------------------------------------------------------
+
+    def _reply(
+        self,
+        rows: NDArray[np.int64],
+        code: NDArray[np.int64],
+        kind: NDArray[np.int64],
+        category: NDArray[np.int64],
+    ) -> None:
+        prev_act, prev_slots = self.op_act[rows], self.op_slots[rows]
+        act = _CODE_ACT[code]
+        slots = _CODE_SLOTS[code]
+        never_spoke = prev_act < 0
+        repeat = code == REPEAT
+        act[repeat] = np.where(never_spoke[repeat], _OP_INDEX["request"], prev_act[repeat])
+        slots[repeat] = np.where(never_spoke[repeat], _SLOT_BIT["object"], prev_slots[repeat])
+        echo = code == YOU_JUST_SAID
+        slots[echo] = np.where(never_spoke[echo], _SLOT_BIT["object"], prev_slots[echo])
+        give = code == COMMANDS
+        if give.any():
+            self._give_commands(rows[give])
+        self.ended_by_operator[rows] |= give | (code == CLOSING)
+        self.op_act[rows] = act
+        self.op_slots[rows] = slots
+
+    def _give_commands(self, rows: NDArray[np.int64]) -> None:
+        room = self.candidates[rows].argmax(axis=1)
+        self.believed[rows] = room
+        start = np.where(room == self.true_room[rows], self.pose[rows], self.tables.representative[room])
+        for target in np.unique(self.target[rows]).tolist():
+            mine = self.target[rows] == target
+            actions, lengths = self.plans[target]
+            plan_from = start[mine]
+            known = plan_from >= 0
+            picked = rows[mine]
+            self.commands[picked] = np.where(known[:, None], actions[np.maximum(plan_from, 0)], -1)
+            self.n_commands[picked] = np.where(known, lengths[np.maximum(plan_from, 0)], 0)
+
+    # -- the state vector (gvdn.dialog.state's layout) ---------------------------------------
+
+    def _encode(self, rows: NDArray[np.int64], kind: NDArray[np.int64], category: NDArray[np.int64]) -> None:
+        lay, vec = self.layout, self.vectors
+        vec[rows, : lay.robot_act] = 0.0  # operator act and slots
+        vec[rows, lay.robot_act : lay.informed] = 0.0
+        vec[rows, lay.turn : lay.turn + lay.max_turns] = 0.0
+        vec[rows, self.op_act[rows]] = 1.0
+        for bit in range(len(SLOTS)):
+            has = (self.op_slots[rows] >> bit & 1).astype(bool)
+            vec[rows[has], len(OPERATOR_ACTS) + bit] = 1.0
+        vec[rows, lay.robot_act + kind] = 1.0
+        vec[rows, lay.turn + np.minimum(self.turn[rows], lay.max_turns - 1)] = 1.0
+        informs = category >= 0
+        self.informed[rows[informs], category[informs]] = True
+        vec[rows[informs], lay.informed + category[informs]] = 1.0
+
+    # -- records -------------------------------------------------------------------------------
+
+    def _transcribe(self, rows: NDArray[np.int64], actions: NDArray[np.int64]) -> None:
+        acts, names = house_actions(self.house)
+        for r, a in zip(rows.tolist(), actions.tolist(), strict=True):
+            self.history[r].append(names[a])
+            reply = self._operator_dialog_act(r)
+            self.transcripts[r] += [("robot", acts[a]), ("operator", reply)]
+            self._last_acts[r] = reply
+
+    def _operator_dialog_act(self, row: int) -> DialogAct:
+        name = OPERATOR_ACTS[int(self.op_act[row])]
+        last = self._last_acts[row]
+        if name == "inform":
+            room = self.house.rooms[int(self.believed[row])].name
+            return DialogAct("inform", {"room": room, "commands": self.command_names(row)})
+        return operator_act(name, last)
+
+    def command_names(self, row: int) -> tuple[str, ...]:
+        """A row's commands as move names."""
+        return tuple(MOVE_NAMES[a] for a in self.commands[row, : self.n_commands[row]].tolist())
+
+    def result(self, row: int) -> DialogResult:
+        """The outcome of one row's dialog (with its transcript when recording)."""
+        believed = int(self.believed[row])
+        return DialogResult(
+            commands=self.command_names(row),
+            success=bool(self.success[row]),
+            believed_room=None if believed < 0 else believed,
+            true_room=int(self.true_room[row]),
+            turns=int(self.turn[row]),
+            transcript=tuple(self.transcripts[row]),
+            total_reward=float(self.total_reward[row]),
+            candidate_rooms=tuple(np.flatnonzero(self.candidates[row]).tolist()),
+        )
+
+    def context(self, rows: NDArray[np.int64]) -> dict[str, Any]:
+        """What a rule-based robot policy reads besides the vector, for ``rows``."""
+        return {"viewpoints": self.viewpoints[rows], "turns": self.turn[rows]}

@@ -1,0 +1,143 @@
+"""The one evaluation path: greedy policies, action noise on, fixed (target, start) episodes.
+
+The training loop's periodic evaluation, `gvdn evaluate` and `gvdn demo` all call
+`run_episodes`. Every seed of a group plays the same episodes with its own copy of the
+evaluation noise stream (seeded by ``eval_seed``), all robots stepped together; a step
+recorder can watch every step (the demo narrates one episode with it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.agents.base import Agent
+from gvdn.agents.hierarchy import DIALOG, Coordinator, DialogOutcome, StepDecision
+from gvdn.envs.batched import BatchedNavigation
+from gvdn.experiments.config import ExperimentConfig
+from gvdn.world.house import House
+from gvdn.world.navigation import N_MOVES
+from gvdn.world.task import Target
+
+
+@dataclass
+class EvalResult:
+    """Per-episode outcomes (rows: seed-major, the episodes of each seed in order)."""
+
+    success: NDArray[np.bool_]
+    reward: NDArray[np.float64]
+    nav_steps: NDArray[np.int64]
+    dialog_turns: NDArray[np.int64]
+    dialogs: NDArray[np.int64]
+
+    @classmethod
+    def zeros(cls, n: int) -> EvalResult:
+        """An empty result for ``n`` episodes."""
+        counts = [np.zeros(n, dtype=np.int64) for _ in range(3)]
+        return cls(np.zeros(n, dtype=bool), np.zeros(n), *counts)
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of successful episodes."""
+        return float(self.success.mean())
+
+    def seed(self, i: int, n_seeds: int) -> EvalResult:
+        """The rows of seed ``i`` of ``n_seeds``."""
+        n = len(self.success) // n_seeds
+        rows = slice(i * n, (i + 1) * n)
+        return EvalResult(self.success[rows], self.reward[rows], self.nav_steps[rows],
+                          self.dialog_turns[rows], self.dialogs[rows])  # fmt: skip
+
+
+@dataclass
+class StepRecord:
+    """One step of the evaluated robots, for a recorder."""
+
+    number: int
+    """1-based step of the episode"""
+    decision: StepDecision
+    actions: NDArray[np.int64]
+    poses_before: NDArray[np.int64]
+    poses_after: NDArray[np.int64]
+    outcome: DialogOutcome | None
+    terminated: NDArray[np.bool_]
+    truncated: NDArray[np.bool_]
+    live: NDArray[np.bool_]
+    """robots whose episode was still running at this step"""
+
+
+Recorder = Callable[[StepRecord], None]
+
+
+def evaluation_set(
+    targets: list[Target], seed: int, n: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Fixed (target, start pose) pairs, drawn as training episodes are drawn."""
+    rng = np.random.default_rng(seed)
+    picked = rng.integers(len(targets), size=n)
+    poses = np.array(
+        [targets[t].start_poses[rng.integers(targets[t].start_poses.size)] for t in picked],
+        dtype=np.int64,
+    )
+    return picked, poses
+
+
+def run_episodes(
+    house: House,
+    targets: list[Target],
+    visual: NDArray[np.float32],
+    config: ExperimentConfig,
+    central: Agent,
+    dialog: Agent | None,
+    episodes: tuple[NDArray[np.int64], NDArray[np.int64]],
+    *,
+    n_seeds: int = 1,
+    noise_seed: int | None = None,
+    progress: float = 1.0,
+    recorder: Recorder | None = None,
+) -> EvalResult:
+    """Play the given (target, start) episodes greedily for every seed of the agents.
+
+    Args:
+        episodes: target indices and start poses (the same for every seed).
+        n_seeds: seeds of the agents (each plays every episode).
+        noise_seed: seed of each seed's action-noise stream (default: ``config.eval_seed``).
+        progress: the training progress the agents are at (their ε is 0 anyway).
+        recorder: called after every step with a `StepRecord` (dialog transcripts included).
+    """
+    target_index, poses = episodes
+    n = len(target_index)
+    seed = config.eval_seed if noise_seed is None else noise_seed
+    envs = BatchedNavigation(house, targets, visual, n, noise=config.task.noise,
+                             rewards=config.rewards, max_steps=config.task.max_steps,
+                             seed=[seed] * n_seeds)  # fmt: skip
+    envs.set_episodes(np.tile(target_index, n_seeds), np.tile(poses, n_seeds))
+    coord = Coordinator(envs, central, dialog, trigger=config.trigger if config.spec.dialog == "rule" else None,
+                        operator=config.operator, dialog_rewards=config.dialog_rewards,
+                        record_dialogs=recorder is not None)  # fmt: skip
+    done = np.zeros(envs.n_envs, dtype=bool)
+    result = EvalResult.zeros(envs.n_envs)
+    for number in range(1, config.task.max_steps + 1):
+        decision = coord.decide(envs.observations(), explore=False, progress=progress)
+        actions = np.where(done, 0, decision.actions)
+        asked = actions == DIALOG
+        outcome = coord.talk(actions, False, progress, learn=False) if asked.any() else None
+        before = envs.poses.copy()
+        rewards, terminated, truncated = envs.step(actions, outcome.success if outcome else None)
+        live = ~done
+        result.reward += np.where(live, rewards, 0.0)
+        result.nav_steps += live & (actions < N_MOVES)
+        if outcome is not None:
+            result.dialog_turns += np.where(live, outcome.turns, 0)
+            result.dialogs += live & asked
+        result.success |= live & terminated
+        if recorder is not None:
+            recorder(StepRecord(number, decision, actions, before, envs.poses.copy(), outcome,
+                                terminated, truncated, live))  # fmt: skip
+        done |= terminated | truncated
+        if done.all():
+            break
+    return result

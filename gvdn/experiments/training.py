@@ -1,0 +1,269 @@
+"""The training loop of the paper's Algorithms 1–2 for a group of seeds (SPEC §11).
+
+`GroupTrainer` trains the seeds of one (method, house) config in one process: the robots of
+every seed are one `BatchedNavigation` (each seed its own streams), the agents hold every
+seed's networks stacked, and the loop only calls the `Agent` interface (`act`, `observe`,
+`end_episodes`, `update`). A single run is a group of one. Per seed, everything random comes
+from generators spawned from that seed alone, so a seed's numbers do not depend on the group
+(up to float rounding of the batched arithmetic).
+
+Jobs, each in its own place: agents are built by `gvdn.agents.registry`, episodes follow
+`gvdn.envs.rules`, dialogs are played by the `Coordinator`, evaluation is
+`gvdn.experiments.evaluation.run_episodes`, metric rows are `metric_row`, and run directories
+and checkpoints are `gvdn.experiments.runner`'s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.agents.base import Agent, Logs, Transitions
+from gvdn.agents.hierarchy import DIALOG, Coordinator
+from gvdn.agents.networks import set_torch_determinism
+from gvdn.agents.registry import build_central, build_learned_dialog
+from gvdn.agents.rule_dialog import RuleDialogAgent
+from gvdn.dialog.acts import robot_actions
+from gvdn.dialog.state import state_dim
+from gvdn.envs.batched import BatchedNavigation
+from gvdn.envs.setup import resolve_house
+from gvdn.errors import ConfigError
+from gvdn.experiments.config import ExperimentConfig
+from gvdn.experiments.evaluation import EvalResult, evaluation_set, run_episodes
+from gvdn.experiments.metrics import LEARNING_COLUMNS, total_cost
+from gvdn.world.features import feature_table
+from gvdn.world.house import House
+from gvdn.world.task import Target, choose_targets
+
+
+def seed_streams(seed: int) -> tuple[int, int, int]:
+    """(environment, central agent, dialog agent) generator seeds of a run seed."""
+    env, central, dialog, _ = (int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(4))
+    return env, central, dialog
+
+
+@dataclass
+class Window:
+    """One seed's training statistics since its last evaluation."""
+
+    dialogs: int = 0
+    successful_dialogs: int = 0
+    dialog_turns: int = 0
+    episodes: int = 0
+    successes: int = 0
+    log_sums: dict[str, float] = field(default_factory=dict)
+    log_counts: dict[str, int] = field(default_factory=dict)
+
+    def add_logs(self, logs: Logs, i: int) -> None:
+        """Add seed ``i``'s values of an update (NaN = no value)."""
+        for key, values in logs.items():
+            v = float(values[i])
+            if v == v:
+                self.log_sums[key] = self.log_sums.get(key, 0.0) + v
+                self.log_counts[key] = self.log_counts.get(key, 0) + 1
+
+    def log_means(self) -> dict[str, float | str]:
+        """Mean of every learning column over the window ('' where nothing was logged)."""
+        return {
+            k: round(self.log_sums[k] / self.log_counts[k], 6) if self.log_counts.get(k) else ""
+            for k in LEARNING_COLUMNS
+        }
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain values for checkpoints."""
+        return dict(self.__dict__)
+
+
+def same_group(configs: Sequence[ExperimentConfig]) -> None:
+    """Configs of one group must differ in their seed only."""
+    if not configs:
+        raise ConfigError("a seed group needs at least one seed")
+    base = replace(configs[0], seed=0, data_dir="")
+    for c in configs[1:]:
+        if replace(c, seed=0, data_dir="") != base:
+            raise ConfigError("the runs of a seed group must share everything but their seed")
+    seeds = [c.seed for c in configs]
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"a seed group has each seed once, got {seeds}")
+
+
+class GroupTrainer:
+    """A group of runs (one per seed) of one method and house, trained together."""
+
+    def __init__(self, configs: Sequence[ExperimentConfig]) -> None:
+        same_group(configs)
+        set_torch_determinism()
+        self.configs = list(configs)
+        self.config = config = configs[0]
+        spec = config.spec
+        self.n_seeds = len(configs)
+        self.house: House = resolve_house(config.house, config.data_dir or None)
+        self.targets: list[Target] = choose_targets(
+            self.house,
+            max_distance=config.task.max_start_distance,
+            categories=list(config.task.targets) or None,
+        )
+        self.visual = feature_table(self.house, config.task.visual)
+        streams = [seed_streams(c.seed) for c in configs]
+        self.envs = BatchedNavigation(
+            self.house, self.targets, self.visual, config.n_envs, noise=config.task.noise,
+            rewards=config.rewards, max_steps=config.task.max_steps, seed=[s[0] for s in streams],
+        )  # fmt: skip
+        self.central: Agent = build_central(
+            spec.central, config, self.envs.obs_dim, spec.n_actions, [s[1] for s in streams]
+        )
+        self.dialog_agent: Agent | None = None
+        self.learns_dialog = spec.dialog == "learned"
+        if self.learns_dialog:
+            n_dialog = len(robot_actions(self.house.vocabulary))
+            dim = state_dim(len(self.house.vocabulary), config.operator.max_turns)
+            self.dialog_agent = build_learned_dialog(config.dialog_dqn, dim, n_dialog, [s[2] for s in streams])
+        elif spec.dialog == "rule":
+            self.dialog_agent = RuleDialogAgent(self.house, self.n_seeds, config.rule_dialog)
+        self.coordinator = Coordinator(
+            self.envs, self.central, self.dialog_agent,
+            trigger=config.trigger if spec.dialog == "rule" else None,
+            operator=config.operator, dialog_rewards=config.dialog_rewards,
+        )  # fmt: skip
+        self.agents = [a for a in (self.central, self.dialog_agent) if a is not None]
+        self.frames = 0
+        """frames of each seed (they train in lockstep)"""
+        self.windows = [Window() for _ in configs]
+        self.rows: list[list[dict[str, Any]]] = [[] for _ in configs]
+        self.wall_seconds = 0.0
+        self.eval_episodes = evaluation_set(self.targets, config.eval_seed, config.eval_episodes)
+
+    @property
+    def progress(self) -> float:
+        """Fraction of the frame budget used."""
+        return self.frames / self.config.frames
+
+    # -- training ------------------------------------------------------------------------------
+
+    def train_step(self) -> None:
+        """One batched step of every robot of every seed (Algorithm 1, lines 6–13), then the
+        agents' due updates (lines 15–16)."""
+        envs, coord, seeds = self.envs, self.coordinator, self.envs.stream
+        obs = envs.observations()
+        decision = coord.decide(obs, explore=True, progress=self.progress)
+        actions = decision.actions
+        asked = actions == DIALOG
+        outcome = (
+            coord.talk(actions, True, self.progress, learn=self.learns_dialog) if asked.any() else None
+        )
+        rewards, terminated, truncated = envs.step(actions, outcome.success if outcome else None)
+        next_obs = envs.observations()
+        self.central.observe(Transitions(seeds, obs, actions, rewards, next_obs, terminated,
+                                         truncated, decision.learn, ~decision.commanded))  # fmt: skip
+        done = terminated | truncated
+        per_seed = self.n_seeds
+        ended = np.bincount(seeds[done], minlength=per_seed)
+        dialogs = outcome.per_seed if outcome is not None else np.zeros(per_seed, dtype=np.int64)
+        self._count(done, terminated, asked, outcome)
+        envs.reset(done)
+        coord.episodes_ended(done)
+        self.frames += self.config.n_envs
+        for agent in self.agents:
+            agent.end_episodes(ended, dialogs)
+            logs = agent.update()
+            if logs:
+                for i, w in enumerate(self.windows):
+                    w.add_logs(logs, i)
+
+    def _count(self, done: NDArray[np.bool_], terminated: NDArray[np.bool_],
+               asked: NDArray[np.bool_], outcome: Any) -> None:  # fmt: skip
+        seeds, s = self.envs.stream, self.n_seeds
+        episodes = np.bincount(seeds[done], minlength=s)
+        successes = np.bincount(seeds[terminated], minlength=s)
+        if outcome is not None:
+            dialogs = np.bincount(seeds[asked], minlength=s)
+            good = np.bincount(seeds[asked & outcome.success], minlength=s)
+            turns = np.bincount(seeds[asked], weights=outcome.turns[asked], minlength=s)
+        for i, w in enumerate(self.windows):
+            w.episodes += int(episodes[i])
+            w.successes += int(successes[i])
+            if outcome is not None:
+                w.dialogs += int(dialogs[i])
+                w.successful_dialogs += int(good[i])
+                w.dialog_turns += int(turns[i])
+
+    # -- evaluation ----------------------------------------------------------------------------
+
+    def evaluate(self, n_episodes: int | None = None) -> EvalResult:
+        """Greedy policies, noise on, the fixed evaluation set (every seed; rows seed-major).
+        ``n_episodes`` other than the config's draws a fresh set of that size."""
+        episodes = self.eval_episodes
+        if n_episodes is not None and n_episodes != len(episodes[0]):
+            episodes = evaluation_set(self.targets, self.config.eval_seed + 1, n_episodes)
+        return run_episodes(self.house, self.targets, self.visual, self.config, self.central,
+                            self.dialog_agent, episodes, n_seeds=self.n_seeds, progress=self.progress)  # fmt: skip
+
+    def record_evaluation(self) -> list[dict[str, Any]]:
+        """Evaluate every seed and append one metrics row to each; return the new rows."""
+        result = self.evaluate()
+        out = []
+        for i, w in enumerate(self.windows):
+            out.append(metric_row(self.frames, result.seed(i, self.n_seeds), w, self.wall_seconds))
+            self.rows[i].append(out[-1])
+        self.windows = [Window() for _ in self.configs]
+        return out
+
+    # -- checkpoints ---------------------------------------------------------------------------
+
+    def seed_states(self) -> list[dict[str, Any]]:
+        """One checkpoint per seed: everything needed to continue it exactly, in any group."""
+        from gvdn.experiments.config import to_dict
+
+        agents = [a.state_dict() for a in self.agents]
+        return [
+            {
+                "config": to_dict(c),
+                "frames": self.frames,
+                "window": self.windows[i].as_dict(),
+                "rows": self.rows[i],
+                "wall_seconds": self.wall_seconds,
+                "envs": self.envs.state_dict(i),
+                "coordinator": self.coordinator.state_dict(i),
+                "agents": [states[i] for states in agents],
+            }
+            for i, c in enumerate(self.configs)
+        ]
+
+    def load_seed_states(self, states: Sequence[dict[str, Any]]) -> None:
+        """Restore every seed from `seed_states` dicts (all at the same frame)."""
+        frames = {int(s["frames"]) for s in states}
+        if len(frames) != 1:
+            raise ConfigError(f"the seeds of a group must be at the same frame, got {sorted(frames)}")
+        self.frames = frames.pop()
+        self.wall_seconds = max(float(s["wall_seconds"]) for s in states)
+        for i, state in enumerate(states):
+            self.windows[i] = Window(**state["window"])
+            self.rows[i] = [dict(row) for row in state["rows"]]
+            self.envs.load_state_dict(i, state["envs"])
+            self.coordinator.load_state_dict(i, state["coordinator"])
+        for k, agent in enumerate(self.agents):
+            agent.load_state_dict([s["agents"][k] for s in states])
+
+
+def metric_row(frames: int, ev: EvalResult, w: Window, wall_seconds: float) -> dict[str, Any]:
+    """One metrics.csv row: an evaluation and the training window before it."""
+    row = {
+        "frames": frames,
+        "success_rate": round(ev.success_rate, 6),
+        "mean_reward": round(float(ev.reward.mean()), 6),
+        "mean_cost": round(float(total_cost(ev.nav_steps, ev.dialog_turns).mean()), 6),
+        "successful_dialogs_in_window": w.successful_dialogs,
+        "dialogs_in_window": w.dialogs,
+        "mean_dialog_turns": round(w.dialog_turns / w.dialogs, 6) if w.dialogs else 0.0,
+        "episodes_in_window": w.episodes,
+        "dialogs_per_episode": round(w.dialogs / w.episodes, 6) if w.episodes else 0.0,
+        "train_success_rate": round(w.successes / w.episodes, 6) if w.episodes else 0.0,
+        "eval_dialogs_per_episode": round(float(ev.dialogs.mean()), 6),
+    }
+    row.update(w.log_means())
+    row["wall_seconds"] = round(wall_seconds, 3)
+    return row
