@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from gvdn.agents.base import Logs, Transitions, nan_logs, stack_by_seed, unstack
+from gvdn.agents.base import Logs, Transitions, nan_logs, seed_rows
 from gvdn.agents.replay import GroupReplay
 from gvdn.agents.stacked import (
     StackedMLP,
@@ -129,9 +129,14 @@ class DQNGroup:
     # -- acting --------------------------------------------------------------------------------
 
     def q_values(self, obs: NDArray[np.float32], seeds: NDArray[np.int64]) -> NDArray[np.float32]:
-        """Q(s, ·) of each row under its seed's network."""
-        x, position = stack_by_seed(obs, seeds, self.n_seeds)
-        return unstack(self.q.forward(x), position).numpy()
+        """Q(s, ·) of each row under its seed's network: one batched pass for rows laid out
+        seed-major (the robots), else each row with its own seed's gathered weights (dialogs)."""
+        _, n, dense = seed_rows(seeds, self.n_seeds)
+        if dense:
+            x = torch.from_numpy(obs).view(self.n_seeds, n, -1)
+            return self.q.forward(x).reshape(len(obs), -1).numpy()
+        x = torch.from_numpy(obs)[:, None, :]
+        return self.q.forward(x, torch.from_numpy(seeds)).reshape(len(obs), -1).numpy()
 
     def act(
         self,
@@ -147,13 +152,18 @@ class DQNGroup:
         if eps <= 0.0:
             return greedy
         out = greedy.copy()
-        for s in np.unique(seeds).tolist():
-            rows = np.flatnonzero(seeds == s)
+        counts = np.bincount(seeds, minlength=self.n_seeds)
+        order = np.argsort(seeds, kind="stable")
+        draws, randoms = [], []
+        for s in np.flatnonzero(counts).tolist():
             rng = self.rngs[s]
-            explore_rows = rng.random(len(rows)) < eps
-            random = rng.integers(self.n_actions, size=len(rows))
-            out[rows] = np.where(explore_rows, random, greedy[rows])
-        return out
+            draws.append(rng.random(counts[s]))
+            randoms.append(rng.integers(self.n_actions, size=counts[s]))
+        explore_rows = np.empty(len(seeds), dtype=bool)
+        explore_rows[order] = np.concatenate(draws) < eps
+        random = np.empty(len(seeds), dtype=np.int64)
+        random[order] = np.concatenate(randoms)
+        return np.where(explore_rows, random, out)
 
     # -- experience and schedule ---------------------------------------------------------------
 

@@ -115,17 +115,20 @@ class Coordinator:
         envs = self.envs
         batch.start(robots, envs.poses[robots], envs.target_index[robots])
         active = robots
+        turns: list[tuple[np.ndarray, ...]] = []
         while active.size:
             states = batch.vectors[active].copy()
             acts = self.dialog.act(states, self.seeds[active], explore, progress, batch.context(active))
             rewards = batch.step(active, acts)
             if learn:
-                done = batch.done[active]
-                self.dialog.observe(Transitions(
-                    self.seeds[active], states, acts, rewards, batch.vectors[active].copy(),
-                    done, np.zeros(len(active), dtype=bool), np.ones(len(active), dtype=bool),
-                    np.ones(len(active), dtype=bool)))  # fmt: skip
+                turns.append((active, states, acts, rewards, batch.vectors[active].copy(),
+                               batch.done[active].copy()))  # fmt: skip
             active = active[~batch.done[active]]
+        if turns:  # every turn of the step at once, in turn order (as they were played)
+            rows, states, acts, rewards, after, done = (np.concatenate(x) for x in zip(*turns))
+            ones = np.ones(len(rows), dtype=bool)
+            self.dialog.observe(Transitions(self.seeds[rows], states, acts, rewards, after, done,
+                                            ~ones, ones, ones))  # fmt: skip
         outcome.success[robots] = batch.success[robots]
         outcome.turns[robots] = batch.turn[robots]
         for r in robots.tolist():

@@ -84,14 +84,9 @@ def representative_pose(house: House, room: int) -> int | None:
 
 GREETING, REQUEST, COMMANDS, NOT_CLEAR, WELCOME, CLOSING, REPEAT, YOU_JUST_SAID = range(8)
 """what the operator answers: the codes of `reply_code`"""
-_ROBOT_KIND = {name: i for i, name in enumerate(ROBOT_ACTS)}
-
-
-def reply_code(kind: Any, n_left: Any) -> Any:
-    """The operator's reply to a robot act of ``kind`` (index in ROBOT_ACTS), given how many
-    candidate rooms are left after the act (an inform has already narrowed them).
-
-    Works on ints and on numpy arrays alike, so both operators apply the one rule:
+def _reply_rule(kind: str, n_left: int) -> int:
+    """The operator's reply to a robot act of ``kind`` with ``n_left`` (0, 1 or 2 = several)
+    candidate rooms left after the act (an inform has already narrowed them):
 
     * ``inform``: one room left → commands; none → not_clear; several → request(object);
     * ``greeting`` → greeting + request(object); ``thanks`` → welcome; ``closing`` → closing;
@@ -99,24 +94,26 @@ def reply_code(kind: Any, n_left: Any) -> Any:
     * ``request_next_act``: one room left (a one-room house) → commands, else as ``ok``;
     * ``ok``: request(object), or not_clear when no room is left.
     """
-    kind, n_left = np.asarray(kind), np.asarray(n_left)
-    ask = np.where(n_left == 0, NOT_CLEAR, REQUEST)
-    k = _ROBOT_KIND
-    code = np.select(
-        [
-            kind == k["inform"],
-            kind == k["greeting"],
-            kind == k["closing"],
-            kind == k["thanks"],
-            kind == k["not_clear"],
-            kind == k["you_just_said"],
-            (kind == k["request_next_act"]) & (n_left == 1),
-        ],
-        [np.where(n_left == 1, COMMANDS, ask), GREETING, CLOSING, WELCOME, REPEAT, YOU_JUST_SAID,
-         COMMANDS],  # fmt: skip
-        ask,
-    )
-    return code if code.ndim else int(code)
+    ask = NOT_CLEAR if n_left == 0 else REQUEST
+    if kind == "inform":
+        return COMMANDS if n_left == 1 else ask
+    if kind == "request_next_act" and n_left == 1:
+        return COMMANDS
+    fixed = {"greeting": GREETING, "closing": CLOSING, "thanks": WELCOME,
+             "not_clear": REPEAT, "you_just_said": YOU_JUST_SAID}  # fmt: skip
+    return fixed.get(kind, ask)
+
+
+REPLY_TABLE = np.array([[_reply_rule(k, n) for n in range(3)] for k in ROBOT_ACTS], dtype=np.int64)
+"""``REPLY_TABLE[kind, min(n_left, 2)]``: `_reply_rule` for every robot act (ROBOT_ACTS order)"""
+
+
+def reply_code(kind: Any, n_left: Any) -> Any:
+    """The operator's reply code to robot acts of ``kind`` (index in ROBOT_ACTS) given the
+    candidate rooms left (`_reply_rule`); ints or numpy arrays alike, so that both operators
+    (`Operator` and the batched one) apply the one rule."""
+    code = REPLY_TABLE[kind, np.minimum(n_left, 2)]
+    return code if np.ndim(code) else int(code)
 
 
 ASK_FOR_OBJECTS = DialogAct("request", request_slots=("object",))

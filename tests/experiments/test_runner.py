@@ -77,7 +77,8 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path: Path) -> None:
         proc.poll()
         subprocess.run(["sleep", "0.05"])
     proc.kill()
-    proc.wait()
+    assert proc.wait() == -9  # killed, not finished
+    assert not (killed / DONE_FILE).exists() and 3 <= len(_rows(killed)) < len(_rows(whole))
     subprocess.run([sys.executable, "-m", "gvdn", "train", *args, "--out", str(killed)], check=True)
     assert _rows(killed) == _rows(whole)
 
