@@ -7,7 +7,11 @@ BIN := $(VENV)/bin
 # A CPU build of PyTorch is installed before the package so that the package's torch range
 # is already satisfied (a bare `torch` requirement would pull a multi-GB CUDA build).
 TORCH_SPEC ?= torch==2.13.0
-SHARED_DATA := $(abspath ../shared/data/houses/raw)
+# The data directory: all 90 scans (../shared/data/matterport/raw) when present, else the two
+# paper houses (../shared/data/houses/raw). Either holds house-I and house-II unchanged.
+ALL_SCANS_DATA := $(abspath ../shared/data/matterport/raw)
+HOUSES_DATA := $(abspath ../shared/data/houses/raw)
+SHARED_DATA := $(if $(wildcard $(ALL_SCANS_DATA)),$(ALL_SCANS_DATA),$(HOUSES_DATA))
 ifneq ($(wildcard $(SHARED_DATA)),)
 export GVDN_DATA_DIR ?= $(SHARED_DATA)
 endif

@@ -1,34 +1,62 @@
 """Shared fixtures: the real houses (from $GVDN_DATA_DIR or ../shared) and procedural ones.
 
 Tests that need the real data skip cleanly when it is absent; CI always has it
-(`.ci/run` and the Makefile point GVDN_DATA_DIR at ../shared/data/houses/raw).
+(`.ci/run` and the Makefile point GVDN_DATA_DIR at ../shared/data/matterport/raw, all 90
+scans, or at ../shared/data/houses/raw, the two paper houses, where the former is absent).
+Tests of all 90 scans (`requires_all_scans`) run only on the first.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 import pytest
 
 import gvdn  # noqa: F401  (registers the environments)
-from gvdn.world import generate_house, load_house
+from gvdn.world import HOUSE_SCANS, generate_house, load_house
+from gvdn.world.data import files_for, manifest_scans
 from gvdn.world.house import House
 from gvdn.world.procedural import PlacedObject, build_house
 
 REPO = Path(__file__).resolve().parents[1]
 DATA_DIR = Path(
-    os.environ.get("GVDN_DATA_DIR") or REPO.parent / "shared" / "data" / "houses" / "raw"
+    os.environ.get("GVDN_DATA_DIR") or REPO.parent / "shared" / "data" / "matterport" / "raw"
 )
-SHARED_HOUSES = DATA_DIR.parent
-"""holds house-I.json, house-II.json, manifest.json, derived/"""
-MATTERSIM_DIR = DATA_DIR.parent.parent / "mattersim"
+if not os.environ.get("GVDN_DATA_DIR") and not DATA_DIR.is_dir():
+    DATA_DIR = REPO.parent / "shared" / "data" / "houses" / "raw"
+SHARED_DATA = DATA_DIR.parent.parent
+"""``shared/data``: both layouts (houses/raw, matterport/raw) sit two levels below it"""
+SHARED_HOUSES = SHARED_DATA / "houses"
+"""holds house-I.json, house-II.json, manifest.json, derived/, README.md"""
+SHARED_MATTERPORT = SHARED_DATA / "matterport"
+"""holds the 90 scans' manifest.json and README.md"""
+MATTERSIM_DIR = SHARED_DATA / "mattersim"
 MATTERSIM_ORACLE = MATTERSIM_DIR / "8194nk5LbLH_transitions.json"
 HAVE_DATA = (DATA_DIR / "connectivity").is_dir() and MATTERSIM_ORACLE.is_file()
+HAVE_ALL_SCANS = HAVE_DATA and all(
+    (DATA_DIR / f"connectivity/{scan}_connectivity.json").is_file() for scan in manifest_scans()
+)
 EXPECT_DATA = bool(os.environ.get("GVDN_DATA_DIR"))
 """the Makefile and .ci/run set GVDN_DATA_DIR: then missing data fails the run, never skips"""
 
 requires_data = pytest.mark.skipif(not HAVE_DATA, reason=f"house data not found at {DATA_DIR}")
+requires_all_scans = pytest.mark.skipif(
+    not HAVE_ALL_SCANS,
+    reason=f"the 90 scans' data is not at {DATA_DIR} (it holds the two paper houses only)",
+)
+
+
+def copy_houses_raw(data_dir: Path, destination: Path) -> Path:
+    """A private, writable copy of the files house-I and house-II need (whichever layout
+    ``data_dir`` has: copying all 10,667 files of the 90 scans per test would be slow)."""
+    for relative in files_for(HOUSE_SCANS.values()):
+        source = data_dir / relative
+        if source.is_file():
+            (destination / relative).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source, destination / relative)
+    return destination
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:

@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
+
+from gvdn.cli.common import positive_int
+
+DEFAULT_JOBS = 8
+"""parallel fetches: the files are small, so a download is bound by round trips"""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -16,12 +22,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Download the public files of the houses from their source repositories "
         "(addresses and sha256 in the packaged manifest) into the data directory.",
     )
-    d.add_argument("--house", dest="houses", action="append", metavar="NAME",
-                   help="house-I, house-II or a scan id, repeatable (default: both)")
+    which = d.add_mutually_exclusive_group()
+    which.add_argument("--house", dest="houses", action="append", metavar="NAME",
+                       help="house-I, house-II or a scan id, repeatable (default: the paper's "
+                       "two houses)")
+    which.add_argument("--all", action="store_true",
+                       help="every file of the manifest: all 90 Matterport3D scans "
+                       "(10,667 files, 51 MB)")
     d.add_argument("--dest", metavar="DIR",
                    help="where to put the files (default: the user cache directory)")
     d.add_argument("--mirror", metavar="URL",
                    help="fetch from a mirror serving the data-directory layout instead")
+    d.add_argument("--jobs", type=positive_int, default=DEFAULT_JOBS, metavar="N",
+                   help=f"files fetched at once (default {DEFAULT_JOBS})")
     d.set_defaults(run=run_download)
     w = data_sub.add_parser("where", help="print the data directory in use",
                             description="Print the data directory that would be used.")
@@ -32,14 +45,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run_download(args: argparse.Namespace) -> int:
     """Download the files."""
     from gvdn.world.data import cache_dir, download
-    from gvdn.world.loaders import resolve_scan
+    from gvdn.world.loaders import HOUSE_SCANS, resolve_scan
 
-    scans = [resolve_scan(h)[1] for h in args.houses] if args.houses else None
+    scans = None if args.all else [resolve_scan(h)[1] for h in args.houses or HOUSE_SCANS]
+
+    lock = threading.Lock()
 
     def progress(relative: str, i: int, total: int) -> None:
-        print(f"[{i + 1}/{total}] {relative}", file=sys.stderr)
+        with lock:
+            print(f"[{i + 1}/{total}] {relative}", file=sys.stderr)
 
-    paths = download(scans, args.dest, mirror=args.mirror, progress=progress)
+    paths = download(scans, args.dest, mirror=args.mirror, progress=progress, jobs=args.jobs)
     print(f"{len(paths)} files verified in {args.dest or cache_dir()}")
     return 0
 

@@ -11,10 +11,13 @@ from __future__ import annotations
 import http.client
 import logging
 import os
+import re
 import tempfile
 import urllib.error
 import urllib.request
 from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor
+from functools import cache
 from pathlib import Path
 from typing import BinaryIO
 
@@ -26,7 +29,6 @@ from gvdn.world.files import manifest, sha256_of
 log = logging.getLogger(__name__)
 
 DATA_DIR_ENV = "GVDN_DATA_DIR"
-SHARED_FILES_SCAN = "*"
 DOWNLOAD_TIMEOUT_S = 60.0
 
 
@@ -45,28 +47,43 @@ def resolve_data_dir(data_dir: str | Path | None = None) -> Path:
     return cache_dir()
 
 
+@cache
+def manifest_scans() -> tuple[str, ...]:
+    """The scans the packaged manifest has files for (all 90 Matterport3D scans), sorted."""
+    return tuple(sorted({s for s in map(_scan_of, manifest()) if s}))
+
+
 def files_for(scans: Iterable[str] | None) -> list[str]:
-    """Manifest paths (relative to the data directory) needed for these scans (None = all)."""
+    """Manifest paths (relative to the data directory) needed for these scans (None = all).
+
+    A scan's own files (its connectivity graph and one REVERIE box file per viewpoint) plus
+    every file the scans share (objpos, CVDN regions, the label lists, sstk metadata, ...).
+    """
     wanted = None if scans is None else set(scans)
+    if wanted is not None:
+        missing = wanted - set(manifest_scans())
+        if missing:
+            raise UnknownHouseError(
+                f"unknown scan {', '.join(map(repr, sorted(missing)))}: not one of the "
+                f"{len(manifest_scans())} Matterport3D scans of the manifest"
+            )
     out = []
     for relative in manifest():
         scan = _scan_of(relative)
         if wanted is None or scan is None or scan in wanted:
             out.append(relative)
-    if wanted is not None:
-        listed = {s for s in map(_scan_of, manifest()) if s}
-        missing = wanted - listed
-        if missing:
-            raise UnknownHouseError(f"no files listed for scan(s) {', '.join(sorted(missing))}")
     return sorted(out)
 
 
+_PER_SCAN = re.compile(
+    r"^(?:connectivity/([A-Za-z0-9]+)_connectivity\.json|BBox/([A-Za-z0-9]+)_\w+\.json)$"
+)
+
+
 def _scan_of(relative: str) -> str | None:
-    """The scan a per-scan file belongs to; None for files shared by all scans."""
-    top, _, name = relative.partition("/")
-    if top in ("connectivity", "BBox"):
-        return name.split("_", 1)[0]
-    return None
+    """The scan a per-scan file belongs to; None for files shared by all scans (scans.txt too)."""
+    match = _PER_SCAN.match(relative)
+    return None if match is None else match.group(1) or match.group(2)
 
 
 def download(
@@ -75,18 +92,23 @@ def download(
     *,
     mirror: str | None = None,
     progress: Callable[[str, int, int], None] | None = None,
+    jobs: int = 1,
 ) -> list[Path]:
-    """Download the public files for some scans (None = both houses) into ``dest``.
+    """Download the public files for some scans (None = all 90) into ``dest``.
 
     Args:
-        scans: scan ids; None for every file of the manifest.
+        scans: scan ids; None for every file of the manifest (all 90 scans, 10,667 files).
         dest: the data directory to fill; default the user cache.
         mirror: a base URL serving the data-directory layout (e.g. ``http://127.0.0.1:8000``)
             instead of the source repositories; used by tests and offline mirrors.
         progress: called as ``progress(relative_path, index, total)`` before each file.
+        jobs: files fetched at once (``1``: strictly in sorted order). Thousands of small
+            files are latency-bound, so the CLI fetches several at a time; each file is
+            still written atomically and verified on its own.
 
     Returns:
-        The paths of the files now present (already-complete files are not fetched again).
+        The paths of the files now present (already-complete files are not fetched again),
+        in sorted order.
 
     Raises:
         DownloadError: a file could not be fetched.
@@ -95,19 +117,27 @@ def download(
     root = Path(dest).expanduser() if dest is not None else cache_dir()
     entries = manifest()
     todo = files_for(scans)
-    out = []
-    for i, relative in enumerate(todo):
+
+    def fetch(i: int, relative: str) -> Path:
         if progress is not None:
             progress(relative, i, len(todo))
         target = root / relative
         entry = entries[relative]
-        if target.exists() and sha256_of(target) == entry["sha256"]:
-            out.append(target)
-            continue
-        url = f"{mirror.rstrip('/')}/{relative}" if mirror else entry["url"]
-        _fetch_atomically(url, target, entry["sha256"])
-        out.append(target)
-    return out
+        if not (target.exists() and sha256_of(target) == entry["sha256"]):
+            url = f"{mirror.rstrip('/')}/{relative}" if mirror else entry["url"]
+            _fetch_atomically(url, target, entry["sha256"])
+        return target
+
+    if jobs <= 1:
+        return [fetch(i, relative) for i, relative in enumerate(todo)]
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(fetch, i, relative) for i, relative in enumerate(todo)]
+        try:
+            return [f.result() for f in futures]
+        except BaseException:
+            for f in futures:  # files in flight finish (atomically); the rest never start
+                f.cancel()
+            raise
 
 
 def _fetch_atomically(url: str, target: Path, sha256: str) -> None:

@@ -11,7 +11,6 @@ import functools
 import http.server
 import json
 import os
-import shutil
 import socket
 import subprocess
 import sys
@@ -27,13 +26,34 @@ import pytest
 from gvdn.errors import ChecksumError, DataError, DownloadError, UnknownHouseError
 from gvdn.world import data as data_mod
 from gvdn.world import load_house
-from gvdn.world.data import cache_dir, download, files_for, resolve_data_dir
+from gvdn.world.data import cache_dir, download, files_for, manifest_scans, resolve_data_dir
 from gvdn.world.files import manifest, sha256_of
+
+from ..conftest import (
+    HAVE_ALL_SCANS,
+    SHARED_HOUSES,
+    SHARED_MATTERPORT,
+    copy_houses_raw,
+    requires_all_scans,
+)
 
 SCAN_I, SCAN_II = "8194nk5LbLH", "JF19kD82Mey"
 OBJPOS = "reverie/objpos.json"
 CONN_I = f"connectivity/{SCAN_I}_connectivity.json"
-SERVER_DEADLINE_S = 60.0
+SERVER_DEADLINE_S = 120.0
+SHARED_FILES = {
+    "connectivity/scans.txt",
+    "cvdn/house_obj_regions.json",
+    "cvdn/house_region_to_panorama.json",
+    "matterport_region_classification/test_room_pano_image.txt",
+    "matterport_region_classification/test_room_pano_label.txt",
+    "matterport_region_classification/train_room_pano_image.txt",
+    "matterport_region_classification/train_room_pano_label.txt",
+    "mele/scan_to_node_to_room.pkl",
+    OBJPOS,
+    "sstk-metadata/matterport3d.csv",
+}
+"""the files every scan shares (the data README's table)"""
 
 
 class _Handler(http.server.SimpleHTTPRequestHandler):
@@ -122,63 +142,105 @@ def assert_nothing_corrupt(root: Path) -> None:
 # The manifest -------------------------------------------------------------------------------
 
 
-def test_packaged_manifest_equals_the_shared_one(data_dir: Path) -> None:
+@pytest.fixture(scope="module")
+def mirror_dir(data_dir: Path) -> Path:
+    """A directory with every file the two paper houses need, to serve as a mirror.
+
+    ``shared/data/houses/raw`` lacks the scans' shared test label lists (which neither
+    paper house reads), so it cannot mirror a download; ``shared/data/matterport/raw`` can.
+    """
+    for root in (data_dir, SHARED_MATTERPORT / "raw"):
+        if all((root / f).is_file() for f in files_for([SCAN_I, SCAN_II])):
+            return root
+    pytest.skip(f"no complete mirror of the paper houses' {len(files_for([SCAN_I, SCAN_II]))} files")
+
+
+def test_packaged_manifest_equals_the_shared_one() -> None:
+    """The packaged manifest is the 90 scans' one, and the paper houses' is a subset of it."""
     packaged = json.loads((Path(data_mod.__file__).parent / "manifest.json").read_text())
-    shared = json.loads((data_dir.parent / "manifest.json").read_text())
+    shared = json.loads((SHARED_MATTERPORT / "manifest.json").read_text())
     assert packaged == shared
     assert [(f["file"], f["sha256"], f["url"]) for f in packaged["files"]] == [
         (f["file"], f["sha256"], f["url"]) for f in shared["files"]
     ]
+    houses = json.loads((SHARED_HOUSES / "manifest.json").read_text())["files"]
+    by_file = {f["file"]: f for f in packaged["files"]}
+    assert len(houses) == 79 and all(by_file[f["file"]] == f for f in houses)
 
 
-def test_manifest_describes_the_raw_files(data_dir: Path) -> None:
+def test_manifest_covers_90_scans() -> None:
     entries = manifest()
-    on_disk = {p.relative_to(data_dir).as_posix() for p in data_dir.rglob("*") if p.is_file()}
-    assert set(entries) == on_disk
+    assert len(entries) == 10_667
+    assert len(manifest_scans()) == 90
+    assert SCAN_I in manifest_scans() and SCAN_II in manifest_scans()
+    bboxes = [f for f in entries if f.startswith("BBox/")]
+    connectivity = [f for f in entries if f.endswith("_connectivity.json")]
+    assert (len(bboxes), len(connectivity)) == (10_567, 90)
+    assert set(entries) - set(bboxes) - set(connectivity) == SHARED_FILES
     for relative, entry in entries.items():
+        assert entry["file"] == f"raw/{relative}"
         assert entry["url"] == (
             f"https://raw.githubusercontent.com/{entry['repository']}/{entry['commit']}/"
             f"{entry['path']}"
         )
-        path = data_dir / relative
+
+
+def test_manifest_describes_the_raw_files(data_dir: Path) -> None:
+    """Every file of the data directory is in the manifest, byte for byte (and with all 90
+    scans' data, every manifest file is on disk)."""
+    entries = manifest()
+    on_disk = {p.relative_to(data_dir).as_posix() for p in data_dir.rglob("*") if p.is_file()}
+    assert on_disk <= set(entries)
+    assert {f for f in files_for([SCAN_I, SCAN_II]) if f not in SHARED_FILES} <= on_disk
+    if HAVE_ALL_SCANS:
+        assert on_disk == set(entries)
+    for relative in on_disk:
+        path, entry = data_dir / relative, entries[relative]
         assert (sha256_of(path), path.stat().st_size) == (entry["sha256"], entry["bytes"])
 
 
-def test_files_for_a_house(data_dir: Path) -> None:
+def test_files_for_a_house() -> None:
     files = files_for([SCAN_I])
     assert CONN_I in files
     assert sum(f.startswith(f"BBox/{SCAN_I}_") for f in files) == 20
     assert not any(SCAN_II in f for f in files)
-    assert {OBJPOS, "mele/scan_to_node_to_room.pkl", "cvdn/house_region_to_panorama.json"} <= set(
-        files
-    )
+    assert set(files) == SHARED_FILES | {CONN_I} | {f for f in files if f.startswith("BBox/")}
     assert files_for(None) == sorted(manifest())
-    with pytest.raises(UnknownHouseError):
-        files_for(["ZZZZZZZZZZZ"])
+    assert len(files_for([SCAN_I, SCAN_II])) == 2 + 20 + 50 + len(SHARED_FILES)
+
+
+def test_files_for_an_unknown_scan_names_it() -> None:
+    with pytest.raises(UnknownHouseError) as info:
+        files_for([SCAN_I, "ZZZZZZZZZZZ"])
+    message = str(info.value)
+    assert "\n" not in message and "'ZZZZZZZZZZZ'" in message and "90" in message
+    assert SCAN_I not in message
 
 
 # Downloads --------------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("jobs", [1, 4])
 def test_good_server_gives_identical_verified_files(
-    data_dir: Path, tmp_path: Path, house_i: Any, house_ii: Any
+    mirror_dir: Path, tmp_path: Path, house_i: Any, house_ii: Any, jobs: int
 ) -> None:
     dest = tmp_path / "dest"
-    with serve(data_dir) as (url, requests):
-        paths = download(None, dest, mirror=url)
-    assert sorted(requests) == sorted(manifest())
-    assert sorted(p.relative_to(dest).as_posix() for p in paths) == sorted(manifest())
-    for relative in manifest():
-        assert (dest / relative).read_bytes() == (data_dir / relative).read_bytes(), relative
+    wanted = files_for([SCAN_I, SCAN_II])
+    with serve(mirror_dir) as (url, requests):
+        paths = download([SCAN_I, SCAN_II], dest, mirror=url, jobs=jobs)
+    assert sorted(requests) == wanted
+    assert [p.relative_to(dest).as_posix() for p in paths] == wanted
+    for relative in wanted:
+        assert (dest / relative).read_bytes() == (mirror_dir / relative).read_bytes(), relative
     assert_nothing_corrupt(dest)
     assert load_house("house-I", dest) == house_i
     assert load_house("house-II", dest) == house_ii
 
 
-def test_rerun_after_a_good_download_fetches_nothing(data_dir: Path, tmp_path: Path) -> None:
+def test_rerun_after_a_good_download_fetches_nothing(mirror_dir: Path, tmp_path: Path) -> None:
     dest = tmp_path / "dest"
     calls: list[str] = []
-    with serve(data_dir) as (url, requests):
+    with serve(mirror_dir) as (url, requests):
         first = download([SCAN_I], dest, mirror=url)
         fetched = len(requests)
         again = download([SCAN_I], dest, mirror=url, progress=lambda r, i, n: calls.append(r))
@@ -187,8 +249,8 @@ def test_rerun_after_a_good_download_fetches_nothing(data_dir: Path, tmp_path: P
     assert calls == files_for([SCAN_I])  # progress still reports every file
 
 
-def test_wrong_digest_keeps_nothing(data_dir: Path, tmp_path: Path) -> None:
-    served = Path(shutil.copytree(data_dir, tmp_path / "served"))
+def test_wrong_digest_keeps_nothing(mirror_dir: Path, tmp_path: Path) -> None:
+    served = copy_houses_raw(mirror_dir, tmp_path / "served")
     body = bytearray((served / CONN_I).read_bytes())
     body[200] ^= 0x01  # same length, different bytes
     (served / CONN_I).write_bytes(bytes(body))
@@ -202,10 +264,10 @@ def test_wrong_digest_keeps_nothing(data_dir: Path, tmp_path: Path) -> None:
 
 
 def test_server_dying_midway_leaves_nothing_half_written(
-    data_dir: Path, tmp_path: Path, house_i: Any
+    mirror_dir: Path, tmp_path: Path, house_i: Any
 ) -> None:
     dest = tmp_path / "dest"
-    with serve(data_dir, truncate=frozenset({OBJPOS})) as (url, _):
+    with serve(mirror_dir, truncate=frozenset({OBJPOS})) as (url, _):
         with pytest.raises(DownloadError) as info:
             download([SCAN_I], dest, mirror=url)
     assert "\n" not in str(info.value) and OBJPOS in str(info.value)
@@ -214,15 +276,15 @@ def test_server_dying_midway_leaves_nothing_half_written(
     with pytest.raises(DataError, match="file not found"):  # the partial set is never used
         load_house("house-I", dest)
 
-    with serve(data_dir) as (url, requests):  # a later good run completes only what is missing
+    with serve(mirror_dir) as (url, requests):  # a later good run completes only what is missing
         download([SCAN_I], dest, mirror=url)
     missing = [f for f in files_for([SCAN_I]) if f >= OBJPOS]  # files are fetched in order
     assert sorted(requests) == missing
     assert load_house("house-I", dest) == house_i
 
 
-def test_missing_file_on_server_is_a_download_error(data_dir: Path, tmp_path: Path) -> None:
-    served = Path(shutil.copytree(data_dir, tmp_path / "served"))
+def test_missing_file_on_server_is_a_download_error(mirror_dir: Path, tmp_path: Path) -> None:
+    served = copy_houses_raw(mirror_dir, tmp_path / "served")
     (served / CONN_I).unlink()
     with serve(served) as (url, _), pytest.raises(DownloadError) as info:
         download([SCAN_I], tmp_path / "dest", mirror=url)
@@ -240,9 +302,9 @@ def test_unreachable_mirror_is_a_download_error(tmp_path: Path) -> None:
     assert leftovers(tmp_path / "dest") == []
 
 
-def test_a_corrupt_local_file_is_replaced(data_dir: Path, tmp_path: Path) -> None:
+def test_a_corrupt_local_file_is_replaced(mirror_dir: Path, tmp_path: Path) -> None:
     dest = tmp_path / "dest"
-    with serve(data_dir) as (url, requests):
+    with serve(mirror_dir) as (url, requests):
         download([SCAN_I], dest, mirror=url)
         (dest / CONN_I).write_text("[]")
         requests.clear()
@@ -273,11 +335,11 @@ def test_data_directory_resolution_order(tmp_path: Path, monkeypatch: pytest.Mon
 
 @LINUX_ONLY
 def test_download_defaults_to_the_cache(
-    data_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    mirror_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.delenv("GVDN_DATA_DIR", raising=False)
-    with serve(data_dir) as (url, _):
+    with serve(mirror_dir) as (url, _):
         download([SCAN_II], mirror=url)
     assert load_house("house-II").n_viewpoints == 50  # found through the cache
 
@@ -293,9 +355,9 @@ def run_gvdn(*args: str, home: Path) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_cli_download_then_houses(data_dir: Path, tmp_path: Path) -> None:
+def test_cli_download_then_houses(mirror_dir: Path, tmp_path: Path) -> None:
     dest = tmp_path / "dest"
-    with serve(data_dir) as (url, requests):
+    with serve(mirror_dir) as (url, requests):
         done = run_gvdn(
             "data", "download", "--mirror", url, "--dest", str(dest), "--house", "house-I",
             home=tmp_path,
@@ -313,9 +375,9 @@ def test_cli_download_then_houses(data_dir: Path, tmp_path: Path) -> None:
     assert (house["name"], house["viewpoints"], house["objects"]) == ("house-I", 20, 200)
 
 
-def test_cli_download_failure_is_one_error_line(data_dir: Path, tmp_path: Path) -> None:
+def test_cli_download_failure_is_one_error_line(mirror_dir: Path, tmp_path: Path) -> None:
     dest = tmp_path / "dest"
-    with serve(data_dir, truncate=frozenset({OBJPOS})) as (url, _):
+    with serve(mirror_dir, truncate=frozenset({OBJPOS})) as (url, _):
         done = run_gvdn(
             "data", "download", "--mirror", url, "--dest", str(dest), "--house", "house-I",
             home=tmp_path,
@@ -328,9 +390,71 @@ def test_cli_download_failure_is_one_error_line(data_dir: Path, tmp_path: Path) 
     assert not (dest / OBJPOS).exists() and leftovers(dest) == []
 
 
-def test_cli_download_unknown_house(tmp_path: Path) -> None:
-    done = run_gvdn(
-        "data", "download", "--house", "house-III", "--dest", str(tmp_path), home=tmp_path
-    )
+@pytest.mark.parametrize("name", ["house-III", "ZZZZZZZZZZZ"])
+def test_cli_download_unknown_house(tmp_path: Path, name: str) -> None:
+    done = run_gvdn("data", "download", "--house", name, "--dest", str(tmp_path), home=tmp_path)
     assert done.returncode == 2
-    assert len(done.stderr.splitlines()) == 1 and "house-III" in done.stderr
+    assert len(done.stderr.splitlines()) == 1 and name in done.stderr
+    assert not (tmp_path / "connectivity").exists()  # nothing fetched before the check
+
+
+def test_cli_download_default_is_the_two_paper_houses(mirror_dir: Path, tmp_path: Path) -> None:
+    dest = tmp_path / "dest"
+    with serve(mirror_dir) as (url, requests):
+        done = run_gvdn("data", "download", "--mirror", url, "--dest", str(dest), home=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert sorted(requests) == files_for([SCAN_I, SCAN_II])
+
+
+def test_cli_download_a_scan_by_id(mirror_dir: Path, tmp_path: Path) -> None:
+    """--house takes any of the 90 scan ids (here house-II's, as the fallback data holds it)."""
+    dest = tmp_path / "dest"
+    with serve(mirror_dir) as (url, requests):
+        done = run_gvdn(
+            "data", "download", "--mirror", url, "--dest", str(dest), "--house", SCAN_II,
+            "--jobs", "3", home=tmp_path,
+        )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert sorted(requests) == files_for([SCAN_II])
+    assert_nothing_corrupt(dest)
+
+
+@requires_all_scans
+def test_cli_download_all_covers_every_file_of_the_90_scans(
+    data_dir: Path, tmp_path: Path
+) -> None:
+    """`--all` checks all 10,667 files and fetches exactly the missing and corrupt ones.
+
+    The destination starts with every file but one scan's, two shared ones and a corrupt
+    one present (as links to the real files), so the test stays fast; a full download from
+    a local mirror takes ~17 s (docs/data.md).
+    """
+    dest = tmp_path / "dest"
+    scan, other = "x8F5xyUWy9e", "zsNo4HB9uLZ"
+    absent = {f for f in files_for([scan]) if f not in SHARED_FILES} | {
+        OBJPOS,
+        "matterport_region_classification/test_room_pano_label.txt",
+    }
+    corrupt = f"connectivity/{other}_connectivity.json"
+    for relative in manifest():
+        if relative not in absent | {corrupt}:
+            (dest / relative).parent.mkdir(parents=True, exist_ok=True)
+            (dest / relative).symlink_to(data_dir / relative)
+    (dest / corrupt).write_text("[]")
+    with serve(data_dir) as (url, requests):
+        done = run_gvdn(
+            "data", "download", "--all", "--mirror", url, "--dest", str(dest), home=tmp_path
+        )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert sorted(requests) == sorted(absent | {corrupt})
+    assert f"{len(manifest())} files verified in {dest}" in done.stdout
+    assert len([line for line in done.stderr.splitlines() if line.startswith("[")]) == 10_667
+    assert_nothing_corrupt(dest)
+    assert {p.relative_to(dest).as_posix() for p in dest.rglob("*") if p.is_file()} == set(
+        manifest()
+    )
+
+
+def test_cli_download_all_and_house_are_exclusive(tmp_path: Path) -> None:
+    done = run_gvdn("data", "download", "--all", "--house", "house-I", home=tmp_path)
+    assert done.returncode == 2 and "not allowed with" in done.stderr

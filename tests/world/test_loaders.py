@@ -13,7 +13,6 @@ import json
 import math
 import os
 import pickle
-import shutil
 import subprocess
 import sys
 from collections.abc import Callable
@@ -26,6 +25,8 @@ from gvdn.errors import ChecksumError, DataError, UnknownHouseError
 from gvdn.world import HOUSE_SCANS, House, load_house
 from gvdn.world.loaders import resolve_scan
 from gvdn.world.rooms import CODE_TO_LABEL, safe_unpickle
+
+from ..conftest import SHARED_HOUSES, copy_houses_raw
 
 HOUSES = list(HOUSE_SCANS)
 CONN_I = "connectivity/8194nk5LbLH_connectivity.json"
@@ -48,8 +49,8 @@ def approx(value: float, decimals: int) -> Any:
 
 
 def copy_raw(data_dir: Path, tmp_path: Path) -> Path:
-    """A private, writable copy of the raw layout."""
-    return Path(shutil.copytree(data_dir, tmp_path / "raw"))
+    """A private, writable copy of the raw layout (the two paper houses' files)."""
+    return copy_houses_raw(data_dir, tmp_path / "raw")
 
 
 def edit_json(path: Path, change: Callable[[Any], Any]) -> None:
@@ -93,7 +94,7 @@ def expect_error(
 @pytest.fixture(scope="module", params=HOUSES)
 def pair(request: pytest.FixtureRequest, data_dir: Path) -> tuple[House, dict[str, Any]]:
     """(loaded house, its reference JSON) for each real house."""
-    expected = json.loads((data_dir.parent / f"{request.param}.json").read_text())
+    expected = json.loads((SHARED_HOUSES / f"{request.param}.json").read_text())
     return load_house(request.param, data_dir), expected
 
 
@@ -283,7 +284,7 @@ def test_any_other_scan_loads_by_its_id(house_i: House, data_dir: Path, tmp_path
 def p2r_pair(request: pytest.FixtureRequest, data_dir: Path) -> tuple[House, House, Path]:
     """(house from CVDN + label lists, house from panorama_to_region.txt, that file)."""
     scan = HOUSE_SCANS[request.param]
-    path = data_dir.parent / "derived" / f"{scan}_panorama_to_region.txt"
+    path = SHARED_HOUSES / "derived" / f"{scan}_panorama_to_region.txt"
     alternative = load_house(request.param, data_dir, rooms=path)
     return load_house(request.param, data_dir), alternative, path
 
@@ -336,7 +337,7 @@ def test_panorama_to_region_labels_come_from_codes(p2r_pair: tuple[House, House,
 
 
 def test_panorama_to_region_errors(data_dir: Path, tmp_path: Path) -> None:
-    good = (data_dir.parent / "derived" / "8194nk5LbLH_panorama_to_region.txt").read_text()
+    good = (SHARED_HOUSES / "derived" / "8194nk5LbLH_panorama_to_region.txt").read_text()
     absent = tmp_path / "absent.txt"
     absent.write_text(good + f"20 {ABSENT_VP} 3 k\n")
     short = tmp_path / "short.txt"

@@ -19,6 +19,8 @@ import pytest
 
 from gvdn.world import House
 
+from ..conftest import SHARED_HOUSES
+
 HOUSES = ("house-I", "house-II")
 PAPER = {"house-I": (20, 8, 200), "house-II": (50, 15, 274)}  # viewpoints, rooms, objects
 
@@ -47,7 +49,7 @@ def summaries(data_dir: Path) -> dict[str, dict[str, Any]]:
 @pytest.fixture(scope="module")
 def readme(data_dir: Path) -> dict[str, dict[str, str]]:
     """The §6 table of the data README: row title → {house name: cell}."""
-    text = (data_dir.parent / "README.md").read_text()
+    text = (SHARED_HOUSES / "README.md").read_text()
     section = text.split("## 6.", 1)[1].split("\n## ", 1)[0]
     rows = {}
     for line in section.splitlines():

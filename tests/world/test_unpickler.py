@@ -12,7 +12,6 @@ import copyreg
 import os
 import pickle
 import pickletools
-import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -21,6 +20,8 @@ import pytest
 from gvdn.errors import DataError
 from gvdn.world import load_house
 from gvdn.world.rooms import read_mele_labels, safe_unpickle
+
+from ..conftest import copy_houses_raw
 
 MELE = "mele/scan_to_node_to_room.pkl"
 
@@ -140,7 +141,7 @@ def test_real_mele_labels_of_house_i(data_dir: Path) -> None:
 
 def test_loader_refuses_an_evil_mele_file(data_dir: Path, tmp_path: Path, marker: Path) -> None:
     """Even with checksum verification off, the loader only ever uses the safe unpickler."""
-    root = Path(shutil.copytree(data_dir, tmp_path / "raw"))
+    root = copy_houses_raw(data_dir, tmp_path / "raw")
     (root / MELE).write_bytes(pickle.dumps({"8194nk5LbLH": _Exploit(command_for(marker))}))
     with pytest.raises(DataError) as info:
         load_house("house-I", root, verify=False)
