@@ -14,9 +14,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "houses",
         help="print the houses' statistics",
         description="Viewpoints, floors, rooms (labels and viewpoints), objects, categories, "
-        "targets with their target poses, mean optimal start distance and graph diameter.",
+        "targets with their target poses, mean optimal start distance and graph diameter, "
+        "for house-I and house-II, any scan (--house SCAN) or all 90 scans (--all).",
     )
     add_houses(p)
+    p.add_argument(
+        "--all",
+        action="store_true",
+        help="every one of the 90 Matterport3D scans (text: one line per scan)",
+    )
     add_data_dir(p)
     p.add_argument("--json", action="store_true", help='print {"houses": [...]} as JSON')
     p.add_argument(
@@ -29,18 +35,44 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the statistics."""
-    from gvdn.world.loaders import load_house
+    from gvdn.errors import ConfigError
+    from gvdn.world.loaders import load_houses
     from gvdn.world.stats import house_summary
 
-    summaries = [
-        house_summary(load_house(h, args.data_dir, verify=not args.no_verify))
-        for h in houses_of(args)
-    ]
+    if args.all and args.houses:
+        raise ConfigError("give either --all or --house, not both")
+    names = None if args.all else houses_of(args)
+    houses = load_houses(names, args.data_dir, verify=not args.no_verify)
+    summaries = [house_summary(h) for h in houses]
     if args.json:
         print_json({"houses": summaries})
+    elif args.all:
+        print(_table(summaries))
     else:
         print("\n\n".join(_text(s) for s in summaries))
     return 0
+
+
+def _table(summaries: list[dict[str, Any]]) -> str:
+    """One line per house: the figures of `_text` that fit on a line."""
+    header = (
+        f"{'scan':<11} {'name':<8} {'split':<5} {'vps':>4} {'fl':>2} {'rooms':>5} "
+        f"{'unnamed':>7} {'objects':>7} {'seen':>4} {'cats':>4} {'tgts':>4} {'dist':>5} {'diam':>4}"
+    )
+    lines = [header]
+    for s in summaries:
+        name = s["name"] if s["name"] != s["scan"] else ""
+        dist = "-" if s["mean_optimal_distance"] is None else f"{s['mean_optimal_distance']:.2f}"
+        lines.append(
+            f"{s['scan']:<11} {name:<8} {s['split'] or '-':<5} {s['viewpoints']:>4} "
+            f"{s['floors']:>2} {len(s['rooms']):>5} {s['unnamed_rooms']:>7} {s['objects']:>7} "
+            f"{s['objects_with_views']:>4} {s['categories']:>4} {len(s['targets']):>4} "
+            f"{dist:>5} {s['diameter']:>4}"
+        )
+    counts = [len(s["targets"]) for s in summaries]
+    spread = ", ".join(f"{counts.count(n)} with {n}" for n in sorted(set(counts), reverse=True))
+    lines.append(f"{len(summaries)} houses; targets: {spread}")
+    return "\n".join(lines)
 
 
 def _text(s: dict[str, Any]) -> str:
@@ -54,11 +86,14 @@ def _text(s: dict[str, Any]) -> str:
     ]
     for r in s["rooms"]:
         lines.append(f"    {r['id']:>2}  {r['label'] or '(no label)':<22} {len(r['viewpoints'])} viewpoints")
-    lines.append(f"  targets {len(s['targets'])}:")
+    why = f" {s['no_targets']}" if "no_targets" in s else ""
+    lines.append(f"  targets {len(s['targets'])}:{why}")
     for t in s["targets"]:
         lines.append(
             f"    {t['category']:<18} {t['target_poses']} target poses, "
             f"{t['start_poses']} start poses, mean optimal distance {t['mean_optimal_distance']}"
         )
     lines.append(f"  mean optimal start distance {s['mean_optimal_distance']}, diameter {s['diameter']}")
+    if s.get("split"):
+        lines[0] += f", {s['split']} split"
     return "\n".join(lines)

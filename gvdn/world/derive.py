@@ -14,6 +14,9 @@ import math
 import statistics
 from collections.abc import Mapping, Sequence
 
+import numpy as np
+from numpy.typing import NDArray
+
 from gvdn.world.house import ObjectViews, Position, Viewpoint
 
 OBJECT_FLOOR_MARGIN_M = 0.25
@@ -92,6 +95,30 @@ def object_floor(z: float, floor_heights: Sequence[float]) -> int:
     return max(below) if below else 0
 
 
+class ViewpointLookup:
+    """A house's viewpoints indexed once for the per-object rules (by id, by floor, by position).
+
+    `nearest` answers exactly as ``min(candidates, key=math.dist)`` would — the first of the
+    nearest in candidate order — but screens the candidates with one array operation first,
+    so placing every object of a 300-viewpoint scan does not cost objects × viewpoints
+    Python-level distance calls.
+    """
+
+    def __init__(self, viewpoints: Sequence[Viewpoint]) -> None:
+        self.viewpoints = tuple(viewpoints)
+        self.by_id = {vp.id: i for i, vp in enumerate(self.viewpoints)}
+        self.positions = np.array([vp.position for vp in self.viewpoints], dtype=np.float64)
+        floors = np.array([vp.floor for vp in self.viewpoints], dtype=np.int64)
+        self.on_floor = {int(f): np.flatnonzero(floors == f) for f in np.unique(floors)}
+
+    def nearest(self, position: Position, candidates: NDArray[np.intp]) -> tuple[Viewpoint, float]:
+        """The candidate (indices into the viewpoints) nearest to a point, and its distance."""
+        squared = ((self.positions[candidates] - np.asarray(position)) ** 2).sum(axis=1)
+        close = candidates[squared <= squared.min() * (1 + 1e-9) + 1e-12]
+        best = min(close, key=lambda i: math.dist(position, self.viewpoints[i].position))
+        return self.viewpoints[best], math.dist(position, self.viewpoints[best].position)
+
+
 def nearest_viewpoint(
     position: Position, candidates: Sequence[Viewpoint]
 ) -> tuple[Viewpoint, float]:
@@ -105,16 +132,22 @@ def object_region(
     floor: int,
     views: Mapping[str, ObjectViews],
     listed: Sequence[str],
-    viewpoints: Sequence[Viewpoint],
+    viewpoints: Sequence[Viewpoint] | ViewpointLookup,
 ) -> tuple[int, str]:
-    """(region, rule) of an object: largest view, else nearest listing, else nearest viewpoint."""
-    by_id = {vp.id: vp for vp in viewpoints}
+    """(region, rule) of an object: largest view, else nearest listing, else nearest viewpoint.
+
+    Pass a `ViewpointLookup` when placing many objects of one house (built once).
+    """
+    lookup = viewpoints if isinstance(viewpoints, ViewpointLookup) else ViewpointLookup(viewpoints)
     if views:
         best = max(views, key=lambda vp: views[vp].largest_area())
-        return by_id[best].region, "largest_view"
+        return lookup.viewpoints[lookup.by_id[best]].region, "largest_view"
     if listed:
-        vp, _ = nearest_viewpoint(position, [by_id[v] for v in listed])
+        indices = np.array([lookup.by_id[v] for v in listed], dtype=np.intp)
+        vp, _ = lookup.nearest(position, indices)
         return vp.region, "nearest_listed_viewpoint"
-    on_floor = [vp for vp in viewpoints if vp.floor == floor] or list(viewpoints)
-    vp, _ = nearest_viewpoint(position, on_floor)
+    on_floor = lookup.on_floor.get(floor)
+    if on_floor is None:
+        on_floor = np.arange(len(lookup.viewpoints))
+    vp, _ = lookup.nearest(position, on_floor)
     return vp.region, "nearest_viewpoint"

@@ -115,6 +115,9 @@ class House:
     objects: tuple[HouseObject, ...]
     floor_heights_m: tuple[float, ...]
     """floor height (median floor_z of its viewpoints) of floors 0, 1, ... bottom-up"""
+    split: str | None = None
+    """Matterport3D split of the scan (``train`` / ``val`` / ``test``, from sstk-metadata);
+    None for generated houses and scans the metadata does not list"""
     cache: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     """tables derived from the house (navigation, distances, features), built once on demand"""
 

@@ -8,35 +8,43 @@ Files read, relative to the data directory:
 * ``reverie/objpos.json`` — every Matterport object id with its centre;
 * ``cvdn/house_region_to_panorama.json`` — region of each viewpoint (or a Matterport
   ``panorama_to_region.txt`` given as ``rooms=``);
-* ``matterport_region_classification/train_room_pano_{image,label}.txt`` and
-  ``mele/scan_to_node_to_room.pkl`` — region labels;
-* ``sstk-metadata/matterport3d.csv`` — level and region counts.
+* ``matterport_region_classification/{train,test}_room_pano_{image,label}.txt`` and
+  ``mele/scan_to_node_to_room.pkl`` — region labels (85 of the 90 scans; the other five get
+  rooms named ``region <id>`` and a logged warning);
+* ``sstk-metadata/matterport3d.csv`` — level and region counts, and the scan's split.
 
 Derived fields follow the data README §5 exactly; `gvdn.world.derive` holds those rules.
+`load_houses` loads many scans (all 90 by default) reading the shared files once.
 """
 
 from __future__ import annotations
 
 import csv
+import logging
+import math
 import re
 from collections import Counter
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 from gvdn.errors import DataError, UnknownHouseError
 from gvdn.world import derive
-from gvdn.world.data import resolve_data_dir
-from gvdn.world.files import read_json, read_text, verify_file
+from gvdn.world.data import manifest_scans, resolve_data_dir
+from gvdn.world.files import parse_json, read_bytes, read_text, verify_file
 from gvdn.world.house import N_VIEWS, House, HouseObject, ObjectViews, Room, Viewpoint
 from gvdn.world.rooms import (
     CODE_TO_LABEL,
     LABEL_TO_CODE,
     NO_LABEL,
-    read_classification_labels,
-    read_cvdn_regions,
-    read_mele_labels,
+    cvdn_regions,
+    mele_labels,
+    read_classification_index,
     read_panorama_to_region,
+    safe_unpickle,
 )
+
+log = logging.getLogger(__name__)
 
 HOUSE_SCANS: dict[str, str] = {"house-I": "8194nk5LbLH", "house-II": "JF19kD82Mey"}
 """The paper's two houses by name."""
@@ -49,6 +57,8 @@ OBJPOS = "reverie/objpos.json"
 CVDN_REGIONS = "cvdn/house_region_to_panorama.json"
 CLASS_IMAGES = "matterport_region_classification/train_room_pano_image.txt"
 CLASS_LABELS = "matterport_region_classification/train_room_pano_label.txt"
+TEST_CLASS_IMAGES = "matterport_region_classification/test_room_pano_image.txt"
+TEST_CLASS_LABELS = "matterport_region_classification/test_room_pano_label.txt"
 MELE = "mele/scan_to_node_to_room.pkl"
 SSTK = "sstk-metadata/matterport3d.csv"
 
@@ -65,6 +75,11 @@ def resolve_scan(name: str) -> tuple[str, str]:
     raise UnknownHouseError(
         f"unknown house {name!r}: use {known} or an 11-character Matterport scan id"
     )
+
+
+def all_scans() -> tuple[str, ...]:
+    """The 90 Matterport3D scan ids (those the packaged manifest has files for), sorted."""
+    return manifest_scans()
 
 
 def load_house(
@@ -84,22 +99,71 @@ def load_house(
 
     Raises:
         DataError: a file is missing, malformed or inconsistent (the message names it).
-        UnknownHouseError: the name is neither a known house nor a scan id.
+        UnknownHouseError: the name is neither a known house nor a scan id, or the scan is
+            neither one of the 90 Matterport3D scans nor present in the data directory.
     """
-    house_name, scan = resolve_scan(name)
+    return _load(name, _Reader(_data_root(data_dir), verify), rooms)
+
+
+def load_houses(
+    names: Iterable[str] | None = None,
+    data_dir: str | Path | None = None,
+    *,
+    verify: bool = True,
+    on_error: Callable[[str, Exception], None] | None = None,
+) -> list[House]:
+    """Load several houses (None = all 90 scans), parsing the files they share only once.
+
+    The result is exactly what `load_house` gives for each name. The shared files
+    (``objpos.json``, the CVDN regions, the label lists, the metadata) are read, verified
+    and parsed once for all houses instead of once per house.
+
+    Args:
+        on_error: called as ``on_error(name, error)`` for a house that fails with a
+            `DataError`, which is then left out; by default the error is raised.
+    """
+    reader = _Reader(_data_root(data_dir), verify)
+    out = []
+    for name in all_scans() if names is None else names:
+        try:
+            out.append(_load(name, reader, None))
+        except DataError as exc:
+            if on_error is None:
+                raise
+            on_error(name, exc)
+    return out
+
+
+def scan_splits(data_dir: str | Path | None = None, *, verify: bool = True) -> dict[str, str]:
+    """Scan id → Matterport split (``train`` / ``val`` / ``test``) from the sstk metadata."""
+    reader = _Reader(_data_root(data_dir), verify)
+    return {scan: row["split"] for scan, row in reader.sstk().items()}
+
+
+def _data_root(data_dir: str | Path | None) -> Path:
     root = resolve_data_dir(data_dir)
     if not root.is_dir():
         raise DataError(
             f"{root}: data directory not found (run `gvdn data download`, or pass --data-dir "
             "or set GVDN_DATA_DIR)"
         )
-    reader = _Reader(root, verify)
+    return root
+
+
+def _load(name: str, reader: _Reader, rooms: str | Path | None) -> House:
+    house_name, scan = resolve_scan(name)
+    conn_relative = CONNECTIVITY.format(scan=scan)
+    if scan not in all_scans() and not (reader.root / conn_relative).exists():
+        raise UnknownHouseError(
+            f"unknown scan {scan!r}: not one of the {len(all_scans())} Matterport3D scans "
+            f"(`gvdn houses --all` lists them), and {reader.root / conn_relative} does not exist"
+        )
     conn = _read_connectivity(reader, scan)
     ids = [r["image_id"] for r in conn["records"]]
     positions = {r["image_id"]: _position(r) for r in conn["records"]}
     heights = {r["image_id"]: float(r["height"]) for r in conn["records"]}
     floor_z = {vp: positions[vp][2] - heights[vp] for vp in ids}
-    n_levels, n_regions = _read_sstk(reader, scan)
+    n_levels, n_regions, split = _scan_metadata(reader, scan)
     floor_of, floor_heights = derive.floors(floor_z, ids, n_levels)
 
     if rooms is None:
@@ -120,6 +184,9 @@ def load_house(
         ids, official, conn["neighbors"], positions, floor_of, source
     )
     n_regions = max([n_regions, *[r + 1 for r in region_of.values()]])
+    if label_source is None:
+        names = "'region 0'" if n_regions == 1 else f"'region 0' .. 'region {n_regions - 1}'"
+        log.warning("scan %s has no room labels in any public source: rooms named %s", scan, names)
 
     viewpoints = tuple(
         Viewpoint(
@@ -143,15 +210,21 @@ def load_house(
         rooms=room_list,
         objects=objects,
         floor_heights_m=floor_heights,
+        split=split,
     )
 
 
 class _Reader:
-    """Reads files under one data directory, verifying each against the manifest once."""
+    """Reads files under one data directory, verifying each against the manifest once.
+
+    Files shared by all scans are parsed once per reader (`shared`), so loading many houses
+    through one reader does not parse the 2.7 MB ``objpos.json`` once per house.
+    """
 
     def __init__(self, root: Path, verify: bool) -> None:
         self.root = root
         self.verify = verify
+        self._shared: dict[str, Any] = {}
 
     def path(self, relative: str) -> Path:
         if self.verify:
@@ -160,33 +233,62 @@ class _Reader:
 
     def json(self, relative: str) -> Any:
         """Parse first, then verify: a malformed file is reported as malformed JSON."""
-        data = read_json(self.root / relative)
+        path = self.root / relative
+        raw = read_bytes(path)
+        data = parse_json(path, raw)
         if self.verify:
-            verify_file(self.root, relative)
+            verify_file(self.root, relative, raw)
         return data
+
+    def shared(self, key: str, build: Callable[[], Any]) -> Any:
+        """``build()`` once per reader: the parsed form of a file that all scans share."""
+        if key not in self._shared:
+            self._shared[key] = build()
+        return self._shared[key]
 
     def regions_cvdn(self, scan: str, known: set[str]) -> dict[str, int]:
         """Parse (malformed JSON is reported as such), verify, then check the viewpoints."""
         path = self.root / CVDN_REGIONS
-        regions = read_cvdn_regions(path, scan)
-        if self.verify:
-            verify_file(self.root, CVDN_REGIONS)
+        data = self.shared(CVDN_REGIONS, lambda: self.json(CVDN_REGIONS))
+        regions = cvdn_regions(data, path, scan)
         _check_known(path, regions, known)
         return regions
 
     def labels(self, scan: str) -> tuple[dict[str, str], str | None]:
-        """Viewpoint labels: the classification lists where they cover the scan, else mele.
+        """Viewpoint labels: the train classification lists, then mele, then the test lists.
 
-        Both files are part of the layout: a missing one is an error, not "no labels"
-        (which would silently drop every room label of the house).
+        The sources cover disjoint scans (59 train, 10 val, 16 test), so the order only
+        decides which files a scan needs: each one is part of the layout once it is reached,
+        and a missing one is an error, not "no labels" (which would silently drop every room
+        label of the house). House-I (mele) and house-II (train lists) never need the test
+        lists, so ``shared/data/houses/raw`` (which lacks them) still loads both.
         """
-        found = read_classification_labels(self.path(CLASS_IMAGES), self.path(CLASS_LABELS), scan)
+        found = self._classification(CLASS_IMAGES, CLASS_LABELS).get(scan)
         if found:
             return found, "matterport_region_classification"
-        found = read_mele_labels(self.path(MELE), scan)
+        mele = self.shared(MELE, lambda: safe_unpickle(self.path(MELE)))
+        found = mele_labels(mele, self.root / MELE, scan)
         if found:
             return found, "mele"
+        found = self._classification(TEST_CLASS_IMAGES, TEST_CLASS_LABELS).get(scan)
+        if found:
+            return found, "matterport_region_classification"
         return {}, None
+
+    def _classification(self, images: str, labels: str) -> dict[str, dict[str, str]]:
+        return self.shared(
+            images, lambda: read_classification_index(self.path(images), self.path(labels))
+        )
+
+    def sstk(self) -> dict[str, dict[str, str]]:
+        """sstk-metadata rows by scan id. The file itself is required: without it rooms
+        without viewpoints would vanish."""
+
+        def build() -> dict[str, dict[str, str]]:
+            rows = csv.DictReader(read_text(self.path(SSTK)).splitlines())
+            return {row["id"]: row for row in rows if row.get("id")}
+
+        return self.shared(SSTK, build)
 
 
 def _check_known(path: Path, mapping: dict[str, Any], known: set[str]) -> None:
@@ -205,6 +307,8 @@ def _read_connectivity(reader: _Reader, scan: str) -> dict[str, Any]:
     """Included viewpoint records and their unobstructed neighbours, validated."""
     relative = CONNECTIVITY.format(scan=scan)
     path = reader.root / relative
+    if not path.exists():
+        raise DataError(f"{path}: file not found (`gvdn data download --house {scan}` fetches it)")
     data = reader.json(relative)
     if not isinstance(data, list) or not data:
         raise DataError(f"{path}: expected a non-empty list of viewpoint records")
@@ -257,17 +361,24 @@ def _check_record(path: Path, i: int, rec: Any, n: int) -> None:
         )
 
 
-def _read_sstk(reader: _Reader, scan: str) -> tuple[int | None, int]:
-    """(number of levels, number of regions) from sstk-metadata; (None, 0) if the scan is not
-    listed. The file itself is required: without it rooms without viewpoints would vanish."""
-    path = reader.path(SSTK)
-    for row in csv.DictReader(read_text(path).splitlines()):
-        if row.get("id") == scan:
-            try:
-                return int(row["nlevels"]), int(row["nregions"])
-            except (KeyError, ValueError):
-                raise DataError(f"{path}: bad nlevels/nregions for {scan}") from None
-    return None, 0
+def _scan_metadata(reader: _Reader, scan: str) -> tuple[int | None, int, str | None]:
+    """(number of levels, number of regions, split) from sstk-metadata; (None, 0, None) if the
+    scan is not listed.
+
+    sstk gives half levels for three split-level scans (``2.5``, ``4.5``, ``1.5``): a half
+    level is a level one stands on, so it counts as one (k = ceil(nlevels) floors).
+    """
+    row = reader.sstk().get(scan)
+    if row is None:
+        return None, 0, None
+    try:
+        n_levels = math.ceil(float(row["nlevels"]))
+        n_regions = int(row["nregions"])
+    except (KeyError, TypeError, ValueError):
+        raise DataError(f"{reader.root / SSTK}: bad nlevels/nregions for {scan}") from None
+    if n_levels < 1 or n_regions < 0:
+        raise DataError(f"{reader.root / SSTK}: bad nlevels/nregions for {scan}")
+    return n_levels, n_regions, row.get("split") or None
 
 
 def _rooms(
@@ -307,7 +418,7 @@ def _objects(
 ) -> tuple[HouseObject, ...]:
     """Every Matterport object of the scan, with its REVERIE views, floor and region."""
     objpos_path = reader.root / OBJPOS
-    objpos = reader.json(OBJPOS)
+    objpos = reader.shared(OBJPOS, lambda: reader.json(OBJPOS))
     if not isinstance(objpos, dict) or scan not in objpos:
         raise DataError(f"{objpos_path}: scan {scan} is not listed")
     names: dict[int, str] = {}
@@ -315,12 +426,13 @@ def _objects(
     listed: dict[int, list[str]] = {}
     for vp in viewpoints:
         _read_bbox_file(reader, scan, vp.id, names, views, listed)
+    lookup = derive.ViewpointLookup(viewpoints)
     out = []
     for oid, position in _object_centres(objpos_path, objpos[scan], scan):
         floor = derive.object_floor(position[2], floor_heights)
         obj_views = views.get(oid, {})
         region, method = derive.object_region(
-            position, floor, obj_views, listed.get(oid, []), viewpoints
+            position, floor, obj_views, listed.get(oid, []), lookup
         )
         raw = names.get(oid)
         out.append(

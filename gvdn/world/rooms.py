@@ -2,8 +2,9 @@
 
 Region membership comes from CVDN's ``house_region_to_panorama.json`` (or, for users with
 Matterport access, a ``house_segmentations/.../panorama_to_region.txt``). Labels come from the
-Matterport region-classification task lists (train/test scans) or from mele's
-``scan_to_node_to_room.pkl`` (val scans), read with an unpickler that admits no globals.
+Matterport region-classification task lists (``train_`` and ``test_room_pano_*``: 75 train and
+test scans) or from mele's ``scan_to_node_to_room.pkl`` (10 val scans), read with an
+unpickler that admits no globals. Five scans have no public labels at all.
 """
 
 from __future__ import annotations
@@ -73,7 +74,11 @@ NO_LABEL = "no label"
 
 def read_cvdn_regions(path: Path, scan: str) -> dict[str, int]:
     """Return viewpoint → region index for one scan from CVDN's house_region_to_panorama.json."""
-    data = read_json(path)
+    return cvdn_regions(read_json(path), path, scan)
+
+
+def cvdn_regions(data: Any, path: Path, scan: str) -> dict[str, int]:
+    """One scan's viewpoint → region index from the parsed CVDN file (``path`` for errors)."""
     if not isinstance(data, dict) or scan not in data:
         raise DataError(f"{path}: scan {scan} is not listed")
     out: dict[str, int] = {}
@@ -107,21 +112,31 @@ def read_panorama_to_region(path: Path) -> dict[str, tuple[int, str]]:
 
 def read_classification_labels(image_list: Path, label_list: Path, scan: str) -> dict[str, str]:
     """Return viewpoint → label for one scan from the region-classification task lists."""
+    return read_classification_index(image_list, label_list).get(scan, {})
+
+
+def read_classification_index(image_list: Path, label_list: Path) -> dict[str, dict[str, str]]:
+    """Every scan's viewpoint → label from one pair of region-classification lists.
+
+    The image list names panoramas ``./data/mp_sb/<scan>/<viewpoint>.jpg``; line i of the
+    label list is the class (1..12) of line i of the image list.
+    """
     images = read_text(image_list).split()
     labels = read_text(label_list).split()
     if len(images) != len(labels):
         raise DataError(
             f"{label_list}: {len(labels)} labels for {len(images)} images in {image_list}"
         )
-    out: dict[str, str] = {}
+    out: dict[str, dict[str, str]] = {}
     for image, label in zip(images, labels, strict=True):
         parts = image.split("/")
-        if len(parts) < 2 or parts[-2] != scan:
+        if len(parts) < 2:
             continue
         try:
-            out[parts[-1].rsplit(".", 1)[0]] = CLASSIFICATION_LABELS[int(label)]
+            name = CLASSIFICATION_LABELS[int(label)]
         except (KeyError, ValueError):
             raise DataError(f"{label_list}: unknown region class {label!r}") from None
+        out.setdefault(parts[-2], {})[parts[-1].rsplit(".", 1)[0]] = name
     return out
 
 
@@ -159,7 +174,11 @@ def safe_unpickle(path: Path) -> Any:
 
 def read_mele_labels(path: Path, scan: str) -> dict[str, str]:
     """Return viewpoint → label for one scan from mele's scan_to_node_to_room.pkl."""
-    data = safe_unpickle(path)
+    return mele_labels(safe_unpickle(path), path, scan)
+
+
+def mele_labels(data: Any, path: Path, scan: str) -> dict[str, str]:
+    """One scan's viewpoint → label from the unpickled mele file (``path`` for errors)."""
     if not isinstance(data, dict):
         raise DataError(f"{path}: expected a dict of scans")
     nodes = data.get(scan, {})
