@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -119,22 +120,78 @@ class TransitionTable:
         """The table flattened to ``next_pose[5 * pose + action]`` (for batched gathers)."""
         return self.next_pose.reshape(-1)
 
+    @cached_property
+    def predecessors(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The reversed edges in CSR form, built once: ``(indptr, sources)``.
+
+        The poses some action leads from into pose ``q`` are
+        ``sources[indptr[q]:indptr[q + 1]]`` (with repeats when several actions do).
+        """
+        flat = self.flat
+        order = np.argsort(flat, kind="stable")
+        indptr = np.zeros(self.n_poses + 1, dtype=np.int64)
+        np.cumsum(np.bincount(flat, minlength=self.n_poses), out=indptr[1:])
+        return indptr, order // N_MOVES
+
 
 def build_transitions(house: House) -> TransitionTable:
     """Compute the transition table of a house (MatterSim rules, no noise)."""
+    pose = np.arange(house.n_poses, dtype=np.int32)
+    viewpoint, view = np.divmod(pose, N_VIEWS)
+    elevation, heading = np.divmod(view, N_HEADINGS)
+    base = viewpoint * N_VIEWS
     table = np.empty((house.n_poses, N_MOVES), dtype=np.int32)
+    table[:, Move.LEFT] = base + elevation * N_HEADINGS + (heading - 1) % N_HEADINGS
+    table[:, Move.RIGHT] = base + elevation * N_HEADINGS + (heading + 1) % N_HEADINGS
+    table[:, Move.UP] = base + np.minimum(elevation + 1, N_ELEVATIONS - 1) * N_HEADINGS + heading
+    table[:, Move.DOWN] = base + np.maximum(elevation - 1, 0) * N_HEADINGS + heading
+    forward = pose.copy()  # no candidate: forward is a no-op
     for v in range(house.n_viewpoints):
-        for e in range(N_ELEVATIONS):
-            for h in range(N_HEADINGS):
-                pose = pose_index(v, h, e)
-                candidates = navigable(house, v, h, e)
-                table[pose, Move.LEFT] = pose_index(v, (h - 1) % N_HEADINGS, e)
-                table[pose, Move.RIGHT] = pose_index(v, (h + 1) % N_HEADINGS, e)
-                table[pose, Move.UP] = pose_index(v, h, min(e + 1, N_ELEVATIONS - 1))
-                table[pose, Move.DOWN] = pose_index(v, h, max(e - 1, 0))
-                table[pose, Move.FORWARD] = pose_index(candidates[0], h, e) if candidates else pose
+        for e, row in enumerate(_forward_candidates(house, v)):
+            for h, j in enumerate(row):
+                if j is not None:
+                    forward[pose_index(v, h, e)] = pose_index(j, h, e)
+    table[:, Move.FORWARD] = forward
     table.setflags(write=False)
     return TransitionTable(table)
+
+
+def _forward_candidates(house: House, viewpoint_index: int) -> list[list[int | None]]:
+    """``[elevation][heading]`` → the first of `navigable`'s candidates (None if none).
+
+    The same arithmetic as `navigable`, in the same order (so the same floats), but the
+    neighbour geometry is computed once per viewpoint and the field-of-view test and
+    relative heading once per heading, instead of once per pose.
+    """
+    vp = house.viewpoints[viewpoint_index]
+    geometry = []
+    for neighbor_id in vp.neighbors:
+        j = house.viewpoint_index[neighbor_id]
+        nx, ny, nz = house.viewpoints[j].position
+        dx, dy, dz = nx - vp.position[0], ny - vp.position[1], nz - vp.position[2]
+        horizontal = math.hypot(dx, dy)
+        if horizontal == 0.0:
+            continue
+        geometry.append((j, dx / horizontal, dy / horizontal, math.atan2(dz, horizontal)))
+    best: list[list[int | None]] = [[None] * N_HEADINGS for _ in range(N_ELEVATIONS)]
+    for h in range(N_HEADINGS):
+        adjusted = math.pi / 2 - heading_rad(h)
+        cam_x, cam_y = math.cos(adjusted), math.sin(adjusted)
+        in_view = [
+            (j, math.atan2(tx * cam_y - ty * cam_x, tx * cam_x + ty * cam_y), pitch)
+            for j, tx, ty, pitch in geometry
+            if tx * cam_x + ty * cam_y >= COS_HALF_HFOV
+        ]
+        if not in_view:
+            continue
+        for e in range(N_ELEVATIONS):
+            elevation = elevation_rad(e)
+            scored = [
+                (math.sqrt(rel_heading**2 + (pitch - elevation) ** 2), j)
+                for j, rel_heading, pitch in in_view
+            ]
+            best[e][h] = min(scored, key=lambda s: s[0])[1]  # first of equals, as sort is stable
+    return best
 
 
 def transitions(house: House) -> TransitionTable:

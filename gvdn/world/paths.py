@@ -14,17 +14,28 @@ UNREACHABLE = np.iinfo(np.int16).max
 def distances_to(table: TransitionTable, targets: NDArray[np.integer]) -> NDArray[np.int16]:
     """Fewest actions from every pose to any pose of ``targets`` (``UNREACHABLE`` if none).
 
-    Value iteration on the deterministic table: ``d(p) = 1 + min_a d(next(p, a))``, exact after
-    at most (longest shortest path) sweeps.
+    Breadth-first search backwards from the target set over the table's reversed edges
+    (`TransitionTable.predecessors`): one array step per distance level, so a 300-viewpoint
+    scan costs as many steps as its longest shortest path, each touching only the new level.
     """
-    dist = np.full(table.n_poses, UNREACHABLE, dtype=np.int32)
-    dist[np.asarray(targets, dtype=np.int64)] = 0
-    while True:
-        best = dist[table.next_pose].min(axis=1) + 1
-        new = np.minimum(dist, np.minimum(best, UNREACHABLE))
-        if np.array_equal(new, dist):
-            return dist.astype(np.int16)
-        dist = new
+    indptr, sources = table.predecessors
+    dist = np.full(table.n_poses, UNREACHABLE, dtype=np.int16)
+    frontier = np.unique(np.asarray(targets, dtype=np.int64))
+    dist[frontier] = 0
+    level = 0
+    while frontier.size:
+        level += 1
+        starts = indptr[frontier]
+        counts = indptr[frontier + 1] - starts
+        total = int(counts.sum())
+        if total == 0:
+            break
+        first = np.cumsum(counts) - counts  # where each pose's predecessors start in `found`
+        found = sources[np.repeat(starts - first, counts) + np.arange(total)]
+        found = np.unique(found[dist[found] == UNREACHABLE])
+        dist[found] = level
+        frontier = found
+    return dist
 
 
 def optimal_actions(table: TransitionTable, dist: NDArray[np.int16]) -> NDArray[np.int8]:

@@ -102,19 +102,22 @@ def make_target(house: House, category: str, max_distance: int = MAX_START_DISTA
     )
 
 
-def candidate_targets(house: House, max_distance: int = MAX_START_DISTANCE) -> list[Target]:
-    """Every single-instance category that has at least one target pose, ranked by the rule."""
-    out = []
+def ranked_categories(house: House) -> list[str]:
+    """The single-instance categories that have a view, in the rule's order: most views whose
+    box holds the image centre, then largest single box, then name."""
+    ranked = []
     for category, ids in house.categories.items():
         obj = house.objects[ids[0]]
         if len(ids) == 1 and obj.views:
-            out.append(make_target(house, category, max_distance))
+            centred = sum(box_contains_centre(b) for vw in obj.views.values() for b in vw.boxes)
+            largest = max(vw.largest_area() for vw in obj.views.values())
+            ranked.append((-centred, -largest, category))
+    return [category for _, _, category in sorted(ranked)]
 
-    def rank(t: Target) -> tuple[int, int, str]:
-        largest = max(vw.largest_area() for vw in house.objects[t.object_id].views.values())
-        return (-t.centred_views, -largest, t.category)
 
-    return sorted(out, key=rank)
+def candidate_targets(house: House, max_distance: int = MAX_START_DISTANCE) -> list[Target]:
+    """Every single-instance category that has at least one target pose, ranked by the rule."""
+    return [make_target(house, c, max_distance) for c in ranked_categories(house)]
 
 
 def choose_targets(
@@ -124,7 +127,14 @@ def choose_targets(
     min_reachable_fraction: float = MIN_REACHABLE_FRACTION,
     categories: Sequence[str] | None = None,
 ) -> list[Target]:
-    """The house's targets: the given categories, or the default rule's top ``n_targets``."""
+    """The house's targets: the given categories, or the default rule's top ``n_targets``.
+
+    The rule walks the ranking and stops at the ``n_targets``-th category that passes the
+    reachability clause, so a large scan does not compute distances for all its categories.
+
+    Raises:
+        ConfigError: no category satisfies the rule; the one-line message says why.
+    """
     key = ("targets", n_targets, max_distance, min_reachable_fraction, tuple(categories or ()))
     if key in house.cache:
         return house.cache[key]
@@ -132,13 +142,35 @@ def choose_targets(
         chosen = [make_target(house, c, max_distance) for c in categories]
     else:
         enough = min_reachable_fraction * house.n_poses
-        chosen = [
-            t for t in candidate_targets(house, max_distance) if t.start_poses.size >= enough
-        ][:n_targets]
-    if not chosen:
-        raise ConfigError(f"{house.name}: no category satisfies the target rule")
+        ranked = ranked_categories(house)
+        chosen, best = [], (0, "")
+        for category in ranked:
+            target = make_target(house, category, max_distance)
+            best = max(best, (target.start_poses.size, category))
+            if target.start_poses.size >= enough:
+                chosen.append(target)
+                if len(chosen) == n_targets:
+                    break
+        if not chosen:
+            raise ConfigError(_no_target_reason(house, ranked, best, max_distance, enough))
     house.cache[key] = chosen
     return chosen
+
+
+def _no_target_reason(
+    house: House, ranked: list[str], best: tuple[int, str], max_distance: int, enough: float
+) -> str:
+    """One line: why the target rule finds nothing in this house, and what to do instead."""
+    where = f"{house.name}: no object satisfies the target rule (SPEC §3)"
+    fix = "give the target categories explicitly (task.targets)"
+    if not ranked:
+        return f"{where}: no single-instance category has a REVERIE view; {fix}"
+    share = best[0] / house.n_poses
+    return (
+        f"{where}: none of its {len(ranked)} single-instance categories with a view is within "
+        f"{max_distance} actions of {enough / house.n_poses:.0%} of the poses (best: "
+        f"{best[1]!r}, {share:.1%}); {fix}"
+    )
 
 
 def graph_diameter(house: House) -> int:

@@ -23,11 +23,14 @@ from typing import Any
 
 import pytest
 
-from gvdn.errors import DataError, UnknownHouseError
+from gvdn.errors import ConfigError, DataError, UnknownHouseError
 from gvdn.world import House, load_house
 from gvdn.world.house import N_VIEWS
 from gvdn.world.loaders import all_scans, load_houses, scan_splits
+from gvdn.world.procedural import PlacedObject, build_house
 from gvdn.world.rooms import safe_unpickle
+from gvdn.world.stats import house_summary
+from gvdn.world.task import choose_targets
 
 from ..conftest import SHARED_MATTERPORT, copy_houses_raw, requires_all_scans
 
@@ -67,9 +70,7 @@ def independent_counts(root: Path) -> dict[str, dict[str, Any]]:
         ids = [records[i]["image_id"] for i in included]
         graph = {
             records[i]["image_id"]: [
-                records[j]["image_id"]
-                for j in included
-                if j != i and records[i]["unobstructed"][j]
+                records[j]["image_id"] for j in included if j != i and records[i]["unobstructed"][j]
             ]
             for i in included
         }
@@ -384,3 +385,39 @@ def test_cli_prints_the_notice_on_stderr(unlabelled_root: Path) -> None:
     (house,) = json.loads(done.stdout)["houses"]
     assert house["unnamed_rooms"] == len(house["rooms"]) == 8
     assert house["rooms"][3]["name"] == "region 3" and house["rooms"][3]["label"] is None
+
+
+# Targets: the rule says why when it finds nothing ------------------------------------------------
+
+
+def _two_room_house(objects: list[PlacedObject], edges: list[tuple[int, int]]) -> House:
+    positions = [(1.0, 1.0, 1.5), (3.0, 1.0, 1.5), (5.0, 1.0, 1.5), (9.0, 1.0, 1.5)]
+    return build_house(
+        "no-target", positions, [0, 0, 1, 1], edges, ["kitchen", "hall"], objects, set()
+    )
+
+
+def test_no_single_instance_category_is_one_line() -> None:
+    chairs = [PlacedObject("chair", 0, (2.0, 2.0, 0.5)), PlacedObject("chair", 1, (4.0, 2.0, 0.5))]
+    house = _two_room_house(chairs, [(0, 1), (1, 2), (2, 3)])
+    with pytest.raises(ConfigError) as info:
+        choose_targets(house)
+    message = str(info.value)
+    assert "\n" not in message and "no single-instance category" in message
+    assert "task.targets" in message
+    summary = house_summary(house)
+    assert summary["targets"] == [] and summary["mean_optimal_distance"] is None
+    assert summary["no_targets"] == message
+
+
+def test_an_unreachable_target_is_one_line() -> None:
+    """A clock seen only from a viewpoint without neighbours: nothing can reach it."""
+    house = _two_room_house([PlacedObject("clock", 1, (9.5, 1.0, 1.5), 0.3)], [(0, 1), (1, 2)])
+    assert house.categories == {"clock": (0,)}
+    with pytest.raises(ConfigError) as info:
+        choose_targets(house)
+    message = str(info.value)
+    assert "none of its 1 single-instance categories" in message and "'clock'" in message
+    assert "10%" in message
+    chosen = choose_targets(house, categories=["clock"])  # given targets still work
+    assert [t.category for t in chosen] == ["clock"]
