@@ -3,8 +3,8 @@ here, independently, from the raw files (plain json/csv, no loader code), and th
 rules of issue 11 (unknown scan, scans without room labels, missing files).
 
 The all-scan tests need ``shared/data/matterport/raw`` (`requires_all_scans`); they take
-about 15 s together. The rest build their cases from the paper houses' files and run on
-either data layout.
+about 10 s together (one `gvdn houses --all --json` run and the independent counts). The
+rest build their cases from the paper houses' files and run on either data layout.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from typing import Any
 
 import pytest
 
+from gvdn.cli import houses_cmd
 from gvdn.errors import ConfigError, DataError, UnknownHouseError
 from gvdn.world import House, load_house
 from gvdn.world.house import N_VIEWS
@@ -259,13 +260,15 @@ def test_unlabelled_scans_have_region_names_and_a_notice(
 
 
 @requires_all_scans
-def test_text_listing_has_one_line_per_scan(data_dir: Path) -> None:
-    done = gvdn("houses", "--all", data_dir=data_dir)
-    assert done.returncode == 0
-    lines = done.stdout.splitlines()
+def test_text_listing_has_one_line_per_scan(listed: tuple[dict, str]) -> None:
+    """The text of `gvdn houses --all`, formatted from the same summaries (no second run)."""
+    houses, _ = listed
+    lines = houses_cmd._table(list(houses.values())).splitlines()
     assert len(lines) == 1 + 90 + 1
+    assert lines[0].split()[:3] == ["scan", "name", "split"]
     assert lines[-1] == "90 houses; targets: 84 with 4, 1 with 3, 3 with 2, 2 with 1"
     assert any(line.startswith("8194nk5LbLH house-I  val") for line in lines)
+    assert [line.split()[0] for line in lines[1:-1]] == list(houses)
 
 
 @requires_all_scans

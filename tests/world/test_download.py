@@ -152,7 +152,7 @@ def mirror_dir(data_dir: Path) -> Path:
     for root in (data_dir, SHARED_MATTERPORT / "raw"):
         if all((root / f).is_file() for f in files_for([SCAN_I, SCAN_II])):
             return root
-    pytest.skip(f"no complete mirror of the paper houses' {len(files_for([SCAN_I, SCAN_II]))} files")
+    pytest.skip(f"no directory holds all {len(files_for([SCAN_I, SCAN_II]))} paper-house files")
 
 
 def test_packaged_manifest_equals_the_shared_one() -> None:
