@@ -15,7 +15,9 @@ from collections.abc import Sequence
 
 from gvdn.errors import GvdnError
 
-COMMANDS = ("houses", "data", "bench", "dialog", "train", "evaluate", "reproduce", "plot", "demo")
+COMMANDS = (
+    "houses", "data", "bench", "dialog", "operator", "train", "evaluate", "reproduce", "plot", "demo",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -11,7 +11,9 @@ acts so far), ``operator_act`` and ``turn`` — the same keys `gvdn/Dialog-v0` r
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,6 +27,23 @@ from gvdn.world.house import House
 from gvdn.world.task import Target
 
 DialogPolicy = Callable[[NDArray[np.float32], dict[str, Any]], int]
+OperatorFactory = Callable[[House, Target, int, OperatorConfig], Operator]
+"""builds a dialog's operator from (house, target, robot pose, config); `Operator` by default"""
+_OPERATOR_FACTORY: ContextVar[OperatorFactory] = ContextVar("operator_factory", default=Operator)
+
+
+@contextmanager
+def operators(factory: OperatorFactory) -> Iterator[None]:
+    """Within the block, every new `DialogSession` gets its operator from ``factory``.
+
+    The hook through which `gvdn evaluate --operator-log` replays logged human operators
+    (`gvdn.dialog.replay`) without threading an argument through the training code.
+    """
+    token = _OPERATOR_FACTORY.set(factory)
+    try:
+        yield
+    finally:
+        _OPERATOR_FACTORY.reset(token)
 
 
 @dataclass(frozen=True)
@@ -82,7 +101,7 @@ class DialogSession:
         self.config = config or OperatorConfig()
         self.rewards = rewards or DialogRewards()
         self.actions, self.action_names = house_actions(house)
-        self.operator = Operator(house, target, robot_pose, self.config)
+        self.operator = _OPERATOR_FACTORY.get()(house, target, robot_pose, self.config)
         self.state = DialogState(house, robot_pose, self.config.max_turns)
         self.transcript: list[tuple[str, DialogAct]] = []
         self.history: list[str] = []

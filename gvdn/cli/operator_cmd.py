@@ -1,0 +1,142 @@
+"""``gvdn operator``: serve the page in which a person plays the remote operator (SPEC §10).
+
+The robot is a trained run (``--robot RUN_DIR``), the rule-based robot (``rule``, the default)
+or a person at this terminal (``terminal``); the ``rule`` robot is always offered besides.
+Every dialog is appended to ``--log`` as one JSON line. See docs/operator.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from gvdn.cli.common import add_data_dir
+from gvdn.errors import ConfigError, DependencyNotInstalled
+
+DEFAULT_LOG = "operator_log.jsonl"
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register the command."""
+    p = sub.add_parser(
+        "operator",
+        help="serve a web page in which you play the remote operator",
+        description="Start a local web server whose page lets a person play the remote "
+        "operator: the robot describes what it sees, the person finds its room on the house "
+        "plan and the robot gets directions planned from there. Prints the URL. The same JSON "
+        "API serves scripts (docs/operator.md).",
+    )
+    p.add_argument(
+        "--house", help="house-I, house-II or a scan id (default: the run's, else house-I)"
+    )
+    p.add_argument(
+        "--robot",
+        default="rule",
+        metavar="RUN_DIR|rule|terminal",
+        help="who plays the robot: a trained run directory (gvdn-* or nav-rbd-*), the "
+        "rule-based robot, or a person at this terminal (default: rule)",
+    )
+    p.add_argument("--target", metavar="CATEGORY", help="target of new episodes (default: drawn)")
+    p.add_argument(
+        "--port", type=int, default=8765, help="TCP port, 0 = any free one (default: 8765)"
+    )
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1)")
+    p.add_argument(
+        "--log",
+        default=DEFAULT_LOG,
+        metavar="FILE",
+        help=f"JSONL file every dialog is appended to (default: ./{DEFAULT_LOG})",
+    )
+    p.add_argument(
+        "--step-delay",
+        type=float,
+        default=0.2,
+        metavar="SECONDS",
+        help="pause after each robot move, so a person sees it moving (default: 0.2)",
+    )
+    p.add_argument(
+        "--idle-timeout",
+        type=float,
+        default=3600.0,
+        metavar="SECONDS",
+        help="abandon an episode whose operator stays silent this long (default: 3600)",
+    )
+    add_data_dir(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build the robots and the app, then serve until Ctrl-C."""
+    try:
+        from gvdn.web.app import ServerState, create_app
+        from gvdn.web.server import bind, serve
+    except ImportError as exc:
+        raise DependencyNotInstalled(
+            f"gvdn operator needs FastAPI, uvicorn and sse-starlette ({exc.name} is missing): "
+            "pip install -e ."
+        ) from None
+    from gvdn.dialog.operator_log import LogWriter
+    from gvdn.envs.setup import resolve_house
+    from gvdn.web.robots import RuleRobot
+
+    if args.step_delay < 0 or args.idle_timeout <= 0:
+        raise ConfigError("--step-delay must be >= 0 and --idle-timeout > 0")
+    robot = _robot(args.robot)
+    house = robot.house
+    if house is None:
+        house = resolve_house(args.house or "house-I", args.data_dir)
+    elif args.house and args.house not in (house.name, house.scan):
+        raise ConfigError(f"--house {args.house} differs from the run's house {house.name}")
+    robots = {robot.name: robot}
+    robots.setdefault("rule", RuleRobot())
+    if args.target is not None:
+        names = [t.category for t in robot.targets(house)]
+        if args.target not in names:
+            raise ConfigError(
+                f"--target {args.target!r} is not a target in {house.name}: "
+                f"use one of {', '.join(names)}"
+            )
+    log_path = Path(args.log).resolve()
+    state = ServerState(
+        house,
+        robots,
+        robot.name,
+        LogWriter(log_path),
+        args.target,
+        step_delay=args.step_delay,
+        idle_timeout=args.idle_timeout,
+    )
+    sock = bind(args.host, args.port)
+
+    def ready(url: str) -> None:
+        print(
+            f"gvdn operator: open {url} (house {house.name}, robot {robot.name}); "
+            f"dialogs are appended to {log_path}; Ctrl-C stops",
+            flush=True,
+        )
+        if args.host not in ("127.0.0.1", "localhost", "::1"):
+            print(
+                f"gvdn operator: warning: listening on {args.host}, not only this machine",
+                file=sys.stderr,
+            )
+
+    serve(create_app(state), sock, ready)
+    return 0
+
+
+def _robot(spec: str):
+    from gvdn.web.robots import RuleRobot
+
+    if spec == "rule":
+        return RuleRobot()
+    if spec == "terminal":
+        from gvdn.cli.terminal_robot import TerminalRobot
+
+        return TerminalRobot()
+    path = Path(spec)
+    if not path.is_dir():
+        raise ConfigError(f"--robot {spec!r}: not a run directory, 'rule' or 'terminal'")
+    from gvdn.web.run_robot import RunRobot
+
+    return RunRobot(path)

@@ -1,0 +1,158 @@
+"""The human-operator log (SPEC §10): one JSON line per dialog, appended atomically, read back.
+
+Every dialog a person plays as the operator (`gvdn operator`) becomes one line holding the
+house, the target, the robot's true pose and room, both sides' acts and words turn by turn,
+the commands, the outcome and who played each side. `docs/operator.md` lists every field.
+
+Appending is atomic: the whole line is one ``os.write`` on a file descriptor opened with
+``O_APPEND``, under a process-wide lock and an exclusive ``flock`` (so several server processes
+sharing one file never interleave either). `read_log` reads the file back as `LoggedDialog`s
+— the data set that `gvdn.dialog.replay` replays as the operator of an evaluation.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import threading
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gvdn.errors import DataError
+
+LOG_VERSION = 1
+REQUIRED_FIELDS = (
+    "house",
+    "scan",
+    "target",
+    "true_pose",
+    "true_room",
+    "turns",
+    "commands",
+    "success",
+    "ended_by",
+    "robot",
+    "operator",
+)
+
+
+@dataclass(frozen=True)
+class LoggedTurn:
+    """One turn: the robot's act and the operator's answer (None if the dialog was cut off)."""
+
+    robot_act: str
+    """the act's short name, e.g. ``inform(sofa)``"""
+    robot_text: str
+    answer: str | int | None
+    """the operator's answer: an act name (``request``, ``closing``, ...) or a room id"""
+    operator_text: str | None
+
+
+@dataclass(frozen=True)
+class LoggedDialog:
+    """One line of the log, with the fields a replay needs at hand and the rest in ``record``."""
+
+    house: str
+    scan: str
+    target: str
+    turns: tuple[LoggedTurn, ...]
+    success: bool
+    ended_by: str
+    record: Mapping[str, Any]
+    """the whole JSON object of the line"""
+
+    @property
+    def answered_turns(self) -> tuple[LoggedTurn, ...]:
+        """The turns that the operator answered."""
+        return tuple(t for t in self.turns if t.answer is not None)
+
+
+class LogWriter:
+    """Appends records to a JSONL file, one atomic write per record."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._lock = threading.Lock()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+
+    def append(self, record: Mapping[str, Any]) -> None:
+        """Write ``record`` as one line: one ``os.write`` under the lock and ``flock``."""
+        line = (json.dumps(record, ensure_ascii=False, separators=(",", ":")) + "\n").encode()
+        with self._lock:
+            fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+                view = memoryview(line)
+                while view:  # one write for a regular file; the loop only guards a short write
+                    view = view[os.write(fd, view) :]
+                os.fsync(fd)
+            finally:
+                os.close(fd)  # also releases the flock
+
+
+def read_log(path: str | Path) -> list[LoggedDialog]:
+    """Every dialog of a log file, in order; a malformed line is an error naming it."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such operator log") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataError(f"{path}: cannot read the operator log ({exc})") from None
+    out = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if line.strip():
+            out.append(_parse(line, f"{path}:{number}"))
+    return out
+
+
+def _parse(line: str, where: str) -> LoggedDialog:
+    try:
+        record = json.loads(line)
+    except json.JSONDecodeError as exc:
+        raise DataError(f"{where}: not a JSON line ({exc.msg})") from None
+    if not isinstance(record, dict):
+        raise DataError(f"{where}: a log line must be a JSON object")
+    missing = [f for f in REQUIRED_FIELDS if f not in record]
+    if missing:
+        raise DataError(f"{where}: missing field(s) {', '.join(missing)}")
+    try:
+        turns = tuple(_turns(record["turns"]))
+        return LoggedDialog(
+            house=str(record["house"]),
+            scan=str(record["scan"]),
+            target=str(record["target"]),
+            turns=turns,
+            success=bool(record["success"]),
+            ended_by=str(record["ended_by"]),
+            record=record,
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise DataError(f"{where}: malformed turns ({exc})") from None
+
+
+def _turns(messages: list[dict[str, Any]]) -> list[LoggedTurn]:
+    """Pair each robot message with the operator message after it."""
+    turns: list[LoggedTurn] = []
+    robot: dict[str, Any] | None = None
+    for m in messages:
+        if m["speaker"] == "robot":
+            if robot is not None:
+                turns.append(LoggedTurn(robot["act"], robot["text"], None, None))
+            robot = m
+        elif m["speaker"] == "operator":
+            if robot is None:
+                raise ValueError("an operator message without a robot message before it")
+            answer = m["answer"]
+            if not isinstance(answer, str | int) or isinstance(answer, bool):
+                raise ValueError(f"answer must be an act name or a room id, got {answer!r}")
+            turns.append(LoggedTurn(robot["act"], robot["text"], answer, m["text"]))
+            robot = None
+        else:
+            raise ValueError(f"unknown speaker {m['speaker']!r}")
+    if robot is not None:
+        turns.append(LoggedTurn(robot["act"], robot["text"], None, None))
+    return turns

@@ -1,0 +1,121 @@
+"""A trained run as the robot: the ONE module of `gvdn.web` that touches training internals.
+
+It loads a run directory (`gvdn.experiments.runner.load_run`) and plays its policies greedily,
+as an evaluation does: the central policy picks a move or a dialog activation (GVDN runs) or
+the RBD trigger starts dialogs and the central policy moves (nav-rbd runs); the run's dialog
+agent (the learned dialog DQN, or the rule script for nav-rbd runs) chooses the dialog acts.
+The operator's commands are executed by the episode before the robot is asked (Eq. 3), as the
+run's `Coordinator` does. Runs without dialog (nav-dqn, nav-a2c) cannot ask: `ConfigError`.
+
+When the training core changes (issue 10), only this module needs re-pointing.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gvdn.dialog.rule_policy import RuleTrigger
+from gvdn.dialog.session import DialogSession
+from gvdn.errors import ConfigError
+from gvdn.web.robots import DIALOG
+from gvdn.world.house import N_VIEWS, House
+from gvdn.world.task import Target
+
+
+def _read_config(run_dir: Path) -> Any:
+    from gvdn.experiments.config import ExperimentConfig, from_dict
+    from gvdn.experiments.runner import CONFIG_FILE
+
+    path = run_dir / CONFIG_FILE
+    try:
+        return from_dict(ExperimentConfig, tomllib.loads(path.read_text(encoding="utf-8")))
+    except FileNotFoundError:
+        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG_FILE})") from None
+    except (tomllib.TOMLDecodeError, TypeError, ValueError) as exc:
+        raise ConfigError(f"{path}: unreadable run config ({exc})") from None
+
+
+class RunRobot:
+    """The robot of a trained run (module docstring)."""
+
+    def __init__(self, run_dir: str | Path) -> None:
+        from gvdn.envs.batched import BatchedNavigation
+        from gvdn.experiments.runner import load_run
+
+        run_dir = Path(run_dir)
+        config = _read_config(run_dir)
+        if config.spec.dialog == "none":
+            raise ConfigError(
+                f"{run_dir} is a {config.method} run: its robot cannot ask for help "
+                "(no dialog); use a gvdn-* or nav-rbd-* run, or --robot rule"
+            )
+        self.run_dir = run_dir
+        self.trainer = load_run(run_dir)
+        t = self.trainer
+        self.name = run_dir.resolve().name
+        self.house: House | None = t.house
+        self.noise = float(config.task.noise)
+        self.max_steps = int(config.task.max_steps)
+        self.method = config.method
+        self._rule_trigger = config.spec.dialog == "rule"
+        self._envs = BatchedNavigation(
+            t.house, t.targets, t.visual, 1, noise=0.0
+        )  # observations only
+
+    def describe(self) -> dict[str, Any]:
+        """For the log."""
+        return {
+            "kind": "run",
+            "name": self.name,
+            "run_dir": str(self.run_dir.resolve()),
+            "method": self.method,
+            "frames": int(self.trainer.frames),
+            "seed": int(self.trainer.config.seed),
+            "dialog": "rule script" if self._rule_trigger else "learned dialog DQN (greedy)",
+            "navigation": "central policy (greedy)",
+        }
+
+    def targets(self, house: House) -> list[Target]:
+        """The run's targets."""
+        return list(self.trainer.targets)
+
+    def player(self, house: House, target: Target, start_pose: int, seed: int) -> RunPlayer:
+        """A robot for one episode (the trigger's memory is per episode)."""
+        index = next(i for i, t in enumerate(self.trainer.targets) if t is target)
+        trigger = None
+        if self._rule_trigger:
+            c = self.trainer.config.trigger
+            trigger = RuleTrigger(c.ask_first, c.once_per_viewpoint, c.max_dialogs or None)
+        return RunPlayer(self, index, trigger)
+
+
+class RunPlayer:
+    """Greedy central and dialog policies of a run for one episode."""
+
+    def __init__(self, robot: RunRobot, target_index: int, trigger: RuleTrigger | None) -> None:
+        self.robot = robot
+        self.target_index = target_index
+        self.trigger = trigger
+
+    async def decide(self, pose: int) -> int:
+        """The RBD trigger (nav-rbd runs), else the central policy's greedy action."""
+        t = self.robot.trainer
+        if self.trigger is not None and self.trigger.should_ask(
+            t.house.viewpoints[pose // N_VIEWS].id, False
+        ):
+            return DIALOG
+        envs = self.robot._envs
+        envs.set_episodes(np.array([self.target_index]), np.array([pose]))
+        return int(t.central.select(envs.observations(), explore=False, progress=t.progress)[0])
+
+    async def say(self, session: DialogSession) -> int:
+        """The run's dialog agent, greedy."""
+        agent = self.robot.trainer.dialog_agent
+        return int(agent.choose([session], session.observation()[None], False)[0])
+
+    def hear(self, event: dict[str, Any]) -> None:
+        """A trained robot needs no telling."""
