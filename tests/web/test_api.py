@@ -189,10 +189,10 @@ def test_every_dialog_is_one_log_line_matching_the_messages(client, live) -> Non
 class _Broken(RuleRobot):
     name = "broken"
 
-    def player(self, house, target, start_pose, seed):  # noqa: ANN001, ANN201
+    def player(self, house, target, start_pose, seed):
         player = super().player(house, target, start_pose, seed)
 
-        async def say(session):  # noqa: ANN001, ANN202
+        async def say(session):
             raise RuntimeError("a bug in a robot")
 
         player.say = say  # type: ignore[method-assign]

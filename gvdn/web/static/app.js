@@ -48,7 +48,8 @@ async function start() {
   const select = $("target-select");
   select.append(el("option", { value: "" }, "any target (drawn at random)"));
   for (const t of robot.targets) select.append(el("option", { value: t }, t));
-  if (ui.info.default_target) select.value = ui.info.default_target;
+  const wanted = new URLSearchParams(location.search).get("target") || ui.info.default_target;
+  if (wanted && robot.targets.includes(wanted)) select.value = wanted;
   $("house-name").textContent = ui.plan.house;
   const floors = $("floors");
   const used = ui.plan.floors.filter((f) => ui.plan.bounds[f.index]);
@@ -231,6 +232,10 @@ async function newEpisode() {
   if (ui.events) ui.events.close();
   const body = { house: ui.info.default_house };
   if ($("target-select").value) body.target = $("target-select").value;
+  // ?seed=N fixes the episode, ?operator=NAME names the person in the log (e.g. a participant id)
+  const params = new URLSearchParams(location.search);
+  if (params.has("seed")) body.seed = Number(params.get("seed"));
+  if (params.has("operator")) body.operator = params.get("operator");
   try {
     ui.busy = true;
     render(await api("POST", "/api/episodes", body));
