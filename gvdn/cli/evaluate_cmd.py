@@ -19,6 +19,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("run_dir", metavar="DIR", help="a run directory written by gvdn train")
     p.add_argument("--episodes", type=positive_int, help="number of episodes (default: the run's)")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--operator-log",
+        metavar="FILE",
+        help="replay the human operators logged by `gvdn operator` as the operator "
+        "(docs/operator.md, 'Replay'); the simulated operator answers what the log cannot",
+    )
+    p.add_argument("--replay-seed", type=int, default=0, help="seed of the replay's draws")
     p.set_defaults(run=run)
 
 
@@ -28,7 +35,14 @@ def run(args: argparse.Namespace) -> int:
     from gvdn.experiments.runner import load_run
 
     trainer = load_run(args.run_dir)
-    result = trainer.evaluate(args.episodes)
+    replay = _replay(args, trainer)
+    if replay is None:
+        result = trainer.evaluate(args.episodes)
+    else:
+        from gvdn.dialog.session import operators
+
+        with operators(replay):
+            result = trainer.evaluate(args.episodes)
     n = len(result.success)
     k = int(result.success.sum())
     low, high = wilson_interval(k, n)
@@ -44,6 +58,9 @@ def run(args: argparse.Namespace) -> int:
         "mean_cost": float(total_cost(result.nav_steps, result.dialog_turns).mean()),
         "dialogs_per_episode": float(result.dialogs.mean()),
     }
+    if replay is not None:
+        summary["operator_log"] = str(args.operator_log)
+        summary["replay"] = replay.stats.as_dict()
     if args.json:
         print_json(summary)
     else:
@@ -53,4 +70,32 @@ def run(args: argparse.Namespace) -> int:
             f"mean reward {summary['mean_reward']:.2f}, mean cost {summary['mean_cost']:.1f}, "
             f"dialogs per episode {summary['dialogs_per_episode']:.2f}"
         )
+        if replay is not None:
+            r = replay.stats
+            print(
+                f"operator replayed from {args.operator_log}: {r.replayed_turns} turns replayed, "
+                f"{r.fallback_turns} answered by the simulated operator "
+                f"({r.dialogs_with_fallback} of {r.dialogs} dialogs needed it)"
+            )
     return 0
+
+
+def _replay(args: argparse.Namespace, trainer: object) -> object | None:
+    """The replay operator factory of ``--operator-log`` (None without it)."""
+    if args.operator_log is None:
+        return None
+    from gvdn.dialog.operator_log import read_log
+    from gvdn.dialog.replay import ReplayOperators
+    from gvdn.errors import ConfigError
+
+    config = trainer.config  # type: ignore[attr-defined]
+    if config.spec.dialog == "none":
+        raise ConfigError(f"--operator-log: {args.run_dir} is a {config.method} run; it never asks")
+    replay = ReplayOperators(read_log(args.operator_log), seed=args.replay_seed)
+    house = trainer.house  # type: ignore[attr-defined]
+    if replay.dialogs_of(house) == 0:
+        raise ConfigError(
+            f"--operator-log: {args.operator_log} holds no answered dialog of {house.name} "
+            f"(scan {house.scan})"
+        )
+    return replay

@@ -8,6 +8,7 @@ Every dialog is appended to ``--log`` as one JSON line. See docs/operator.md.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 
@@ -121,7 +122,9 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
 
-    serve(create_app(state), sock, ready)
+    with contextlib.suppress(KeyboardInterrupt):  # uvicorn re-raises Ctrl-C after shutting down
+        serve(create_app(state), sock, ready)
+    print("gvdn operator: stopped", flush=True)
     return 0
 
 

@@ -17,7 +17,7 @@ from typing import Any
 
 Answer = dict[str, Any]
 Strategy = Callable[[list[dict[str, Any]]], Answer]
-"""the messages of the current dialog (the robot's act last) → ``{"act": ...}`` or ``{"room": id}``"""
+"""the current dialog's messages (the robot's act last) → ``{"act": ...}`` or ``{"room": id}``"""
 
 
 class ApiError(Exception):

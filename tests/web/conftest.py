@@ -87,3 +87,33 @@ def play_true_room(client: httpx.Client, live: LiveServer, view: dict) -> list[d
         view = client.post(f"/api/episodes/{view['id']}/operator", json={"room": room}).json()
         views.append(view)
     return views
+
+
+def tiny_run(method: str, out: Path) -> Path:
+    """A small trained run on house-I (1000 frames): enough to load and play."""
+    from gvdn.experiments.config import build_config
+    from gvdn.experiments.runner import train
+
+    from ..conftest import DATA_DIR
+
+    config = build_config(method=method, house="house-I", frames=1000, eval_every=1000,
+                          eval_episodes=10, data_dir=str(DATA_DIR))  # fmt: skip
+    return train(config, out / method, tensorboard=False)
+
+
+@pytest.fixture(scope="session")
+def rbd_run(tmp_path_factory: pytest.TempPathFactory, house_i: House) -> Path:
+    """A nav-rbd-dqn run: its RBD trigger asks on the first step."""
+    return tiny_run("nav-rbd-dqn", tmp_path_factory.mktemp("runs"))
+
+
+@pytest.fixture(scope="session")
+def gvdn_run(tmp_path_factory: pytest.TempPathFactory, house_i: House) -> Path:
+    """A gvdn-d run: learned central and dialog DQNs."""
+    return tiny_run("gvdn-d", tmp_path_factory.mktemp("runs"))
+
+
+@pytest.fixture(scope="session")
+def nav_run(tmp_path_factory: pytest.TempPathFactory, house_i: House) -> Path:
+    """A nav-dqn run: it cannot ask."""
+    return tiny_run("nav-dqn", tmp_path_factory.mktemp("runs"))

@@ -16,8 +16,16 @@ from .conftest import LiveServer
 
 pytestmark = requires_data
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-dev-shm-usage"]  # fmt: skip
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-dev-shm-usage",
+]
 SEED = 7
 """an episode (kitchen counter) in which the rule robot, told its true room every time, asks three
 times and reaches its target (40 of seeds 0-59 do)"""
