@@ -18,6 +18,8 @@ from gvdn.world.task import Target
 
 CELL_RADIUS_M = 1.6
 """how far a room's outline reaches around its viewpoints (viewpoints are ~2 m apart)"""
+LABEL_SPACING_M = 4.0
+"""a room's name is written once per part of it, unless another part's name is this near"""
 DISC_SIDES = 24
 DISC = -1
 """edge label of the disc's boundary (other labels: the neighbouring viewpoint's index)"""
@@ -46,7 +48,7 @@ def house_plan(house: House, targets: list[Target]) -> dict[str, Any]:
                     for i in members
                 ],
                 "outline": [{"floor": f, "from": _pt(a), "to": _pt(b)} for f, a, b in outline],
-                "label_at": _label_point(house, members),
+                "label_at": _label_points(house, members, cells),
                 "categories": sorted(house.room_categories[room.id]),
             }
         )
@@ -155,15 +157,32 @@ def _outline(house: House, i: int, cell: list[tuple[Point, int]]) -> list[tuple[
     return segs
 
 
-def _label_point(house: House, members: list[int]) -> dict[int, list[float]]:
-    """Per floor where to write the room's name: the viewpoint nearest its viewpoints' centroid."""
-    out: dict[int, list[float]] = {}
-    for floor in sorted({house.viewpoints[i].floor for i in members}):
-        pts = [
-            house.viewpoints[i].position[:2] for i in members if house.viewpoints[i].floor == floor
-        ]
+def _label_points(
+    house: House, members: list[int], cells: list[list[tuple[Point, int]]]
+) -> dict[int, list[list[float]]]:
+    """Per floor where to write the room's name: once per connected part of the room (cells
+    that share an edge), at the part's viewpoint nearest the part's centroid, parts nearer than
+    `LABEL_SPACING_M` to an earlier one left unnamed."""
+    parts: list[list[int]] = []
+    left = set(members)
+    while left:
+        stack, part = [left.pop()], []
+        while stack:
+            i = stack.pop()
+            part.append(i)
+            for _, label in cells[i]:
+                if label in left:
+                    left.discard(label)
+                    stack.append(label)
+        parts.append(part)
+    out: dict[int, list[list[float]]] = {}
+    for part in sorted(parts, key=min):
+        pts = [house.viewpoints[i].position[:2] for i in part]
         c = (sum(p[0] for p in pts) / len(pts), sum(p[1] for p in pts) / len(pts))
-        out[floor] = _pt(min(pts, key=lambda p: math.dist(p, c)))
+        floor = house.viewpoints[part[0]].floor
+        at = _pt(min(pts, key=lambda p: math.dist(p, c)))
+        if all(math.dist(at, other) > LABEL_SPACING_M for other in out.get(floor, [])):
+            out.setdefault(floor, []).append(at)
     return out
 
 

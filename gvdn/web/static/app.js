@@ -3,15 +3,16 @@
 "use strict";
 
 const ACTS = [
-  { act: "request", key: "r", label: "Ask what it sees" },
-  { act: "not_clear", key: "u", label: "Say it is unclear" },
-  { act: "greeting", key: "h", label: "Say hello" },
-  { act: "welcome", key: "w", label: "You're welcome" },
-  { act: "closing", key: "b", label: "Goodbye (no directions)" },
+  { act: "request", key: "r", label: "What do you see?", says: "Which objects can you see around you?" },
+  { act: "not_clear", key: "u", label: "Unclear", says: "Sorry, I can't tell where you are." },
+  { act: "greeting", key: "h", label: "Hello", says: "Hello! Which objects can you see around you?" },
+  { act: "welcome", key: "w", label: "Welcome", says: "You're welcome." },
+  { act: "closing", key: "b", label: "Goodbye", says: "Goodbye, good luck! (ends the dialog without directions)" },
 ];
 const PALETTE = ["#cfe3f7", "#fde1c4", "#d6efd0", "#f6d5e5", "#e4dcf5", "#fbf0b9", "#cdeeea",
   "#f3d9cf", "#dfe6c6", "#e0e0e0", "#f9d1d1", "#d2e1ec", "#efe3cf", "#d9d2f0", "#cfe9d8"];
 const SVG = "http://www.w3.org/2000/svg";
+const HOVER_HINT = "Hover over a room to see what it holds. Careful: the robot also sees objects in neighbouring rooms, through doors.";
 const $ = (id) => document.getElementById(id);
 
 const ui = { info: null, plan: null, floor: 0, episode: null, events: null, highlight: null, busy: false };
@@ -62,7 +63,7 @@ async function start() {
   if (used.length > 1) floors.prepend(el("kbd", {}, "F"));
   else floors.hidden = true;
   for (const a of ACTS) {
-    const b = el("button", { type: "button", "data-act": a.act, disabled: "" });
+    const b = el("button", { type: "button", "data-act": a.act, disabled: "", title: `Says: “${a.says}”` });
     b.append(el("kbd", {}, a.key.toUpperCase()), ` ${a.label}`);
     b.addEventListener("click", () => answer({ act: a.act }));
     $("acts").append(b);
@@ -70,6 +71,7 @@ async function start() {
   buildRoomButtons();
   $("new-episode").addEventListener("click", newEpisode);
   document.addEventListener("keydown", onKey);
+  $("hover-info").textContent = HOVER_HINT;
   showFloor(used.length ? used[0].index : 0);
 }
 
@@ -155,8 +157,7 @@ function drawPlan() {
     }
   }
   for (const room of plan.rooms) {
-    const at = room.label_at[f];
-    if (at && room.cells.some((c) => c.floor === f)) svg.append(el("svg:text", { class: "room-label", x: at[0], y: -at[1] - 0.35 }, roomName(room)));
+    for (const at of room.label_at[f] || []) svg.append(el("svg:text", { class: "room-label", x: at[0], y: -at[1] - 0.35 }, roomName(room)));
   }
   drawTarget(svg);
   drawPath(svg);
@@ -220,7 +221,7 @@ function hoverRoom(room, on) {
   for (const g of document.querySelectorAll(`[data-room="${room.id}"]`)) g.classList.toggle("hot", on);
   $("hover-info").textContent = on
     ? `${roomName(room)} (floor ${room.floors.map((f) => f + 1).join(", ") || "?"}) holds: ${room.categories.join(", ") || "no named objects"}.`
-    : "Hover over a room to see what it holds.";
+    : HOVER_HINT;
 }
 
 // -- the episode ---------------------------------------------------------------------------------
@@ -321,7 +322,7 @@ function outcomeItem(view) {
   const list = el("ul");
   for (const d of o.dialog_results) {
     const chose = d.believed_room ? `you chose the ${d.believed_room.name}` : "no room chosen";
-    const verdict = d.believed_room ? (d.success ? "right" : (d.believed_room.id === d.true_room.id ? "right room, but no directions" : "wrong room: the directions misled")) : "no directions";
+    const verdict = d.believed_room ? (d.success ? "correct" : (d.believed_room.id === d.true_room.id ? "correct room, but no directions" : "wrong room: the directions misled")) : "no directions";
     list.append(el("li", {}, `Dialog ${d.dialog} (step ${d.step}): ${chose}; the robot was in the ${d.true_room.name} — ${verdict}.`));
   }
   li.append(list);
