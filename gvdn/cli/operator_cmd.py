@@ -99,11 +99,13 @@ def run(args: argparse.Namespace) -> int:
                 f"use one of {', '.join(names)}"
             )
     log_path = Path(args.log).resolve()
+    log_writer = LogWriter(log_path)
+    log_writer.check()
     state = ServerState(
         house,
         robots,
         robot.name,
-        LogWriter(log_path),
+        log_writer,
         args.target,
         step_delay=args.step_delay,
         idle_timeout=args.idle_timeout,

@@ -213,3 +213,37 @@ def test_a_failing_robot_ends_its_episode_not_the_server(house_i, tmp_path) -> N
             assert ok.status_code == 201 and ok.json()["status"] == "waiting_for_operator"
     finally:
         stop_server(server, thread)
+
+
+def test_a_silent_operator_abandons_the_episode_and_its_dialog_is_logged(house_i, tmp_path) -> None:
+    from gvdn.dialog.operator_log import LogWriter
+
+    log = tmp_path / "log.jsonl"
+    state = ServerState(house_i, {"rule": RuleRobot()}, "rule", LogWriter(log), idle_timeout=0.3)
+    server, thread, url = start_server(state)
+    try:
+        with httpx.Client(base_url=url, timeout=30) as c:
+            view = c.post("/api/episodes", json={"house": "house-I", "seed": 0}).json()
+            assert view["status"] == "waiting_for_operator"
+            import time
+
+            time.sleep(1.0)
+            view = c.get(f"/api/episodes/{view['id']}").json()
+    finally:
+        stop_server(server, thread)
+    assert view["status"] == "finished" and view["outcome"]["reason"].startswith("abandoned")
+    (d,) = read_log(log)
+    assert d.ended_by == "abandoned" and len(d.turns) == 1 and d.turns[0].answer is None
+
+
+def test_too_many_live_episodes_get_503(house_i) -> None:
+    state = ServerState(house_i, {"rule": RuleRobot()}, "rule", None, max_live=2)
+    server, thread, url = start_server(state)
+    try:
+        with httpx.Client(base_url=url, timeout=30) as c:
+            for _ in range(2):
+                assert c.post("/api/episodes", json={"house": "house-I"}).status_code == 201
+            r = c.post("/api/episodes", json={"house": "house-I"})
+            assert r.status_code == 503 and "in progress" in r.json()["error"]
+    finally:
+        stop_server(server, thread)

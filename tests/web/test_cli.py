@@ -60,7 +60,8 @@ def test_gvdn_operator_prints_its_url_serves_and_stops_cleanly(tmp_path: Path) -
     [(["--robot", "/no/such/run"], "not a run directory"),
      (["--target", "sofa"], "not a target in house-I"),
      (["--house", "house-X"], "house-X"),
-     (["--step-delay", "-1"], "--step-delay")],
+     (["--step-delay", "-1"], "--step-delay"),
+     (["--log", "/proc/no/log.jsonl"], "cannot append to the operator log")],
 )  # fmt: skip
 def test_bad_options_are_one_line_errors(args: list[str], words: str, capsys) -> None:
     assert main(["operator", "--port", "0", *args]) == 2
