@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from gvdn.cli.common import positive_int, print_json
+
+if TYPE_CHECKING:
+    from gvdn.dialog.replay import ReplayOperators
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -80,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _replay(args: argparse.Namespace, trainer: object) -> object | None:
+def _replay(args: argparse.Namespace, trainer: object) -> ReplayOperators | None:
     """The replay operator factory of ``--operator-log`` (None without it)."""
     if args.operator_log is None:
         return None
