@@ -192,7 +192,6 @@ def create_app(state: ServerState) -> FastAPI:
         episode = _episode(state, episode_id)
 
         async def stream() -> AsyncIterator[dict[str, str]]:
-            seen = -1
             while True:
                 seen = episode.version
                 view = episode.view()

@@ -72,6 +72,7 @@ async function start() {
   $("new-episode").addEventListener("click", newEpisode);
   document.addEventListener("keydown", onKey);
   $("hover-info").textContent = HOVER_HINT;
+  introduce();
   showFloor(used.length ? used[0].index : 0);
 }
 
@@ -172,8 +173,8 @@ function drawTarget(svg) {
   const t = currentTarget();
   const note = $("target-note");
   note.textContent = "";
-  const targets = t ? [t] : ui.plan.targets;
-  for (const target of targets) {
+  const labels = [];  // stars drawn on this floor: [x, y, names]
+  for (const target of t ? [t] : ui.plan.targets) {
     const obj = ui.plan.objects.find((o) => o.id === target.object);
     if (!obj) continue;
     if (obj.floor !== ui.floor) {
@@ -181,7 +182,12 @@ function drawTarget(svg) {
       continue;
     }
     svg.append(el("svg:polygon", { class: "target-star", points: starPoints(obj.at[0], -obj.at[1], 0.42, 0.18) }));
-    svg.append(el("svg:text", { class: "target-label", x: obj.at[0], y: -obj.at[1] + 0.75 }, `${target.category}${t ? " (target)" : ""}`));
+    const near = labels.find((l) => Math.hypot(l[0] - obj.at[0], l[1] - obj.at[1]) < 1.0);
+    if (near) near[2].push(target.category);
+    else labels.push([obj.at[0], obj.at[1], [target.category]]);
+  }
+  for (const [x, y, names] of labels) {
+    svg.append(el("svg:text", { class: "target-label", x, y: -y + 0.75 }, `${names.join(", ")}${t ? " (target)" : ""}`));
   }
 }
 
@@ -215,6 +221,20 @@ function drawPath(svg) {
   };
   mark(path[0], "S", "#c2185b");
   mark(path[path.length - 1], "E", e.outcome.success ? "#2e7d32" : "#6b7480");
+}
+
+function introduce() {
+  const li = el("li", { class: "outcome intro" });
+  li.append(el("h2", {}, "How it works"));
+  const steps = el("ol");
+  for (const text of [
+    "Press N (or “New episode”). The robot greets you and tells you, one object at a time, what it sees around it.",
+    "Answer each message with a button below. Hover over rooms to see what they hold.",
+    "Once you think you know, click the robot's room on the plan (or its button). The robot gets up to three directions from there towards the ★ target, moves, and may ask again.",
+    "You never see where the robot is until the episode ends; then its path is drawn.",
+  ]) steps.append(el("li", {}, text));
+  li.append(steps);
+  $("chat").replaceChildren(li);
 }
 
 function hoverRoom(room, on) {
@@ -274,7 +294,8 @@ function render(view) {
     status.textContent = `Your turn: answer the robot (step ${view.steps} of ${view.max_steps}).`;
     status.classList.add("waiting");
   } else if (view.status === "robot_moving") {
-    status.textContent = `The robot is moving… (step ${view.steps} of ${view.max_steps})`;
+    const who = view.robot === "terminal" ? "The robot (a person at the server's terminal) is deciding…" : "The robot is moving…";
+    status.textContent = `${who} (step ${view.steps} of ${view.max_steps})`;
     status.classList.add("moving");
   } else {
     const ok = view.outcome && view.outcome.success;
