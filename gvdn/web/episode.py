@@ -271,41 +271,42 @@ class Episode:
                 source = "robot"
             if action == DIALOG:
                 await self._play_dialog(step)
-            moving = action < N_MOVES
             before = self.pose
-            self.pose = int(
-                step_poses(
-                    table,
-                    np.array([self.pose]),
-                    np.array([min(action, N_MOVES - 1)]),
-                    self._noise_rng,
-                    self.robot.noise,
-                    np.array([moving]),
-                )[0]
-            )
-            v, h, e = pose_parts(self.pose)
-            self.path.append(
-                {
-                    "step": step,
-                    "action": MOVE_NAMES[action] if moving else "dialog",
-                    "source": source,
-                    "viewpoint": self.house.viewpoints[v].id,
-                    "heading": h,
-                    "elevation": e,
-                    "noise": moving
-                    and self.pose == before
-                    and int(table.flat[before * N_MOVES + action]) != before,
-                }
-            )
+            self.pose = self._move(table, action)
+            self.path.append(self._step_record(table, step, action, source, before))
             self._changed()
             if self._is_target[self.pose]:
                 self.success = True
                 self.end_reason = f"the robot reached the {self.target.category}"
                 return
-            if moving and self.step_delay > 0:
+            if action < N_MOVES and self.step_delay > 0:
                 self.settled.set()
                 await asyncio.sleep(self.step_delay)
         self.end_reason = f"{self.robot.max_steps} steps without reaching the target"
+
+    def _move(self, table: Any, action: int) -> int:
+        """The pose after one central step, with action noise (a dialog stays still)."""
+        moving = action < N_MOVES
+        after = step_poses(table, np.array([self.pose]), np.array([min(action, N_MOVES - 1)]),
+                           self._noise_rng, self.robot.noise, np.array([moving]))  # fmt: skip
+        return int(after[0])
+
+    def _step_record(
+        self, table: Any, step: int, action: int, source: str, before: int
+    ) -> dict[str, Any]:
+        """One step of the path as the outcome shows it."""
+        moving = action < N_MOVES
+        v, h, e = pose_parts(self.pose)
+        stuck = moving and self.pose == before
+        return {
+            "step": step,
+            "action": MOVE_NAMES[action] if moving else "dialog",
+            "source": source,
+            "viewpoint": self.house.viewpoints[v].id,
+            "heading": h,
+            "elevation": e,
+            "noise": stuck and int(table.flat[before * N_MOVES + action]) != before,
+        }
 
     async def _robot(self, decision: Any) -> int:
         """Await the robot's decision (a person at the terminal may take a while)."""

@@ -247,3 +247,24 @@ def test_too_many_live_episodes_get_503(house_i) -> None:
             assert r.status_code == 503 and "in progress" in r.json()["error"]
     finally:
         stop_server(server, thread)
+
+
+def test_the_path_follows_the_transition_table_with_noise(client, live) -> None:
+    from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_index, transitions
+
+    house = live.state.house
+    table = transitions(house).flat
+    noisy = 0
+    for seed in range(6):
+        end = play_true_room(client, live, _new(client, seed=seed))[-1]["outcome"]
+        pose = end["start"]["pose"]
+        for s in end["steps_taken"]:
+            after = pose_index(house.viewpoint_index[s["viewpoint"]], s["heading"], s["elevation"])
+            if s["action"] == "dialog" or s["noise"]:
+                assert after == pose
+            else:
+                assert after == table[pose * N_MOVES + MOVE_NAMES.index(s["action"])]
+            noisy += s["noise"]
+            pose = after
+        assert pose == end["end"]["pose"]
+    assert noisy > 0  # action noise 0.1 shows up over these episodes
