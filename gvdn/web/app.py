@@ -93,7 +93,8 @@ def create_app(state: ServerState) -> FastAPI:
             task.cancel()  # open dialogs are logged as server_stopped
         await asyncio.gather(*state.tasks.values(), return_exceptions=True)
 
-    app = FastAPI(title="GVDN operator", lifespan=lifespan, docs_url="/api/docs", redoc_url=None)
+    # no /docs: Swagger UI loads its scripts from a CDN; docs/operator.md documents the API
+    app = FastAPI(title="GVDN operator", lifespan=lifespan, docs_url=None, redoc_url=None)
     app.state.server = state
     _errors(app)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
