@@ -21,7 +21,7 @@ from gvdn.agents.base import Agent, Transitions
 from gvdn.dialog.batch import DialogBatch
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
-from gvdn.dialog.session import DialogResult, DialogRewards
+from gvdn.dialog.session import DialogResult, DialogRewards, DialogSession, OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.commands import CommandQueues
 from gvdn.world.house import N_VIEWS
@@ -72,6 +72,7 @@ class Coordinator:
         operator: OperatorConfig | None = None,
         dialog_rewards: DialogRewards | None = None,
         record_dialogs: bool = False,
+        operator_factory: OperatorFactory | None = None,
     ) -> None:
         self.envs = envs
         self.central = central
@@ -83,8 +84,10 @@ class Coordinator:
         self.trigger = (
             RuleTrigger(envs.n_envs, envs.house.n_viewpoints, trigger) if trigger is not None else None
         )
+        self.dialog_rewards = dialog_rewards or DialogRewards()
+        self.operator_factory = operator_factory
         self.dialogs = DialogBatch(envs.house, envs.targets, envs.n_envs, self.operator,
-                                   dialog_rewards, record=record_dialogs)  # fmt: skip
+                                   self.dialog_rewards, record=record_dialogs)  # fmt: skip
 
     def decide(self, obs: NDArray[np.float32], explore: bool, progress: float) -> StepDecision:
         """Eq. 3 plus the trigger: commands first, then the rule trigger, then the policy."""
@@ -111,6 +114,9 @@ class Coordinator:
             return outcome
         if self.dialog is None:
             raise RuntimeError("a dialog was requested but the method has no dialog agent")
+        if self.operator_factory is not None:
+            self._talk_in_sessions(robots, outcome, explore, progress)
+            return outcome
         batch = self.dialogs
         envs = self.envs
         batch.start(robots, envs.poses[robots], envs.target_index[robots])
@@ -137,6 +143,34 @@ class Coordinator:
             if batch.record:
                 outcome.results[r] = batch.result(r)
         return outcome
+
+    def _talk_in_sessions(self, robots: NDArray[np.int64], outcome: DialogOutcome,
+                          explore: bool, progress: float) -> None:  # fmt: skip
+        """The dialogs of ``robots`` with operators from ``operator_factory`` (any `Operator`,
+        e.g. logged people), one `DialogSession` each; nothing is learned from them."""
+        envs = self.envs
+        sessions = {
+            int(r): DialogSession(envs.house, envs.targets[int(envs.target_index[r])],
+                                  int(envs.poses[r]), self.operator, self.dialog_rewards,
+                                  self.operator_factory)  # fmt: skip
+            for r in robots
+        }
+        active = [int(r) for r in robots]
+        while active:
+            states = np.stack([sessions[r].observation() for r in active])
+            rows = np.array(active)
+            context = {"viewpoints": envs.poses[rows] // N_VIEWS,
+                       "turns": np.array([sessions[r].state.turn for r in active])}  # fmt: skip
+            acts = self.dialog.act(states, self.seeds[rows], explore, progress, context)  # type: ignore[union-attr]
+            for r, a in zip(active, acts.tolist(), strict=True):
+                sessions[r].step(int(a))
+            active = [r for r in active if not sessions[r].done]
+        for r, session in sessions.items():
+            result = session.result()
+            outcome.success[r], outcome.turns[r] = result.success, result.turns
+            if result.commands:
+                self.queues.push(r, result.commands)
+            outcome.results[r] = result
 
     def episodes_ended(self, done: NDArray[np.bool_]) -> None:
         """Forget the commands and trigger memory of robots whose episode ended."""

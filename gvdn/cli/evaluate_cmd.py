@@ -40,13 +40,7 @@ def run(args: argparse.Namespace) -> int:
 
     trainer = load_run(args.run_dir)
     replay = _replay(args, trainer)
-    if replay is None:
-        result = trainer.evaluate(args.episodes)
-    else:
-        from gvdn.dialog.session import operators
-
-        with operators(replay):
-            result = trainer.evaluate(args.episodes)
+    result = trainer.evaluate(args.episodes, operator=replay)
     n = len(result.success)
     k = int(result.success.sum())
     low, high = wilson_interval(k, n)

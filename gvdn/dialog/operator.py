@@ -204,15 +204,17 @@ class Operator:
         """The operator's answer to one robot act (the dialog may end: see `done`)."""
         if self.done:
             raise RuntimeError("the operator has ended this dialog")
+        answer = self._answer(act)
+        self.last_act = answer
+        return answer
+
+    def _answer(self, act: DialogAct) -> DialogAct:
+        """The simulated operator's rule (`reply_code`); subclasses answer otherwise (a person,
+        a logged person)."""
         if act.act == "inform":
             category = str(act.inform_slots.get("object", ""))
             self.candidates &= room_masks(self.house).get(category, 0)
         code = reply_code(ROBOT_ACTS.index(act.act), self.candidates.bit_count())
-        answer = self._answer(code)
-        self.last_act = answer
-        return answer
-
-    def _answer(self, code: int) -> DialogAct:
         if code == COMMANDS:
             return self._give_commands(self.candidates.bit_length() - 1)
         if code == CLOSING:

@@ -11,9 +11,7 @@ acts so far), ``operator_act`` and ``turn`` — the same keys `gvdn/Dialog-v0` r
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from contextvars import ContextVar
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,22 +26,8 @@ from gvdn.world.task import Target
 
 DialogPolicy = Callable[[NDArray[np.float32], dict[str, Any]], int]
 OperatorFactory = Callable[[House, Target, int, OperatorConfig], Operator]
-"""builds a dialog's operator from (house, target, robot pose, config); `Operator` by default"""
-_OPERATOR_FACTORY: ContextVar[OperatorFactory] = ContextVar("operator_factory", default=Operator)
-
-
-@contextmanager
-def operators(factory: OperatorFactory) -> Iterator[None]:
-    """Within the block, every new `DialogSession` gets its operator from ``factory``.
-
-    The hook through which `gvdn evaluate --operator-log` replays logged human operators
-    (`gvdn.dialog.replay`) without threading an argument through the training code.
-    """
-    token = _OPERATOR_FACTORY.set(factory)
-    try:
-        yield
-    finally:
-        _OPERATOR_FACTORY.reset(token)
+"""builds a dialog's operator from (house, target, robot pose, config): `Operator` by default;
+`gvdn evaluate --operator-log` passes `gvdn.dialog.replay.ReplayOperators` (logged people)"""
 
 
 @dataclass(frozen=True)
@@ -96,12 +80,13 @@ class DialogSession:
         robot_pose: int,
         config: OperatorConfig | None = None,
         rewards: DialogRewards | None = None,
+        operator: OperatorFactory | None = None,
     ) -> None:
         self.house = house
         self.config = config or OperatorConfig()
         self.rewards = rewards or DialogRewards()
         self.actions, self.action_names = house_actions(house)
-        self.operator = _OPERATOR_FACTORY.get()(house, target, robot_pose, self.config)
+        self.operator = (operator or Operator)(house, target, robot_pose, self.config)
         self.state = DialogState(house, robot_pose, self.config.max_turns)
         self.transcript: list[tuple[str, DialogAct]] = []
         self.history: list[str] = []
@@ -164,9 +149,11 @@ def run_dialog(
     config: OperatorConfig | None = None,
     rewards: DialogRewards | None = None,
     record: list[Turn] | None = None,
+    operator: OperatorFactory | None = None,
 ) -> DialogResult:
-    """Play a whole dialog with a robot policy; append its turns to ``record`` if given."""
-    session = DialogSession(house, target, robot_pose, config, rewards)
+    """Play a whole dialog with a robot policy; append its turns to ``record`` if given;
+    ``operator`` builds the operator (default: the simulated `Operator`)."""
+    session = DialogSession(house, target, robot_pose, config, rewards, operator)
     state = session.observation()
     while not session.done:
         action = int(policy(state, session.info()))

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent
 from gvdn.agents.hierarchy import DIALOG, Coordinator, DialogOutcome, StepDecision
+from gvdn.dialog.session import OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.experiments.config import ExperimentConfig
 from gvdn.world.house import House
@@ -98,6 +99,7 @@ def run_episodes(
     noise_seed: int | None = None,
     progress: float = 1.0,
     recorder: Recorder | None = None,
+    operator: OperatorFactory | None = None,
 ) -> EvalResult:
     """Play the given (target, start) episodes greedily for every seed of the agents.
 
@@ -107,6 +109,8 @@ def run_episodes(
         noise_seed: seed of each seed's action-noise stream (default: ``config.eval_seed``).
         progress: the training progress the agents are at (their ε is 0 anyway).
         recorder: called after every step with a `StepRecord` (dialog transcripts included).
+        operator: builds each dialog's operator instead of the simulated one (dialogs are then
+            played as `DialogSession`\ s).
     """
     target_index, poses = episodes
     n = len(target_index)
@@ -117,7 +121,7 @@ def run_episodes(
     envs.set_episodes(np.tile(target_index, n_seeds), np.tile(poses, n_seeds))
     coord = Coordinator(envs, central, dialog, trigger=config.trigger if config.spec.dialog == "rule" else None,
                         operator=config.operator, dialog_rewards=config.dialog_rewards,
-                        record_dialogs=recorder is not None)  # fmt: skip
+                        record_dialogs=recorder is not None, operator_factory=operator)  # fmt: skip
     done = np.zeros(envs.n_envs, dtype=bool)
     result = EvalResult.zeros(envs.n_envs)
     for number in range(1, config.task.max_steps + 1):

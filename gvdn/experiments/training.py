@@ -28,6 +28,7 @@ from gvdn.agents.networks import set_torch_determinism
 from gvdn.agents.registry import build_central, build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.acts import robot_actions
+from gvdn.dialog.session import OperatorFactory
 from gvdn.dialog.state import state_dim
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.setup import resolve_house
@@ -193,14 +194,18 @@ class GroupTrainer:
 
     # -- evaluation ----------------------------------------------------------------------------
 
-    def evaluate(self, n_episodes: int | None = None) -> EvalResult:
+    def evaluate(
+        self, n_episodes: int | None = None, operator: OperatorFactory | None = None
+    ) -> EvalResult:
         """Greedy policies, noise on, the fixed evaluation set (every seed; rows seed-major).
-        ``n_episodes`` other than the config's draws a fresh set of that size."""
+        ``n_episodes`` other than the config's draws a fresh set of that size; ``operator``
+        replaces the simulated operator (e.g. logged people, `gvdn.dialog.replay`)."""
         episodes = self.eval_episodes
         if n_episodes is not None and n_episodes != len(episodes[0]):
             episodes = evaluation_set(self.targets, self.config.eval_seed + 1, n_episodes)
         return run_episodes(self.house, self.targets, self.visual, self.config, self.central,
-                            self.dialog_agent, episodes, n_seeds=self.n_seeds, progress=self.progress)  # fmt: skip
+                            self.dialog_agent, episodes, n_seeds=self.n_seeds, progress=self.progress,
+                            operator=operator)  # fmt: skip
 
     def record_evaluation(self) -> list[dict[str, Any]]:
         """Evaluate every seed and append one metrics row to each; return the new rows."""

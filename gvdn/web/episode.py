@@ -31,7 +31,8 @@ from gvdn.dialog.session import DialogSession
 from gvdn.errors import GvdnError
 from gvdn.web.robots import DIALOG, Robot, RobotGone, RobotPlayer
 from gvdn.world.house import N_VIEWS, House
-from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts, step_poses, transitions
+from gvdn.envs.rules import MOVED, EpisodeRules
+from gvdn.world.navigation import MOVE_NAMES, N_MOVES, move_poses, pose_parts, transitions
 from gvdn.world.task import Target
 
 log = logging.getLogger(__name__)
@@ -159,8 +160,9 @@ class Episode:
         self._answer: asyncio.Future[Answer] | None = None
         self._dialog: DialogRecord | None = None
         self._commands: list[str] = []
-        self._is_target = np.zeros(self.house.n_poses, dtype=bool)
-        self._is_target[spec.target.poses] = True
+        # the rules of an episode (success, the step limit) are the environments' own
+        no_features = np.zeros((self.house.n_poses, 0), dtype=np.float32)
+        self._rules = EpisodeRules(self.house, [spec.target], no_features, max_steps=robot.max_steps)
         self._noise_rng = np.random.default_rng(np.random.SeedSequence(spec.seed).spawn(3)[1])
 
     # -- what the outside sees -----------------------------------------------------------------
@@ -275,7 +277,8 @@ class Episode:
             self.pose = self._move(table, action)
             self.path.append(self._step_record(table, step, action, source, before))
             self._changed()
-            if self._is_target[self.pose]:
+            _, terminated, _ = self._rules.outcome(MOVED, 0, self.pose, step)
+            if terminated:
                 self.success = True
                 self.end_reason = f"the robot reached the {self.target.category}"
                 return
@@ -287,8 +290,9 @@ class Episode:
     def _move(self, table: Any, action: int) -> int:
         """The pose after one central step, with action noise (a dialog stays still)."""
         moving = action < N_MOVES
-        after = step_poses(table, np.array([self.pose]), np.array([min(action, N_MOVES - 1)]),
-                           self._noise_rng, self.robot.noise, np.array([moving]))  # fmt: skip
+        ok = self._noise_rng.random(1, dtype=np.float32) >= self.robot.noise
+        after = move_poses(table, np.array([self.pose]), np.array([min(action, N_MOVES - 1)]),
+                           ok if self.robot.noise > 0 else None, np.array([moving]))  # fmt: skip
         return int(after[0])
 
     def _step_record(

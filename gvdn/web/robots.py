@@ -88,12 +88,14 @@ class RulePlayer:
 
     house: House
     rng: np.random.Generator
-    trigger: RuleTrigger = field(default_factory=RuleTrigger)
     script: RuleDialogPolicy = field(default_factory=RuleDialogPolicy)
+
+    def __post_init__(self) -> None:
+        self.trigger = RuleTrigger(1, self.house.n_viewpoints)
 
     async def decide(self, pose: int) -> int:
         """Ask if the trigger fires, else a random move."""
-        if self.trigger.should_ask(self.house.viewpoints[pose // N_VIEWS].id, False):
+        if self.trigger.fire(np.array([pose // N_VIEWS]), np.zeros(1, dtype=bool))[0]:
             return DIALOG
         return int(self.rng.integers(N_MOVES))
 

@@ -12,7 +12,6 @@ When the training core changes (issue 10), only this module needs re-pointing.
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -27,16 +26,16 @@ from gvdn.world.task import Target
 
 
 def _read_config(run_dir: Path) -> Any:
-    from gvdn.experiments.config import ExperimentConfig, from_dict
+    from gvdn.experiments.config import read_config
     from gvdn.experiments.runner import CONFIG_FILE
 
-    path = run_dir / CONFIG_FILE
-    try:
-        return from_dict(ExperimentConfig, tomllib.loads(path.read_text(encoding="utf-8")))
-    except FileNotFoundError:
-        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG_FILE})") from None
-    except (tomllib.TOMLDecodeError, TypeError, ValueError) as exc:
-        raise ConfigError(f"{path}: unreadable run config ({exc})") from None
+    if not (run_dir / CONFIG_FILE).exists():
+        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG_FILE})")
+    return read_config(run_dir / CONFIG_FILE)
+
+
+_SEED_0 = np.zeros(1, dtype=np.int64)
+"""a loaded run is a group of one seed"""
 
 
 class RunRobot:
@@ -88,8 +87,7 @@ class RunRobot:
         index = next(i for i, t in enumerate(self.trainer.targets) if t is target)
         trigger = None
         if self._rule_trigger:
-            c = self.trainer.config.trigger
-            trigger = RuleTrigger(c.ask_first, c.once_per_viewpoint, c.max_dialogs or None)
+            trigger = RuleTrigger(1, house.n_viewpoints, self.trainer.config.trigger)
         return RunPlayer(self, index, trigger)
 
 
@@ -104,18 +102,20 @@ class RunPlayer:
     async def decide(self, pose: int) -> int:
         """The RBD trigger (nav-rbd runs), else the central policy's greedy action."""
         t = self.robot.trainer
-        if self.trigger is not None and self.trigger.should_ask(
-            t.house.viewpoints[pose // N_VIEWS].id, False
-        ):
+        if self.trigger is not None and self.trigger.fire(
+            np.array([pose // N_VIEWS]), np.zeros(1, dtype=bool)
+        )[0]:
             return DIALOG
         envs = self.robot._envs
         envs.set_episodes(np.array([self.target_index]), np.array([pose]))
-        return int(t.central.select(envs.observations(), explore=False, progress=t.progress)[0])
+        return int(t.central.act(envs.observations(), _SEED_0, False, t.progress)[0])
 
     async def say(self, session: DialogSession) -> int:
         """The run's dialog agent, greedy."""
-        agent = self.robot.trainer.dialog_agent
-        return int(agent.choose([session], session.observation()[None], False)[0])
+        t = self.robot.trainer
+        context = {"viewpoints": np.array([session.operator.robot_pose // N_VIEWS]),
+                   "turns": np.array([session.state.turn])}  # fmt: skip
+        return int(t.dialog_agent.act(session.observation()[None], _SEED_0, False, t.progress, context)[0])
 
     def hear(self, event: dict[str, Any]) -> None:
         """A trained robot needs no telling."""

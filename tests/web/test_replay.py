@@ -13,7 +13,7 @@ from gvdn.dialog.nlg import render
 from gvdn.dialog.operator import plan_commands, representative_pose
 from gvdn.dialog.operator_log import read_log
 from gvdn.dialog.replay import ReplayOperators
-from gvdn.dialog.session import operators, run_dialog
+from gvdn.dialog.session import run_dialog
 from gvdn.web.client import OperatorClient, narrowing_operator, play
 from gvdn.world.house import N_VIEWS
 from gvdn.world.navigation import pose_index
@@ -60,8 +60,7 @@ def test_replay_answers_as_the_logged_person_did(client, live: LiveServer) -> No
     acts = [m["act"] for m in rec["turns"] if m["speaker"] == "robot"]
     target = next(t for t in choose_targets(house) if t.category == "fireplace")
     replay = ReplayOperators(read_log(live.log))
-    with operators(replay):
-        result = run_dialog(house, target, rec["true_pose"]["pose"], _scripted(acts))
+    result = run_dialog(house, target, rec["true_pose"]["pose"], _scripted(acts), operator=replay)
     assert [render(s, a) for s, a in result.transcript] == [m["text"] for m in rec["turns"]]
     assert result.believed_room == rec["believed_room"]["id"] == 2
     assert list(result.commands) == rec["commands"] and result.success == rec["success"]
@@ -81,8 +80,8 @@ def test_a_replayed_room_is_planned_for_the_evaluated_pose(client, live: LiveSer
     )
     for v, start in ((in_lounge[-1], None), (elsewhere, representative_pose(house, lounge))):
         pose = pose_index(v, 6, 1)
-        with operators(ReplayOperators(read_log(live.log))):
-            result = run_dialog(house, target, pose, _scripted(acts))
+        replay = ReplayOperators(read_log(live.log))
+        result = run_dialog(house, target, pose, _scripted(acts), operator=replay)
         expected = plan_commands(house, target, pose if start is None else start, 3)
         assert list(result.commands) == expected and result.believed_room == lounge
         assert result.success == (start is None and bool(expected))
@@ -96,8 +95,7 @@ def test_what_no_person_was_asked_falls_back_to_the_simulated_operator(client, l
     pose = int(target.start_poses[0])
     simulated = run_dialog(house, target, pose, _scripted(acts))
     replay = ReplayOperators(read_log(live.log))
-    with operators(replay):
-        replayed = run_dialog(house, target, pose, _scripted(acts))
+    replayed = run_dialog(house, target, pose, _scripted(acts), operator=replay)
     assert replayed.transcript == simulated.transcript
     expected = {"dialogs": 1, "dialogs_with_fallback": 1, "replayed_turns": 0}
     assert replay.stats.as_dict() == {**expected, "fallback_turns": simulated.turns}
