@@ -110,7 +110,7 @@ def run_episodes(
         progress: the training progress the agents are at (their ε is 0 anyway).
         recorder: called after every step with a `StepRecord` (dialog transcripts included).
         operator: builds each dialog's operator instead of the simulated one (dialogs are then
-            played as `DialogSession`\ s).
+            played as `DialogSession` objects).
     """
     target_index, poses = episodes
     n = len(target_index)
