@@ -24,6 +24,7 @@ from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
 from gvdn.dialog.session import DialogResult, DialogRewards, DialogSession, OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.commands import CommandQueues
+from gvdn.errors import ConfigError
 from gvdn.world.house import N_VIEWS
 from gvdn.world.navigation import N_MOVES
 
@@ -73,6 +74,7 @@ class Coordinator:
         dialog_rewards: DialogRewards | None = None,
         record_dialogs: bool = False,
         operator_factory: OperatorFactory | None = None,
+        vocabulary: tuple[str, ...] | None = None,
     ) -> None:
         self.envs = envs
         self.central = central
@@ -82,12 +84,20 @@ class Coordinator:
         self.n_seeds = len(envs.rngs)
         self.queues = CommandQueues(envs.n_envs, self.operator.max_commands)
         self.trigger = (
-            RuleTrigger(envs.n_envs, envs.house.n_viewpoints, trigger) if trigger is not None else None
+            RuleTrigger(envs.n_envs, envs.world.n_viewpoints, trigger) if trigger is not None else None
         )
         self.dialog_rewards = dialog_rewards or DialogRewards()
         self.operator_factory = operator_factory
-        self.dialogs = DialogBatch(envs.house, envs.targets, envs.n_envs, self.operator,
-                                   self.dialog_rewards, record=record_dialogs)  # fmt: skip
+        if operator_factory is not None and (len(envs.houses) > 1 or vocabulary not in (None, envs.house.vocabulary)):
+            raise ConfigError("other operators (logged people) play dialogs of one house in its own vocabulary")
+        self.pose_offset = envs.rules.pose_offset
+        offsets = envs.rules.viewpoint_offset()
+        self.dialog_batches = [
+            DialogBatch(h, envs.targets, envs.n_envs, self.operator, self.dialog_rewards,
+                        record=record_dialogs, vocabulary=vocabulary, viewpoint_offset=int(offsets[i]))
+            for i, h in enumerate(envs.houses)
+        ]  # fmt: skip
+        self.dialogs = self.dialog_batches[0]
 
     def decide(self, obs: NDArray[np.float32], explore: bool, progress: float) -> StepDecision:
         """Eq. 3 plus the trigger: commands first, then the rule trigger, then the policy."""
@@ -117,14 +127,22 @@ class Coordinator:
         if self.operator_factory is not None:
             self._talk_in_sessions(robots, outcome, explore, progress)
             return outcome
-        batch = self.dialogs
+        houses = self.envs.house_index[robots]
+        for h in np.unique(houses).tolist():
+            self._play(self.dialog_batches[h], robots[houses == h], int(self.pose_offset[h]),
+                       outcome, explore, progress, learn)  # fmt: skip
+        return outcome
+
+    def _play(self, batch: DialogBatch, robots: NDArray[np.int64], offset: int,
+              outcome: DialogOutcome, explore: bool, progress: float, learn: bool) -> None:  # fmt: skip
+        """The dialogs of ``robots`` (all in ``batch``'s house), turn by turn in lockstep."""
         envs = self.envs
-        batch.start(robots, envs.poses[robots], envs.target_index[robots])
+        batch.start(robots, envs.poses[robots] - offset, envs.target_index[robots])
         active = robots
         turns: list[tuple[np.ndarray, ...]] = []
         while active.size:
             states = batch.vectors[active].copy()
-            acts = self.dialog.act(states, self.seeds[active], explore, progress, batch.context(active))
+            acts = self.dialog.act(states, self.seeds[active], explore, progress, batch.context(active))  # type: ignore[union-attr]
             rewards = batch.step(active, acts)
             if learn:
                 turns.append((active, states, acts, rewards, batch.vectors[active].copy(),
@@ -133,7 +151,7 @@ class Coordinator:
         if turns:  # every turn of the step at once, in turn order (as they were played)
             rows, states, acts, rewards, after, done = (np.concatenate(x) for x in zip(*turns))
             ones = np.ones(len(rows), dtype=bool)
-            self.dialog.observe(Transitions(self.seeds[rows], states, acts, rewards, after, done,
+            self.dialog.observe(Transitions(self.seeds[rows], states, acts, rewards, after, done,  # type: ignore[union-attr]
                                             ~ones, ones, ones))  # fmt: skip
         outcome.success[robots] = batch.success[robots]
         outcome.turns[robots] = batch.turn[robots]
@@ -142,7 +160,6 @@ class Coordinator:
                 self.queues.push(r, batch.commands[r, : batch.n_commands[r]])
             if batch.record:
                 outcome.results[r] = batch.result(r)
-        return outcome
 
     def _talk_in_sessions(self, robots: NDArray[np.int64], outcome: DialogOutcome,
                           explore: bool, progress: float) -> None:  # fmt: skip

@@ -23,17 +23,18 @@ class RuleDialogAgent:
 
     def __init__(
         self,
-        house: House,
+        houses: House | list[House],
         n_seeds: int,
         policy: RuleDialogPolicy | None = None,
-        visible: Callable[[int], list[str]] | None = None,
+        visible: Callable[[House, int], list[str]] | None = None,
+        vocabulary: tuple[str, ...] | None = None,
     ) -> None:
         from gvdn.dialog.state import visible_categories
 
         self.n_seeds = n_seeds
         self.policy = policy or RuleDialogPolicy()
-        see = visible or (lambda v: visible_categories(house, v))
-        self.table, self.lengths = rule_scripts(house, self.policy, see)
+        see = visible or visible_categories
+        self.table, self.lengths = rule_scripts(houses, self.policy, see, vocabulary)
 
     def act(
         self,

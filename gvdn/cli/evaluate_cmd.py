@@ -22,6 +22,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("run_dir", metavar="DIR", help="a run directory written by gvdn train")
     p.add_argument("--episodes", type=positive_int, help="number of episodes (default: the run's)")
+    p.add_argument("--house", metavar="H[,H...]",
+                   help="evaluate on these houses instead of the run's (houses it never saw: "
+                   "the run's features must have a fixed size)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
         "--operator-log",
@@ -40,14 +43,25 @@ def run(args: argparse.Namespace) -> int:
 
     trainer = load_run(args.run_dir)
     replay = _replay(args, trainer)
-    result = trainer.evaluate(args.episodes, operator=replay)
+    if args.house:
+        from gvdn.errors import ConfigError
+        from gvdn.experiments.training import house_names
+
+        if replay is not None:
+            raise ConfigError("--operator-log replays the run's own house; drop --house")
+        houses = house_names(args.house)
+        result = trainer.evaluate_on(houses, args.episodes)
+    else:
+        houses = [h.name for h in trainer.houses]
+        result = trainer.evaluate(args.episodes, operator=replay)
     n = len(result.success)
     k = int(result.success.sum())
     low, high = wilson_interval(k, n)
     summary = {
         "run": str(args.run_dir),
         "method": trainer.config.method,
-        "house": trainer.config.house,
+        "house": ",".join(houses),
+        "trained_on": trainer.config.house,
         "frames": trainer.frames,
         "episodes": n,
         "success_rate": k / n,
@@ -63,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(summary)
     else:
         print(
-            f"{trainer.config.method} on {trainer.config.house} at {trainer.frames} frames: "
+            f"{trainer.config.method} (trained on {trainer.config.house}) on {','.join(houses)} "
+            f"at {trainer.frames} frames: "
             f"success rate {k / n:.3f} (95 % CI {low:.3f}–{high:.3f}, {n} episodes), "
             f"mean reward {summary['mean_reward']:.2f}, mean cost {summary['mean_cost']:.1f}, "
             f"dialogs per episode {summary['dialogs_per_episode']:.2f}"

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTS, DialogAct, house_actions
+from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTS, DialogAct, robot_actions
 from gvdn.dialog.operator import (
     CLOSING,
     COMMANDS,
@@ -62,12 +62,15 @@ class HouseDialogTables:
     """room → the pose the operator plans from, -1 for a room without one"""
 
 
-def dialog_tables(house: House) -> HouseDialogTables:
-    """The house's batched-operator tables, cached on the house."""
-    if "dialog_tables" in house.cache:
-        return house.cache["dialog_tables"]
-    acts, _ = house_actions(house)
-    vocab = {c: i for i, c in enumerate(house.vocabulary)}
+def dialog_tables(house: House, vocabulary: tuple[str, ...] | None = None) -> HouseDialogTables:
+    """The house's batched-operator tables over a vocabulary (default: the house's own; a run
+    across houses uses the union of theirs), cached on the house."""
+    vocabulary = house.vocabulary if vocabulary is None else tuple(vocabulary)
+    key = ("dialog_tables", vocabulary)
+    if key in house.cache:
+        return house.cache[key]
+    acts = robot_actions(vocabulary)
+    vocab = {c: i for i, c in enumerate(vocabulary)}
     kind = np.array([ROBOT_ACTS.index(a.act) for a in acts], dtype=np.int64)
     category = np.array(
         [vocab.get(str(a.inform_slots.get("object")), -1) if a.act == "inform" else -1 for a in acts],
@@ -76,18 +79,18 @@ def dialog_tables(house: House) -> HouseDialogTables:
     n_rooms = len(house.rooms)
     masks = room_masks(house)
     room_has = np.array(
-        [[bool(masks.get(c, 0) >> r & 1) for r in range(n_rooms)] for c in house.vocabulary],
+        [[bool(masks.get(c, 0) >> r & 1) for r in range(n_rooms)] for c in vocabulary],
         dtype=bool,
     ).reshape(len(vocab), n_rooms)
     visible = np.zeros((house.n_viewpoints, len(vocab)), dtype=bool)
     for v in range(house.n_viewpoints):
-        visible[v, [vocab[c] for c in visible_categories(house, v)]] = True
+        visible[v, [vocab[c] for c in visible_categories(house, v) if c in vocab]] = True
     representative = np.array(
         [-1 if (p := representative_pose(house, r)) is None else p for r in range(n_rooms)],
         dtype=np.int64,
     )
     tables = HouseDialogTables(kind, category, room_has, visible, representative)
-    house.cache["dialog_tables"] = tables
+    house.cache[key] = tables
     return tables
 
 
@@ -112,16 +115,23 @@ class DialogBatch:
         config: OperatorConfig | None = None,
         rewards: DialogRewards | None = None,
         record: bool = False,
+        vocabulary: tuple[str, ...] | None = None,
+        viewpoint_offset: int = 0,
     ) -> None:
         self.house = house
         self.targets = targets
         self.config = config or OperatorConfig()
         self.rewards = rewards or DialogRewards()
         self.record = record
-        self.tables = dialog_tables(house)
-        self.layout = StateLayout(len(house.vocabulary), self.config.max_turns)
-        self.plans = [commands_table(house, t, self.config.max_commands) for t in targets]
-        n_rooms, n_cat = len(house.rooms), len(house.vocabulary)
+        self.vocabulary = house.vocabulary if vocabulary is None else tuple(vocabulary)
+        self.acts = robot_actions(self.vocabulary)
+        self.names = tuple(a.name for a in self.acts)
+        self.viewpoint_offset = viewpoint_offset
+        """added to the viewpoints of `context` (a run across houses numbers them globally)"""
+        self.tables = dialog_tables(house, self.vocabulary)
+        self.layout = StateLayout(len(self.vocabulary), self.config.max_turns)
+        self._plans: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
+        n_rooms, n_cat = len(house.rooms), len(self.vocabulary)
         m = capacity
         self.candidates = np.zeros((m, n_rooms), dtype=bool)
         self.informed = np.zeros((m, n_cat), dtype=bool)
@@ -245,12 +255,18 @@ class DialogBatch:
         start = np.where(room == self.true_room[rows], self.pose[rows], self.tables.representative[room])
         for target in np.unique(self.target[rows]).tolist():
             mine = self.target[rows] == target
-            actions, lengths = self.plans[target]
+            actions, lengths = self._plan(target)
             plan_from = start[mine]
             known = plan_from >= 0
             picked = rows[mine]
             self.commands[picked] = np.where(known[:, None], actions[np.maximum(plan_from, 0)], -1)
             self.n_commands[picked] = np.where(known, lengths[np.maximum(plan_from, 0)], 0)
+
+    def _plan(self, target: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The operator's plan table of one target (of this house), built on first use."""
+        if target not in self._plans:
+            self._plans[target] = commands_table(self.house, self.targets[target], self.config.max_commands)
+        return self._plans[target]
 
     # -- the state vector (gvdn.dialog.state's layout) ---------------------------------------
 
@@ -272,7 +288,7 @@ class DialogBatch:
     # -- records -------------------------------------------------------------------------------
 
     def _transcribe(self, rows: NDArray[np.int64], actions: NDArray[np.int64]) -> None:
-        acts, names = house_actions(self.house)
+        acts, names = self.acts, self.names
         for r, a in zip(rows.tolist(), actions.tolist(), strict=True):
             self.history[r].append(names[a])
             reply = self._operator_dialog_act(r)
@@ -307,4 +323,4 @@ class DialogBatch:
 
     def context(self, rows: NDArray[np.int64]) -> dict[str, Any]:
         """What a rule-based robot policy reads besides the vector, for ``rows``."""
-        return {"viewpoints": self.viewpoints[rows], "turns": self.turn[rows]}
+        return {"viewpoints": self.viewpoints[rows] + self.viewpoint_offset, "turns": self.turn[rows]}

@@ -110,18 +110,28 @@ class RuleTrigger:
             getattr(self, name)[:] = state[name]
 
 
-def rule_scripts(house: Any, policy: RuleDialogPolicy, visible: Any) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def rule_scripts(
+    houses: Any, policy: RuleDialogPolicy, visible: Any, vocabulary: Any = None
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """The script of every viewpoint as action indices ``(viewpoints, longest)`` and lengths.
 
     The RBD robot only says its own script, so its history is always a prefix of it and the
     act of turn ``t`` is the script's ``t``-th (then ``closing``): the same acts `__call__`
-    chooses, without a Python call per turn. ``visible(v)`` gives viewpoint ``v``'s Objs.
+    chooses, without a Python call per turn. ``houses`` is a house or a list of them (their
+    viewpoints numbered one after the other); ``visible(house, v)`` gives a viewpoint's Objs;
+    the indices are into the actions of ``vocabulary`` (default: the one house's own).
     """
-    from gvdn.dialog.acts import house_actions
+    from gvdn.dialog.acts import action_names
 
-    _, names = house_actions(house)
-    scripts = [[names.index(a) for a in policy._script({"visible": visible(v)})]
-               for v in range(house.n_viewpoints)]  # fmt: skip
+    houses = list(houses) if isinstance(houses, list | tuple) else [houses]
+    vocab = houses[0].vocabulary if vocabulary is None else tuple(vocabulary)
+    names = action_names(vocab)
+    known = set(vocab)
+    scripts = [
+        [names.index(a) for a in policy._script({"visible": [c for c in visible(h, v) if c in known]})]
+        for h in houses
+        for v in range(h.n_viewpoints)
+    ]
     longest = max(len(s) for s in scripts)
     closing = names.index("closing")
     table = np.full((len(scripts), longest), closing, dtype=np.int64)

@@ -17,20 +17,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.envs.rewards import NavigationRewards
-from gvdn.envs.rules import DIALOG_UNJUDGED, EpisodeRules
+from gvdn.envs.rules import DIALOG_UNJUDGED, EpisodeRules, World
 from gvdn.world.house import House
-from gvdn.world.navigation import ACTION_NOISE, N_MOVES, move_poses
+from gvdn.world.navigation import ACTION_NOISE, N_MOVES
 from gvdn.world.task import Target
 
 
 class BatchedNavigation:
-    """``n_envs`` robots per stream, ``len(seeds)`` streams, stepped in lockstep."""
+    """``n_envs`` robots per stream, ``len(seeds)`` streams, stepped in lockstep.
+
+    ``world`` is one house (with its ``targets`` and ``visual`` table) or a `World` of several,
+    where every new episode first draws its house uniformly; poses are then global
+    (`gvdn.envs.rules`)."""
 
     def __init__(
         self,
-        house: House,
-        targets: list[Target],
-        visual: NDArray[np.float32],
+        world: House | World,
+        targets: list[Target] | None,
+        visual: NDArray[np.float32] | None,
         n_envs: int,
         *,
         noise: float = ACTION_NOISE,
@@ -38,17 +42,26 @@ class BatchedNavigation:
         max_steps: int = 50,
         seed: int | Sequence[int] = 0,
     ) -> None:
-        self.house = house
-        self.rules = EpisodeRules(house, targets, visual, rewards, max_steps)
+        if isinstance(world, House):
+            world = World.one(world, targets or [], visual)  # type: ignore[arg-type]
+        self.world = world
+        self.houses = list(world.houses)
+        self.house = self.houses[0]
+        self.rules = EpisodeRules(world, rewards=rewards, max_steps=max_steps)
         self.targets = self.rules.targets
+        n_targets = [len(ts) for ts in self.rules.house_targets]
+        self._house_targets = np.zeros((len(self.houses), max(n_targets)), dtype=np.int64)
+        for h, ts in enumerate(self.rules.house_targets):
+            self._house_targets[h, : len(ts)] = ts
+        self._n_house_targets = np.array(n_targets, dtype=np.int64)
         seeds = [seed] if isinstance(seed, int | np.integer) else list(seed)
         self.rngs = [np.random.default_rng(s) for s in seeds]
         self.per_stream = n_envs
         self.n_envs = n_envs * len(seeds)
         self.noise = noise
         self.max_steps = max_steps
-        self.table = self.rules.table
-        self.is_target_flat, self.distance, self.starts, self.n_starts, self.obs_table = (
+        self.next_flat = self.rules.next_pose_array.reshape(-1)
+        self.is_target_flat, self.distance, self.starts, self.n_starts, self.obs_table, _ = (
             self.rules.arrays()
         )
         self.obs_dim = int(self.obs_table.shape[1])
@@ -84,7 +97,12 @@ class BatchedNavigation:
         for s, part in self._streams(mask):
             rng = self.rngs[s]
             k = int(part.sum())
-            targets = rng.integers(len(self.targets), size=k)
+            if len(self.houses) == 1:
+                targets = rng.integers(len(self.targets), size=k)
+            else:  # a house per episode, then one of its targets
+                houses = rng.integers(len(self.houses), size=k)
+                local = (rng.random(k) * self._n_house_targets[houses]).astype(np.int64)
+                targets = self._house_targets[houses, local]
             picks = (rng.random(k) * self.n_starts[targets]).astype(np.int64)
             rows = s * n + np.flatnonzero(part)
             self.target_index[rows] = targets
@@ -121,7 +139,12 @@ class BatchedNavigation:
         """
         moving = actions < N_MOVES
         locomotive = np.minimum(actions, N_MOVES - 1)
-        self.poses = move_poses(self.table, self.poses, locomotive, self.noise_ok(), moving)
+        moved = self.next_flat[self.poses * N_MOVES + locomotive]
+        go = moving
+        ok = self.noise_ok()
+        if ok is not None:
+            go = go & ok
+        self.poses = np.where(go, moved, self.poses)
         self.steps += 1
         self.nav_steps += moving
         asked = (~moving).view(np.uint8)
@@ -135,13 +158,20 @@ class BatchedNavigation:
         """The (n_envs, obs_dim) observations: visual feature of the pose ⊕ target word."""
         if out is None:
             out = np.empty((self.n_envs, self.obs_dim), dtype=np.float32)
-        rows = self.target_index * self.house.n_poses + self.poses
+        rows = self.rules.rows(self.target_index, self.poses)
         # mode="clip" skips numpy's wrap-around index path: 5x faster, rows are always valid
         return np.take(self.obs_table, rows, axis=0, out=out, mode="clip")
 
     def optimal_distance(self) -> NDArray[np.int32]:
         """Each robot's current optimal distance to its target."""
-        return self.distance[self.target_index, self.poses]
+        return self.distance[self.rules.rows(self.target_index, self.poses)]
+
+    @property
+    def house_index(self) -> NDArray[np.int64]:
+        """The house each robot is in."""
+        if len(self.houses) == 1:
+            return np.zeros(self.n_envs, dtype=np.int64)
+        return self.world.house_of_pose(self.poses)
 
     def state_dict(self, stream: int) -> dict[str, object]:
         """One stream's robots and generator (for its seed's checkpoint)."""

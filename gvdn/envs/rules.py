@@ -1,22 +1,32 @@
 """The rules of a navigation episode, once: for the Gymnasium env and for batches of robots.
 
-`EpisodeRules` holds what defines an episode of a house — its targets and their poses, the
-start poses, the observation table, the 50-step limit and the rewards — and judges a step:
+`EpisodeRules` holds what defines an episode — its houses, their targets and target poses, the
+start poses, the observation tables, the 50-step limit and the rewards — and judges a step:
 success is reaching a target pose (judged after every step, dialogs included), truncation is
 the step limit without success, and the reward is one look-up in a 12-entry table of
 (step kind, episode end). `NavigationEnv` (one robot, plain Python numbers: a step costs a
 microsecond) calls `outcome`; `BatchedNavigation` (arrays) calls `outcomes`. Both read the
 same tables, so they cannot disagree on a rule.
+
+Several houses (SPEC §9: a house is drawn per episode) share one index space: house ``h``'s
+pose ``p`` is the *global* pose ``pose_offset[h] + p`` (a multiple of 36 apart, so a global
+pose // 36 is a global viewpoint), the transition tables are concatenated, and every target
+owns a block of rows (one per pose of its house) in the observation and target tables. With
+one house everything is the plain per-house numbering.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.envs.rewards import NavigationRewards
+from gvdn.errors import ConfigError
 from gvdn.world.glove import embed
-from gvdn.world.house import House
+from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import transitions
 from gvdn.world.task import Target
 
@@ -34,43 +44,105 @@ def reward_table(rewards: NavigationRewards) -> NDArray[np.float64]:
     return np.array([b + e for e in ends for b in base], dtype=np.float64)
 
 
+@dataclass(frozen=True)
+class World:
+    """The houses an experiment draws its episodes from, their targets and visual features."""
+
+    houses: tuple[House, ...]
+    targets: tuple[tuple[Target, ...], ...]
+    """per house"""
+    visuals: tuple[NDArray[np.float32], ...]
+    """per house, ``(n_poses, dim)`` with the same ``dim`` in every house"""
+
+    def __post_init__(self) -> None:
+        if not self.houses or len(self.targets) != len(self.houses) != len(self.visuals):
+            raise ConfigError("a world needs at least one house, with targets and features each")
+        dims = {v.shape[1] for v in self.visuals}
+        if len(dims) > 1:
+            raise ConfigError(
+                f"the visual features of {', '.join(h.name for h in self.houses)} differ in size "
+                f"({sorted(dims)}): use features of a fixed dimension to train across houses"
+            )
+
+    @classmethod
+    def one(cls, house: House, targets: Sequence[Target], visual: NDArray[np.float32]) -> World:
+        """A world of one house."""
+        return cls((house,), (tuple(targets),), (visual,))
+
+    @property
+    def pose_offset(self) -> NDArray[np.int64]:
+        """Global pose of each house's pose 0."""
+        return np.concatenate([[0], np.cumsum([h.n_poses for h in self.houses])[:-1]]).astype(np.int64)
+
+    @property
+    def n_poses(self) -> int:
+        """Poses of all houses."""
+        return sum(h.n_poses for h in self.houses)
+
+    @property
+    def n_viewpoints(self) -> int:
+        """Viewpoints of all houses."""
+        return sum(h.n_viewpoints for h in self.houses)
+
+    def house_of_pose(self, poses: NDArray[np.integer]) -> NDArray[np.int64]:
+        """The house of each global pose."""
+        return np.searchsorted(self.pose_offset, poses, side="right") - 1
+
+
 class EpisodeRules:
-    """Targets, starts, observations, success, truncation and rewards of a house's episodes."""
+    """Targets, starts, observations, success, truncation and rewards of a world's episodes."""
 
     def __init__(
         self,
-        house: House,
-        targets: list[Target],
-        visual: NDArray[np.float32],
+        world: World | House,
+        targets: Sequence[Target] = (),
+        visual: NDArray[np.float32] | None = None,
         rewards: NavigationRewards | None = None,
         max_steps: int = 50,
     ) -> None:
-        self.house = house
-        self.visual = visual
+        if isinstance(world, House):
+            if visual is None:
+                raise ConfigError("EpisodeRules of one house needs its visual features")
+            world = World.one(world, targets, visual)
+        self.world = world
+        self.houses = list(world.houses)
+        self.house = self.houses[0]
         self.rewards = rewards or NavigationRewards()
         self.max_steps = max_steps
-        self.table = transitions(house)
-        self.next_pose: list[list[int]] = self.table.next_pose.tolist()
+        self.pose_offset = world.pose_offset
+        self.next_pose_array = np.concatenate(
+            [transitions(h).next_pose + off for h, off in zip(self.houses, self.pose_offset, strict=True)]
+        )
+        self.next_pose: list[list[int]] = self.next_pose_array.tolist()
         self.targets: list[Target] = []
+        self.target_house: list[int] = []
         self.target_sets: list[frozenset[int]] = []
         self.distance_lists: list[list[int]] = []
         self.obs: list[NDArray[np.float32]] = []
-        for t in targets:
-            self.add_target(t)
+        self.house_targets: list[list[int]] = [[] for _ in self.houses]
+        """per house, the global indices of its targets"""
+        for h, ts in enumerate(world.targets):
+            for t in ts:
+                self.add_target(t, h)
         self._rewards_for: NavigationRewards | None = None
         self._reward_list: list[float] = []
         self._reward_array = np.zeros(12)
         self._arrays: tuple[NDArray, ...] | None = None
 
-    def add_target(self, target: Target) -> int:
-        """Add a target (its tables) and return its index."""
-        n = self.house.n_poses
-        word = np.broadcast_to(embed(target.category), (n, embed(target.category).size))
-        table = np.ascontiguousarray(np.concatenate([self.visual, word], axis=1), dtype=np.float32)
+    def add_target(self, target: Target, house: int = 0) -> int:
+        """Add a target of house ``house`` (its tables) and return its global index."""
+        h = self.houses[house]
+        visual = self.world.visuals[house]
+        word = embed(target.category)
+        table = np.concatenate([visual, np.broadcast_to(word, (h.n_poses, word.size))], axis=1)
+        table = np.ascontiguousarray(table, dtype=np.float32)
         table.setflags(write=False)
+        offset = int(self.pose_offset[house])
         self.targets.append(target)
+        self.target_house.append(house)
+        self.house_targets[house].append(len(self.targets) - 1)
         self.obs.append(table)
-        self.target_sets.append(frozenset(int(p) for p in target.poses))
+        self.target_sets.append(frozenset(offset + int(p) for p in target.poses))
         self.distance_lists.append(target.distance.astype(int).tolist())
         self._arrays = None
         return len(self.targets) - 1
@@ -101,22 +173,34 @@ class EpisodeRules:
     # -- many robots -------------------------------------------------------------------------
 
     def arrays(self) -> tuple[NDArray, ...]:
-        """``(is_target_flat, distance, starts, n_starts, obs_table)`` for batched use."""
+        """``(is_target, distance, starts, n_starts, obs_table, row_base)`` for batched use.
+
+        ``is_target``, ``distance`` and ``obs_table`` hold one block of rows per target (its
+        house's poses); the row of (target ``t``, global pose ``p``) is ``row_base[t] + p``.
+        ``starts`` are global poses.
+        """
         if self._arrays is None:
-            n_poses = self.house.n_poses
-            is_target = np.zeros((len(self.targets), n_poses), dtype=bool)
-            for i, t in enumerate(self.targets):
-                is_target[i, t.poses] = True
-            distance = np.stack([t.distance for t in self.targets]).astype(np.int32)
+            sizes = [self.houses[h].n_poses for h in self.target_house]
+            block = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+            offset = self.pose_offset[self.target_house]
+            row_base = block - offset
+            is_target = np.zeros(sum(sizes), dtype=bool)
+            for t, target in enumerate(self.targets):
+                is_target[block[t] + target.poses] = True
+            distance = np.concatenate([t.distance for t in self.targets]).astype(np.int32)
             longest = max(t.start_poses.size for t in self.targets)
             starts = np.zeros((len(self.targets), longest), dtype=np.int64)
             for i, t in enumerate(self.targets):
-                starts[i, : t.start_poses.size] = t.start_poses
+                starts[i, : t.start_poses.size] = t.start_poses + offset[i]
             n_starts = np.array([t.start_poses.size for t in self.targets], dtype=np.int64)
-            # one (targets × poses, dim) table: gathering observations is a single take
+            # one (Σ blocks, dim) table: gathering observations is a single take
             obs_table = np.concatenate(self.obs).astype(np.float32)
-            self._arrays = (is_target.reshape(-1), distance, starts, n_starts, obs_table)
+            self._arrays = (is_target, distance, starts, n_starts, obs_table, row_base)
         return self._arrays
+
+    def rows(self, targets: NDArray[np.int64], poses: NDArray[np.int64]) -> NDArray[np.int64]:
+        """The table row of each (target, global pose)."""
+        return self.arrays()[5][targets] + poses
 
     def outcomes(
         self,
@@ -126,8 +210,11 @@ class EpisodeRules:
         steps: NDArray[np.int64],
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
         """`outcome` for arrays of robots."""
-        is_target = self.arrays()[0]
-        terminated = is_target[targets * self.house.n_poses + poses]
+        terminated = self.arrays()[0][self.rows(targets, poses)]
         truncated = ~terminated & (steps >= self.max_steps)
         end = terminated.view(np.uint8) + truncated.view(np.uint8) * np.uint8(2)
         return self.rewards_table().take(kind + end * np.uint8(4)), terminated, truncated
+
+    def viewpoint_offset(self) -> NDArray[np.int64]:
+        """Global viewpoint of each house's viewpoint 0."""
+        return self.pose_offset // N_VIEWS

@@ -122,9 +122,9 @@ def run_episode(trainer: object, target: str | None = None, seed: int = 0) -> De
         if step.terminated[0] or step.truncated[0]:
             episode.success = bool(step.terminated[0])
 
-    run_episodes(t.house, t.targets, t.visual, config, t.central, t.dialog_agent,  # type: ignore[attr-defined]
+    run_episodes(t.world, config, t.central, t.dialog_agent,  # type: ignore[attr-defined]
                  (np.array([index]), np.array([start])), noise_seed=seed, progress=t.progress,  # type: ignore[attr-defined]
-                 recorder=record)  # fmt: skip
+                 recorder=record, vocabulary=t.vocabulary)  # type: ignore[attr-defined]  # fmt: skip
     return episode
 
 

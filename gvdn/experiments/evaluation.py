@@ -18,10 +18,9 @@ from gvdn.agents.base import Agent
 from gvdn.agents.hierarchy import DIALOG, Coordinator, DialogOutcome, StepDecision
 from gvdn.dialog.session import OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
+from gvdn.envs.rules import World
 from gvdn.experiments.config import ExperimentConfig
-from gvdn.world.house import House
 from gvdn.world.navigation import N_MOVES
-from gvdn.world.task import Target
 
 
 @dataclass
@@ -73,23 +72,30 @@ class StepRecord:
 Recorder = Callable[[StepRecord], None]
 
 
-def evaluation_set(
-    targets: list[Target], seed: int, n: int
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Fixed (target, start pose) pairs, drawn as training episodes are drawn."""
+def evaluation_set(world: World, seed: int, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Fixed (target, start pose) pairs, drawn as training episodes are drawn (a house, then
+    one of its targets, then a start pose); targets are global indices, poses global."""
     rng = np.random.default_rng(seed)
-    picked = rng.integers(len(targets), size=n)
+    offsets = world.pose_offset
+    if len(world.houses) == 1:
+        picked = [(0, int(t)) for t in rng.integers(len(world.targets[0]), size=n)]
+    else:
+        picked = []
+        for _ in range(n):
+            h = int(rng.integers(len(world.houses)))
+            picked.append((h, int(rng.integers(len(world.targets[h])))))
+    first = np.concatenate([[0], np.cumsum([len(ts) for ts in world.targets])[:-1]])
+    targets = np.array([first[h] + t for h, t in picked], dtype=np.int64)
     poses = np.array(
-        [targets[t].start_poses[rng.integers(targets[t].start_poses.size)] for t in picked],
+        [offsets[h] + world.targets[h][t].start_poses[rng.integers(world.targets[h][t].start_poses.size)]
+         for h, t in picked],
         dtype=np.int64,
-    )
-    return picked, poses
+    )  # fmt: skip
+    return targets, poses
 
 
 def run_episodes(
-    house: House,
-    targets: list[Target],
-    visual: NDArray[np.float32],
+    world: World,
     config: ExperimentConfig,
     central: Agent,
     dialog: Agent | None,
@@ -100,6 +106,7 @@ def run_episodes(
     progress: float = 1.0,
     recorder: Recorder | None = None,
     operator: OperatorFactory | None = None,
+    vocabulary: tuple[str, ...] | None = None,
 ) -> EvalResult:
     """Play the given (target, start) episodes greedily for every seed of the agents.
 
@@ -111,17 +118,19 @@ def run_episodes(
         recorder: called after every step with a `StepRecord` (dialog transcripts included).
         operator: builds each dialog's operator instead of the simulated one (dialogs are then
             played as `DialogSession` objects).
+        vocabulary: the dialog vocabulary of the agents (default: the one house's own).
     """
     target_index, poses = episodes
     n = len(target_index)
     seed = config.eval_seed if noise_seed is None else noise_seed
-    envs = BatchedNavigation(house, targets, visual, n, noise=config.task.noise,
+    envs = BatchedNavigation(world, None, None, n, noise=config.task.noise,
                              rewards=config.rewards, max_steps=config.task.max_steps,
                              seed=[seed] * n_seeds)  # fmt: skip
     envs.set_episodes(np.tile(target_index, n_seeds), np.tile(poses, n_seeds))
     coord = Coordinator(envs, central, dialog, trigger=config.trigger if config.spec.dialog == "rule" else None,
                         operator=config.operator, dialog_rewards=config.dialog_rewards,
-                        record_dialogs=recorder is not None, operator_factory=operator)  # fmt: skip
+                        record_dialogs=recorder is not None, operator_factory=operator,
+                        vocabulary=vocabulary)  # fmt: skip
     done = np.zeros(envs.n_envs, dtype=bool)
     result = EvalResult.zeros(envs.n_envs)
     for number in range(1, config.task.max_steps + 1):

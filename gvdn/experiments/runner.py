@@ -3,7 +3,8 @@
 A run directory holds ``config.toml`` (the resolved config), ``metrics.csv`` (one row per
 evaluation, rewritten atomically), ``checkpoint.pt`` (everything needed to continue: networks,
 optimizers, replay buffers, RNG states, robots' episodes, counters and the metrics so far) and
-``done`` once the run is complete. Running the same command again resumes from the
+``done`` once the run is complete, and ``vocabulary.json`` (its houses and the dialog
+vocabulary, the union of their categories; SPEC §9). Running the same command again resumes from the
 checkpoint and produces the same numbers as an uninterrupted run: every random draw comes from
 generators seeded by the config and saved in checkpoints.
 
@@ -18,6 +19,7 @@ group that gained seeds) are trained as separate groups, one per frame count.
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import time
@@ -43,6 +45,8 @@ METRICS_FILE = "metrics.csv"
 CHECKPOINT_FILE = "checkpoint.pt"
 PENDING_FILE = "checkpoint.pt.pending"
 DONE_FILE = "done"
+VOCABULARY_FILE = "vocabulary.json"
+"""the run's houses and its dialog vocabulary (the union of their categories)"""
 
 ProgressCallback = Callable[[int, dict[str, Any] | None], None]
 """``progress(frames, row_or_None)``: frames of each seed so far; the first seed's new row"""
@@ -125,6 +129,10 @@ def _train_part(
     tensorboard: bool,
 ) -> None:
     trainer = GroupTrainer(configs)
+    record = json.dumps({"houses": [h.name for h in trainer.houses],
+                         "vocabulary": list(trainer.vocabulary)}, indent=1) + "\n"  # fmt: skip
+    for d in dirs:
+        _check_vocabulary(d, record)
     boards = [TensorBoardLog(d, enabled=tensorboard) for d in dirs]
     try:
         if states[0] is not None:
@@ -177,6 +185,18 @@ def _evaluate_and_save(
         write_csv(d / METRICS_FILE, METRIC_COLUMNS, seed_rows)
         board.row(row)
     return rows
+
+
+def _check_vocabulary(run_dir: Path, record: str) -> None:
+    """Record the run's houses and dialog vocabulary (SPEC §9), or check a resumed run's."""
+    path = run_dir / VOCABULARY_FILE
+    if not path.exists():
+        atomic_write_text(path, record)
+    elif json.loads(path.read_text(encoding="utf-8")) != json.loads(record):
+        raise ConfigError(
+            f"{path}: the run's houses or dialog vocabulary differ from the data's now "
+            "(was the data directory changed?)"
+        )
 
 
 # -- checkpoints ------------------------------------------------------------------------------

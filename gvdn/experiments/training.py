@@ -30,7 +30,9 @@ from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.acts import robot_actions
 from gvdn.dialog.session import OperatorFactory
 from gvdn.dialog.state import state_dim
+from gvdn.dialog.vocabulary import union_vocabulary
 from gvdn.envs.batched import BatchedNavigation
+from gvdn.envs.rules import World
 from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig
@@ -79,6 +81,26 @@ class Window:
         return dict(self.__dict__)
 
 
+def house_names(house: str) -> list[str]:
+    """The houses of a config's ``house`` field: one name, or several joined by commas."""
+    names = [h.strip() for h in house.split(",")]
+    if not all(names) or len(set(names)) != len(names):
+        raise ConfigError(f"house must be a name or distinct names joined by commas, got {house!r}")
+    return names
+
+
+def build_world(config: ExperimentConfig, names: Sequence[str]) -> World:
+    """The houses, targets (by the config's rule) and visual features of an experiment."""
+    houses = [resolve_house(name, config.data_dir or None) for name in names]
+    targets = [
+        tuple(choose_targets(h, max_distance=config.task.max_start_distance,
+                             categories=list(config.task.targets) or None))
+        for h in houses
+    ]  # fmt: skip
+    visuals = [feature_table(h, config.task.visual) for h in houses]
+    return World(tuple(houses), tuple(targets), tuple(visuals))
+
+
 def same_group(configs: Sequence[ExperimentConfig]) -> None:
     """Configs of one group must differ in their seed only."""
     if not configs:
@@ -102,16 +124,16 @@ class GroupTrainer:
         self.config = config = configs[0]
         spec = config.spec
         self.n_seeds = len(configs)
-        self.house: House = resolve_house(config.house, config.data_dir or None)
-        self.targets: list[Target] = choose_targets(
-            self.house,
-            max_distance=config.task.max_start_distance,
-            categories=list(config.task.targets) or None,
-        )
-        self.visual = feature_table(self.house, config.task.visual)
+        self.world = build_world(config, house_names(config.house))
+        self.houses: list[House] = list(self.world.houses)
+        self.house = self.houses[0]
+        self.vocabulary = union_vocabulary(self.houses)
+        """the dialog vocabulary: the union of the houses' categories (SPEC §9)"""
+        self.targets: list[Target] = [t for ts in self.world.targets for t in ts]
+        self.visual = self.world.visuals[0]
         streams = [seed_streams(c.seed) for c in configs]
         self.envs = BatchedNavigation(
-            self.house, self.targets, self.visual, config.n_envs, noise=config.task.noise,
+            self.world, None, None, config.n_envs, noise=config.task.noise,
             rewards=config.rewards, max_steps=config.task.max_steps, seed=[s[0] for s in streams],
         )  # fmt: skip
         self.central: Agent = build_central(
@@ -120,15 +142,17 @@ class GroupTrainer:
         self.dialog_agent: Agent | None = None
         self.learns_dialog = spec.dialog == "learned"
         if self.learns_dialog:
-            n_dialog = len(robot_actions(self.house.vocabulary))
-            dim = state_dim(len(self.house.vocabulary), config.operator.max_turns)
+            n_dialog = len(robot_actions(self.vocabulary))
+            dim = state_dim(len(self.vocabulary), config.operator.max_turns)
             self.dialog_agent = build_learned_dialog(config.dialog_dqn, dim, n_dialog, [s[2] for s in streams])
         elif spec.dialog == "rule":
-            self.dialog_agent = RuleDialogAgent(self.house, self.n_seeds, config.rule_dialog)
+            self.dialog_agent = RuleDialogAgent(self.houses, self.n_seeds, config.rule_dialog,
+                                                vocabulary=self.vocabulary)  # fmt: skip
         self.coordinator = Coordinator(
             self.envs, self.central, self.dialog_agent,
             trigger=config.trigger if spec.dialog == "rule" else None,
             operator=config.operator, dialog_rewards=config.dialog_rewards,
+            vocabulary=self.vocabulary,
         )  # fmt: skip
         self.agents = [a for a in (self.central, self.dialog_agent) if a is not None]
         self.frames = 0
@@ -136,7 +160,7 @@ class GroupTrainer:
         self.windows = [Window() for _ in configs]
         self.rows: list[list[dict[str, Any]]] = [[] for _ in configs]
         self.wall_seconds = 0.0
-        self.eval_episodes = evaluation_set(self.targets, config.eval_seed, config.eval_episodes)
+        self.eval_episodes = evaluation_set(self.world, config.eval_seed, config.eval_episodes)
 
     @property
     def progress(self) -> float:
@@ -202,10 +226,27 @@ class GroupTrainer:
         replaces the simulated operator (e.g. logged people, `gvdn.dialog.replay`)."""
         episodes = self.eval_episodes
         if n_episodes is not None and n_episodes != len(episodes[0]):
-            episodes = evaluation_set(self.targets, self.config.eval_seed + 1, n_episodes)
-        return run_episodes(self.house, self.targets, self.visual, self.config, self.central,
-                            self.dialog_agent, episodes, n_seeds=self.n_seeds, progress=self.progress,
-                            operator=operator)  # fmt: skip
+            episodes = evaluation_set(self.world, self.config.eval_seed + 1, n_episodes)
+        return run_episodes(self.world, self.config, self.central, self.dialog_agent, episodes,
+                            n_seeds=self.n_seeds, progress=self.progress, operator=operator,
+                            vocabulary=self.vocabulary)  # fmt: skip
+
+    def evaluate_on(self, houses: Sequence[str], n_episodes: int | None = None) -> EvalResult:
+        """The agents on other houses (SPEC §9: houses a run never saw), with the run's dialog
+        vocabulary; the episodes are drawn as the run's are (its ``eval_seed``)."""
+        world = build_world(self.config, list(houses))
+        if world.visuals[0].shape[1] != self.visual.shape[1]:
+            raise ConfigError(
+                f"the run's visual features ({self.visual.shape[1]}) differ in size from "
+                f"{', '.join(houses)}'s ({world.visuals[0].shape[1]}): train with fixed-size features"
+            )
+        dialog = self.dialog_agent
+        if self.config.spec.dialog == "rule":  # the script is read per viewpoint of the houses
+            dialog = RuleDialogAgent(list(world.houses), self.n_seeds, self.config.rule_dialog,
+                                     vocabulary=self.vocabulary)  # fmt: skip
+        episodes = evaluation_set(world, self.config.eval_seed, n_episodes or self.config.eval_episodes)
+        return run_episodes(world, self.config, self.central, dialog, episodes, n_seeds=self.n_seeds,
+                            progress=self.progress, vocabulary=self.vocabulary)  # fmt: skip
 
     def record_evaluation(self) -> list[dict[str, Any]]:
         """Evaluate every seed and append one metrics row to each; return the new rows."""

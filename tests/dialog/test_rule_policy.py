@@ -126,7 +126,7 @@ def test_rule_script_table_is_what_the_policy_says(real_house: House) -> None:
     from gvdn.dialog.rule_policy import rule_scripts
 
     policy = RuleDialogPolicy()
-    table, lengths = rule_scripts(real_house, policy, lambda v: visible_categories(real_house, v))
+    table, lengths = rule_scripts(real_house, policy, visible_categories)
     target = choose_targets(real_house)[0]
     names = list(action_names(real_house.vocabulary))
     for v in range(real_house.n_viewpoints):

@@ -1,0 +1,61 @@
+"""Training across houses (SPEC §9): a house per episode, one dialog vocabulary (the union),
+evaluation on a house the run never saw."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gvdn.cli import main
+from gvdn.errors import ConfigError
+from gvdn.experiments.config import build_config
+from gvdn.experiments.runner import VOCABULARY_FILE, load_run, train
+from gvdn.experiments.training import GroupTrainer, house_names
+
+A, B, UNSEEN = "procedural-1-1x2x2", "procedural-3-1x2x2", "procedural-3-1x2x2"
+"""two small procedural houses whose semantic features happen to have one size (120)"""
+
+
+@pytest.mark.parametrize("method", ["gvdn-d", "nav-rbd-a2c", "nav-dqn"])
+def test_a_run_across_two_houses_visits_both(method: str) -> None:
+    config = build_config(method=method, house=f"{A},{B}", frames=2000, eval_every=1000,
+                          eval_episodes=20)  # fmt: skip
+    trainer = GroupTrainer([config])
+    assert [h.name for h in trainer.houses] == [A, B]
+    assert trainer.vocabulary == tuple(sorted(set(trainer.houses[0].vocabulary) | set(trainer.houses[1].vocabulary)))
+    seen = np.zeros(2, dtype=np.int64)
+    for _ in range(150):
+        trainer.train_step()
+        seen += np.bincount(trainer.envs.house_index, minlength=2)
+    assert (seen > 0).all()
+    targets, poses = trainer.eval_episodes
+    houses = trainer.world.house_of_pose(poses)
+    assert set(houses.tolist()) == {0, 1}
+    for t, p, h in zip(targets, poses, houses, strict=True):  # each episode's target is its house's
+        assert trainer.envs.rules.target_house[t] == h
+        assert p - trainer.world.pose_offset[h] in set(trainer.targets[t].start_poses.tolist())
+    row = trainer.record_evaluation()[0]
+    assert 0.0 <= row["success_rate"] <= 1.0
+
+
+def test_evaluation_on_a_house_never_seen(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = build_config(method="gvdn-d", house=A, frames=1000, eval_every=1000, eval_episodes=10)
+    run = train(config, tmp_path / "run", tensorboard=False)
+    record = json.loads((run / VOCABULARY_FILE).read_text())
+    assert record["houses"] == [A] and record["vocabulary"] == list(load_run(run).vocabulary)
+    result = load_run(run).evaluate_on([UNSEEN], 30)
+    assert len(result.success) == 30
+    assert main(["evaluate", str(run), "--house", UNSEEN, "--episodes", "12", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["house"] == UNSEEN and out["trained_on"] == A and out["episodes"] == 12
+
+
+def test_houses_whose_features_differ_in_size_are_refused() -> None:
+    with pytest.raises(ConfigError, match="fixed dimension"):
+        GroupTrainer([build_config(method="nav-dqn", house=f"{A},procedural-2-1x2x2")])
+    assert house_names(f" {A} , {B}") == [A, B]
+    with pytest.raises(ConfigError):
+        house_names(f"{A},{A}")
