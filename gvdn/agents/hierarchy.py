@@ -56,6 +56,8 @@ class DialogOutcome:
     turns: NDArray[np.int64]
     per_seed: NDArray[np.int64]
     """dialogs per seed"""
+    misled: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    """per robot: the operator settled on a room that is not the robot's (its commands mislead)"""
     results: dict[int, DialogResult] = field(default_factory=dict)
     """robot → its dialog, with the transcript (only when the coordinator records)"""
 
@@ -119,7 +121,8 @@ class Coordinator:
         asked = actions == DIALOG
         robots = np.flatnonzero(asked)
         outcome = DialogOutcome(asked, np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64),
-                                np.bincount(self.seeds[robots], minlength=self.n_seeds))  # fmt: skip
+                                np.bincount(self.seeds[robots], minlength=self.n_seeds),
+                                np.zeros(n, dtype=bool))  # fmt: skip
         if robots.size == 0:
             return outcome
         if self.dialog is None:
@@ -155,6 +158,8 @@ class Coordinator:
                                             ~ones, ones, ones))  # fmt: skip
         outcome.success[robots] = batch.success[robots]
         outcome.turns[robots] = batch.turn[robots]
+        believed = batch.believed[robots]
+        outcome.misled[robots] = (believed >= 0) & (believed != batch.true_room[robots])
         for r in robots.tolist():
             if batch.n_commands[r]:
                 self.queues.push(r, batch.commands[r, : batch.n_commands[r]])
@@ -185,6 +190,7 @@ class Coordinator:
         for r, session in sessions.items():
             result = session.result()
             outcome.success[r], outcome.turns[r] = result.success, result.turns
+            outcome.misled[r] = result.believed_room not in (None, result.true_room)
             if result.commands:
                 self.queues.push(r, result.commands)
             outcome.results[r] = result

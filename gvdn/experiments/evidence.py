@@ -26,8 +26,10 @@ from gvdn.experiments.report import METRICS_FILE, REPORT_FILE, REPRODUCE_FILE, l
 
 RUNS_DIR = "runs"
 FIGURES_DIR = "figures"
-EVIDENCE_FILES = (METRICS_FILE, "config.toml")
-"""what `publish` copies of each run (checkpoints are large and not evidence of a number)"""
+EVIDENCE_FILES = (METRICS_FILE, "config.toml", "dialogs.json")
+"""what `publish` copies of each run when present (checkpoints are large and not evidence)"""
+REQUIRED_FILES = (METRICS_FILE, "config.toml")
+"""what every committed run must have (dialogs.json exists for methods that talk)"""
 VOLATILE_LINE = re.compile(r"wall[ _](time|seconds)|\b\d{4}-\d{2}-\d{2}T\d{2}:\d{2}")
 """report lines that record dates or wall times: the only lines allowed to differ"""
 README_TABLE = re.compile(
@@ -121,8 +123,8 @@ def check_tree(tree: Path, scratch: Path) -> list[Difference]:
     runs = tree / RUNS_DIR
     if not runs.is_dir():
         return [Difference(str(tree), f"no {RUNS_DIR}/ folder: the report has no evidence")]
-    for run in sorted(p for p in runs.iterdir() if p.is_dir()):
-        for name in EVIDENCE_FILES:
+    for run in sorted(p.parent for p in runs.rglob(METRICS_FILE)):
+        for name in REQUIRED_FILES:
             if not (run / name).is_file():
                 out.append(Difference(str(run), f"{name} missing"))
     draw(tree, scratch)

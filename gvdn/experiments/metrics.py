@@ -14,6 +14,7 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "mean_cost",
     "successful_dialogs_in_window",
     "dialogs_in_window",
+    "misled_dialogs_in_window",
     "mean_dialog_turns",
     "episodes_in_window",
     "dialogs_per_episode",

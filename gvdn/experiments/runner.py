@@ -4,7 +4,8 @@ A run directory holds ``config.toml`` (the resolved config), ``metrics.csv`` (on
 evaluation, rewritten atomically), ``checkpoint.pt`` (everything needed to continue: networks,
 optimizers, replay buffers, RNG states, robots' episodes, counters and the metrics so far) and
 ``done`` once the run is complete, and ``vocabulary.json`` (its houses and the dialog
-vocabulary, the union of their categories; SPEC §9). Running the same command again resumes from the
+vocabulary, the union of their categories; SPEC §9) and, for methods that talk,
+``dialogs.json`` (the final greedy dialog from every viewpoint, `dialog_record`). Running the same command again resumes from the
 checkpoint and produces the same numbers as an uninterrupted run: every random draw comes from
 generators seeded by the config and saved in checkpoints.
 
@@ -33,6 +34,7 @@ import torch
 
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig, dumps_toml, read_config
+from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
 from gvdn.experiments.metrics import METRIC_COLUMNS
 from gvdn.experiments.storage import atomic_write_text, load_torch, read_csv, save_torch, write_csv
 from gvdn.experiments.tensorboard import TensorBoardLog
@@ -147,7 +149,10 @@ def _train_part(
     finally:
         for board in boards:
             board.close()
-    for d in dirs:
+    for i, d in enumerate(dirs):
+        record = dialog_record(trainer, i)
+        if record is not None:
+            atomic_write_text(d / DIALOGS_FILE, json.dumps(record, indent=1) + "\n")
         atomic_write_text(d / DONE_FILE, f"{trainer.frames}\n")
 
 

@@ -19,6 +19,7 @@ TAGS: dict[str, str] = {
     "eval_dialogs_per_episode": "eval/dialogs_per_episode",
     "successful_dialogs_in_window": "train/successful_dialogs",
     "dialogs_in_window": "train/dialogs",
+    "misled_dialogs_in_window": "train/misled_dialogs",
     "mean_dialog_turns": "train/mean_dialog_turns",
     "episodes_in_window": "train/episodes",
     "dialogs_per_episode": "train/dialogs_per_episode",

@@ -55,6 +55,7 @@ class Window:
 
     dialogs: int = 0
     successful_dialogs: int = 0
+    misled_dialogs: int = 0
     dialog_turns: int = 0
     episodes: int = 0
     successes: int = 0
@@ -207,6 +208,7 @@ class GroupTrainer:
         if outcome is not None:
             dialogs = np.bincount(seeds[asked], minlength=s)
             good = np.bincount(seeds[asked & outcome.success], minlength=s)
+            misled = np.bincount(seeds[asked & outcome.misled], minlength=s)
             turns = np.bincount(seeds[asked], weights=outcome.turns[asked], minlength=s)
         for i, w in enumerate(self.windows):
             w.episodes += int(episodes[i])
@@ -214,6 +216,7 @@ class GroupTrainer:
             if outcome is not None:
                 w.dialogs += int(dialogs[i])
                 w.successful_dialogs += int(good[i])
+                w.misled_dialogs += int(misled[i])
                 w.dialog_turns += int(turns[i])
 
     # -- evaluation ----------------------------------------------------------------------------
@@ -304,6 +307,7 @@ def metric_row(frames: int, ev: EvalResult, w: Window, wall_seconds: float) -> d
         "mean_cost": round(float(total_cost(ev.nav_steps, ev.dialog_turns).mean()), 6),
         "successful_dialogs_in_window": w.successful_dialogs,
         "dialogs_in_window": w.dialogs,
+        "misled_dialogs_in_window": w.misled_dialogs,
         "mean_dialog_turns": round(w.dialog_turns / w.dialogs, 6) if w.dialogs else 0.0,
         "episodes_in_window": w.episodes,
         "dialogs_per_episode": round(w.dialogs / w.episodes, 6) if w.episodes else 0.0,
