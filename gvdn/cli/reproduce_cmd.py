@@ -38,6 +38,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", metavar="DIR",
                    help="grid directory (default runs/reproduce, or runs/reproduce-quick with --quick)")  # fmt: skip
+    p.add_argument("--experiment", metavar="NAME|FILE",
+                   help="another experiment than the paper's grid: cross-house (configs/cross-house.toml: "
+                   "train on train-split scans, test on val-split scans) or a TOML file of that form")  # fmt: skip
     p.add_argument("--quick", action="store_true",
                    help=f"a first look in a few minutes: seeds 0 1, {QUICK_FRAMES:,} frames, evaluation "
                    f"every {QUICK_EVAL_EVERY:,} frames on {QUICK_EVAL_EPISODES} episodes")  # fmt: skip
@@ -78,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
     if args.address and args.backend != "ray":
         raise ConfigError("--address needs --backend ray")
     check_backend(args.backend, args.address)
+    experiment = _experiment(args)
     make = quick_grid if args.quick else paper_grid
     spec = make(
         methods=tuple(args.methods) if args.methods else None,
@@ -89,7 +93,10 @@ def run(args: argparse.Namespace) -> int:
         data_dir=args.data_dir,
         config_file=args.config,
     )
-    out = Path(args.out or ("runs/reproduce-quick" if args.quick else "runs/reproduce"))
+    if experiment is not None:
+        spec = experiment_grid(experiment, args)
+    name = experiment and "cross-house" or "reproduce"
+    out = Path(args.out or (f"runs/{name}-quick" if args.quick else f"runs/{name}"))
     configs = spec.configs()
     check_houses(spec.houses, spec.data_dir)
     plan = plan_grid(configs, out)
@@ -100,6 +107,8 @@ def run(args: argparse.Namespace) -> int:
         result = run_grid(configs, out, backend=args.backend, workers=args.workers,
                           address=args.address, on_event=display, plan=plan)  # fmt: skip
     _record(out, args, spec, result, started_at)
+    if experiment is not None:
+        _test_unseen(out, experiment, result)
     figures = _plot_and_report(out)
     wall = time.perf_counter() - started
     counts = result.counts()
@@ -108,6 +117,50 @@ def run(args: argparse.Namespace) -> int:
     for o in result.failed:
         print(f"failed: {o.name}: {o.error}", file=sys.stderr)
     return 1 if result.failed else 0
+
+
+def _experiment(args: argparse.Namespace) -> Any:
+    """The cross-house spec of ``--experiment`` (None for the paper's grid)."""
+    from gvdn.errors import ConfigError
+    from gvdn.experiments.cross_house import DEFAULT_FILE, EXPERIMENT, load_spec
+
+    if args.experiment is None:
+        return None
+    if args.experiment == EXPERIMENT:
+        path = DEFAULT_FILE
+    elif args.experiment.endswith(".toml"):
+        path = Path(args.experiment)
+    else:
+        raise ConfigError(f"unknown experiment {args.experiment!r}: use cross-house or a .toml file")
+    for flag in ("methods", "houses", "config"):
+        if getattr(args, flag):
+            raise ConfigError(f"--{flag} is set by the experiment's file ({path}); edit it there")
+    return load_spec(path, quick=args.quick)
+
+
+def experiment_grid(experiment: Any, args: argparse.Namespace) -> Any:
+    """The grid of a cross-house experiment: every method and seed on the train houses."""
+    from gvdn.experiments.grid import GridSpec
+
+    seeds = tuple(args.seeds) if args.seeds else tuple(range(experiment.seeds))
+    return GridSpec(methods=experiment.methods, houses=(experiment.house,), seeds=seeds,
+                    frames=args.frames or experiment.frames,
+                    eval_every=args.eval_every or experiment.eval_every,
+                    eval_episodes=args.eval_episodes or experiment.eval_episodes,
+                    data_dir=args.data_dir, config_file=experiment.config or None)  # fmt: skip
+
+
+def _test_unseen(out: Path, experiment: Any, result: Any) -> None:
+    """Write experiment.json and each complete run's unseen.json (the test on val houses)."""
+    from gvdn.experiments.cross_house import EXPERIMENT, EXPERIMENT_FILE, UNSEEN_FILE, write_unseen
+    from gvdn.experiments.storage import atomic_write_text
+
+    atomic_write_text(out / EXPERIMENT_FILE, json.dumps({"experiment": EXPERIMENT, **experiment.as_dict()}, indent=1) + "\n")
+    for o in result.outcomes:
+        run = Path(o.run_dir)
+        if o.status != "failed" and not (run / UNSEEN_FILE).exists():
+            record = write_unseen(run, experiment.eval_houses, experiment.unseen_episodes)
+            print(f"{o.method} seed {o.seed}: success on the unseen houses {record['success_rate']:.2f}")
 
 
 def _header(spec: Any, out: Path, plan: Any, args: argparse.Namespace) -> str:
@@ -153,7 +206,7 @@ def command_line(args: argparse.Namespace) -> str:
     parts = ["gvdn", "reproduce"]
     if args.quick:
         parts.append("--quick")
-    for flag in ("out", "methods", "houses", "seeds", "frames", "eval_every", "eval_episodes", "config",
+    for flag in ("experiment", "out", "methods", "houses", "seeds", "frames", "eval_every", "eval_episodes", "config",
                  "backend", "address", "workers", "data_dir"):  # fmt: skip
         value = getattr(args, flag)
         if value is None or (flag == "backend" and value == "local"):
@@ -174,15 +227,13 @@ def _cpus() -> int:
 
 
 def _plot_and_report(out: Path) -> list[Path]:
-    from gvdn.experiments.plots import plot_all
-    from gvdn.experiments.report import load_runs, write_report
+    from gvdn.experiments.evidence import draw
+    from gvdn.experiments.report import load_runs
 
     if not load_runs(out):
         print(f"no run of {out} has metrics yet: no figures, no report", file=sys.stderr)
         return []
-    figures = plot_all(out, out)
-    write_report(out, out, [str(p.relative_to(out)) for p in figures])
-    return figures
+    return draw(out)
 
 
 class GridDisplay:

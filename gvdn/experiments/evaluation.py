@@ -32,6 +32,8 @@ class EvalResult:
     nav_steps: NDArray[np.int64]
     dialog_turns: NDArray[np.int64]
     dialogs: NDArray[np.int64]
+    house: NDArray[np.int64] | None = None
+    """each episode's house (index in the world's houses)"""
 
     @classmethod
     def zeros(cls, n: int) -> EvalResult:
@@ -48,8 +50,15 @@ class EvalResult:
         """The rows of seed ``i`` of ``n_seeds``."""
         n = len(self.success) // n_seeds
         rows = slice(i * n, (i + 1) * n)
+        house = None if self.house is None else self.house[rows]
         return EvalResult(self.success[rows], self.reward[rows], self.nav_steps[rows],
-                          self.dialog_turns[rows], self.dialogs[rows])  # fmt: skip
+                          self.dialog_turns[rows], self.dialogs[rows], house)  # fmt: skip
+
+    def per_house(self, names: list[str]) -> dict[str, float | None]:
+        """Success rate in each house (None for a house without an episode)."""
+        house = np.zeros(len(self.success), dtype=np.int64) if self.house is None else self.house
+        return {n: float(self.success[house == i].mean()) if (house == i).any() else None
+                for i, n in enumerate(names)}  # fmt: skip
 
 
 @dataclass
@@ -133,6 +142,7 @@ def run_episodes(
                         vocabulary=vocabulary)  # fmt: skip
     done = np.zeros(envs.n_envs, dtype=bool)
     result = EvalResult.zeros(envs.n_envs)
+    result.house = envs.house_index.copy()
     for number in range(1, config.task.max_steps + 1):
         decision = coord.decide(envs.observations(), explore=False, progress=progress)
         actions = np.where(done, 0, decision.actions)

@@ -22,11 +22,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gvdn.errors import ConfigError
+from gvdn.experiments import cross_house
+from gvdn.experiments.cross_house import EXPERIMENT_FILE
 from gvdn.experiments.report import METRICS_FILE, REPORT_FILE, REPRODUCE_FILE, load_runs
 
 RUNS_DIR = "runs"
 FIGURES_DIR = "figures"
-EVIDENCE_FILES = (METRICS_FILE, "config.toml", "dialogs.json")
+EVIDENCE_FILES = (METRICS_FILE, "config.toml", "dialogs.json", "unseen.json")
 """what `publish` copies of each run when present (checkpoints are large and not evidence)"""
 REQUIRED_FILES = (METRICS_FILE, "config.toml")
 """what every committed run must have (dialogs.json exists for methods that talk)"""
@@ -83,6 +85,8 @@ def publish(grid: Path, tree: Path) -> list[Path]:
                 shutil.copyfile(run / name, target / run.name / name)
     if read_invocations(grid):
         shutil.copyfile(grid / REPRODUCE_FILE, tree / REPRODUCE_FILE)
+    if (grid / EXPERIMENT_FILE).is_file():
+        shutil.copyfile(grid / EXPERIMENT_FILE, tree / EXPERIMENT_FILE)
     return draw(tree)
 
 
@@ -96,7 +100,11 @@ def draw(path: Path, out: Path | None = None) -> list[Path]:
     out = out if out is not None else default_out
     figures = plot_all(runs_dir, out)
     relative = [str(p.relative_to(out)) for p in figures]
-    text = render_report(load_runs(runs_dir), read_invocations(default_out), relative)
+    experiment = cross_house.read_spec(default_out)
+    if experiment is not None:
+        text = cross_house.render(runs_dir, experiment, read_invocations(default_out))
+    else:
+        text = render_report(load_runs(runs_dir), read_invocations(default_out), relative)
     atomic_write_text(out / REPORT_FILE, text)
     return figures
 

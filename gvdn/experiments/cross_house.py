@@ -1,0 +1,204 @@
+"""The cross-house experiment (SPEC §9): train on some Matterport scans, test on others.
+
+The paper's opening complaint is that learned policies "are not adaptive to domain changes";
+this experiment measures it. Every method trains, with several seeds, on a set of train-split
+scans (a house drawn per episode), then its final policy is evaluated on val-split scans it
+never saw. It is set up in a TOML file (``configs/cross-house.toml``)::
+
+    [cross-house]                 # the experiment
+    train_houses = ["HxpKQynjfin", ...]
+    eval_houses = ["8194nk5LbLH", ...]
+    methods = [...]               # default: all six
+    seeds = 3
+    frames = 1000000
+    unseen_episodes = 200         # evaluation episodes on the unseen houses, per seed
+    [quick]                       # `gvdn reproduce --experiment cross-house --quick` overrides
+
+Each run is an ordinary run directory of the grid; at the end each gets ``unseen.json`` (its
+success on the unseen houses, overall and per house). `render` writes the report from
+``metrics.csv`` (seen: the final success on the training houses' evaluation set) and
+``unseen.json`` alone, so `gvdn plot` regenerates it from the committed evidence.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gvdn.errors import ConfigError
+from gvdn.experiments.methods import METHODS
+
+EXPERIMENT = "cross-house"
+EXPERIMENT_FILE = "experiment.json"
+"""what a grid or tree of this experiment holds beside its runs (its spec)"""
+UNSEEN_FILE = "unseen.json"
+DEFAULT_FILE = Path("configs") / "cross-house.toml"
+
+
+@dataclass(frozen=True)
+class CrossHouseSpec:
+    """What the experiment trains and where it tests (see the module docstring)."""
+
+    train_houses: tuple[str, ...]
+    eval_houses: tuple[str, ...]
+    methods: tuple[str, ...] = tuple(METHODS)
+    seeds: int = 3
+    frames: int = 1_000_000
+    eval_every: int = 5000
+    eval_episodes: int = 100
+    unseen_episodes: int = 200
+    config: str = ""
+    """a TOML config applied to every run (e.g. features), relative to the spec file"""
+
+    def __post_init__(self) -> None:
+        if not self.train_houses or not self.eval_houses:
+            raise ConfigError("cross-house: give train_houses and eval_houses")
+        seen = set(self.train_houses) & set(self.eval_houses)
+        if seen:
+            raise ConfigError(f"cross-house: {sorted(seen)[0]} is both a train and an eval house")
+        unknown = [m for m in self.methods if m not in METHODS]
+        if unknown:
+            raise ConfigError(f"cross-house: unknown method {unknown[0]!r}")
+        if self.seeds < 1 or self.frames < 1 or self.unseen_episodes < 1:
+            raise ConfigError("cross-house: seeds, frames and unseen_episodes must be >= 1")
+
+    @property
+    def house(self) -> str:
+        """The runs' ``house`` field: the train houses joined by commas."""
+        return ",".join(self.train_houses)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain values (for experiment.json)."""
+        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in fields(self)}
+
+
+def load_spec(path: str | Path, quick: bool = False) -> CrossHouseSpec:
+    """The spec of a cross-house TOML file (its ``[quick]`` table applied with ``quick``)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found (run from the repository root, or give a path)") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: malformed TOML ({exc})") from None
+    table = dict(data.get(EXPERIMENT, {}))
+    if quick:
+        table.update(data.get("quick", {}))
+    known = {f.name for f in fields(CrossHouseSpec)}
+    unknown = sorted(set(table) - known)
+    if unknown:
+        raise ConfigError(f"{path}: unknown cross-house field {unknown[0]!r}")
+    for key in ("train_houses", "eval_houses", "methods"):
+        if key in table:
+            table[key] = tuple(table[key])
+    spec = CrossHouseSpec(**table)
+    if spec.config and not Path(spec.config).is_absolute():
+        spec = replace(spec, config=str(path.parent / spec.config))
+    return spec
+
+
+def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> dict[str, Any]:
+    """Evaluate a finished run on the unseen houses and write ``unseen.json``."""
+    from gvdn.experiments.runner import load_run
+    from gvdn.experiments.storage import atomic_write_text
+
+    trainer = load_run(run_dir)
+    result = trainer.evaluate_on(list(eval_houses), episodes)
+    per_house = {h: None if v is None else round(v, 6)
+                 for h, v in result.per_house(list(eval_houses)).items()}  # fmt: skip
+    record = {"houses": list(eval_houses), "episodes": episodes,
+              "success_rate": round(result.success_rate, 6), "per_house": per_house,
+              "frames": trainer.frames}  # fmt: skip
+    atomic_write_text(run_dir / UNSEEN_FILE, json.dumps(record, indent=1) + "\n")
+    return record
+
+
+# -- the report -----------------------------------------------------------------------------
+
+
+def _interval(values: list[float]) -> str:
+    """``52 % [44, 60]``: the mean over seeds with a 95 % Student-t interval."""
+    from scipy import stats
+
+    if not values:
+        return "—"
+    mean = float(np.mean(values))
+    if len(values) < 2:
+        return f"{mean * 100:.0f} %"
+    half = float(stats.t.ppf(0.975, len(values) - 1)) * float(np.std(values, ddof=1)) / math.sqrt(len(values))
+    return f"{mean * 100:.0f} % [{max(0.0, mean - half) * 100:.0f}, {min(1.0, mean + half) * 100:.0f}]"
+
+
+def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any]]) -> str:
+    """RESULTS.md of a cross-house grid: seen and unseen success per method, with intervals."""
+    from gvdn.experiments.report import FINAL_EVALS, final_value, label, load_runs
+
+    records = load_runs(runs_dir)
+    if not records:
+        raise ConfigError(f"{runs_dir}: no runs with a metrics.csv to report on")
+    by_method: dict[str, list[Any]] = {}
+    for r in sorted(records, key=lambda r: r.seed):
+        by_method.setdefault(r.method, []).append(r)
+    lines = [
+        "# Results: learning across houses",
+        "",
+        "Generated by `gvdn reproduce --experiment cross-house` / `gvdn plot` from the runs' "
+        "metrics.csv and unseen.json files alone.",
+        "",
+        "## Setup",
+        "",
+        f"- trained on {len(spec['train_houses'])} train-split scans (a house drawn per episode): "
+        + ", ".join(f"`{h}`" for h in spec["train_houses"]),
+        f"- tested on {len(spec['eval_houses'])} val-split scans the runs never saw: "
+        + ", ".join(f"`{h}`" for h in spec["eval_houses"]),
+        f"- {spec['frames']:,} frames per run; seen = mean success of the last {FINAL_EVALS} "
+        f"evaluations on the training houses ({spec['eval_episodes']} episodes each); unseen = "
+        f"success over {spec['unseen_episodes']} episodes on the unseen houses, greedy, noise on",
+    ]
+    for inv in invocations:
+        lines.append(f"- `{inv.get('command', '?')}` ({inv.get('started', '?')}): wall time "
+                     f"{float(inv.get('wall_seconds', 0)) / 60:.1f} min on {inv.get('workers', '?')} workers")  # fmt: skip
+    lines += [
+        "",
+        "## Success on seen and unseen houses",
+        "",
+        "Each cell: mean over seeds [95 % Student-t interval over seeds].",
+        "",
+        "| method | seeds | seen (train houses) | unseen (val houses) | drop |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    per_house_rows = []
+    for method in [m for m in METHODS if m in by_method]:
+        recs = by_method[method]
+        seen = [final_value(r) for r in recs]
+        unseen_records = [_read_unseen(r.path) for r in recs]
+        unseen = [u["success_rate"] for u in unseen_records if u is not None]
+        drop = f"{(np.mean(seen) - np.mean(unseen)) * 100:+.0f} pts" if unseen else "—"
+        lines.append(f"| {label(method)} | {len(recs)} | {_interval(seen)} | {_interval(unseen)} | {drop} |")
+        for h in spec["eval_houses"]:
+            values = [u["per_house"].get(h) for u in unseen_records if u is not None]
+            values = [v for v in values if v is not None]
+            per_house_rows.append((method, h, values))
+    lines += ["", "## Unseen success per house", "", "| method | house | success |", "|---|---|---:|"]
+    lines += [f"| {label(m)} | `{h}` | {_interval(v)} |" for m, h, v in per_house_rows]
+    return "\n".join(lines) + "\n"
+
+
+def _read_unseen(run_dir: Path) -> dict[str, Any] | None:
+    path = run_dir / UNSEEN_FILE
+    return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
+
+
+def read_spec(path: Path) -> dict[str, Any] | None:
+    """The experiment.json of a grid or tree, or None if it is not a cross-house one."""
+    file = path / EXPERIMENT_FILE
+    if not file.is_file():
+        return None
+    data = json.loads(file.read_text(encoding="utf-8"))
+    return data if data.get("experiment") == EXPERIMENT else None
