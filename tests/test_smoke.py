@@ -21,5 +21,6 @@ def test_cli_help_lists_every_command() -> None:
     out = subprocess.run(
         [sys.executable, "-m", "gvdn", "--help"], capture_output=True, text=True, check=True
     ).stdout
-    for command in ("houses", "data", "train", "evaluate", "reproduce", "plot", "demo", "bench"):
+    commands = ("houses", "perception", "data", "train", "evaluate", "reproduce", "plot", "demo")
+    for command in (*commands, "bench"):
         assert command in out

@@ -280,7 +280,12 @@ def run_dialogs(
         return outcome
     sessions = [
         DialogSession(
-            envs.house, envs.targets[envs.target_index[r]], int(envs.poses[r]), operator, rewards
+            envs.house,
+            envs.targets[envs.target_index[r]],
+            int(envs.poses[r]),
+            operator,
+            rewards,
+            perception=envs.perception,
         )
         for r in robots
     ]

@@ -15,7 +15,18 @@ from collections.abc import Sequence
 
 from gvdn.errors import GvdnError
 
-COMMANDS = ("houses", "data", "bench", "dialog", "train", "evaluate", "reproduce", "plot", "demo")
+COMMANDS = (
+    "houses",
+    "perception",
+    "data",
+    "bench",
+    "dialog",
+    "train",
+    "evaluate",
+    "reproduce",
+    "plot",
+    "demo",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -37,6 +37,18 @@ def houses_of(args: argparse.Namespace) -> list[str]:
     return args.houses or args.default_houses
 
 
+def add_perception(parser: argparse.ArgumentParser, what: str = "features and dialogs") -> None:
+    """``--perception NAME``: line-of-sight or annotated (checked by the command: an unknown
+    name is a one-line error, exit status 2)."""
+    parser.add_argument(
+        "--perception",
+        metavar="NAME",
+        help=f"what the robot sees ({what}): line-of-sight (default: annotated boxes plus "
+        "the named objects in view, range and line of sight permitting) or annotated "
+        "(REVERIE's boxes only)",
+    )
+
+
 def print_json(data: Any) -> None:
     """Print one JSON document."""
     json.dump(data, sys.stdout, indent=2)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gvdn.cli.common import add_data_dir, positive_int
+from gvdn.cli.common import add_data_dir, add_perception, positive_int
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -30,6 +30,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="where the picture goes (default runs/demo)")
     p.add_argument("--method", choices=["gvdn-d", "gvdn-a"], help=f"method to train without --run (default {DEMO_METHOD})")
     p.add_argument("--frames", type=positive_int, help=f"frames to train without --run (default {DEMO_FRAMES:,})")
+    add_perception(p, "training without --run; a run keeps its own")
     add_data_dir(p)
     p.set_defaults(run=run)
 
@@ -50,15 +51,16 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.out or "runs/demo")
     if args.run_dir:
-        if args.method or args.frames:
-            raise ConfigError("--method and --frames are for training without --run")
+        if args.method or args.frames or args.perception:
+            raise ConfigError("--method, --frames and --perception are for training without --run")
         run_dir = Path(args.run_dir)
     else:
         house = args.house or "house-I"
         method, frames = args.method or DEMO_METHOD, args.frames or DEMO_FRAMES
         print(f"no --run given: training {method} on {house} for {frames:,} frames first "
               f"(reused if already there) into {out}")  # fmt: skip
-        run_dir = train_demo_run(house, out, method=method, frames=frames, data_dir=args.data_dir)
+        run_dir = train_demo_run(house, out, method=method, frames=frames, data_dir=args.data_dir,
+                                 perception=args.perception)  # fmt: skip
     trainer = load_run(run_dir)
     if args.run_dir and args.house and args.house != trainer.config.house:
         raise ConfigError(f"{run_dir} was trained on {trainer.config.house}, not {args.house}")

@@ -10,6 +10,9 @@ Two modes:
   the dialog ends. ``quit`` or end of input stops cleanly. Without ``--pose``/``--target`` a
   start is drawn at random (``--seed`` fixes it). It reads plain lines from stdin, so a program
   can drive it through a pipe or a terminal.
+
+What the robot lists (and informs, in the script) is what ``--perception`` sees
+(line-of-sight by default, or annotated: REVERIE's boxes only).
 """
 
 from __future__ import annotations
@@ -21,12 +24,13 @@ from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
-from gvdn.cli.common import add_data_dir
+from gvdn.cli.common import add_data_dir, add_perception
 from gvdn.errors import ConfigError
 
 if TYPE_CHECKING:
     from gvdn.dialog.session import DialogResult
     from gvdn.world.house import House
+    from gvdn.world.perception import Perception
     from gvdn.world.task import Target
 
 QUIT_WORDS = ("quit", "exit", "q")
@@ -59,6 +63,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--seed", type=int, default=None, help="seed of the random start in --interactive mode"
     )
+    add_perception(p, "what the robot lists and informs")
     add_data_dir(p)
     p.set_defaults(run=run)
 
@@ -66,7 +71,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Play the dialog (see the module docstring)."""
     from gvdn.envs.setup import resolve_house
+    from gvdn.world.perception import make_perception
 
+    perception = make_perception(args.perception)
     house = resolve_house(args.house, args.data_dir)
     if not args.interactive:
         if not args.pose:
@@ -77,8 +84,8 @@ def run(args: argparse.Namespace) -> int:
     target = _target(house, args.target, rng)
     pose = parse_pose(house, args.pose) if args.pose else _random_start(house, target, rng)
     if args.interactive:
-        return interactive(house, target, pose, sys.stdin, sys.stdout)
-    return play(house, target, pose, sys.stdout)
+        return interactive(house, target, pose, sys.stdin, sys.stdout, perception)
+    return play(house, target, pose, sys.stdout, perception)
 
 
 # -- arguments ------------------------------------------------------------------------------
@@ -141,21 +148,25 @@ def _random_start(house: House, target: Target, rng: np.random.Generator) -> int
 # -- printing -------------------------------------------------------------------------------
 
 
-def describe_start(house: House, target: Target, pose: int) -> str:
+def describe_start(
+    house: House, target: Target, pose: int, perception: Perception | str | None = None
+) -> str:
     """Where the robot stands and what it sees (not its room: the operator must find that)."""
     from gvdn.dialog.state import visible_categories
     from gvdn.world.navigation import pose_parts
+    from gvdn.world.perception import make_perception
 
     v, h, e = pose_parts(pose)
-    seen = visible_categories(house, v)
+    perception = make_perception(perception)
+    seen = visible_categories(house, v, perception)
     return "\n".join(
         [
             f"{house.name}: target {target.category}",
             f"robot at viewpoint {house.viewpoints[v].id}, heading {h} ({30 * h}°), "
             f"elevation {e} ({30 * (e - 1):+d}°)",
             f"target {int(target.distance[pose])} actions away",
-            "robot sees (all around, largest first): "
-            + (", ".join(seen) if seen else "nothing annotated"),
+            f"robot sees ({perception.name}; all around, largest first): "
+            + (", ".join(seen) if seen else "nothing"),
         ]
     )
 
@@ -186,14 +197,20 @@ def summary(house: House, result: DialogResult) -> str:
     )
 
 
-def play(house: House, target: Target, pose: int, out: TextIO) -> int:
+def play(
+    house: House,
+    target: Target,
+    pose: int,
+    out: TextIO,
+    perception: Perception | str | None = None,
+) -> int:
     """The rule-based dialog from a pose, printed."""
     from gvdn.dialog.nlg import render_transcript
     from gvdn.dialog.rule_policy import RuleDialogPolicy
     from gvdn.dialog.session import run_dialog
 
-    result = run_dialog(house, target, pose, RuleDialogPolicy())
-    out.write(describe_start(house, target, pose) + "\n\n")
+    result = run_dialog(house, target, pose, RuleDialogPolicy(), perception=perception)
+    out.write(describe_start(house, target, pose, perception) + "\n\n")
     out.write(render_transcript(result.transcript) + "\n\n")
     out.write(summary(house, result) + "\n")
     return 0
@@ -231,15 +248,22 @@ def _inform_words(text: str) -> str:
     return text
 
 
-def interactive(house: House, target: Target, pose: int, inp: TextIO, out: TextIO) -> int:
+def interactive(
+    house: House,
+    target: Target,
+    pose: int,
+    inp: TextIO,
+    out: TextIO,
+    perception: Perception | str | None = None,
+) -> int:
     """A person plays the robot: one typed act per turn until the dialog ends or they quit."""
     from gvdn.dialog.nlg import render
     from gvdn.dialog.session import DialogSession
 
-    session = DialogSession(house, target, pose)
+    session = DialogSession(house, target, pose, perception=perception)
     names = session.action_names
     say = _writer(out)
-    say(describe_start(house, target, pose))
+    say(describe_start(house, target, pose, session.perception))
     say(
         "\nYou are the robot. Each turn, type one dialog act by number or name\n"
         "('inform sofa' works too); 'menu' lists them again, 'quit' stops."

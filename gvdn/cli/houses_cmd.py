@@ -14,7 +14,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "houses",
         help="print the houses' statistics",
         description="Viewpoints, floors, rooms (labels and viewpoints), objects, categories, "
-        "targets with their target poses, mean optimal start distance and graph diameter.",
+        "targets with their target poses, mean optimal start distance and graph diameter; and "
+        "per perception mode what the robot sees and how the rule-based dialog does with it "
+        "(the counts of `gvdn perception`).",
     )
     add_houses(p)
     add_data_dir(p)
@@ -32,15 +34,23 @@ def run(args: argparse.Namespace) -> int:
     from gvdn.world.loaders import load_house
     from gvdn.world.stats import house_summary
 
-    summaries = [
-        house_summary(load_house(h, args.data_dir, verify=not args.no_verify))
-        for h in houses_of(args)
-    ]
+    summaries = []
+    for name in houses_of(args):
+        house = load_house(name, args.data_dir, verify=not args.no_verify)
+        summaries.append({**house_summary(house), "perception": _perception(house)})
     if args.json:
         print_json({"houses": summaries})
     else:
         print("\n\n".join(_text(s) for s in summaries))
     return 0
+
+
+def _perception(house: Any) -> dict[str, Any]:
+    """Per perception mode: what is seen and the rule-based dialog's figures."""
+    from gvdn.dialog.rbd_stats import perception_summary
+    from gvdn.world.perception import MODES
+
+    return {mode: perception_summary(house, mode) for mode in MODES}
 
 
 def _text(s: dict[str, Any]) -> str:
@@ -61,4 +71,13 @@ def _text(s: dict[str, Any]) -> str:
             f"{t['start_poses']} start poses, mean optimal distance {t['mean_optimal_distance']}"
         )
     lines.append(f"  mean optimal start distance {s['mean_optimal_distance']}, diameter {s['diameter']}")
+    lines.append("  perception:")
+    for mode, p in s["perception"].items():
+        lines.append(
+            f"    {mode:<14} {p['named_objects_seen']} named objects seen, "
+            f"{p['viewpoint_object_pairs']} (viewpoint, object) pairs "
+            f"({p['pairs_in_another_room']} in another room), "
+            f"{p['viewpoints_seeing_nothing']} viewpoints see nothing; rule-based dialog "
+            f"{p['rbd_success_rate']:.1%} success, {p['rbd_wrong_room_rate']:.1%} wrong room"
+        )
     return "\n".join(lines)

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from gvdn.cli.common import add_data_dir, positive_int
+from gvdn.cli.common import add_data_dir, add_perception, positive_int
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -49,6 +49,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--eval-every", type=positive_int, help="frames between evaluations (default 5000)")
     p.add_argument("--eval-episodes", type=positive_int, help="episodes per evaluation (default 100; --quick 50)")
     p.add_argument("--config", metavar="FILE", help="a TOML config applied to every run before the grid's settings")
+    add_perception(p, "every run's features and dialogs; default: the config's, line-of-sight")
     p.add_argument("--backend", choices=BACKENDS, default="local",
                    help="local: a process pool on this machine (default); ray: one Ray task per run")  # fmt: skip
     p.add_argument("--address", metavar="ADDR",
@@ -85,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
         eval_episodes=args.eval_episodes,
         data_dir=args.data_dir,
         config_file=args.config,
+        perception=args.perception,
     )
     out = Path(args.out or ("runs/reproduce-quick" if args.quick else "runs/reproduce"))
     configs = spec.configs()

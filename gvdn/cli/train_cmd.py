@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gvdn.cli.common import add_data_dir, positive_int
+from gvdn.cli.common import add_data_dir, add_perception, positive_int
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -32,6 +32,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--eval-episodes", type=positive_int, help="episodes per evaluation (default 100)"
     )
     p.add_argument("--n-envs", type=positive_int, help="robots stepped together (default 20)")
+    add_perception(p, "features and dialogs; default: the config's, line-of-sight")
     p.add_argument("--config", metavar="FILE", help="a TOML config; flags override it")
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/METHOD__HOUSE__SEED)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -41,7 +42,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Train."""
-    from gvdn.experiments.config import build_config
+    from gvdn.experiments.config import build_config, perception_override
     from gvdn.experiments.progress import RunProgress
     from gvdn.experiments.runner import prepare_run_dir, train
 
@@ -55,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
         eval_episodes=args.eval_episodes,
         n_envs=args.n_envs,
         data_dir=args.data_dir,
+        task=perception_override(args.perception),
     )
     out = Path(args.out or f"runs/{config.method}__{config.house}__{config.seed}")
     prepare_run_dir(config, out)  # a mismatching run directory fails before any work

@@ -5,9 +5,10 @@ After Nguyen et al.'s VNLA and HANNA, help is always on and follows a predefined
 * **Trigger** (`RuleTrigger`): start a dialog whenever no advised actions are pending and the
   robot has not yet asked at its current viewpoint (HANNA's ``already_asked``), the episode's
   first step included (VNLA's ``ask_first``).
-* **Script** (`RuleDialogPolicy`): ``greeting``; then ``inform`` the visible objects one per
-  turn, largest on-screen box first; then, if the operator still has several rooms in mind,
-  ``request_next_act``; then ``thanks``; then ``closing``.
+* **Script** (`RuleDialogPolicy`): ``greeting``; then ``inform`` the objects the run's
+  perception sees (``info["visible"]``) one per turn, largest on-screen box first; then, if the
+  operator still has several rooms in mind, ``request_next_act``; then ``thanks``; then
+  ``closing``.
 """
 
 from __future__ import annotations

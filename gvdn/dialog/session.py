@@ -7,6 +7,8 @@ turns for a learner (paper Algorithm 2).
 A robot policy is any callable ``policy(state_vector, info) -> action index``; ``info`` holds
 ``action_names``, ``visible`` (Objs, largest box first), ``informed``, ``history`` (the robot's
 acts so far), ``operator_act`` and ``turn`` — the same keys `gvdn/Dialog-v0` returns.
+What the robot sees (Objs) comes from the ``perception`` (`gvdn.world.perception`; default
+line-of-sight); a run passes its own so that dialogs and features see the same.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from gvdn.dialog.acts import DialogAct, house_actions
 from gvdn.dialog.operator import Operator, OperatorConfig
 from gvdn.dialog.state import DialogState
 from gvdn.world.house import House
+from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import Target
 
 DialogPolicy = Callable[[NDArray[np.float32], dict[str, Any]], int]
@@ -77,13 +80,16 @@ class DialogSession:
         robot_pose: int,
         config: OperatorConfig | None = None,
         rewards: DialogRewards | None = None,
+        *,
+        perception: str | Perception | None = None,
     ) -> None:
         self.house = house
         self.config = config or OperatorConfig()
         self.rewards = rewards or DialogRewards()
+        self.perception = make_perception(perception)
         self.actions, self.action_names = house_actions(house)
         self.operator = Operator(house, target, robot_pose, self.config)
-        self.state = DialogState(house, robot_pose, self.config.max_turns)
+        self.state = DialogState(house, robot_pose, self.perception, self.config.max_turns)
         self.transcript: list[tuple[str, DialogAct]] = []
         self.history: list[str] = []
         self.total_reward = 0.0
@@ -145,9 +151,10 @@ def run_dialog(
     config: OperatorConfig | None = None,
     rewards: DialogRewards | None = None,
     record: list[Turn] | None = None,
+    perception: str | Perception | None = None,
 ) -> DialogResult:
     """Play a whole dialog with a robot policy; append its turns to ``record`` if given."""
-    session = DialogSession(house, target, robot_pose, config, rewards)
+    session = DialogSession(house, target, robot_pose, config, rewards, perception=perception)
     state = session.observation()
     while not session.done:
         action = int(policy(state, session.info()))

@@ -7,8 +7,9 @@ operator act          one-hot over `OPERATOR_ACTS` (all zero before the first tu
 operator slots        multi-hot over `SLOTS`: slots the operator informed or asked
 robot act             one-hot over `ROBOT_ACTS`
 informed so far       multi-hot over the house vocabulary
-Objs                  multi-hot over the vocabulary: every category visible from the
-                      robot's viewpoint in any of its 36 views (from the central agent)
+Objs                  multi-hot over the vocabulary: every category the run's perception
+                      sees from the robot's viewpoint in any of its 36 views
+                      (`gvdn.world.perception`; from the central agent)
 turn                  one-hot over the 20 turns
 ====================  ===========================================================
 """
@@ -21,6 +22,7 @@ from numpy.typing import NDArray
 from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTS, DialogAct
 from gvdn.dialog.operator import MAX_TURNS
 from gvdn.world.house import N_VIEWS, House
+from gvdn.world.perception import Perception, sightings
 
 
 def state_dim(n_categories: int, max_turns: int = MAX_TURNS) -> int:
@@ -28,29 +30,28 @@ def state_dim(n_categories: int, max_turns: int = MAX_TURNS) -> int:
     return len(OPERATOR_ACTS) + len(SLOTS) + len(ROBOT_ACTS) + 2 * n_categories + max_turns
 
 
-def visible_categories(house: House, viewpoint_index: int) -> list[str]:
-    """Objs: categories visible from a viewpoint in any view, largest box first (then name)."""
-    key = ("visible_categories", viewpoint_index)
-    if key not in house.cache:
-        vp_id = house.viewpoints[viewpoint_index].id
-        best: dict[str, int] = {}
-        for oid in house.objects_visible[vp_id]:
-            obj = house.objects[oid]
-            if obj.category is not None:
-                area = obj.views[vp_id].largest_area()
-                best[obj.category] = max(best.get(obj.category, 0), area)
-        house.cache[key] = sorted(best, key=lambda c: (-best[c], c))
-    return house.cache[key]
+def visible_categories(
+    house: House, viewpoint_index: int, perception: str | Perception | None
+) -> list[str]:
+    """Objs: the categories a perception sees from a viewpoint in any view, largest box first
+    (then by name); ``None`` is the default perception (line-of-sight)."""
+    return list(sightings(house, perception).visible_categories[viewpoint_index])
 
 
 class DialogState:
     """Tracks one dialog and encodes it as the state vector (kept up to date turn by turn)."""
 
-    def __init__(self, house: House, robot_pose: int, max_turns: int = MAX_TURNS) -> None:
+    def __init__(
+        self,
+        house: House,
+        robot_pose: int,
+        perception: str | Perception | None,
+        max_turns: int = MAX_TURNS,
+    ) -> None:
         self.vocabulary = house.vocabulary
         self.index = _category_index(house)
         self.max_turns = max_turns
-        self.visible = visible_categories(house, robot_pose // N_VIEWS)
+        self.visible = sightings(house, perception).visible_categories[robot_pose // N_VIEWS]
         self.turn = 0
         self.informed: list[str] = []
         self.robot_act: DialogAct | None = None

@@ -16,6 +16,7 @@ from gvdn.envs.rewards import NavigationRewards
 from gvdn.world.glove import embed
 from gvdn.world.house import House
 from gvdn.world.navigation import ACTION_NOISE, N_MOVES, step_poses, transitions
+from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import Target
 
 
@@ -33,8 +34,11 @@ class BatchedNavigation:
         rewards: NavigationRewards | None = None,
         max_steps: int = 50,
         seed: int = 0,
+        perception: str | Perception | None = None,
     ) -> None:
         self.house = house
+        self.perception = make_perception(perception)
+        """what the robots see (the caller's dialogs read it; ``visual`` was built with it)"""
         self.targets = targets
         self.n_envs = n_envs
         self.noise = noise

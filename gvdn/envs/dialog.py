@@ -18,6 +18,7 @@ from gvdn.dialog.state import state_dim
 from gvdn.envs.setup import resolve_house, resolve_start_pose
 from gvdn.errors import ConfigError
 from gvdn.world.house import House
+from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import MAX_START_DISTANCE, choose_targets, make_target
 
 
@@ -58,8 +59,9 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
     ``informed``, ``history``, ``operator_act``, ``turn``, ``action_names``.
 
     ## Arguments
-    ``house``, ``targets``, ``operator`` (`OperatorConfig`), ``rewards`` (`DialogRewards`),
-    ``data_dir``.
+    ``house``, ``targets``, ``perception`` (line-of-sight | annotated | a `Perception`: what
+    the robot sees, hence ``visible`` and the state's Objs), ``operator`` (`OperatorConfig`),
+    ``rewards`` (`DialogRewards`), ``data_dir``.
 
     ## Version History
     v0: initial release.
@@ -72,6 +74,7 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
         house: str | House = "house-I",
         *,
         targets: list[str] | None = None,
+        perception: str | Perception | None = None,
         operator: OperatorConfig | None = None,
         rewards: DialogRewards | None = None,
         max_start_distance: int = MAX_START_DISTANCE,
@@ -79,6 +82,7 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
         render_mode: str | None = None,
     ) -> None:
         self.house = resolve_house(house, data_dir)
+        self.perception = make_perception(perception)
         self.targets = list(
             choose_targets(self.house, max_distance=max_start_distance, categories=targets)
         )
@@ -110,7 +114,9 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
             raise ConfigError(f"target {target.category!r} has no start pose in {self.house.name}")
         else:
             pose = int(target.start_poses[self.np_random.integers(target.start_poses.size)])
-        self._session = DialogSession(self.house, target, pose, self.operator_config, self.rewards)
+        self._session = DialogSession(
+            self.house, target, pose, self.operator_config, self.rewards, perception=self.perception
+        )
         return self._session.observation(), self._info([])
 
     def step(

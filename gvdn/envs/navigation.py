@@ -22,6 +22,7 @@ from gvdn.world.features import feature_table
 from gvdn.world.glove import GLOVE_DIM, embed
 from gvdn.world.house import House
 from gvdn.world.navigation import ACTION_NOISE, MOVE_NAMES, N_MOVES, pose_parts, transitions
+from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import MAX_START_DISTANCE, Target, choose_targets, make_target
 
 MAX_STEPS = 50
@@ -30,7 +31,7 @@ DIALOG_MODES = ("none", "rule", "learned")
 _NOISE_BLOCK = 256
 OBS_WORD_BOUND = 10.0
 """bound of the observation space where the visual features stay below it (GloVe's
-components lie within ±6.3, the semantic features within ±3)"""
+components lie within ±6.3, the scene and semantic features within ±3)"""
 
 
 class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
@@ -49,7 +50,8 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
 
     ## Observation Space
     ``Box(dim,)`` float32: the visual feature of the current view ⊕ GloVe(target) (paper
-    Eq. 2). ``dim`` = visual dim + 50 (semantic features: 50 + vocabulary + 64).
+    Eq. 2). ``dim`` = visual dim + 50 (semantic features: 50 + vocabulary + 64; scene
+    features: the same in every house).
 
     ## Starting State
     A target drawn uniformly from the house's targets, then a pose drawn uniformly among those
@@ -76,7 +78,9 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
     ## Arguments
     ``house`` (name, scan id or `House`), ``dialog`` (none | rule | learned), ``dialog_policy``
     (callable ``(state, info) -> dialog action``; default for ``learned``: uniformly random),
-    ``visual`` (semantic | resnet-tsv[:PATH]), ``noise`` (0.1), ``targets`` (categories),
+    ``visual`` (semantic | scene | resnet-tsv[:PATH]), ``perception`` (line-of-sight |
+    annotated | a `Perception`: what the features and the dialog's visible objects see),
+    ``noise`` (0.1), ``targets`` (categories),
     ``rewards``, ``max_steps`` (50), ``max_start_distance`` (15), ``data_dir``, ``seed``.
 
     ## Version History
@@ -91,7 +95,8 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         *,
         dialog: str = "none",
         dialog_policy: DialogPolicy | None = None,
-        visual: str = "semantic",
+        visual: str | None = None,
+        perception: str | Perception | None = None,
         noise: float = ACTION_NOISE,
         targets: Sequence[str] | None = None,
         rewards: NavigationRewards | None = None,
@@ -110,6 +115,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         if max_steps < 1:
             raise ConfigError(f"max_steps must be >= 1, got {max_steps}")
         self.house = resolve_house(house, data_dir)
+        self.perception = make_perception(perception)
         self.dialog_mode = dialog
         self.dialog_policy = dialog_policy or (RuleDialogPolicy() if dialog == "rule" else None)
         self.noise = float(noise)
@@ -123,7 +129,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         self.targets: list[Target] = list(
             choose_targets(self.house, max_distance=max_start_distance, categories=targets)
         )
-        self._visual = feature_table(self.house, visual)
+        self._visual = feature_table(self.house, visual, self.perception)
         self._next = transitions(self.house).next_pose.tolist()
         self._pose_tuples = [self._pose_tuple(p) for p in range(self.house.n_poses)]
         self._obs: list[NDArray[np.float32]] = []
@@ -241,6 +247,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
             policy,
             config=self.operator_config,
             rewards=self.dialog_rewards,
+            perception=self.perception,
         )
         self._dialogs += 1
         self._dialog_turns += result.turns

@@ -24,6 +24,8 @@ from gvdn.dialog.session import DialogRewards
 from gvdn.envs.rewards import NavigationRewards
 from gvdn.errors import ConfigError
 from gvdn.experiments.methods import METHODS, MethodSpec
+from gvdn.world.features import DEFAULT_VISUAL
+from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, make_perception
 
 
 @dataclass(frozen=True)
@@ -38,8 +40,13 @@ class TaskConfig:
     """start poses at most this many optimal actions away ("no more than 15 steps", §3)"""
     targets: tuple[str, ...] = ()
     """target categories; empty = the SPEC §3 rule (4 per house)"""
-    visual: str = "semantic"
-    """visual features: semantic (default, annotation-derived) or resnet-tsv[:PATH]"""
+    visual: str = DEFAULT_VISUAL
+    """visual features: semantic (default), scene (what a camera would show, from the
+    perception and the house geometry) or resnet-tsv[:PATH]"""
+    perception: Perception = DEFAULT_PERCEPTION
+    """what the robot sees, the same for features and dialogs (SPEC §4a): mode line-of-sight
+    (default) or annotated (REVERIE's boxes only, the behaviour before SPEC §4a), with the
+    line-of-sight range_m (8), min_box_px (8) and default_extent_m (0.5)"""
 
 
 def default_dialog_dqn() -> DQNConfig:
@@ -206,12 +213,34 @@ def load_config(path: str | Path, **overrides: Any) -> ExperimentConfig:
     return from_dict(ExperimentConfig, merge(base, data))
 
 
+def perception_override(name: str | None) -> dict[str, Any] | None:
+    """The ``task`` override of a ``--perception NAME`` option (None when not given): the
+    mode only, so a config file's line-of-sight parameters stay.
+
+    Raises:
+        ConfigError: the name is not a perception mode.
+    """
+    if name is None:
+        return None
+    return {"perception": {"mode": make_perception(name).mode}}
+
+
 def build_config(config_file: str | Path | None = None, **overrides: Any) -> ExperimentConfig:
     """A config from an optional TOML file and top-level overrides (None = not given)."""
     if config_file is not None:
         return load_config(config_file, **overrides)
     given = {k: v for k, v in overrides.items() if v is not None}
     return from_dict(ExperimentConfig, merge(to_dict(ExperimentConfig()), given))
+
+
+def saved_config(data: dict[str, Any]) -> ExperimentConfig:
+    """The config of a run directory's ``config.toml``. Runs written before perception was
+    configurable saw REVERIE's boxes only: a saved ``[task]`` without ``perception`` is read
+    as ``annotated`` (a user's config file without it gets the default instead)."""
+    task = data.get("task")
+    if isinstance(task, dict) and "perception" not in task:
+        data = merge(data, {"task": {"perception": {"mode": "annotated"}}})
+    return from_dict(ExperimentConfig, data)
 
 
 def dumps_toml(config: ExperimentConfig) -> str:
@@ -255,5 +284,7 @@ __all__ = [
     "from_dict",
     "load_config",
     "method_config",
+    "perception_override",
+    "saved_config",
     "to_dict",
 ]

@@ -23,6 +23,7 @@ from gvdn.errors import ConfigError
 from gvdn.experiments.methods import METHODS
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts
+from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, sightings
 from gvdn.world.task import Target
 
 if TYPE_CHECKING:
@@ -67,6 +68,8 @@ class DemoEpisode:
     optimal_distance: int
     steps: list[DemoStep] = field(default_factory=list)
     success: bool = False
+    perception: Perception = DEFAULT_PERCEPTION
+    """what the robot saw (the run's perception): the narration lists it at each dialog"""
 
     @property
     def dialogs(self) -> list[DemoStep]:
@@ -106,14 +109,15 @@ def run_episode(trainer: object, target: str | None = None, seed: int = 0) -> De
     config = t.config  # type: ignore[attr-defined]
     index, start = choose_episode(t.targets, target, seed)  # type: ignore[attr-defined]
     envs = BatchedNavigation(t.house, t.targets, t.visual, 1, noise=config.task.noise,  # type: ignore[attr-defined]
-                             rewards=config.rewards, max_steps=config.task.max_steps, seed=seed)  # fmt: skip
+                             rewards=config.rewards, max_steps=config.task.max_steps, seed=seed,
+                             perception=config.task.perception)  # fmt: skip
     envs.set_episodes(np.array([index]), np.array([start]))
     rule = config.spec.dialog == "rule"
     coord = Coordinator(envs, t.central, t.dialog_agent, central_dialog_action=config.spec.dialog == "learned",  # type: ignore[attr-defined]
                         trigger=config.trigger if rule else None, operator=config.operator,
                         dialog_rewards=config.dialog_rewards)  # fmt: skip
     episode = DemoEpisode(t.house, config.method, t.frames, t.targets[index], start,  # type: ignore[attr-defined]
-                          int(envs.optimal_distance()[0]))  # fmt: skip
+                          int(envs.optimal_distance()[0]), perception=envs.perception)  # fmt: skip
     for number in range(1, config.task.max_steps + 1):
         pending = bool(coord.queues.pending[0])
         decision = coord.decide(envs.observations(), explore=False, progress=t.progress)  # type: ignore[attr-defined]
@@ -155,7 +159,7 @@ def _talk(trainer: object, envs: object, coord: object) -> DialogResult:
     t = trainer
     config = t.config  # type: ignore[attr-defined]
     session = DialogSession(t.house, envs.targets[int(envs.target_index[0])], int(envs.poses[0]),  # type: ignore[attr-defined]
-                            config.operator, config.dialog_rewards)  # fmt: skip
+                            config.operator, config.dialog_rewards, perception=envs.perception)  # fmt: skip
     while not session.done:
         state = session.observation()
         action = t.dialog_agent.choose([session], state[None], False)[0]  # type: ignore[attr-defined]
@@ -200,7 +204,7 @@ def narrate(episode: DemoEpisode) -> str:
         f"Start: {describe_pose(house, episode.start_pose)}; {episode.optimal_distance} optimal actions from the target.",
     ]
     for s in episode.steps:
-        lines += _narrate_step(house, s)
+        lines += _narrate_step(house, s, episode.perception)
     moves = sum(1 for s in episode.steps if s.dialog is None)
     turns = sum(s.dialog.turns for s in episode.dialogs if s.dialog is not None)
     outcome = "Success: the robot faces the" if episode.success else "Failure: the episode ended without reaching the"
@@ -210,7 +214,7 @@ def narrate(episode: DemoEpisode) -> str:
     return "\n".join(lines)
 
 
-def _narrate_step(house: House, s: DemoStep) -> list[str]:
+def _narrate_step(house: House, s: DemoStep, perception: Perception) -> list[str]:
     tag = {"policy": "", "operator command": " [executed operator command]", "rule trigger": " [rule trigger]"}[s.source]
     head = f"{s.number:2d}. {_ACTION_WORDS.get(s.action, s.action)}{tag}"
     if s.dialog is None:
@@ -225,8 +229,11 @@ def _narrate_step(house: House, s: DemoStep) -> list[str]:
                   f"{describe_commands(d.commands)}")  # fmt: skip
     else:
         result = f"dialog failed in {turns}: no commands"
+    seen = sightings(house, perception).visible_categories[s.pose_before // N_VIEWS]
+    listed = ", ".join(seen) or "nothing"
+    sees = f"      (the robot sees, {perception.name}, largest first: {listed})"
     transcript = ["      " + line for line in render_transcript(d.transcript).splitlines()]
-    return [f"{head}: {result}", *transcript]
+    return [f"{head}: {result}", sees, *transcript]
 
 
 # -- the map -----------------------------------------------------------------------------------
@@ -339,15 +346,19 @@ def _marker_handles() -> list[Line2D]:
 
 
 def train_demo_run(house: str, out: str | Path, *, method: str = DEMO_METHOD, frames: int = DEMO_FRAMES,
-                   data_dir: str | None = None) -> Path:  # fmt: skip
-    """Train (or reuse) a small run for the demo into ``out/<method>__<house>__0``."""
-    from gvdn.experiments.config import build_config
+                   data_dir: str | None = None, perception: str | None = None) -> Path:  # fmt: skip
+    """Train (or reuse) a small run for the demo into ``out/<method>__<house>__0``
+    (``__annotated`` appended under annotated perception, so the two never share a directory)."""
+    from gvdn.experiments.config import build_config, perception_override
     from gvdn.experiments.runner import train
 
     if METHODS.get(method) is None:
         raise ConfigError(f"unknown method {method!r}: use {', '.join(METHODS)}")
-    config = build_config(method=method, house=house, frames=frames, data_dir=data_dir)
-    return train(config, Path(out) / f"{method}__{house}__0")
+    config = build_config(method=method, house=house, frames=frames, data_dir=data_dir,
+                          task=perception_override(perception))  # fmt: skip
+    mode = config.task.perception.mode
+    suffix = "" if mode == "line-of-sight" else f"__{mode}"
+    return train(config, Path(out) / f"{method}__{house}__0{suffix}")
 
 
 def demo_name(episode: DemoEpisode, seed: int) -> str:

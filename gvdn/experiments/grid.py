@@ -73,10 +73,12 @@ class GridSpec:
     data_dir: str | None = None
     config_file: str | None = None
     """a TOML file applied to every run before the grid's own settings"""
+    perception: str | None = None
+    """a perception mode for every run (None: the config's)"""
 
     def configs(self) -> list[ExperimentConfig]:
         """One config per run, seed-major (every method and house of seed 0 comes first)."""
-        from gvdn.experiments.config import build_config
+        from gvdn.experiments.config import build_config, perception_override
 
         _check_names(self.methods, "method", list(METHODS))
         if not self.houses or not self.seeds:
@@ -91,6 +93,7 @@ class GridSpec:
                 eval_every=self.eval_every,
                 eval_episodes=self.eval_episodes,
                 data_dir=self.data_dir,
+                task=perception_override(self.perception),
             )
             for seed in _unique(self.seeds)
             for house in _unique(self.houses)
@@ -255,10 +258,10 @@ def same_experiment(saved: Path, config: ExperimentConfig) -> bool:
     (the rule of `gvdn.experiments.runner.prepare_run_dir`)."""
     import tomllib
 
-    from gvdn.experiments.config import ExperimentConfig, from_dict
+    from gvdn.experiments.config import saved_config
 
     try:
-        other = from_dict(ExperimentConfig, tomllib.loads(saved.read_text(encoding="utf-8")))
+        other = saved_config(tomllib.loads(saved.read_text(encoding="utf-8")))
     except (tomllib.TOMLDecodeError, GvdnError):
         return False
     return replace(other, data_dir="") == replace(config, data_dir="")

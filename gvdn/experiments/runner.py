@@ -37,7 +37,7 @@ from gvdn.dialog.state import state_dim
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
-from gvdn.experiments.config import ExperimentConfig, dumps_toml, from_dict, to_dict
+from gvdn.experiments.config import ExperimentConfig, dumps_toml, saved_config, to_dict
 from gvdn.experiments.metrics import METRIC_COLUMNS, total_cost
 from gvdn.experiments.storage import atomic_write_text, load_torch, read_csv, save_torch, write_csv
 from gvdn.experiments.tensorboard import TensorBoardLog
@@ -104,7 +104,7 @@ class Trainer:
             max_distance=config.task.max_start_distance,
             categories=list(config.task.targets) or None,
         )
-        self.visual = feature_table(self.house, config.task.visual)
+        self.visual = feature_table(self.house, config.task.visual, config.task.perception)
         seeds = np.random.SeedSequence(config.seed).spawn(4)
         env_seed, central_seed, dialog_seed, _ = (int(s.generate_state(1)[0]) for s in seeds)
         self.envs = self._batched(config.n_envs, env_seed)
@@ -145,6 +145,7 @@ class Trainer:
             rewards=self.config.rewards,
             max_steps=self.config.task.max_steps,
             seed=seed,
+            perception=self.config.task.perception,
         )
 
     def _coordinator(self, envs: BatchedNavigation) -> Coordinator:
@@ -405,7 +406,7 @@ def prepare_run_dir(config: ExperimentConfig, out: Path) -> None:
     if path.exists():
         import tomllib
 
-        saved = from_dict(ExperimentConfig, tomllib.loads(path.read_text(encoding="utf-8")))
+        saved = saved_config(tomllib.loads(path.read_text(encoding="utf-8")))
         # where the data lives is not part of the experiment: a resume may point elsewhere
         if replace(saved, data_dir="") != replace(config, data_dir=""):
             raise ConfigError(
@@ -495,7 +496,7 @@ def load_run(run_dir: str | Path) -> Trainer:
         data = tomllib.loads((run_dir / CONFIG_FILE).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG_FILE})") from None
-    config = from_dict(ExperimentConfig, data)
+    config = saved_config(data)
     trainer = Trainer(config)
     if not (run_dir / CHECKPOINT_FILE).exists():
         raise ConfigError(f"{run_dir}: no checkpoint yet")

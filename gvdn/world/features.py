@@ -1,19 +1,26 @@
 """Visual features of every pose, behind one interface with several providers.
 
 The paper feeds the central agent a mean-pooled ResNet-152 feature of the current image
-(A.1). Matterport3D images are licence-gated, so two providers exist:
+(A.1). Matterport3D images are licence-gated, so three providers exist (`DEFAULT_VISUAL` names
+the default; ``docs/perception.md`` has the measurement that chose it):
 
-* ``semantic`` (default) — **not pixels**: a feature computed from the real public object
-  annotations of the view (REVERIE boxes): the box-area-weighted mean GloVe vector of the
-  categories in view, the per-house category histogram of box areas, and a fixed pseudo-random
-  "appearance code" per (scan, viewpoint, view) so that views without objects stay
-  distinguishable, as pixels would. It knows exactly what is annotated and nothing else
-  (no walls, colours or layout), so results with it are not ResNet results.
+* ``scene`` (`gvdn.world.scene_features`) — **not pixels**: what a camera at the pose
+  would show, from what the run's perception sees and the house's real geometry: word vectors
+  of the seen categories per image column (box-area weighted), the viewpoints in line of sight
+  and the navigable ones in view with binned distances, the objects in view, where the room
+  lies and the camera pitch. Same dimension in every house; neighbouring headings get similar
+  features, as images would.
+* ``semantic`` — **not pixels**: the box-area-weighted mean GloVe vector of the categories the
+  perception sees in the view, the per-house category histogram of box areas, and a fixed
+  pseudo-random "appearance code" per (scan, viewpoint, view) so that views without objects
+  stay distinguishable. The code is unrelated between neighbouring headings, so a network must
+  memorise poses; its size depends on the house's vocabulary.
 * ``resnet-tsv`` — the standard R2R/MatterSim precomputed ``ResNet-152-imagenet.tsv``
   (scanId, viewpointId, image_w, image_h, vfov, base64 float32 36×2048) for users with
-  Matterport3D access: the paper's setting.
+  Matterport3D access: the paper's setting (real pixels: the perception does not enter).
 
-A provider turns a house into a ``(n_poses, dim)`` float32 table, computed once.
+A provider turns a house and a perception into a ``(n_poses, dim)`` float32 table, computed
+once per (house, provider, perception) and cached on the house.
 """
 
 from __future__ import annotations
@@ -33,11 +40,15 @@ from numpy.typing import NDArray
 from gvdn.errors import ConfigError, DataError
 from gvdn.world.glove import GLOVE_DIM, embed
 from gvdn.world.house import IMAGE_AREA_PX, N_VIEWS, House
+from gvdn.world.perception import Perception, make_perception, sightings
+from gvdn.world.scene_features import SceneFeatures
 
 APPEARANCE_DIM = 64
 RESNET_DIM = 2048
 RESNET_TSV_ENV = "GVDN_RESNET_TSV"
 TSV_FIELDS = ("scanId", "viewpointId", "image_w", "image_h", "vfov", "features")
+DEFAULT_VISUAL = "semantic"
+VISUAL_NAMES = ("scene", "semantic", "resnet-tsv[:PATH]")
 
 
 class VisualFeatures(Protocol):
@@ -45,14 +56,14 @@ class VisualFeatures(Protocol):
 
     name: str
 
-    def table(self, house: House) -> NDArray[np.float32]:
-        """Return the ``(house.n_poses, dim)`` float32 feature table."""
+    def table(self, house: House, perception: Perception) -> NDArray[np.float32]:
+        """Return the ``(house.n_poses, dim)`` float32 feature table under a perception."""
         ...
 
 
 @dataclass(frozen=True)
 class SemanticFeatures:
-    """Object-annotation features plus a fixed appearance code (see the module docstring)."""
+    """Seen-object features plus a fixed appearance code (see the module docstring)."""
 
     appearance_dim: int = APPEARANCE_DIM
     name: str = "semantic"
@@ -61,18 +72,20 @@ class SemanticFeatures:
         """Feature size for a house: GloVe + its vocabulary + the appearance code."""
         return GLOVE_DIM + len(house.vocabulary) + self.appearance_dim
 
-    def table(self, house: House) -> NDArray[np.float32]:
-        """The ``(n_poses, dim)`` table."""
+    def table(
+        self, house: House, perception: str | Perception | None = None
+    ) -> NDArray[np.float32]:
+        """The ``(n_poses, dim)`` table; with ``annotated`` perception exactly the table of
+        REVERIE's boxes (the provider before SPEC §4a)."""
         vocab = {c: i for i, c in enumerate(house.vocabulary)}
         vectors = {c: embed(c) for c in vocab}
         area = np.zeros((house.n_poses, len(vocab)), dtype=np.float64)
-        for obj in house.objects:
-            if obj.category is None:
-                continue
-            for vp_id, views in obj.views.items():
-                base = house.viewpoint_index[vp_id] * N_VIEWS
-                for view, (_, _, w, h) in zip(views.view_indices, views.boxes, strict=True):
-                    area[base + view, vocab[obj.category]] += w * h / IMAGE_AREA_PX
+        seen = sightings(house, perception)
+        objects = house.objects
+        for pose, oid, (_, _, w, h) in zip(
+            seen.pose.tolist(), seen.object_id.tolist(), seen.box.tolist(), strict=True
+        ):
+            area[pose, vocab[str(objects[oid].category)]] += w * h / IMAGE_AREA_PX
         area = np.minimum(area, 1.0)
         total = area.sum(axis=1, keepdims=True)
         word_matrix = np.stack([vectors[c] for c in vocab]) if vocab else np.zeros((0, GLOVE_DIM))
@@ -102,8 +115,11 @@ class ResNetTSVFeatures:
     path: Path
     name: str = "resnet-tsv"
 
-    def table(self, house: House) -> NDArray[np.float32]:
-        """The ``(n_poses, 2048)`` table; every viewpoint of the house must be in the file."""
+    def table(
+        self, house: House, perception: str | Perception | None = None
+    ) -> NDArray[np.float32]:
+        """The ``(n_poses, 2048)`` table; every viewpoint of the house must be in the file.
+        Pixels see what they see: the perception does not enter."""
         found = read_resnet_tsv(self.path, house.scan)
         out = np.empty((house.n_poses, RESNET_DIM), dtype=np.float32)
         for v, vp in enumerate(house.viewpoints):
@@ -135,13 +151,18 @@ def read_resnet_tsv(path: Path, scan: str) -> dict[str, NDArray[np.float32]]:
     return out
 
 
-def make_visual(spec: str | VisualFeatures = "semantic") -> VisualFeatures:
-    """A provider from a name: ``semantic``, ``resnet-tsv`` (path from $GVDN_RESNET_TSV) or
-    ``resnet-tsv:/path/to/ResNet-152-imagenet.tsv``; a provider object passes through."""
+def make_visual(spec: str | VisualFeatures | None = None) -> VisualFeatures:
+    """A provider from a name (None: `DEFAULT_VISUAL`): ``scene``, ``semantic``,
+    ``resnet-tsv`` (path from $GVDN_RESNET_TSV) or ``resnet-tsv:/path/to/ResNet-152-imagenet.tsv``;
+    a provider object passes through."""
+    if spec is None:
+        spec = DEFAULT_VISUAL
     if not isinstance(spec, str):
         return spec
     kind, _, arg = spec.partition(":")
-    if kind == "semantic":
+    if kind == "scene" and not arg:
+        return SceneFeatures()
+    if kind == "semantic" and not arg:
         return SemanticFeatures()
     if kind == "resnet-tsv":
         path = arg or os.environ.get(RESNET_TSV_ENV)
@@ -150,15 +171,21 @@ def make_visual(spec: str | VisualFeatures = "semantic") -> VisualFeatures:
                 f"resnet-tsv needs a file: use resnet-tsv:PATH or set {RESNET_TSV_ENV}"
             )
         return ResNetTSVFeatures(Path(path))
-    raise ConfigError(f"unknown visual features {spec!r}: use semantic or resnet-tsv[:PATH]")
+    raise ConfigError(f"unknown visual features {spec!r}: use {', '.join(VISUAL_NAMES)}")
 
 
-def feature_table(house: House, spec: str | VisualFeatures = "semantic") -> NDArray[np.float32]:
-    """The house's feature table for a provider, computed once and cached on the house."""
+def feature_table(
+    house: House,
+    spec: str | VisualFeatures | None = None,
+    perception: str | Perception | None = None,
+) -> NDArray[np.float32]:
+    """The house's feature table for a provider and a perception (defaults: `DEFAULT_VISUAL`,
+    line-of-sight), computed once and cached on the house."""
     provider = make_visual(spec)
-    key = ("features", provider)
+    perception = make_perception(perception)
+    key = ("features", provider, perception)
     if key not in house.cache:
-        table = provider.table(house)
+        table = provider.table(house, perception)
         table.setflags(write=False)
         house.cache[key] = table
     return house.cache[key]

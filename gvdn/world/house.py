@@ -47,6 +47,9 @@ class Viewpoint:
     """``"cvdn"`` (official), ``"panorama_to_region"`` or ``"derived"``"""
     neighbors: tuple[str, ...]
     """unobstructed neighbours, sorted by id"""
+    line_of_sight: tuple[str, ...] = ()
+    """viewpoints in line of sight from this one (connectivity's ``visible`` row: MatterSim's
+    mesh-based viewpoint-to-viewpoint visibility), sorted by id; perception's occlusion test"""
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 Files read, relative to the data directory:
 
 * ``connectivity/<scan>_connectivity.json`` — MatterSim graph (poses, ``included``,
-  ``unobstructed``, ``height``);
+  ``unobstructed``, ``visible``, ``height``);
 * ``BBox/<scan>_<viewpoint>.json`` — REVERIE per-view object boxes;
 * ``reverie/objpos.json`` — every Matterport object id with its centre;
 * ``cvdn/house_region_to_panorama.json`` — region of each viewpoint (or a Matterport
@@ -131,6 +131,7 @@ def load_house(
             region=region_of[vp],
             region_source=region_source[vp],
             neighbors=conn["neighbors"][vp],
+            line_of_sight=conn["line_of_sight"][vp],
         )
         for vp in ids
     )
@@ -202,7 +203,8 @@ def _position(record: dict[str, Any]) -> tuple[float, float, float]:
 
 
 def _read_connectivity(reader: _Reader, scan: str) -> dict[str, Any]:
-    """Included viewpoint records and their unobstructed neighbours, validated."""
+    """Included viewpoint records, their unobstructed neighbours and the included viewpoints
+    in their line of sight (``visible``; not symmetric in MatterSim's files), validated."""
     relative = CONNECTIVITY.format(scan=scan)
     path = reader.root / relative
     data = reader.json(relative)
@@ -227,9 +229,20 @@ def _read_connectivity(reader: _Reader, scan: str) -> dict[str, Any]:
                 if linked and j != i and data[j]["included"]
             )
         )
+    line_of_sight = {
+        data[i]["image_id"]: tuple(
+            sorted(
+                data[j]["image_id"]
+                for j, seen in enumerate(data[i]["visible"])
+                if seen and j != i and data[j]["included"]
+            )
+        )
+        for i in included
+    }
     return {
         "records": [data[i] for i in included],
         "neighbors": neighbors,
+        "line_of_sight": line_of_sight,
         "all_ids": {rec["image_id"] for rec in data},
     }
 
@@ -240,7 +253,7 @@ def _is_number(value: Any) -> bool:
 
 def _check_record(path: Path, i: int, rec: Any, n: int) -> None:
     """One connectivity record must have the fields and types MatterSim writes."""
-    keys = ("image_id", "pose", "included", "unobstructed", "height")
+    keys = ("image_id", "pose", "included", "unobstructed", "visible", "height")
     if not isinstance(rec, dict) or any(k not in rec for k in keys):
         raise DataError(f"{path}: record {i} lacks one of {', '.join(keys)}")
     if not isinstance(rec["image_id"], str):
@@ -250,11 +263,14 @@ def _check_record(path: Path, i: int, rec: Any, n: int) -> None:
         raise DataError(f"{path}: record {i} ({rec['image_id']}) has no 4x4 numeric pose")
     if not _is_number(rec["height"]):
         raise DataError(f"{path}: record {i} ({rec['image_id']}) has a non-numeric height")
-    if not isinstance(rec["unobstructed"], list) or len(rec["unobstructed"]) != n:
-        raise DataError(
-            f"{path}: record {i} ({rec['image_id']}) references {len(rec['unobstructed'])}"
-            f" viewpoints but the file has {n}"
-        )
+    for key in ("unobstructed", "visible"):
+        if not isinstance(rec[key], list):
+            raise DataError(f"{path}: record {i} ({rec['image_id']}) {key} is not a list")
+        if len(rec[key]) != n:
+            raise DataError(
+                f"{path}: record {i} ({rec['image_id']}) {key} references {len(rec[key])}"
+                f" viewpoints but the file has {n}"
+            )
 
 
 def _read_sstk(reader: _Reader, scan: str) -> tuple[int | None, int]:

@@ -206,7 +206,9 @@ def build_house(
 
     An object is seen from viewpoints of its own room and of rooms joined to it by a door
     (``doors`` holds room pairs), within 4 m; its region then follows the real data's rule
-    (the room of the viewpoint from which it appears largest).
+    (the room of the viewpoint from which it appears largest). A viewpoint's line of sight
+    (connectivity's ``visible``) is every other viewpoint of its room and of the rooms joined
+    to it by a door on its floor.
     """
     doors = doors or set()
     ids = [f"{name}-vp{i:03d}" for i in range(len(positions))]
@@ -217,6 +219,21 @@ def build_house(
     floor_z = {vp: positions[i][2] - CAMERA_HEIGHT_M for i, vp in enumerate(ids)}
     n_levels = len({round(z / FLOOR_HEIGHT_M) for z in floor_z.values()})
     floor_of, heights = derive.floors(floor_z, ids, n_levels)
+    line_of_sight = {  # as connectivity's `visible`: own room, rooms through a door
+        vp: tuple(
+            other
+            for j, other in enumerate(ids)
+            if j != i
+            and (
+                viewpoint_rooms[j] == viewpoint_rooms[i]
+                or (
+                    (viewpoint_rooms[i], viewpoint_rooms[j]) in doors
+                    and floor_of[other] == floor_of[vp]
+                )
+            )
+        )
+        for i, vp in enumerate(ids)
+    }
     viewpoints = tuple(
         Viewpoint(
             id=vp,
@@ -227,6 +244,7 @@ def build_house(
             region=viewpoint_rooms[i],
             region_source="procedural",
             neighbors=tuple(sorted(set(neighbors[vp]))),
+            line_of_sight=line_of_sight[vp],
         )
         for i, vp in enumerate(ids)
     )

@@ -64,11 +64,21 @@ def _dialog_success(
 def test_dialog_dqn_beats_the_rule_based_dialog(door_house: House) -> None:
     """From vp1 of ``door_house`` the living room's lamp, seen through the door, has a larger
     box than the kitchen's sink: the rule script (largest box first, after the uninformative
-    chair) names the lamp and misleads; a learned dialog can name the sink instead."""
+    chair) names the lamp and misleads; a learned dialog can name the sink instead.
+
+    Annotated perception: door_house's boxes are the hand-worked case (objects within 4 m).
+    By line of sight (8 m) every viewpoint of this two-room house sees all four categories,
+    so the multi-hot Objs of the dialog state is the same everywhere and no dialog policy can
+    tell the rooms apart from it (docs/perception.md)."""
     house = door_house
     target = make_target(house, "clock")
     envs = BatchedNavigation(
-        house, [target], feature_table(house), house.n_viewpoints * N_VIEWS, seed=0
+        house,
+        [target],
+        feature_table(house, perception="annotated"),
+        house.n_viewpoints * N_VIEWS,
+        seed=0,
+        perception="annotated",
     )
     every_pose = np.arange(house.n_poses)
     envs.set_episodes(np.zeros(house.n_poses, dtype=np.int64), every_pose)

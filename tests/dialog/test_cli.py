@@ -49,14 +49,26 @@ def test_plays_one_rule_based_dialog(data_dir: Path) -> None:
 def test_prefix_of_a_viewpoint_and_a_failing_dialog(
     data_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    code = main(
-        ["dialog", "--data-dir", str(data_dir), "--pose", "286b0c2d,0,1", "--target", "fireplace"]
-    )
+    args = [
+        "dialog",
+        "--data-dir",
+        str(data_dir),
+        "--pose",
+        "286b0c2d,0,1",
+        "--target",
+        "fireplace",
+    ]
+    code = main([*args, "--perception", "annotated"])
     out = capsys.readouterr().out
     assert code == 0
-    assert "robot sees (all around, largest first): nothing annotated" in out
+    assert "robot sees (annotated; all around, largest first): nothing" in out
     assert "success:       no" in out and "believed room: none" in out
     assert "true room:     workout/gym/exercise (region 0)" in out
+    # by line of sight (the default) the gym viewpoint sees the gym's things and more
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    listed = out.split("robot sees (line-of-sight; all around, largest first): ")[1].split("\n")[0]
+    assert listed != "nothing" and len(listed.split(", ")) >= 3
 
 
 @pytest.mark.parametrize(
@@ -189,3 +201,68 @@ def test_interactive_through_a_terminal(data_dir: Path) -> None:
         if proc.poll() is None:
             proc.kill()
         os.close(master)
+
+
+# -- gvdn perception -------------------------------------------------------------------------
+
+
+def test_perception_table_shows_both_modes(
+    data_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["perception", "--house", "house-II", "--data-dir", str(data_dir)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("house-II (scan JF19kD82Mey): 50 viewpoints, 95 named objects")
+    assert lines[1].split() == ["line-of-sight", "annotated"]
+    rows = {line[:40].strip(): line[40:].split() for line in lines[2:]}
+    assert rows["named objects seen"] == ["95", "64"]
+    assert rows["(viewpoint, object) pairs"] == ["506", "89"]
+    assert rows["pairs whose object is in another room"] == ["194", "0"]
+    assert rows["viewpoints that see nothing"] == ["0", "19"]
+    assert rows["rule-based dialog: names a wrong room"][1] == "0.0%"
+
+
+@pytest.mark.parametrize("mode", ["line-of-sight", "annotated"])
+def test_perception_json_is_every_sighting(
+    data_dir: Path, house_i: House, mode: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+
+    from gvdn.world.perception import sightings
+
+    args = ["perception", "--house", "house-I", "--data-dir", str(data_dir), "--json"]
+    assert main([*args, "--perception", mode]) == 0
+    document = json.loads(capsys.readouterr().out)
+    assert list(document) == ["house", "scan", "perception", "range_m", "sightings"]
+    assert (document["house"], document["scan"], document["perception"]) == (
+        "house-I", "8194nk5LbLH", mode,
+    )  # fmt: skip
+    assert document["range_m"] == (8.0 if mode == "line-of-sight" else None)
+    records = document["sightings"]
+    assert len(records) == len(sightings(house_i, mode))
+    keys = ["viewpoint", "view", "object", "category", "box", "distance_m", "source"]
+    assert all(list(r) == keys for r in records)
+    assert {r["source"] for r in records} == (
+        {"annotated", "line-of-sight"} if mode == "line-of-sight" else {"annotated"}
+    )
+    first = records[0]
+    v = house_i.viewpoint_index[first["viewpoint"]]
+    (match,) = [s for s in sightings(house_i, mode).at(v * 36 + first["view"])
+                if s.object_id == first["object"]]  # fmt: skip
+    assert first["box"] == list(match.box) and first["category"] == match.category
+
+
+def test_interactive_lists_what_the_perception_sees(house_i: House) -> None:
+    from gvdn.dialog.state import visible_categories
+
+    target = make_target(house_i, "fireplace")
+    v = house_i.viewpoint_index["286b0c2d9a46408ba80b6ccebb21e582"]  # the gym: no REVERIE box
+    lines = {}
+    for mode in ("annotated", "line-of-sight"):
+        out = io.StringIO()
+        assert interactive(house_i, target, v * 36 + 12, io.StringIO("quit\n"), out, mode) == 0
+        (line,) = [x for x in out.getvalue().splitlines() if x.startswith("robot sees")]
+        lines[mode] = line.split(": ", 1)[1]
+        assert line.startswith(f"robot sees ({mode}; ")
+        seen = visible_categories(house_i, v, mode)
+        assert lines[mode] == (", ".join(seen) if seen else "nothing")
+    assert lines["annotated"] == "nothing" and lines["line-of-sight"] != "nothing"

@@ -1,7 +1,8 @@
 """The simulated operator against hand-worked cases (paper A.2, SPEC §5).
 
-The procedural cases use ``door_house`` (tests/dialog/conftest.py), whose geometry makes
-every expected answer derivable by hand; the house-I cases pick their examples from the map.
+The procedural cases use ``door_house`` (tests/conftest.py), whose geometry makes every
+expected answer derivable by hand (its annotated boxes: ``annotated`` perception); the house-I
+cases pick their examples from the map.
 """
 
 from __future__ import annotations
@@ -28,7 +29,9 @@ def test_door_house_is_what_the_cases_assume(door_house: House) -> None:
     assert by_category["lamp"].region == 1  # largest from vp2, in the living room
     assert "door-test-vp001" in by_category["lamp"].views  # ... yet seen from the kitchen
     assert by_category["sink"].region == 0
-    assert visible_categories(door_house, 1) == ["chair", "lamp", "sink"]
+    assert visible_categories(door_house, 1, "annotated") == ["chair", "lamp", "sink"]
+    # line of sight adds the clock at the living room's far wall, 5.5 m away and smallest
+    assert visible_categories(door_house, 1, "line-of-sight") == ["chair", "lamp", "sink", "clock"]
     assert room_masks(door_house) == {"chair": 0b11, "lamp": 0b10, "sink": 0b01, "clock": 0b10}
     # the living room's viewpoint nearest its centroid (6.5, 2.0) is vp4
     assert representative_pose(door_house, 1) == pose_index(4, 0, 1)
@@ -56,7 +59,7 @@ def test_object_seen_through_a_door_misleads(door_house: House) -> None:
     # then right to face the clock — first three: right, right, forward
     target = make_target(door_house, "clock")
     op = Operator(door_house, target, pose_index(1, 0, 1))
-    assert "lamp" in visible_categories(door_house, 1)
+    assert "lamp" in visible_categories(door_house, 1, "annotated")
     answer = op.reply(inform_object("lamp"))
     assert answer.inform_slots == {"room": "living room", "commands": ("right", "right", "forward")}
     assert op.believed_room == 1 and op.true_room == 0
@@ -148,7 +151,7 @@ def test_house_i_unique_visible_object_gives_shortest_path_commands(
     masks = room_masks(house_i)
     cases = 0
     for v, vp in enumerate(house_i.viewpoints):
-        for c in visible_categories(house_i, v):
+        for c in visible_categories(house_i, v, "line-of-sight"):
             if masks[c] != 1 << vp.region:
                 continue
             pose = pose_index(v, 0, 1)
@@ -179,7 +182,7 @@ def test_house_i_informing_an_unseen_object_of_another_room_misleads(
     masks = room_masks(house_i)
     cases = 0
     for v, vp in enumerate(house_i.viewpoints):
-        seen = set(visible_categories(house_i, v))
+        seen = set(visible_categories(house_i, v, "annotated"))
         for c in house_i.vocabulary:
             room = masks[c].bit_length() - 1
             if c in seen or masks[c] != 1 << room or room == vp.region:

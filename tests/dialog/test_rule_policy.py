@@ -1,14 +1,18 @@
-"""The rule-based dialog (RBD): its script, its trigger, and how well it does on house-I."""
+"""The rule-based dialog (RBD): its script, its trigger, and how well it does on the houses."""
 
 from __future__ import annotations
 
+import pytest
+
 from gvdn.dialog import RuleDialogPolicy, RuleTrigger, run_dialog, visible_categories
+from gvdn.dialog.rbd_stats import rbd_outcomes
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, pose_index, transitions
 from gvdn.world.task import choose_targets, make_target
 
-MEASURED_HOUSE_I = 0.845
-"""RBD success over all poses × default targets of house-I (benchmarks/rbd_success.py)"""
+MEASURED_HOUSE_I = {"annotated": 0.845, "line-of-sight": 0.895}
+"""RBD success over all poses × default targets of house-I (benchmarks/rbd_success.py), per
+perception (annotated was the only one, 0.845, before SPEC §4a)"""
 
 
 def robot_acts(result) -> list[str]:
@@ -17,17 +21,35 @@ def robot_acts(result) -> list[str]:
 
 def test_script_greets_then_informs_largest_first(door_house: House) -> None:
     # vp0 sees sink (largest), chair, lamp; the sink alone singles out the kitchen
-    assert visible_categories(door_house, 0) == ["sink", "chair", "lamp"]
+    assert visible_categories(door_house, 0, "annotated") == ["sink", "chair", "lamp"]
     result = run_dialog(
-        door_house, make_target(door_house, "clock"), pose_index(0, 0, 1), RuleDialogPolicy()
+        door_house,
+        make_target(door_house, "clock"),
+        pose_index(0, 0, 1),
+        RuleDialogPolicy(),
+        perception="annotated",
     )
     assert robot_acts(result) == ["greeting", "inform(sink)"] and result.success
+
+
+def test_script_order_follows_the_perception(door_house: House) -> None:
+    # line of sight: vp0 also sees the clock 7.5 m away through the door, smallest, so last
+    assert visible_categories(door_house, 0, "line-of-sight") == ["sink", "chair", "lamp", "clock"]
+    policy = RuleDialogPolicy(greet=False)
+    target = make_target(door_house, "clock")
+    for perception in ("annotated", "line-of-sight"):
+        result = run_dialog(door_house, target, pose_index(0, 0, 1), policy, perception=perception)
+        assert robot_acts(result) == ["inform(sink)"]
 
 
 def test_script_runs_to_request_thanks_closing_when_unresolved(door_house: House) -> None:
     # vp3 sees the clock first (largest box), which only the living room holds
     result = run_dialog(
-        door_house, make_target(door_house, "clock"), pose_index(3, 0, 1), RuleDialogPolicy()
+        door_house,
+        make_target(door_house, "clock"),
+        pose_index(3, 0, 1),
+        RuleDialogPolicy(),
+        perception="annotated",
     )
     assert robot_acts(result) == ["greeting", "inform(clock)"]
     # without informs nothing narrows: greeting, request_next_act, thanks, closing
@@ -46,24 +68,46 @@ def test_script_is_configurable(door_house: House) -> None:
     assert robot_acts(result) == ["inform(chair)", "closing"]
 
 
-def test_rbd_succeeds_from_most_house_i_poses(house_i: House) -> None:
+@pytest.mark.parametrize("perception", ["annotated", "line-of-sight"])
+def test_rbd_succeeds_from_most_house_i_poses(house_i: House, perception: str) -> None:
     policy = RuleDialogPolicy()
     wins = total = 0
     for target in choose_targets(house_i):
         for pose in range(house_i.n_poses):
-            wins += run_dialog(house_i, target, pose, policy).success
+            wins += run_dialog(house_i, target, pose, policy, perception=perception).success
             total += 1
     assert total == 20 * N_VIEWS * 4
-    assert wins / total >= MEASURED_HOUSE_I - 0.03
+    assert wins / total >= MEASURED_HOUSE_I[perception] - 0.03
 
 
-def test_rbd_succeeds_from_most_house_i_viewpoints(house_i: House) -> None:
+@pytest.mark.parametrize(("perception", "measured"), [("annotated", 17), ("line-of-sight", 18)])
+def test_rbd_succeeds_from_most_house_i_viewpoints(
+    house_i: House, perception: str, measured: int
+) -> None:
     target = make_target(house_i, "fireplace")
     wins = sum(
-        run_dialog(house_i, target, pose_index(v, 0, 1), RuleDialogPolicy()).success
+        run_dialog(
+            house_i, target, pose_index(v, 0, 1), RuleDialogPolicy(), perception=perception
+        ).success
         for v in range(house_i.n_viewpoints)
     )
-    assert wins >= 16  # measured 17 of 20; the 3 others see nothing that singles out a room
+    # the others see nothing that singles out a room
+    assert wins >= measured - 1
+
+
+def test_seeing_through_doors_makes_the_script_name_wrong_rooms_in_house_ii(
+    house_ii: House,
+) -> None:
+    """SPEC §4a: with REVERIE's near-only boxes the script never names a wrong room; with line
+    of sight it does (measured 16.0 % of all pose × target dialogs), and it succeeds more
+    often because 19 viewpoints no longer see nothing (41.8 % → 67.8 %)."""
+    annotated = rbd_outcomes(house_ii, "annotated")
+    seen = rbd_outcomes(house_ii, "line-of-sight")
+    assert annotated["outcomes_all_poses"]["wrong room"] == 0
+    assert annotated["viewpoints_seeing_nothing"] == 19 and seen["viewpoints_seeing_nothing"] == 0
+    assert seen["wrong_room_rate_all_poses"] >= 0.10
+    assert seen["success_rate_all_poses"] >= annotated["success_rate_all_poses"] + 0.15
+    assert annotated["dialogs"] == seen["dialogs"] == 50 * N_VIEWS * 4
 
 
 def test_commands_of_a_correct_dialog_strictly_reduce_the_distance(real_house: House) -> None:

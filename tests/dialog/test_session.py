@@ -144,11 +144,15 @@ def test_state_vector_layout(door_house: House) -> None:
     informed = robot + n_robot
     objs = informed + n_cat
     turn = objs + n_cat
-    session = DialogSession(door_house, make_target(door_house, "clock"), pose_index(1, 0, 1))
+    seen = DialogSession(door_house, make_target(door_house, "clock"), pose_index(1, 0, 1))
+    assert seen.observation()[objs:turn].tolist() == [1.0, 1.0, 1.0, 1.0]  # + the far clock
+    session = DialogSession(
+        door_house, make_target(door_house, "clock"), pose_index(1, 0, 1), perception="annotated"
+    )
     v = session.observation()
     assert v.shape == (turn + 20,) and v.dtype == np.float32
     assert v[:objs].sum() == 0  # nothing said yet
-    assert v[objs:turn].tolist() == [1.0, 0.0, 1.0, 1.0]  # vp1 sees chair, lamp, sink
+    assert v[objs:turn].tolist() == [1.0, 0.0, 1.0, 1.0]  # vp1's boxes: chair, lamp, sink
     assert v[turn] == 1.0 and v[turn + 1 :].sum() == 0
     session.step(session.action_names.index("inform(chair)"))
     v = session.observation()
@@ -170,14 +174,15 @@ def test_state_vector_layout(door_house: House) -> None:
 
 
 def test_objs_of_the_state_are_every_view_of_the_viewpoint(house_i: House) -> None:
+    """Annotated perception: Objs are the categories REVERIE annotates at the viewpoint."""
     from gvdn.dialog import visible_categories
 
     for v, vp in enumerate(house_i.viewpoints):
         expected = {house_i.objects[i].category for i in house_i.objects_visible[vp.id]} - {None}
         for view in (0, 17, 35):
-            state = DialogState(house_i, v * 36 + view)
+            state = DialogState(house_i, v * 36 + view, "annotated")
             assert set(state.visible) == expected
-        cats = visible_categories(house_i, v)
+        cats = visible_categories(house_i, v, "annotated")
         areas = [
             max(
                 house_i.objects[i].views[vp.id].largest_area()

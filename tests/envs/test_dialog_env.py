@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+from gvdn.dialog import visible_categories
 from gvdn.envs import DIALOG_ACTION, DialogEnv, NavigationEnv
 from gvdn.errors import ConfigError
 from gvdn.world.house import N_VIEWS, House
@@ -108,12 +109,12 @@ class SpecOperator:
         return self.believed == self.true_room and bool(self.commands)
 
 
-def scripts(house: House, v: int, rng: np.random.Generator) -> list[list[str]]:
+def scripts(house: House, v: int, rng: np.random.Generator, perception: str) -> list[list[str]]:
     """Scripted dialogs: RBD-like, every category in order, visible ones smallest first, random."""
-    from gvdn.dialog import action_names, visible_categories
+    from gvdn.dialog import action_names
 
     names = action_names(house.vocabulary)
-    seen = visible_categories(house, v)
+    seen = visible_categories(house, v, perception)
     return [
         ["greeting", *[f"inform({c})" for c in seen], "request_next_act", "thanks", "closing"],
         [f"inform({c})" for c in house.vocabulary] + ["ok"] * 20,
@@ -122,19 +123,20 @@ def scripts(house: House, v: int, rng: np.random.Generator) -> list[list[str]]:
     ]
 
 
+@pytest.mark.parametrize("perception", ["annotated", "line-of-sight"])
 @pytest.mark.parametrize("which", ["house_i", "house_ii"])
 def test_dialog_env_agrees_with_an_operator_written_from_the_spec(
-    which: str, request: pytest.FixtureRequest
+    which: str, perception: str, request: pytest.FixtureRequest
 ) -> None:
     house: House = request.getfixturevalue(which)
-    env = gym.make("gvdn/Dialog-v0", house=house)
+    env = gym.make("gvdn/Dialog-v0", house=house, perception=perception)
     rng = np.random.default_rng(7)
     compared = misled = succeeded = 0
     for target in choose_targets(house):
         goals = {int(p) for p in target.poses}
         for v, vp in enumerate(house.viewpoints):
             view = int(rng.integers(N_VIEWS))
-            for script in scripts(house, v, rng):
+            for script in scripts(house, v, rng, perception):
                 _, info = env.reset(
                     options={
                         "start_pose": (vp.id, view % 12, view // 12),
@@ -154,6 +156,7 @@ def test_dialog_env_agrees_with_an_operator_written_from_the_spec(
                 assert info["success"] == spec.success
                 assert info["believed_room"] == spec.believed
                 assert info["true_room"] == spec.true_room
+                assert info["visible"] == visible_categories(house, v, perception)
                 compared += 1
                 misled += spec.believed not in (None, spec.true_room)
                 succeeded += spec.success

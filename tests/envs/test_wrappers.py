@@ -53,11 +53,11 @@ def test_follow_commands_ignores_a_dialog_request_while_commands_are_pending(
 
 
 def test_follow_commands_returns_control_after_a_dialog_without_commands(house_i: House) -> None:
-    env = FollowCommands(nav(house_i))
+    env = FollowCommands(nav(house_i, perception="annotated"))
     env.reset(
         options={"target": "fireplace", "start_pose": ("286b0c2d9a46408ba80b6ccebb21e582", 0, 1)}
     )
-    _, _, _, _, info = env.step(DIALOG_ACTION)  # this viewpoint sees nothing annotated
+    _, _, _, _, info = env.step(DIALOG_ACTION)  # this viewpoint has no REVERIE box
     assert info["commands"] == [] and info["commands_pending"] == 0
     _, _, _, _, info = env.step(LEFT)
     assert info["executed_action"] == LEFT and not info["followed_command"]

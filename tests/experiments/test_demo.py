@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from gvdn.cli import main
+from gvdn.dialog.state import visible_categories
 from gvdn.errors import ConfigError
 from gvdn.experiments.demo import narrate, run_episode, save_demo, train_demo_run
 from gvdn.experiments.runner import load_run
@@ -44,6 +45,9 @@ def test_episode_is_consistent_and_narrated(rbd_run: Path, tmp_path: Path) -> No
     text = narrate(episode)
     assert " 1. talk to the operator [rule trigger]" in text
     assert "Robot: " in text and "Operator: " in text
+    # each dialog is narrated with what the run's perception shows the robot
+    seen = visible_categories(episode.house, steps[0].pose_before // N_VIEWS, "line-of-sight")
+    assert f"(the robot sees, line-of-sight, largest first: {', '.join(seen) or 'nothing'})" in text
     assert ("Success:" if episode.success else "Failure:") in text
     png, txt = save_demo(episode, tmp_path, SEED)
     assert png.read_bytes()[:8] == PNG_MAGIC and txt.read_text() == text + "\n"
@@ -58,13 +62,19 @@ def test_unknown_target_lists_the_houses_targets(rbd_run: Path) -> None:
     assert run_episode(trainer, target=name.upper()).target.category == name
 
 
-def test_gvdn_demo_trains_a_small_run_first(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code = main(["demo", "--house", HOUSE, "--frames", "1000", "--out", str(tmp_path), "--seed", "1"])
+def test_gvdn_demo_trains_a_small_run_first(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(
+        ["demo", "--house", HOUSE, "--frames", "1000", "--out", str(tmp_path), "--seed", "1"]
+    )
     out = capsys.readouterr().out
     assert code == 0
     assert "no --run given: training gvdn-d" in out and "\n 1. " in out
     [png] = list(tmp_path.glob("demo_*.png"))
-    assert png.read_bytes()[:8] == PNG_MAGIC and (tmp_path / f"gvdn-d__{HOUSE}__0" / "done").exists()
+    assert (
+        png.read_bytes()[:8] == PNG_MAGIC and (tmp_path / f"gvdn-d__{HOUSE}__0" / "done").exists()
+    )
     assert main(["demo", "--run", str(tmp_path / "missing"), "--out", str(tmp_path)]) == 2
 
 
@@ -77,3 +87,15 @@ def test_without_a_seed_the_demo_picks_and_explains_an_illustrative_episode(rbd_
     if "succeeds with a dialog" in why and "no episode" not in why:
         assert episode.success and episode.dialogs
     assert narrate(episode) == narrate(run_episode(trainer, seed=seed))  # replayable with --seed
+
+
+def test_demo_run_under_annotated_perception_narrates_it(tmp_path: Path) -> None:
+    run = train_demo_run(HOUSE, tmp_path, method="nav-rbd-dqn", frames=500, perception="annotated")
+    assert run.name.endswith("__annotated")
+    trainer = load_run(run)
+    assert trainer.config.task.perception.mode == "annotated"
+    episode = run_episode(trainer, seed=SEED)
+    seen = visible_categories(episode.house, episode.start_pose // N_VIEWS, "annotated")
+    assert f"(the robot sees, annotated, largest first: {', '.join(seen) or 'nothing'})" in narrate(
+        episode
+    )

@@ -1,4 +1,7 @@
-"""Observations (SPEC §4): GloVe word vectors, the `semantic` provider and the R2R TSV reader."""
+"""Observations (SPEC §4): GloVe word vectors, the `semantic` provider and the R2R TSV reader.
+
+The `scene` provider (the default) has its own tests in test_scene_features.py.
+"""
 
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ from gvdn.world.features import (
 )
 from gvdn.world.glove import GLOVE_DIM, embed, tokens, word_vector
 from gvdn.world.house import IMAGE_AREA_PX, N_VIEWS, House
+from gvdn.world.scene_features import SceneFeatures
 from gvdn.world.task import choose_targets
 
 # -- GloVe --------------------------------------------------------------------------------------
@@ -78,8 +82,14 @@ def any_house(request: pytest.FixtureRequest) -> House:
     return request.getfixturevalue({"house-I": "house_i", "house-II": "house_ii"}[request.param])
 
 
-def test_semantic_table_shape_dtype_and_finiteness(any_house: House) -> None:
-    table = feature_table(any_house)
+@pytest.fixture(scope="module", params=["annotated", "line-of-sight"])
+def perception(request: pytest.FixtureRequest) -> str:
+    """Each perception mode."""
+    return request.param
+
+
+def test_semantic_table_shape_dtype_and_finiteness(any_house: House, perception: str) -> None:
+    table = feature_table(any_house, "semantic", perception)
     dim = GLOVE_DIM + len(any_house.vocabulary) + APPEARANCE_DIM
     assert (
         table.shape
@@ -89,26 +99,46 @@ def test_semantic_table_shape_dtype_and_finiteness(any_house: House) -> None:
     assert table.dtype == np.float32
     assert np.isfinite(table).all()
     assert not table.flags.writeable
-    assert feature_table(any_house) is table
+    assert feature_table(any_house, "semantic", perception) is table
 
 
-def test_semantic_table_is_deterministic(any_house: House) -> None:
+def test_semantic_table_is_deterministic(any_house: House, perception: str) -> None:
     """Same house, rebuilt from scratch (fresh cache) → bit-identical table."""
     if any_house.name.startswith("procedural"):
         fresh = generate_house(0)
     else:
         fresh = load_house(any_house.name)
-    np.testing.assert_array_equal(SemanticFeatures().table(fresh), feature_table(any_house))
+    np.testing.assert_array_equal(
+        SemanticFeatures().table(fresh, perception),
+        feature_table(any_house, "semantic", perception),
+    )
 
 
-def test_every_pose_gets_its_own_feature(any_house: House) -> None:
-    table = feature_table(any_house)
+def test_every_pose_gets_its_own_feature(any_house: House, perception: str) -> None:
+    table = feature_table(any_house, "semantic", perception)
     assert np.unique(table, axis=0).shape[0] == any_house.n_poses
 
 
+def test_semantic_feature_under_line_of_sight_reflects_the_sightings(any_house: House) -> None:
+    """The area histogram is non-zero exactly for the categories seen in the view."""
+    from gvdn.world.perception import sightings
+
+    table = feature_table(any_house, "semantic", "line-of-sight")
+    vocab = {c: i for i, c in enumerate(any_house.vocabulary)}
+    hist = table[:, GLOVE_DIM : GLOVE_DIM + len(vocab)]
+    expected = np.zeros_like(hist, dtype=bool)
+    for pose in range(any_house.n_poses):
+        for s in sightings(any_house, "line-of-sight").at(pose):
+            expected[pose, vocab[s.category]] |= s.box[2] * s.box[3] > 0
+    np.testing.assert_array_equal(hist > 0, expected)
+    annotated = feature_table(any_house, "semantic", "annotated")
+    assert (hist >= annotated[:, GLOVE_DIM : GLOVE_DIM + len(vocab)]).all()  # it sees more
+
+
 def test_semantic_feature_reflects_the_annotations(any_house: House) -> None:
-    """The area histogram is non-zero exactly for the categories annotated in the view."""
-    table = feature_table(any_house)
+    """Annotated perception: the area histogram is non-zero exactly for the categories
+    annotated in the view (the provider as it was before SPEC §4a)."""
+    table = feature_table(any_house, "semantic", "annotated")
     vocab = {c: i for i, c in enumerate(any_house.vocabulary)}
     hist = table[:, GLOVE_DIM : GLOVE_DIM + len(vocab)]
     expected = np.zeros_like(hist, dtype=bool)
@@ -129,7 +159,7 @@ def test_semantic_histogram_value_is_sqrt_of_box_area(house_i: House) -> None:
     """Single-instance `fireplace`: its column is sqrt(box area / image area) in each view."""
     (object_id,) = house_i.categories["fireplace"]
     col = GLOVE_DIM + house_i.vocabulary.index("fireplace")
-    table = feature_table(house_i)
+    table = feature_table(house_i, "semantic", "annotated")
     for vp, views in house_i.objects[object_id].views.items():
         for view, (_, _, w, h) in zip(views.view_indices, views.boxes, strict=True):
             pose = house_i.viewpoint_index[vp] * N_VIEWS + view
@@ -269,3 +299,4 @@ def test_unknown_provider_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="unknown visual features"):
         make_visual("pixels")
     assert isinstance(make_visual("semantic"), SemanticFeatures)
+    assert isinstance(make_visual("scene"), SceneFeatures)

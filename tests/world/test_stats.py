@@ -160,3 +160,21 @@ def test_text_output(data_dir: Path) -> None:
     assert out.startswith("house-II (scan JF19kD82Mey)")
     assert "viewpoints 50, floors 2 (28 / 22 viewpoints)" in out
     assert "rooms 15:" in out and "objects 274" in out and "categories 38" in out
+    assert "line-of-sight  95 named objects seen, 506 (viewpoint, object) pairs" in out
+
+
+def test_perception_counts_under_both_modes(summaries: dict[str, dict[str, Any]]) -> None:
+    """`gvdn houses --json` carries `gvdn perception`'s counts per mode (SPEC §4a)."""
+    expected = {
+        "house-I": {"annotated": (62, 72, 0, 1), "line-of-sight": (79, 401, 168, 0)},
+        "house-II": {"annotated": (64, 89, 0, 19), "line-of-sight": (95, 506, 194, 0)},
+    }
+    for name, s in summaries.items():
+        assert set(s["perception"]) == {"line-of-sight", "annotated"}
+        for mode, p in s["perception"].items():
+            got = (p["named_objects_seen"], p["viewpoint_object_pairs"],
+                   p["pairs_in_another_room"], p["viewpoints_seeing_nothing"])  # fmt: skip
+            assert got == expected[name][mode]
+            assert 0 <= p["rbd_wrong_room_rate"] <= 1 - p["rbd_success_rate"]
+        assert s["perception"]["annotated"]["rbd_wrong_room_rate"] == 0
+    assert summaries["house-II"]["perception"]["line-of-sight"]["rbd_wrong_room_rate"] > 0.1

@@ -1,0 +1,96 @@
+"""``gvdn perception``: what the robot sees in a house, under each perception mode (SPEC §4a).
+
+* ``gvdn perception --house H`` prints both modes side by side: named objects seen,
+  (viewpoint, object) pairs, pairs whose object lies in another room than the viewpoint,
+  viewpoints that see nothing, and the rule-based dialog's success rate and how often it
+  names a wrong room (over every pose × default target);
+* ``gvdn perception --house H [--perception P] --json`` prints every sighting of every pose:
+  ``{"house", "scan", "perception", "range_m", "sightings": [{"viewpoint", "view", "object",
+  "category", "box", "distance_m", "source"}, ...]}`` (``range_m`` is null for ``annotated``,
+  which has no range; ``distance_m`` is rounded to the millimetre).
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from gvdn.cli.common import add_data_dir, add_perception, print_json
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register the command."""
+    p = sub.add_parser(
+        "perception",
+        help="what the robot sees in a house, per perception mode",
+        description="Without --json: a table of both perception modes side by side (named "
+        "objects seen, (viewpoint, object) pairs, pairs in another room than the viewpoint, "
+        "viewpoints that see nothing, rule-based dialog success and wrong-room rate). With "
+        "--json: every sighting (viewpoint, view 0..35, object, category, box [x, y, w, h] in "
+        "the 640x480 image, distance in metres, source annotated or line-of-sight) under "
+        "--perception.",
+    )
+    p.add_argument(
+        "--house", required=True, help="house-I, house-II, a scan id or procedural-<seed>"
+    )
+    add_perception(p, "with --json")
+    p.add_argument("--json", action="store_true", help="print every sighting as JSON")
+    add_data_dir(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the table or the sightings."""
+    from gvdn.envs.setup import resolve_house
+    from gvdn.world.perception import make_perception
+
+    perception = make_perception(args.perception)
+    house = resolve_house(args.house, args.data_dir)
+    if args.json:
+        print_json(sightings_document(house, perception))
+    else:
+        print(comparison_table(house))
+    return 0
+
+
+def sightings_document(house: Any, perception: Any) -> dict[str, Any]:
+    """The ``--json`` document."""
+    from gvdn.world.perception import sightings
+
+    seen = sightings(house, perception)
+    return {
+        "house": house.name,
+        "scan": house.scan,
+        "perception": perception.mode,
+        "range_m": perception.range_m if perception.mode == "line-of-sight" else None,
+        "sightings": seen.records(),
+    }
+
+
+ROWS = (
+    ("named objects seen", "named_objects_seen", "{}"),
+    ("(viewpoint, object) pairs", "viewpoint_object_pairs", "{}"),
+    ("pairs whose object is in another room", "pairs_in_another_room", "{}"),
+    ("viewpoints that see nothing", "viewpoints_seeing_nothing", "{}"),
+    ("rule-based dialog: success", "rbd_success_rate", "{:.1%}"),
+    ("rule-based dialog: names a wrong room", "rbd_wrong_room_rate", "{:.1%}"),
+)
+
+
+def comparison_table(house: Any) -> str:
+    """Both modes side by side."""
+    from gvdn.dialog.rbd_stats import perception_summary
+    from gvdn.world.perception import MODES
+
+    columns = {mode: perception_summary(house, mode) for mode in MODES}
+    named = next(iter(columns.values()))["named_objects"]
+    width = max(len(label) for label, _, _ in ROWS) + 2
+    lines = [
+        f"{house.name} (scan {house.scan}): {house.n_viewpoints} viewpoints, {named} named "
+        f"objects; rule-based dialog over every pose x default target",
+        " " * width + "".join(f"{mode:>15}" for mode in MODES),
+    ]
+    for label, key, fmt in ROWS:
+        cells = "".join(f"{fmt.format(columns[m][key]):>15}" for m in MODES)
+        lines.append(f"{label:<{width}}{cells}")
+    return "\n".join(lines)
