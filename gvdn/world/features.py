@@ -47,8 +47,8 @@ APPEARANCE_DIM = 64
 RESNET_DIM = 2048
 RESNET_TSV_ENV = "GVDN_RESNET_TSV"
 TSV_FIELDS = ("scanId", "viewpointId", "image_w", "image_h", "vfov", "features")
-DEFAULT_VISUAL = "semantic"
-VISUAL_NAMES = ("scene", "semantic", "resnet-tsv[:PATH]")
+DEFAULT_VISUAL = "scene"
+VISUAL_NAMES = ("scene", "scene:no-appearance", "semantic", "resnet-tsv[:PATH]")
 
 
 class VisualFeatures(Protocol):
@@ -152,7 +152,8 @@ def read_resnet_tsv(path: Path, scan: str) -> dict[str, NDArray[np.float32]]:
 
 
 def make_visual(spec: str | VisualFeatures | None = None) -> VisualFeatures:
-    """A provider from a name (None: `DEFAULT_VISUAL`): ``scene``, ``semantic``,
+    """A provider from a name (None: `DEFAULT_VISUAL`): ``scene``, ``scene:no-appearance``
+    (without its appearance stand-in), ``semantic``,
     ``resnet-tsv`` (path from $GVDN_RESNET_TSV) or ``resnet-tsv:/path/to/ResNet-152-imagenet.tsv``;
     a provider object passes through."""
     if spec is None:
@@ -160,8 +161,8 @@ def make_visual(spec: str | VisualFeatures | None = None) -> VisualFeatures:
     if not isinstance(spec, str):
         return spec
     kind, _, arg = spec.partition(":")
-    if kind == "scene" and not arg:
-        return SceneFeatures()
+    if kind == "scene" and arg in ("", "no-appearance"):
+        return SceneFeatures(appearance=not arg, name=spec)
     if kind == "semantic" and not arg:
         return SemanticFeatures()
     if kind == "resnet-tsv":

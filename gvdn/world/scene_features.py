@@ -108,13 +108,17 @@ def word_projection() -> NDArray[np.float64]:
 
 @dataclass(frozen=True)
 class SceneFeatures:
-    """Objects by image column and the layout in view (see the module docstring)."""
+    """Objects by image column and the layout in view (see the module docstring).
 
+    ``appearance=False`` (provider name ``scene:no-appearance``) leaves out the appearance
+    stand-in: geometry and sightings only, 128 floats (for ablations)."""
+
+    appearance: bool = True
     name: str = "scene"
 
     def dim(self, house: House | None = None) -> int:
-        """Feature size: the same in every house (144)."""
-        return SCENE_DIM
+        """Feature size: the same in every house (144; 128 without the appearance part)."""
+        return SCENE_DIM if self.appearance else PARTS["appearance"].start
 
     def table(
         self, house: House, perception: str | Perception | None = None
@@ -128,8 +132,9 @@ class SceneFeatures:
             layout_stuff(house, perception),
             room_ahead(house),
             np.tile(np.repeat(np.eye(3), 12, axis=0), (house.n_viewpoints, 1)),
-            appearance_field(house),
         ]
+        if self.appearance:
+            parts.append(appearance_field(house))
         return np.concatenate(parts, axis=1).astype(np.float32)
 
 

@@ -98,6 +98,28 @@ def test_observation_is_visual_feature_and_target_word(house: House) -> None:
             obs, info = env.reset()
 
 
+@pytest.mark.parametrize("perception", ["annotated", "line-of-sight"])
+def test_perception_kwarg_reaches_features_and_dialogs(house_ii: House, perception: str) -> None:
+    """gym.make(..., perception=...): the observation is the feature of that perception and a
+    dialog's robot sees what that perception sees."""
+    from gvdn.dialog.state import visible_categories
+
+    env = gym.make(
+        "gvdn/Navigation-v0", house=house_ii, dialog="rule", perception=perception, noise=0.0
+    )
+    assert env.unwrapped.perception.mode == perception
+    visual = feature_table(house_ii, None, perception)
+    obs, info = env.reset(seed=3)
+    np.testing.assert_array_equal(obs[: visual.shape[1]], visual[env.unwrapped.pose])
+    _, _, _, _, info = env.step(DIALOG_ACTION)
+    seen = visible_categories(house_ii, env.unwrapped.pose // N_VIEWS, perception)
+    said = [a.inform_slots["object"] for who, a in info["dialog"].transcript
+            if who == "robot" and a.act == "inform"]  # fmt: skip
+    assert said == seen[: len(said)]  # the script informs what it sees, largest box first
+    with pytest.raises(ConfigError, match="unknown perception"):
+        NavigationEnv(house_ii, perception="x-ray")
+
+
 # -- determinism --------------------------------------------------------------------------------
 
 

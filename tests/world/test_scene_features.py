@@ -178,3 +178,13 @@ def test_appearance_is_shared_by_a_viewpoints_views_and_alike_nearby(house_ii: H
             elif a.region != b.region:
                 apart.append(c)
     assert len(near) >= 5 and np.mean(near) > np.mean(apart) + 0.3
+
+
+def test_no_appearance_variant_is_the_rest_of_the_feature(house_i: House) -> None:
+    from gvdn.world.features import make_visual
+
+    assert make_visual("scene") == SceneFeatures()
+    bare = feature_table(house_i, "scene:no-appearance")
+    assert bare.shape == (house_i.n_poses, APPEARANCE.start) == (house_i.n_poses, 128)
+    assert make_visual("scene:no-appearance").dim() == 128 == SceneFeatures(appearance=False).dim()
+    np.testing.assert_array_equal(bare, feature_table(house_i, "scene")[:, : APPEARANCE.start])
