@@ -96,7 +96,8 @@ class Coordinator:
         offsets = envs.rules.viewpoint_offset()
         self.dialog_batches = [
             DialogBatch(h, envs.targets, envs.n_envs, self.operator, self.dialog_rewards,
-                        record=record_dialogs, vocabulary=vocabulary, viewpoint_offset=int(offsets[i]))
+                        record=record_dialogs, vocabulary=vocabulary, viewpoint_offset=int(offsets[i]),
+                        perception=envs.perception)
             for i, h in enumerate(envs.houses)
         ]  # fmt: skip
         self.dialogs = self.dialog_batches[0]
@@ -174,7 +175,7 @@ class Coordinator:
         sessions = {
             int(r): DialogSession(envs.house, envs.targets[int(envs.target_index[r])],
                                   int(envs.poses[r]), self.operator, self.dialog_rewards,
-                                  self.operator_factory)  # fmt: skip
+                                  self.operator_factory, perception=envs.perception)  # fmt: skip
             for r in robots
         }
         active = [int(r) for r in robots]

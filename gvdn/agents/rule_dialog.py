@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from gvdn.agents.base import Logs, Transitions
 from gvdn.dialog.rule_policy import RuleDialogPolicy, rule_scripts
 from gvdn.world.house import House
+from gvdn.world.perception import Perception
 
 
 class RuleDialogAgent:
@@ -28,12 +29,13 @@ class RuleDialogAgent:
         policy: RuleDialogPolicy | None = None,
         visible: Callable[[House, int], list[str]] | None = None,
         vocabulary: tuple[str, ...] | None = None,
+        perception: str | Perception | None = None,
     ) -> None:
         from gvdn.dialog.state import visible_categories
 
         self.n_seeds = n_seeds
         self.policy = policy or RuleDialogPolicy()
-        see = visible or visible_categories
+        see = visible or (lambda h, v: visible_categories(h, v, perception))
         self.table, self.lengths = rule_scripts(houses, self.policy, see, vocabulary)
 
     def act(

@@ -16,7 +16,17 @@ from collections.abc import Sequence
 from gvdn.errors import GvdnError
 
 COMMANDS = (
-    "houses", "data", "bench", "dialog", "operator", "train", "evaluate", "reproduce", "plot", "demo",
+    "houses",
+    "perception",
+    "data",
+    "bench",
+    "dialog",
+    "operator",
+    "train",
+    "evaluate",
+    "reproduce",
+    "plot",
+    "demo",
 )
 
 

@@ -15,7 +15,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="print the houses' statistics",
         description="Viewpoints, floors, rooms (labels and viewpoints), objects, categories, "
         "targets with their target poses, mean optimal start distance and graph diameter, "
-        "for house-I and house-II, any scan (--house SCAN) or all 90 scans (--all).",
+        "for house-I and house-II, any scan (--house SCAN) or all 90 scans (--all); and, but "
+        "for --all, per perception mode what the robot sees and how the rule-based dialog does "
+        "with it (the counts of `gvdn perception`).",
     )
     add_houses(p)
     p.add_argument(
@@ -44,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
     names = None if args.all else houses_of(args)
     houses = load_houses(names, args.data_dir, verify=not args.no_verify)
     summaries = [house_summary(h) for h in houses]
+    if not args.all:  # a few seconds per house and mode: `gvdn perception --house` for others
+        summaries = [{**s, "perception": _perception(h)} for s, h in zip(summaries, houses, strict=True)]
     if args.json:
         print_json({"houses": summaries})
     elif args.all:
@@ -75,6 +79,14 @@ def _table(summaries: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _perception(house: Any) -> dict[str, Any]:
+    """Per perception mode: what is seen and the rule-based dialog's figures."""
+    from gvdn.dialog.rbd_stats import perception_summary
+    from gvdn.world.perception import MODES
+
+    return {mode: perception_summary(house, mode) for mode in MODES}
+
+
 def _text(s: dict[str, Any]) -> str:
     lines = [
         f"{s['name']} (scan {s['scan']})",
@@ -96,4 +108,14 @@ def _text(s: dict[str, Any]) -> str:
     lines.append(f"  mean optimal start distance {s['mean_optimal_distance']}, diameter {s['diameter']}")
     if s.get("split"):
         lines[0] += f", {s['split']} split"
+    if "perception" in s:
+        lines.append("  perception:")
+    for mode, p in s.get("perception", {}).items():
+        lines.append(
+            f"    {mode:<14} {p['named_objects_seen']} named objects seen, "
+            f"{p['viewpoint_object_pairs']} (viewpoint, object) pairs "
+            f"({p['pairs_in_another_room']} in another room), "
+            f"{p['viewpoints_seeing_nothing']} viewpoints see nothing; rule-based dialog "
+            f"{p['rbd_success_rate']:.1%} success, {p['rbd_wrong_room_rate']:.1%} wrong room"
+        )
     return "\n".join(lines)

@@ -18,6 +18,7 @@ from typing import Any, TextIO
 from gvdn.cli.dialog_cmd import menu, parse_action
 from gvdn.dialog.session import DialogSession
 from gvdn.dialog.state import visible_categories
+from gvdn.world.perception import DEFAULT_PERCEPTION
 from gvdn.web.robots import DIALOG, MAX_STEPS, Busy, RobotGone
 from gvdn.world.house import House
 from gvdn.world.navigation import ACTION_NOISE, MOVE_NAMES, N_MOVES, pose_parts, transitions
@@ -61,6 +62,7 @@ class TerminalRobot:
     house: House | None = None
     noise = ACTION_NOISE
     max_steps = MAX_STEPS
+    perception = DEFAULT_PERCEPTION
 
     def __init__(self, inp: TextIO | None = None, out: TextIO | None = None) -> None:
         self.lines = Lines(inp or sys.stdin)
@@ -120,7 +122,7 @@ class TerminalPlayer:
         """A typed move or ``ask``."""
         self.step += 1
         v, h, e = pose_parts(pose)
-        seen = visible_categories(self.house, v)
+        seen = visible_categories(self.house, v, self.robot.perception)
         ahead = (
             int(transitions(self.house).flat[pose * N_MOVES + MOVE_NAMES.index("forward")]) != pose
         )

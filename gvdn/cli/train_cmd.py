@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gvdn.cli.common import add_data_dir, positive_int, seed_list
+from gvdn.cli.common import add_data_dir, add_perception, positive_int, seed_list
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -38,6 +38,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--eval-episodes", type=positive_int, help="episodes per evaluation (default 100)"
     )
     p.add_argument("--n-envs", type=positive_int, help="robots per seed stepped together (default 10)")
+    add_perception(p, "features and dialogs; default: the config's, line-of-sight")
     p.add_argument("--config", metavar="FILE", help="a TOML config; flags override it")
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/METHOD__HOUSE__SEED); "
                    "with --seeds the directory that holds one run directory per seed")  # fmt: skip
@@ -49,7 +50,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Train."""
     from gvdn.errors import ConfigError
-    from gvdn.experiments.config import build_config
+    from gvdn.experiments.config import build_config, perception_override
     from gvdn.experiments.grid import run_name
     from gvdn.experiments.progress import RunProgress
     from gvdn.experiments.runner import prepare_run_dir, train_group
@@ -58,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         return build_config(args.config, method=args.method, house=args.house, seed=seed,
                             frames=args.frames, eval_every=args.eval_every,
                             eval_episodes=args.eval_episodes, n_envs=args.n_envs,
-                            data_dir=args.data_dir)  # fmt: skip
+                            data_dir=args.data_dir,
+                            task=perception_override(args.perception))  # fmt: skip
 
     if args.seeds:
         if not args.out:

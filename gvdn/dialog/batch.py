@@ -40,6 +40,7 @@ from gvdn.dialog.session import DialogResult, DialogRewards
 from gvdn.dialog.state import StateLayout, visible_categories
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES
+from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import Target
 
 _OP_INDEX = {name: i for i, name in enumerate(OPERATOR_ACTS)}
@@ -62,11 +63,16 @@ class HouseDialogTables:
     """room → the pose the operator plans from, -1 for a room without one"""
 
 
-def dialog_tables(house: House, vocabulary: tuple[str, ...] | None = None) -> HouseDialogTables:
+def dialog_tables(
+    house: House,
+    vocabulary: tuple[str, ...] | None = None,
+    perception: str | Perception | None = None,
+) -> HouseDialogTables:
     """The house's batched-operator tables over a vocabulary (default: the house's own; a run
-    across houses uses the union of theirs), cached on the house."""
+    across houses uses the union of theirs) and what a perception sees, cached on the house."""
     vocabulary = house.vocabulary if vocabulary is None else tuple(vocabulary)
-    key = ("dialog_tables", vocabulary)
+    perception = make_perception(perception)
+    key = ("dialog_tables", vocabulary, perception)
     if key in house.cache:
         return house.cache[key]
     acts = robot_actions(vocabulary)
@@ -84,7 +90,7 @@ def dialog_tables(house: House, vocabulary: tuple[str, ...] | None = None) -> Ho
     ).reshape(len(vocab), n_rooms)
     visible = np.zeros((house.n_viewpoints, len(vocab)), dtype=bool)
     for v in range(house.n_viewpoints):
-        visible[v, [vocab[c] for c in visible_categories(house, v) if c in vocab]] = True
+        visible[v, [vocab[c] for c in visible_categories(house, v, perception) if c in vocab]] = True
     representative = np.array(
         [-1 if (p := representative_pose(house, r)) is None else p for r in range(n_rooms)],
         dtype=np.int64,
@@ -117,6 +123,7 @@ class DialogBatch:
         record: bool = False,
         vocabulary: tuple[str, ...] | None = None,
         viewpoint_offset: int = 0,
+        perception: str | Perception | None = None,
     ) -> None:
         self.house = house
         self.targets = targets
@@ -128,7 +135,8 @@ class DialogBatch:
         self.names = tuple(a.name for a in self.acts)
         self.viewpoint_offset = viewpoint_offset
         """added to the viewpoints of `context` (a run across houses numbers them globally)"""
-        self.tables = dialog_tables(house, self.vocabulary)
+        self.perception = make_perception(perception)
+        self.tables = dialog_tables(house, self.vocabulary, self.perception)
         self.layout = StateLayout(len(self.vocabulary), self.config.max_turns)
         self._plans: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
         n_rooms, n_cat = len(house.rooms), len(self.vocabulary)

@@ -20,6 +20,7 @@ from gvdn.envs.rewards import NavigationRewards
 from gvdn.envs.rules import DIALOG_UNJUDGED, EpisodeRules, World
 from gvdn.world.house import House
 from gvdn.world.navigation import ACTION_NOISE, N_MOVES
+from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import Target
 
 
@@ -41,10 +42,13 @@ class BatchedNavigation:
         rewards: NavigationRewards | None = None,
         max_steps: int = 50,
         seed: int | Sequence[int] = 0,
+        perception: str | Perception | None = None,
     ) -> None:
         if isinstance(world, House):
             world = World.one(world, targets or [], visual)  # type: ignore[arg-type]
         self.world = world
+        self.perception = make_perception(perception)
+        """what the robots see (the dialogs read it; the visual tables were built with it)"""
         self.houses = list(world.houses)
         self.house = self.houses[0]
         self.rules = EpisodeRules(world, rewards=rewards, max_steps=max_steps)

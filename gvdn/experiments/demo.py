@@ -22,6 +22,7 @@ from gvdn.errors import ConfigError
 from gvdn.experiments.methods import METHODS
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts, transitions
+from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, sightings
 from gvdn.world.task import Target
 
 if TYPE_CHECKING:
@@ -66,6 +67,8 @@ class DemoEpisode:
     optimal_distance: int
     steps: list[DemoStep] = field(default_factory=list)
     success: bool = False
+    perception: Perception = DEFAULT_PERCEPTION
+    """what the robot saw (the run's perception): the narration lists it at each dialog"""
 
     @property
     def dialogs(self) -> list[DemoStep]:
@@ -105,7 +108,8 @@ def run_episode(trainer: object, target: str | None = None, seed: int = 0) -> De
     config = t.config  # type: ignore[attr-defined]
     index, start = choose_episode(t.targets, target, seed)  # type: ignore[attr-defined]
     optimal = int(t.targets[index].distance[start])  # type: ignore[attr-defined]
-    episode = DemoEpisode(t.house, config.method, t.frames, t.targets[index], start, optimal)  # type: ignore[attr-defined]
+    episode = DemoEpisode(t.house, config.method, t.frames, t.targets[index], start, optimal,  # type: ignore[attr-defined]
+                          perception=config.task.perception)  # fmt: skip
     table = transitions(t.house).flat  # type: ignore[attr-defined]
 
     def record(step: StepRecord) -> None:
@@ -179,7 +183,7 @@ def narrate(episode: DemoEpisode) -> str:
         f"Start: {describe_pose(house, episode.start_pose)}; {episode.optimal_distance} optimal actions from the target.",
     ]
     for s in episode.steps:
-        lines += _narrate_step(house, s)
+        lines += _narrate_step(house, s, episode.perception)
     moves = sum(1 for s in episode.steps if s.dialog is None)
     turns = sum(s.dialog.turns for s in episode.dialogs if s.dialog is not None)
     outcome = "Success: the robot faces the" if episode.success else "Failure: the episode ended without reaching the"
@@ -189,7 +193,7 @@ def narrate(episode: DemoEpisode) -> str:
     return "\n".join(lines)
 
 
-def _narrate_step(house: House, s: DemoStep) -> list[str]:
+def _narrate_step(house: House, s: DemoStep, perception: Perception) -> list[str]:
     tag = {"policy": "", "operator command": " [executed operator command]", "rule trigger": " [rule trigger]"}[s.source]
     head = f"{s.number:2d}. {_ACTION_WORDS.get(s.action, s.action)}{tag}"
     if s.dialog is None:
@@ -205,7 +209,9 @@ def _narrate_step(house: House, s: DemoStep) -> list[str]:
     else:
         result = f"dialog failed in {turns}: no commands"
     transcript = ["      " + line for line in render_transcript(d.transcript).splitlines()]
-    return [f"{head}: {result}", *transcript]
+    seen = sightings(house, perception).visible_categories[s.pose_before // N_VIEWS]
+    sees = f"      (the robot sees, {perception.name}, largest first: {', '.join(seen) or 'nothing'})"
+    return [f"{head}: {result}", sees, *transcript]
 
 
 # -- the map -----------------------------------------------------------------------------------
@@ -318,15 +324,19 @@ def _marker_handles() -> list[Line2D]:
 
 
 def train_demo_run(house: str, out: str | Path, *, method: str = DEMO_METHOD, frames: int = DEMO_FRAMES,
-                   data_dir: str | None = None) -> Path:  # fmt: skip
-    """Train (or reuse) a small run for the demo into ``out/<method>__<house>__0``."""
-    from gvdn.experiments.config import build_config
+                   data_dir: str | None = None, perception: str | None = None) -> Path:  # fmt: skip
+    """Train (or reuse) a small run for the demo into ``out/<method>__<house>__0``
+    (``__annotated`` appended under annotated perception, so the two never share a directory)."""
+    from gvdn.experiments.config import build_config, perception_override
     from gvdn.experiments.runner import train
 
     if METHODS.get(method) is None:
         raise ConfigError(f"unknown method {method!r}: use {', '.join(METHODS)}")
-    config = build_config(method=method, house=house, frames=frames, data_dir=data_dir)
-    return train(config, Path(out) / f"{method}__{house}__0")
+    config = build_config(method=method, house=house, frames=frames, data_dir=data_dir,
+                          task=perception_override(perception))  # fmt: skip
+    mode = config.task.perception.mode
+    suffix = "" if mode == "line-of-sight" else f"__{mode}"
+    return train(config, Path(out) / f"{method}__{house}__0{suffix}")
 
 
 def demo_name(episode: DemoEpisode, seed: int) -> str:

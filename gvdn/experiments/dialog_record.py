@@ -29,9 +29,9 @@ def dialog_record(trainer: Any, seed_index: int) -> dict[str, Any] | None:
         return None
     config = trainer.config
     script = RuleDialogAgent(trainer.houses, trainer.n_seeds, config.rule_dialog,
-                             vocabulary=trainer.vocabulary)  # fmt: skip
+                             vocabulary=trainer.vocabulary, perception=config.task.perception)  # fmt: skip
     record: dict[str, Any] = {"method": config.method, "seed": config.seed,
-                              "perception": getattr(config.task, "perception", "annotated"),
+                              "perception": config.task.perception.name,
                               "houses": []}  # fmt: skip
     offsets = trainer.envs.rules.viewpoint_offset()
     for h, house in enumerate(trainer.houses):
@@ -56,7 +56,8 @@ def _play(trainer: Any, h: int, agent: Agent, viewpoints: list[int], target: int
     house = trainer.houses[h]
     config = trainer.config
     batch = DialogBatch(house, trainer.targets, len(viewpoints), config.operator, config.dialog_rewards,
-                        record=True, vocabulary=trainer.vocabulary, viewpoint_offset=offset)  # fmt: skip
+                        record=True, vocabulary=trainer.vocabulary, viewpoint_offset=offset,
+                        perception=config.task.perception)  # fmt: skip
     rows = np.arange(len(viewpoints))
     poses = np.array([pose_index(v, 0, 1) for v in viewpoints])
     batch.start(rows, poses, np.full(len(rows), target))

@@ -134,7 +134,7 @@ def run_episodes(
     seed = config.eval_seed if noise_seed is None else noise_seed
     envs = BatchedNavigation(world, None, None, n, noise=config.task.noise,
                              rewards=config.rewards, max_steps=config.task.max_steps,
-                             seed=[seed] * n_seeds)  # fmt: skip
+                             seed=[seed] * n_seeds, perception=config.task.perception)  # fmt: skip
     envs.set_episodes(np.tile(target_index, n_seeds), np.tile(poses, n_seeds))
     coord = Coordinator(envs, central, dialog, trigger=config.trigger if config.spec.dialog == "rule" else None,
                         operator=config.operator, dialog_rewards=config.dialog_rewards,

@@ -98,7 +98,7 @@ def build_world(config: ExperimentConfig, names: Sequence[str]) -> World:
                              categories=list(config.task.targets) or None))
         for h in houses
     ]  # fmt: skip
-    visuals = [feature_table(h, config.task.visual) for h in houses]
+    visuals = [feature_table(h, config.task.visual, config.task.perception) for h in houses]
     return World(tuple(houses), tuple(targets), tuple(visuals))
 
 
@@ -136,6 +136,7 @@ class GroupTrainer:
         self.envs = BatchedNavigation(
             self.world, None, None, config.n_envs, noise=config.task.noise,
             rewards=config.rewards, max_steps=config.task.max_steps, seed=[s[0] for s in streams],
+            perception=config.task.perception,
         )  # fmt: skip
         self.central: Agent = build_central(
             spec.central, config, self.envs.obs_dim, spec.n_actions, [s[1] for s in streams]
@@ -148,7 +149,8 @@ class GroupTrainer:
             self.dialog_agent = build_learned_dialog(config.dialog_dqn, dim, n_dialog, [s[2] for s in streams])
         elif spec.dialog == "rule":
             self.dialog_agent = RuleDialogAgent(self.houses, self.n_seeds, config.rule_dialog,
-                                                vocabulary=self.vocabulary)  # fmt: skip
+                                                vocabulary=self.vocabulary,
+                                                perception=config.task.perception)  # fmt: skip
         self.coordinator = Coordinator(
             self.envs, self.central, self.dialog_agent,
             trigger=config.trigger if spec.dialog == "rule" else None,
@@ -246,7 +248,8 @@ class GroupTrainer:
         dialog = self.dialog_agent
         if self.config.spec.dialog == "rule":  # the script is read per viewpoint of the houses
             dialog = RuleDialogAgent(list(world.houses), self.n_seeds, self.config.rule_dialog,
-                                     vocabulary=self.vocabulary)  # fmt: skip
+                                     vocabulary=self.vocabulary,
+                                     perception=self.config.task.perception)  # fmt: skip
         episodes = evaluation_set(world, self.config.eval_seed, n_episodes or self.config.eval_episodes)
         return run_episodes(world, self.config, self.central, dialog, episodes, n_seeds=self.n_seeds,
                             progress=self.progress, vocabulary=self.vocabulary)  # fmt: skip

@@ -28,6 +28,7 @@ from gvdn.dialog.session import DialogSession
 from gvdn.errors import GvdnError
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import ACTION_NOISE, N_MOVES
+from gvdn.world.perception import DEFAULT_PERCEPTION, Perception
 from gvdn.world.task import Target
 
 DIALOG = N_MOVES
@@ -68,6 +69,8 @@ class Robot(Protocol):
     """the only house it can play in, or None for any"""
     noise: float
     max_steps: int
+    perception: Perception
+    """what the robot sees (its Objs when it talks)"""
 
     def describe(self) -> dict[str, Any]:
         """Who plays the robot, for the log and ``GET /api/info``."""
@@ -114,6 +117,7 @@ class RuleRobot:
     house: House | None = None
     noise = ACTION_NOISE
     max_steps = MAX_STEPS
+    perception = DEFAULT_PERCEPTION
 
     def describe(self) -> dict[str, Any]:
         """For the log."""

@@ -59,6 +59,7 @@ class RunRobot:
         self.house: House | None = t.house
         self.noise = float(config.task.noise)
         self.max_steps = int(config.task.max_steps)
+        self.perception = config.task.perception
         self.method = config.method
         self._rule_trigger = config.spec.dialog == "rule"
         self._envs = BatchedNavigation(

@@ -69,12 +69,19 @@ def _coordinator(envs: BatchedNavigation, dialog: Agent) -> Coordinator:
 def test_dialog_dqn_beats_the_rule_based_dialog(door_house: House) -> None:
     """From vp1 of ``door_house`` the living room's lamp, seen through the door, has a larger
     box than the kitchen's sink: the rule script (largest box first, after the uninformative
-    chair) names the lamp and misleads; a learned dialog can name the sink instead."""
+    chair) names the lamp and misleads; a learned dialog can name the sink instead.
+
+    Annotated perception: door_house's boxes are the hand-worked case (objects within 4 m).
+    By line of sight (8 m) every viewpoint of this two-room house sees all four categories,
+    so the multi-hot Objs of the dialog state is the same everywhere and no dialog policy can
+    tell the rooms apart from it (docs/perception.md)."""
     house = door_house
     target = make_target(house, "clock")
-    envs = BatchedNavigation(house, [target], feature_table(house), house.n_poses, seed=0)
+    envs = BatchedNavigation(house, [target], feature_table(house, perception="annotated"),
+                             house.n_poses, seed=0, perception="annotated")  # fmt: skip
     envs.set_episodes(np.zeros(house.n_poses, dtype=np.int64), np.arange(house.n_poses))
-    rule = _dialog_success(_coordinator(envs, RuleDialogAgent(house, 1)), explore=False, learn=False)
+    rule = _dialog_success(_coordinator(envs, RuleDialogAgent(house, 1, perception="annotated")),
+                           explore=False, learn=False)  # fmt: skip
     config = DQNConfig(hidden=60, lr=1e-3, batch_size=16, learning_starts=50, gradient_steps=20,
                        update_every_episodes=1, target_every_episodes=200, eps_decay_fraction=1.0)  # fmt: skip
     dim = state_dim(len(house.vocabulary))

@@ -19,9 +19,9 @@ from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import choose_targets, make_target
 
 
-def _scripts(house: House, v: int, rng: np.random.Generator) -> list[list[str]]:
+def _scripts(house: House, v: int, rng: np.random.Generator, perception: str) -> list[list[str]]:
     names = action_names(house.vocabulary)
-    seen = visible_categories(house, v)
+    seen = visible_categories(house, v, perception)
     return [
         ["greeting", *[f"inform({c})" for c in seen], "request_next_act", "thanks", "closing"],
         [f"inform({c})" for c in house.vocabulary] + ["ok"] * 20,
@@ -31,7 +31,7 @@ def _scripts(house: House, v: int, rng: np.random.Generator) -> list[list[str]]:
     ]
 
 
-def _compare(house: House, config: OperatorConfig | None = None) -> int:
+def _compare(house: House, config: OperatorConfig | None = None, perception: str = "line-of-sight") -> int:
     names = action_names(house.vocabulary)
     rng = np.random.default_rng(3)
     targets = choose_targets(house)
@@ -39,11 +39,11 @@ def _compare(house: House, config: OperatorConfig | None = None) -> int:
     for t, target in enumerate(targets):
         for v in range(house.n_viewpoints):
             pose = v * N_VIEWS + int(rng.integers(N_VIEWS))
-            cases += [(t, pose, [names.index(a) for a in s]) for s in _scripts(house, v, rng)]
-    batch = DialogBatch(house, targets, len(cases), config, record=True)
+            cases += [(t, pose, [names.index(a) for a in s]) for s in _scripts(house, v, rng, perception)]
+    batch = DialogBatch(house, targets, len(cases), config, record=True, perception=perception)
     rows = np.arange(len(cases))
     batch.start(rows, np.array([c[1] for c in cases]), np.array([c[0] for c in cases]))
-    sessions = [DialogSession(house, targets[t], pose, config) for t, pose, _ in cases]
+    sessions = [DialogSession(house, targets[t], pose, config, perception=perception) for t, pose, _ in cases]
     for turn in range(max(len(c[2]) for c in cases)):
         live = [r for r in range(len(cases)) if not batch.done[r] and turn < len(cases[r][2])]
         if not live:
@@ -65,10 +65,11 @@ def test_batch_equals_sessions_in_the_door_house(door_house: House) -> None:
     assert _compare(door_house) == 5 * len(choose_targets(door_house)) * door_house.n_viewpoints
 
 
-@pytest.mark.parametrize("max_commands", [3, 1])
-def test_batch_equals_sessions_in_the_real_houses(real_house: House, max_commands: int) -> None:
+@pytest.mark.parametrize(("max_commands", "perception"), [(3, "line-of-sight"), (1, "annotated")])
+def test_batch_equals_sessions_in_the_real_houses(real_house: House, max_commands: int,
+                                                   perception: str) -> None:  # fmt: skip
     config = OperatorConfig(max_commands=max_commands, max_turns=12 if max_commands == 1 else 20)
-    assert _compare(real_house, config) == 5 * 4 * real_house.n_viewpoints
+    assert _compare(real_house, config, perception) == 5 * 4 * real_house.n_viewpoints
 
 
 def test_commands_table_is_the_operators_plan(real_house: House) -> None:
@@ -93,12 +94,12 @@ def test_commands_table_is_the_operators_plan(real_house: House) -> None:
 
 def test_reused_rows_start_fresh(door_house: House) -> None:
     target = make_target(door_house, "clock")
-    batch = DialogBatch(door_house, [target], 1)
+    batch = DialogBatch(door_house, [target], 1, perception="annotated")
     names = action_names(door_house.vocabulary)
     batch.start(np.array([0]), np.array([N_VIEWS]), np.array([0]))
     batch.step(np.array([0]), np.array([names.index("inform(sink)")]))
     assert batch.done[0] and batch.success[0]
     batch.start(np.array([0]), np.array([N_VIEWS]), np.array([0]))
-    fresh = DialogSession(door_house, target, N_VIEWS)
+    fresh = DialogSession(door_house, target, N_VIEWS, perception="annotated")
     np.testing.assert_array_equal(batch.vectors[0], fresh.observation())
     assert not batch.done[0] and batch.result(0).turns == 0

@@ -15,8 +15,8 @@ from gvdn.experiments.config import build_config
 from gvdn.experiments.runner import VOCABULARY_FILE, load_run, train
 from gvdn.experiments.training import GroupTrainer, house_names
 
-A, B, UNSEEN = "procedural-1-1x2x2", "procedural-3-1x2x2", "procedural-3-1x2x2"
-"""two small procedural houses whose semantic features happen to have one size (120)"""
+A, B, UNSEEN = "procedural-1-1x2x2", "procedural-3-1x2x2", "procedural-2-1x2x2"
+"""small procedural houses (the default scene features have one size in every house)"""
 
 
 @pytest.mark.parametrize("method", ["gvdn-d", "nav-rbd-a2c", "nav-dqn"])
@@ -55,7 +55,8 @@ def test_evaluation_on_a_house_never_seen(tmp_path: Path, capsys: pytest.Capture
 
 def test_houses_whose_features_differ_in_size_are_refused() -> None:
     with pytest.raises(ConfigError, match="fixed dimension"):
-        GroupTrainer([build_config(method="nav-dqn", house=f"{A},procedural-2-1x2x2")])
+        semantic = {"visual": "semantic"}  # its size depends on each house's vocabulary
+        GroupTrainer([build_config(method="nav-dqn", house=f"{A},procedural-2-1x2x2", task=semantic)])
     assert house_names(f" {A} , {B}") == [A, B]
     with pytest.raises(ConfigError):
         house_names(f"{A},{A}")

@@ -1,0 +1,68 @@
+"""The cross-house experiment: train on train-split scans, test on val-split scans."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gvdn.cli import main
+from gvdn.errors import ConfigError
+from gvdn.experiments.cross_house import UNSEEN_FILE, load_spec
+from gvdn.experiments.evidence import check_tree
+
+from ..conftest import DATA_DIR, REPO, requires_data
+
+SPEC = REPO / "configs" / "cross-house.toml"
+
+
+def test_the_committed_spec_trains_on_train_scans_and_tests_on_val_scans() -> None:
+    import csv
+
+    splits = {}
+    metadata = DATA_DIR / "sstk-metadata" / "matterport3d.csv"
+    if not metadata.is_file():
+        pytest.skip(f"no {metadata}")
+    with metadata.open() as f:
+        splits = {row["id"]: row["split"] for row in csv.DictReader(f)}
+    for quick in (False, True):
+        spec = load_spec(SPEC, quick=quick)
+        assert {splits[s] for s in spec.train_houses} == {"train"}
+        assert {splits[s] for s in spec.eval_houses} == {"val"}
+
+
+def test_bad_specs_are_one_line_errors(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[cross-house]\ntrain_houses = ["a"]\neval_houses = ["a"]\n')
+    with pytest.raises(ConfigError, match="both a train and an eval house"):
+        load_spec(bad)
+    bad.write_text('[cross-house]\ntrain_houses = ["a"]\neval_houses = ["b"]\nsedes = 3\n')
+    with pytest.raises(ConfigError, match="unknown cross-house field 'sedes'"):
+        load_spec(bad)
+    assert main(["reproduce", "--experiment", "nonsense", "--out", str(tmp_path)]) == 2
+
+
+@requires_data
+def test_quick_cross_house_reports_seen_and_unseen_success(tmp_path: Path) -> None:
+    out = tmp_path / "cross"
+    cmd = [sys.executable, "-m", "gvdn", "reproduce", "--experiment", str(SPEC), "--quick",
+           "--out", str(out), "--data-dir", str(DATA_DIR), "--no-progress"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    runs = sorted(p for p in out.iterdir() if (p / "metrics.csv").exists())
+    assert len(runs) == 4  # 2 methods × 2 seeds
+    for run in runs:
+        unseen = json.loads((run / UNSEEN_FILE).read_text())
+        assert unseen["houses"] == ["8194nk5LbLH"] and unseen["episodes"] == 40
+        assert 0.0 <= unseen["success_rate"] <= 1.0
+    report = (out / "RESULTS.md").read_text()
+    assert "| Nav-A2C | 2 |" in report and "| GVDN-D | 2 |" in report
+    assert "seen (train houses)" in report and "unseen (val houses)" in report
+    tree = tmp_path / "tree"
+    assert main(["plot", str(out), "--publish", str(tree)]) == 0
+    assert (tree / "experiment.json").is_file()
+    assert all((tree / "runs" / r.name / UNSEEN_FILE).is_file() for r in runs)
+    assert check_tree(tree, tmp_path / "fresh") == []
