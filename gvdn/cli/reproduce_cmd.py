@@ -174,15 +174,12 @@ def _cpus() -> int:
 
 
 def _plot_and_report(out: Path) -> list[Path]:
-    from gvdn.experiments.plots import plot_all
-    from gvdn.experiments.report import load_runs, write_report
+    from gvdn.experiments.report import draw, load_runs
 
     if not load_runs(out):
         print(f"no run of {out} has metrics yet: no figures, no report", file=sys.stderr)
         return []
-    figures = plot_all(out, out)
-    write_report(out, out, [str(p.relative_to(out)) for p in figures])
-    return figures
+    return draw([out], out)
 
 
 class GridDisplay:

@@ -2,33 +2,48 @@
 
 A *results tree* is what a repository commits to back a report (``docs/results/``)::
 
-    TREE/RESULTS.md                              the report, written by `gvdn plot`
-    TREE/figures/                                every figure (PNG, PDF) and final_success.md
-    TREE/reproduce.json                          the exact commands and wall times
-    TREE/runs/<method>__<house>__<seed>/         each run's metrics.csv and config.toml
+    TREE/RESULTS.md                                 the report, written by `gvdn plot`
+    TREE/figures/<world>/                           every figure (PNG, PDF), final_success.md
+    TREE/runs/<world>/reproduce.json                the world's exact commands and wall times
+    TREE/runs/<world>/<method>__<house>__<seed>/    metrics.csv, config.toml, dialogs.json
 
-`publish` copies a grid's evidence (never its checkpoints) into a tree and draws the report
-from the copy, so that what is published is exactly what the copy regenerates. `check_tree`
-regenerates a tree into a scratch folder and lists every difference from what was committed;
-the test suite runs it on every tree, so a report can never drift from its evidence.
+``<world>`` is the run's perception and features (`gvdn.experiments.results.worlds`, e.g.
+``line-of-sight_scene``, ``annotated_semantic``). The first edition's layout, one world with
+``TREE/runs/<run>/``, ``TREE/reproduce.json`` and ``TREE/figures/``, is still read.
+
+`publish` copies the evidence of one or more grids (never checkpoints) into a tree, each grid
+into its world's folder, and draws the report from the copy, so that what is published is
+exactly what the copy regenerates. `check_tree` regenerates a tree into a scratch folder and
+lists every difference from what was committed; the test suite runs it on every tree, so a
+report can never drift from its evidence.
 """
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.report import METRICS_FILE, REPORT_FILE, REPRODUCE_FILE, load_runs
+from gvdn.experiments.report import draw
+from gvdn.experiments.results.runs import (
+    CONFIG_FILE,
+    DIALOGS_FILE,
+    METRICS_FILE,
+    REPORT_FILE,
+    REPRODUCE_FILE,
+    RUNS_DIR,
+    load_run_set,
+)
+from gvdn.experiments.storage import atomic_write_text
 
-RUNS_DIR = "runs"
 FIGURES_DIR = "figures"
-EVIDENCE_FILES = (METRICS_FILE, "config.toml", "dialogs.json")
+EVIDENCE_FILES = (METRICS_FILE, CONFIG_FILE, DIALOGS_FILE)
 """what `publish` copies of each run when present (checkpoints are large and not evidence)"""
-REQUIRED_FILES = (METRICS_FILE, "config.toml")
+REQUIRED_FILES = (METRICS_FILE, CONFIG_FILE)
 """what every committed run must have (dialogs.json exists for methods that talk)"""
 VOLATILE_LINE = re.compile(r"wall[ _](time|seconds)|\b\d{4}-\d{2}-\d{2}T\d{2}:\d{2}")
 """report lines that record dates or wall times: the only lines allowed to differ"""
@@ -43,62 +58,68 @@ def is_tree(path: Path) -> bool:
     return (path / RUNS_DIR).is_dir()
 
 
-def runs_and_output(path: Path) -> tuple[Path, Path]:
-    """(directory holding the run directories, directory the report goes to) of a grid or tree.
-
-    A grid (``gvdn reproduce --out``) holds its runs, reproduce.json and report in one folder;
-    a tree keeps the runs under ``runs/`` and reproduce.json and the report beside them.
-    """
-    return (path / RUNS_DIR, path) if is_tree(path) else (path, path)
-
-
 def find_trees(root: Path) -> list[Path]:
     """Every results tree under ``root`` that has a RESULTS.md, sorted."""
     return sorted(p.parent for p in root.rglob(REPORT_FILE) if p.parent.is_dir())
 
 
-def publish(grid: Path, tree: Path) -> list[Path]:
-    """Copy a grid's evidence into ``tree`` and draw its figures and report from the copy.
+def evidence_files(tree: Path) -> list[Path]:
+    """Every file under the tree's ``runs/`` (what must be committed)."""
+    runs = tree / RUNS_DIR
+    return sorted(p for p in runs.rglob("*") if p.is_file()) if runs.is_dir() else []
 
-    Returns the figure paths. Refuses a tree that already holds runs other than the grid's, so
-    a published report never mixes two grids unnoticed.
+
+def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
+    """Copy the evidence of ``grids`` into ``tree``, each into its world, and draw from the copy.
+
+    Each grid must hold runs of one world. Its runs go to ``tree/runs/<world>/`` and its
+    reproduce.json invocations to ``tree/runs/<world>/reproduce.json`` (the invocations of
+    several grids of one world are kept in order). Refuses a tree that holds runs not in the
+    grids, so a published report never mixes in runs unnoticed. Returns the figure paths.
     """
-    from gvdn.experiments.report import read_invocations
-
-    runs = [r.path for r in load_runs(grid)]
-    if not runs:
-        raise ConfigError(f"{grid}: no run directories with a metrics.csv to publish")
+    if not grids:
+        raise ConfigError("no grid to publish")
+    plan: dict[tuple[str, str], Path] = {}
+    invocations: dict[str, list[dict]] = {}
+    for grid in grids:
+        run_set = load_run_set(grid)
+        if not run_set.runs:
+            raise ConfigError(f"{grid}: no run directories with a metrics.csv to publish")
+        worlds = run_set.worlds
+        if len(worlds) != 1:
+            names = ", ".join(w.name for w in worlds)
+            raise ConfigError(
+                f"{grid} holds runs of {len(worlds)} worlds ({names}); publish one grid per world"
+            )
+        world = worlds[0].name
+        for run in run_set.runs:
+            if (world, run.path.name) in plan:
+                raise ConfigError(f"run {run.path.name} of world {world} is in two of the grids")
+            plan[(world, run.path.name)] = run.path
+        for recorded in run_set.invocations.values():
+            invocations.setdefault(world, []).extend(recorded)
     target = tree / RUNS_DIR
-    names = {r.name for r in runs}
-    present = [p.name for p in target.iterdir() if p.is_dir()] if target.is_dir() else []
-    stale = sorted(set(present) - names)
+    present = (
+        {p.parent.relative_to(target) for p in target.rglob(METRICS_FILE)}
+        if target.is_dir()
+        else set()
+    )
+    stale = sorted(str(p) for p in present - {Path(w) / name for w, name in plan})
     if stale:
         raise ConfigError(
-            f"{target} holds runs not in {grid} (e.g. {stale[0]}); publish into an empty tree"
+            f"{target} holds runs not in the grids (e.g. {stale[0]}); publish every grid of the "
+            "tree at once, or into an empty tree"
         )
-    for run in runs:
-        for name in EVIDENCE_FILES:
-            if (run / name).is_file():
-                (target / run.name).mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(run / name, target / run.name / name)
-    if read_invocations(grid):
-        shutil.copyfile(grid / REPRODUCE_FILE, tree / REPRODUCE_FILE)
-    return draw(tree)
-
-
-def draw(path: Path, out: Path | None = None) -> list[Path]:
-    """Draw the figures and RESULTS.md of a grid or tree (into ``out``, default its own)."""
-    from gvdn.experiments.plots import plot_all
-    from gvdn.experiments.report import read_invocations, render_report
-    from gvdn.experiments.storage import atomic_write_text
-
-    runs_dir, default_out = runs_and_output(path)
-    out = out if out is not None else default_out
-    figures = plot_all(runs_dir, out)
-    relative = [str(p.relative_to(out)) for p in figures]
-    text = render_report(load_runs(runs_dir), read_invocations(default_out), relative)
-    atomic_write_text(out / REPORT_FILE, text)
-    return figures
+    for (world, name), run in sorted(plan.items()):
+        for file in EVIDENCE_FILES:
+            if (run / file).is_file():
+                (target / world / name).mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(run / file, target / world / name / file)
+    for world, recorded in invocations.items():
+        if recorded:
+            text = json.dumps({"invocations": recorded}, indent=2) + "\n"
+            atomic_write_text(target / world / REPRODUCE_FILE, text)
+    return draw([tree])
 
 
 @dataclass(frozen=True)
@@ -116,8 +137,8 @@ def check_tree(tree: Path, scratch: Path) -> list[Difference]:
     """Regenerate ``tree`` into ``scratch`` and list what differs from the committed files.
 
     Checked: every run directory has its evidence files; RESULTS.md matches line for line
-    except lines that record dates or wall times; the figure files are the same set, each
-    regenerated and non-empty; ``figures/final_success.md`` matches exactly.
+    except lines that record dates or wall times; the figure files (in every world's folder)
+    are the same set, each regenerated and non-empty; every ``final_success.md`` matches exactly.
     """
     out: list[Difference] = []
     runs = tree / RUNS_DIR
@@ -127,7 +148,7 @@ def check_tree(tree: Path, scratch: Path) -> list[Difference]:
         for name in REQUIRED_FILES:
             if not (run / name).is_file():
                 out.append(Difference(str(run), f"{name} missing"))
-    draw(tree, scratch)
+    draw([tree], scratch)
     out += _compare_reports(tree / REPORT_FILE, scratch / REPORT_FILE)
     out += _compare_figures(tree / FIGURES_DIR, scratch / FIGURES_DIR)
     return out
@@ -148,8 +169,8 @@ def _compare_reports(committed: Path, fresh: Path) -> list[Difference]:
 
 
 def _compare_figures(committed: Path, fresh: Path) -> list[Difference]:
-    old = {p.name for p in committed.iterdir()} if committed.is_dir() else set()
-    new = {p.name for p in fresh.iterdir()} if fresh.is_dir() else set()
+    old = _files(committed)
+    new = _files(fresh)
     out = [
         Difference(str(committed / n), "committed but not regenerated") for n in sorted(old - new)
     ]
@@ -164,6 +185,13 @@ def _compare_figures(committed: Path, fresh: Path) -> list[Difference]:
         ):
             out.append(Difference(str(committed / name), "differs from the regenerated table"))
     return out
+
+
+def _files(folder: Path) -> set[str]:
+    """Paths of the files under ``folder``, relative to it."""
+    if not folder.is_dir():
+        return set()
+    return {str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file()}
 
 
 def readme_tables(readme: Path) -> Iterator[tuple[Path, str]]:

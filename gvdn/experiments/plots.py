@@ -2,7 +2,8 @@
 
 Functions, not scripts: each ``plot_*`` returns a matplotlib `Figure` (built without pyplot,
 so importing this module changes no global backend), `save` writes it as PNG and PDF, and
-`plot_all` draws everything for a directory of runs. Every method has one colour, line style
+`plot_all` draws everything for a grid or a results tree, one set of figures per world
+(``figures/<world>/`` when the runs are filed by world). Every method has one colour, line style
 and name (the paper's, `MethodSpec.label`) in every figure; the colours follow the paper's
 (GVDN-A blue, GVDN-D red, Nav-RBD-DQN yellow, Nav-RBD-A2C grey solid, Nav-DQN grey dotted,
 Nav-A2C green). Curves are the mean over seeds with a min–max band, after a trailing moving
@@ -11,7 +12,9 @@ average over `smoothing_window` evaluations (stated in each legend).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -21,21 +24,19 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import EngFormatter, PercentFormatter
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.report import (
-    DECLINE_FRAMES,
-    DIALOG_METHODS,
+from gvdn.experiments.results.claims import DECLINE_FRAMES, estimate
+from gvdn.experiments.results.curves import seed_matrix, smooth, smoothing_window
+from gvdn.experiments.results.dialogs import DIALOG_METHODS
+from gvdn.experiments.results.markdown import success_table
+from gvdn.experiments.results.runs import (
     RANDOM_SUCCESS,
     RunRecord,
-    estimate,
+    RunSet,
     group,
     houses_of,
     label,
-    load_runs,
+    load_run_set,
     methods_of,
-    seed_matrix,
-    smooth,
-    smoothing_window,
-    success_table,
 )
 from gvdn.experiments.storage import atomic_write_text
 
@@ -51,9 +52,12 @@ STYLES: dict[str, dict[str, object]] = {
 """one look per method, the same in every figure"""
 FRAMES_LABEL = "training frames"
 TRAINING_COLUMNS = frozenset({"successful_dialogs_in_window", "dialogs_in_window", "mean_dialog_turns",
-                              "episodes_in_window", "dialogs_per_episode", "train_success_rate"})  # fmt: skip
+                              "episodes_in_window", "dialogs_per_episode", "train_success_rate",
+                              "misled_dialogs_in_window", "misled_share"})  # fmt: skip
 """columns counted over the window before an evaluation: the row at frame 0 has no window"""
 PANEL_SIZE_IN = (5.2, 3.8)
+MISLED_SHARE = "misled_share"
+"""a derived column: misled_dialogs_in_window / dialogs_in_window"""
 
 
 def style(method: str) -> dict[str, object]:
@@ -88,10 +92,13 @@ def draw_curves(ax: Axes, records: Sequence[RunRecord], methods: Sequence[str], 
         window = smoothing_window(len(frames))
         smoothed = np.array([smooth(v, window) for v in values])
         look = style(method)
-        ax.plot(frames, smoothed.mean(axis=0), label=label(method), **look)  # type: ignore[arg-type]
+        with warnings.catch_warnings():  # a frame where no seed has a value stays a gap
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean, low, high = (np.nanmean(smoothed, axis=0), np.nanmin(smoothed, axis=0),
+                               np.nanmax(smoothed, axis=0))  # fmt: skip
+        ax.plot(frames, mean, label=label(method), **look)  # type: ignore[arg-type]
         if len(recs) > 1:
-            ax.fill_between(frames, smoothed.min(axis=0), smoothed.max(axis=0), color=look["color"],
-                            alpha=0.15, linewidth=0)  # fmt: skip
+            ax.fill_between(frames, low, high, color=look["color"], alpha=0.15, linewidth=0)
     return window
 
 
@@ -279,12 +286,36 @@ def save(fig: Figure, out_dir: str | Path, name: str) -> list[Path]:
     return paths
 
 
-def plot_all(runs_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
-    """Draw every figure for the runs under ``runs_dir`` into ``out_dir/figures``; PNG paths."""
-    records = load_runs(runs_dir)
-    if not records:
-        raise ConfigError(f"{runs_dir}: no run directories with a metrics.csv")
-    target = Path(out_dir if out_dir is not None else runs_dir) / FIGURES_DIR
+def plot_misled_dialogs(records: Sequence[RunRecord], houses: Sequence[str] | None = None) -> Figure:
+    """Ours: the share of training dialogs whose operator settled on a wrong room, per window."""
+    houses = list(houses or houses_of(records))
+    shares = [with_ratio(r, MISLED_SHARE, "misled_dialogs_in_window", "dialogs_in_window")
+              for r in records if r.method in DIALOG_METHODS and r.has("misled_dialogs_in_window")]  # fmt: skip
+    methods = [m for m in DIALOG_METHODS if m in methods_of(shares)]
+    fig, axes = _figure(1, len(houses))
+    window = 1
+    for ax, house in zip(axes[0], houses, strict=True):
+        window = draw_curves(ax, shares, methods, house, MISLED_SHARE)
+        ax.set_title(house)
+        ax.set_ylabel("training dialogs that misled")
+        ax.set_ylim(0, 1)
+        ax.yaxis.set_major_formatter(PercentFormatter(xmax=1.0))
+        _frames_axis(ax)
+    fig.suptitle("Training dialogs that name a wrong room")
+    _legend(fig, axes, shares, methods, window, _eval_every(records))
+    return fig
+
+
+def with_ratio(record: RunRecord, name: str, numerator: str, denominator: str) -> RunRecord:
+    """A copy of the run with a column ``numerator / denominator`` per row (NaN where 0)."""
+    top, bottom = record.column(numerator), record.column(denominator)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(bottom > 0, top / np.where(bottom > 0, bottom, 1.0), np.nan)
+    return replace(record, data={**record.data, name: ratio})
+
+
+def world_figures(records: Sequence[RunRecord]) -> list[tuple[str, Figure]]:
+    """(file stem, figure) of every figure of one world's runs."""
     houses = houses_of(records)
     figures: list[tuple[str, Figure]] = [("fig2_success_rate", plot_success(records, houses))]
     if any(r.method in ("nav-rbd-a2c", "gvdn-a") for r in records):
@@ -296,7 +327,35 @@ def plot_all(runs_dir: str | Path, out_dir: str | Path | None = None) -> list[Pa
     if any(r.method in DIALOG_METHODS for r in records):
         figures.append(("dialogs_per_episode", plot_dialogs_per_episode(records, houses)))
         figures.append(("dialog_turns", plot_dialog_turns(records, houses)))
+        if any(r.method in DIALOG_METHODS and r.has("misled_dialogs_in_window") for r in records):
+            figures.append(("misled_dialogs", plot_misled_dialogs(records, houses)))
     figures.append(("final_success", plot_final_success(records, houses)))
-    pngs = [save(fig, target, name)[0] for name, fig in figures]
-    atomic_write_text(target / "final_success.md", success_table(records) + "\n")
+    return figures
+
+
+def plot_all(path: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+    """Draw every figure of the runs under ``path`` (a grid or a results tree); PNG paths.
+
+    The figures go to ``out_dir/figures/`` (default: ``path``), or to
+    ``out_dir/figures/<world>/`` when the runs are filed by world or span several worlds.
+    """
+    run_set = load_run_set(path)
+    return plot_run_set(run_set, Path(out_dir if out_dir is not None else path))
+
+
+def plot_run_set(run_set: RunSet, out: Path) -> list[Path]:
+    """`plot_all` for runs already loaded."""
+    if not run_set.runs:
+        raise ConfigError(f"{out}: no run directories with a metrics.csv")
+    pngs = []
+    for world in run_set.worlds:
+        records = run_set.of(world)
+        target = out / FIGURES_DIR
+        if run_set.figures_by_world:
+            target = target / world.name
+        for name, fig in world_figures(records):
+            if run_set.figures_by_world:
+                fig.suptitle(f"{fig.get_suptitle()}\n{world.title}")
+            pngs.append(save(fig, target, name)[0])
+        atomic_write_text(target / "final_success.md", success_table(records) + "\n")
     return pngs

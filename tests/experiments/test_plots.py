@@ -10,15 +10,16 @@ from matplotlib.figure import Figure
 
 from gvdn.cli import main
 from gvdn.experiments.methods import METHODS
-from gvdn.experiments.plots import STYLES, plot_all, plot_success, save
-from gvdn.experiments.report import load_runs
+from gvdn.experiments.plots import STYLES, plot_all, plot_misled_dialogs, plot_success, save
+from gvdn.experiments.results.runs import load_runs
 
-from .test_report import paper_like, write_grid
+from .synthetic_runs import ANNOTATED, LINE_OF_SIGHT, contrary, paper_like, write_grid
 
 SEED = 0
 FRAMES = np.arange(0, 300_001, 10_000)
 EXPECTED = {"fig2_success_rate", "fig4_successful_dialogs", "fig5_total_cost_house-I",
-            "fig6_total_cost_house-II", "dialogs_per_episode", "dialog_turns", "final_success"}  # fmt: skip
+            "fig6_total_cost_house-II", "dialogs_per_episode", "dialog_turns", "misled_dialogs",
+            "final_success"}  # fmt: skip
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
@@ -59,22 +60,67 @@ def test_random_policy_line_is_drawn_for_the_papers_houses_only(tmp_path: Path) 
     root = write_grid(tmp_path, paper_like, methods=("gvdn-a",), houses=("house-I", "procedural-3"),
                       seeds=(0,), frames=FRAMES)  # fmt: skip
     fig = plot_success(load_runs(root))
-    refs = [[line.get_ydata()[0] for line in ax.get_lines() if line.get_linestyle() != "-"] for ax in fig.axes]
+    refs = [
+        [line.get_ydata()[0] for line in ax.get_lines() if line.get_linestyle() != "-"]
+        for ax in fig.axes
+    ]
     assert refs == [[pytest.approx(0.067)], []]
     paths = save(fig, tmp_path / "out", "fig")
     assert [p.name for p in paths] == ["fig.png", "fig.pdf"]
 
 
-def test_gvdn_plot_redraws_from_metrics_alone(grid: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_gvdn_plot_redraws_from_metrics_alone(
+    grid: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "redrawn"
     assert main(["plot", str(grid), "--out", str(out)]) == 0
-    assert "7 figures" in capsys.readouterr().out
+    assert f"{len(EXPECTED)} figures" in capsys.readouterr().out
     assert (out / "RESULTS.md").read_text().count("![") == len(EXPECTED)
     assert len(list((out / "figures").glob("*.pdf"))) == len(EXPECTED)
 
 
-def test_gvdn_plot_of_an_empty_or_missing_dir_is_a_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_gvdn_plot_of_an_empty_or_missing_dir_is_a_one_line_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["plot", str(tmp_path)]) == 2
     assert main(["plot", str(tmp_path / "missing")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 2 and "Traceback" not in err and "no run directories" in err
+
+
+def test_two_worlds_get_a_figure_folder_each(tmp_path: Path) -> None:
+    tree = tmp_path / "tree"
+    write_grid(
+        tree / "runs" / "line-of-sight_scene",
+        paper_like,
+        seeds=(0, 1),
+        frames=FRAMES,
+        world=LINE_OF_SIGHT,
+    )
+    write_grid(
+        tree / "runs" / "annotated_semantic", contrary, seeds=(0,), frames=FRAMES, world=ANNOTATED
+    )
+    pngs = plot_all(tree)
+    by_world = {
+        w: {p.stem for p in pngs if p.parent.name == w}
+        for w in ("line-of-sight_scene", "annotated_semantic")
+    }
+    assert by_world == {"line-of-sight_scene": EXPECTED, "annotated_semantic": EXPECTED}
+    assert len(pngs) == 2 * len(EXPECTED)
+    for world in by_world:
+        table = (tree / "figures" / world / "final_success.md").read_text()
+        assert "| GVDN-A |" in table
+
+
+def test_misled_share_is_misled_over_dialogs_per_window(grid: Path) -> None:
+    records = [
+        r for r in load_runs(grid) if r.method == "gvdn-a" and r.house == "house-I" and r.seed == 0
+    ]
+    fig = plot_misled_dialogs(records, ["house-I"])
+    [line] = [x for x in fig.axes[0].get_lines() if x.get_label() == "GVDN-A"]
+    [run] = records
+    misled, dialogs = run.column("misled_dialogs_in_window"), run.column("dialogs_in_window")
+    keep = run.frames > 0
+    expected = misled[keep] / dialogs[keep]
+    assert line.get_xdata() == pytest.approx(run.frames[keep])
+    assert line.get_ydata() == pytest.approx(expected)  # no smoothing over 30 evaluations

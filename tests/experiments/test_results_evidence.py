@@ -18,14 +18,16 @@ import numpy as np
 import pytest
 
 from gvdn.cli import main
+from gvdn.errors import ConfigError
 from gvdn.experiments.evidence import (
     check_readme_table,
     check_tree,
+    evidence_files,
     find_trees,
     readme_tables,
 )
 
-from .test_report import paper_like, write_grid
+from .synthetic_runs import ANNOTATED, LINE_OF_SIGHT, contrary, paper_like, write_grid
 
 REPO = Path(__file__).resolve().parents[2]
 DOCS = REPO / "docs"
@@ -55,7 +57,7 @@ def test_committed_evidence_is_tracked_by_git() -> None:
         ).stdout.splitlines()
     )
     for tree in find_trees(DOCS):
-        for evidence in sorted((tree / "runs").glob("*/*")):
+        for evidence in evidence_files(tree):
             assert str(evidence.relative_to(REPO)) in tracked, f"{evidence} is not committed"
 
 
@@ -69,7 +71,10 @@ def test_readme_results_tables_quote_their_reports() -> None:
     "path",
     [
         "docs/results/runs/nav-dqn__house-I__0/metrics.csv",
+        "docs/results/runs/line-of-sight_scene/gvdn-a__house-II__9/dialogs.json",
+        "docs/results/runs/annotated_semantic/reproduce.json",
         "docs/results/second/runs/gvdn-a__house-II__9/config.toml",
+        "docs/results/figures/line-of-sight_scene/fig2_success_rate.png",
         "docs/build/index.md",
         "docs/dist/figure.png",
         "configs/build/paper.toml",
@@ -96,22 +101,56 @@ def test_scratch_folders_at_the_root_stay_ignored() -> None:
 # -- the checker, on a synthetic tree -----------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def published(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A grid of synthetic runs published into a tree with `gvdn plot --publish`."""
-    grid = write_grid(tmp_path_factory.mktemp("grid"), paper_like,
-                      methods=("nav-rbd-a2c", "gvdn-a"), houses=("house-I",), seeds=(0, 1),
-                      frames=np.arange(0, 100_001, 10_000))  # fmt: skip
+FRAMES = np.arange(0, 100_001, 10_000)
+
+
+def _grid(root: Path, curve, world: tuple[str, str], command: str) -> Path:
+    """A grid of one world as `gvdn reproduce --out` leaves it, checkpoints included."""
+    grid = write_grid(root, curve, methods=("nav-rbd-a2c", "gvdn-a"), houses=("house-I",),
+                      seeds=(0, 1),
+                      frames=FRAMES, world=world, dialogs=True)  # fmt: skip
     for run in grid.iterdir():
-        (run / "config.toml").write_text(f'method = "{run.name.split("__")[0]}"\n')
         (run / "checkpoint.pt").write_bytes(b"not evidence")
-    invocation = {"command": "gvdn reproduce --out runs/x", "started": "2026-12-16T08:00:00+00:00",
+    invocation = {"command": command, "started": "2026-12-16T08:00:00+00:00",
                   "wall_seconds": 61.0, "backend": "local", "workers": 2,
                   "runs": {"trained": 4, "skipped": 0, "failed": 0}}  # fmt: skip
     (grid / "reproduce.json").write_text(json.dumps({"invocations": [invocation]}))
+    return grid
+
+
+@pytest.fixture(scope="module")
+def grids(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """Two grids, one per world."""
+    root = tmp_path_factory.mktemp("grids")
+    return (
+        _grid(root / "los", paper_like, LINE_OF_SIGHT, "gvdn reproduce --out runs/los"),
+        _grid(root / "ann", contrary, ANNOTATED, "gvdn reproduce --out runs/ann --config old.toml"),
+    )
+
+
+@pytest.fixture(scope="module")
+def published(grids: tuple[Path, Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Both grids published into one tree with `gvdn plot GRID_A GRID_B --publish TREE`."""
     tree = tmp_path_factory.mktemp("tree") / "results"
-    assert main(["plot", str(grid), "--publish", str(tree)]) == 0
+    assert main(["plot", str(grids[0]), str(grids[1]), "--publish", str(tree)]) == 0
     return tree
+
+
+@pytest.fixture
+def quick_figures(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Figures written as placeholders, not rendered (a second each): for the tests of the
+    report's text and of the file sets. Rendering is tested in test_plots.py and by
+    `test_a_published_tree_holds_the_evidence_of_both_worlds_and_regenerates`."""
+    from gvdn.experiments import plots
+
+    def save(fig: object, out_dir: Path, name: str) -> list[Path]:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        paths = [Path(out_dir) / f"{name}.png", Path(out_dir) / f"{name}.pdf"]
+        for path in paths:
+            path.write_bytes(b"placeholder")
+        return paths
+
+    monkeypatch.setattr(plots, "save", save)
 
 
 def _copy(tree: Path, tmp_path: Path) -> Path:
@@ -120,28 +159,112 @@ def _copy(tree: Path, tmp_path: Path) -> Path:
     return copy
 
 
-def test_a_published_tree_holds_the_evidence_and_regenerates(
+def test_a_published_tree_holds_the_evidence_of_both_worlds_and_regenerates(
     published: Path, tmp_path: Path
 ) -> None:
-    runs = sorted(p.name for p in (published / "runs").iterdir())
-    assert runs == ["gvdn-a__house-I__0", "gvdn-a__house-I__1",
-                    "nav-rbd-a2c__house-I__0", "nav-rbd-a2c__house-I__1"]  # fmt: skip
-    for run in runs:
-        assert sorted(p.name for p in (published / "runs" / run).iterdir()) == [
-            "config.toml",
-            "metrics.csv",
-        ]
-    assert (published / "reproduce.json").is_file()
-    assert "wall time 1.0 min" in (published / "RESULTS.md").read_text()
+    worlds = sorted(p.name for p in (published / "runs").iterdir())
+    assert worlds == ["annotated_semantic", "line-of-sight_scene"]
+    for world in worlds:
+        runs = sorted(p.name for p in (published / "runs" / world).iterdir() if p.is_dir())
+        assert runs == ["gvdn-a__house-I__0", "gvdn-a__house-I__1",
+                        "nav-rbd-a2c__house-I__0", "nav-rbd-a2c__house-I__1"]  # fmt: skip
+        for run in runs:
+            files = sorted(p.name for p in (published / "runs" / world / run).iterdir())
+            assert files == ["config.toml", "dialogs.json", "metrics.csv"]
+        assert (published / "runs" / world / "reproduce.json").is_file()
+        figures = {p.name for p in (published / "figures" / world).iterdir()}
+        assert {
+            "fig2_success_rate.png",
+            "fig4_successful_dialogs.pdf",
+            "final_success.md",
+        } <= figures
+    assert not (published / "figures" / "fig2_success_rate.png").exists()
+    report = (published / "RESULTS.md").read_text()
+    assert "`gvdn reproduce --out runs/ann --config old.toml`" in report
+    assert report.count("wall time 1.0 min") == 2
+    assert (
+        "| claim | line-of-sight perception, scene features "
+        "| annotated perception, semantic features |" in report
+    )
+    assert "![fig2_success_rate](figures/annotated_semantic/fig2_success_rate.png)" in report
     assert find_trees(published.parent) == [published]
     assert check_tree(published, tmp_path / "fresh") == []
 
 
-def test_a_changed_number_in_the_report_is_found(published: Path, tmp_path: Path) -> None:
+def test_gvdn_plot_redraws_a_tree_in_place(
+    published: Path, tmp_path: Path, quick_figures: None
+) -> None:
+    tree = _copy(published, tmp_path)
+    before = (tree / "RESULTS.md").read_text()
+    (tree / "figures" / "fig2_success_rate.png").write_bytes(b"a figure of an older layout")
+    assert main(["plot", str(tree)]) == 0
+    assert (tree / "RESULTS.md").read_text() == before
+    assert not (tree / "figures" / "fig2_success_rate.png").exists()
+    assert check_tree(tree, tmp_path / "fresh") == []
+
+
+def test_a_tree_of_one_world_in_the_old_layout_still_regenerates(
+    grids: tuple[Path, Path], tmp_path: Path, quick_figures: None
+) -> None:
+    tree = tmp_path / "old"
+    for run in grids[1].iterdir():
+        if run.is_dir() and (run / "metrics.csv").is_file():
+            (tree / "runs" / run.name).mkdir(parents=True)
+            for name in ("metrics.csv", "config.toml", "dialogs.json"):
+                shutil.copyfile(run / name, tree / "runs" / run.name / name)
+    shutil.copyfile(grids[1] / "reproduce.json", tree / "reproduce.json")
+    assert main(["plot", str(tree)]) == 0
+    assert (tree / "figures" / "fig2_success_rate.png").is_file()
+    assert "`gvdn reproduce --out runs/ann --config old.toml`" in (tree / "RESULTS.md").read_text()
+    assert check_tree(tree, tmp_path / "fresh") == []
+
+
+def test_publishing_one_world_into_a_tree_of_two_is_refused(
+    grids: tuple[Path, Path],
+    published: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    quick_figures: None,
+) -> None:
+    tree = _copy(published, tmp_path)
+    assert main(["plot", str(grids[0]), "--publish", str(tree)]) == 2
+    assert "annotated_semantic/" in capsys.readouterr().err
+    assert (
+        main(["plot", str(grids[0]), str(grids[1]), "--publish", str(tree)]) == 0
+    )  # both again: fine
+
+
+def test_a_grid_of_two_worlds_cannot_be_published(
+    grids: tuple[Path, Path], tmp_path: Path, quick_figures: None
+) -> None:
+    mixed = tmp_path / "mixed"
+    shutil.copytree(grids[0], mixed)
+    shutil.copytree(grids[1] / "gvdn-a__house-I__0", mixed / "gvdn-a__house-I__7")
+    assert main(["plot", str(mixed), "--publish", str(tmp_path / "tree")]) == 2
+    assert (
+        main(["plot", str(grids[0]), str(grids[1])]) == 2
+    )  # several grids need --out or --publish
+    assert main(["plot", str(grids[0]), str(grids[1]), "--out", str(tmp_path / "both")]) == 0
+    assert (
+        tmp_path / "both" / "figures" / "line-of-sight_scene" / "fig2_success_rate.png"
+    ).is_file()
+
+
+def test_a_run_moved_to_the_other_world_is_found(published: Path, tmp_path: Path) -> None:
+    tree = _copy(published, tmp_path)
+    shutil.move(tree / "runs" / "annotated_semantic" / "gvdn-a__house-I__1",
+                tree / "runs" / "line-of-sight_scene" / "gvdn-a__house-I__9")  # fmt: skip
+    with pytest.raises(ConfigError, match="filed under line-of-sight_scene"):
+        check_tree(tree, tmp_path / "fresh")
+
+
+def test_a_changed_number_in_the_report_is_found(
+    published: Path, tmp_path: Path, quick_figures: None
+) -> None:
     tree = _copy(published, tmp_path)
     report = tree / "RESULTS.md"
     lines = report.read_text().splitlines()
-    row = next(i for i, line in enumerate(lines) if line.startswith("| Nav-RBD-A2C"))
+    row = next(i for i, line in enumerate(lines) if line.startswith("| Nav-RBD-A2C |"))
     old = lines[row]
     digit = next(c for c in old if c.isdigit() and c != "0")
     lines[row] = old.replace(digit, "0", 1)
@@ -150,7 +273,9 @@ def test_a_changed_number_in_the_report_is_found(published: Path, tmp_path: Path
     assert difference.where.endswith(f"RESULTS.md:{row + 1}")
 
 
-def test_only_date_and_wall_time_lines_may_differ(published: Path, tmp_path: Path) -> None:
+def test_only_date_and_wall_time_lines_may_differ(
+    published: Path, tmp_path: Path, quick_figures: None
+) -> None:
     tree = _copy(published, tmp_path)
     report = tree / "RESULTS.md"
     text = report.read_text()
@@ -161,21 +286,44 @@ def test_only_date_and_wall_time_lines_may_differ(published: Path, tmp_path: Pat
     assert len(check_tree(tree, tmp_path / "fresh2")) == 1
 
 
-def test_missing_evidence_or_figures_are_found(published: Path, tmp_path: Path) -> None:
+def test_missing_evidence_or_figures_are_found(
+    published: Path, tmp_path: Path, quick_figures: None
+) -> None:
     tree = _copy(published, tmp_path)
-    (tree / "runs" / "gvdn-a__house-I__1" / "config.toml").unlink()
-    (tree / "figures" / "fig2_success_rate.png").unlink()
-    (tree / "figures" / "stale_figure.png").write_bytes(b"x")
+    (tree / "runs" / "annotated_semantic" / "gvdn-a__house-I__1" / "config.toml").unlink()
+    (tree / "figures" / "line-of-sight_scene" / "fig2_success_rate.png").unlink()
+    (tree / "figures" / "annotated_semantic" / "stale_figure.png").write_bytes(b"x")
+    (tree / "figures" / "annotated_semantic" / "final_success.md").write_text("| edited |\n")
     found = {str(d) for d in check_tree(tree, tmp_path / "fresh")}
     assert any("gvdn-a__house-I__1: config.toml missing" in d for d in found)
-    assert any("fig2_success_rate.png: regenerated but not committed" in d for d in found)
-    assert any("stale_figure.png: committed but not regenerated" in d for d in found)
+    assert any(
+        "line-of-sight_scene/fig2_success_rate.png: regenerated but not committed" in d
+        for d in found
+    )
+    assert any(
+        "annotated_semantic/stale_figure.png: committed but not regenerated" in d for d in found
+    )
+    assert any("annotated_semantic/final_success.md: differs" in d for d in found)
 
 
-def test_a_lost_run_changes_the_regenerated_report(published: Path, tmp_path: Path) -> None:
+def test_a_lost_run_changes_the_regenerated_report(
+    published: Path, tmp_path: Path, quick_figures: None
+) -> None:
     tree = _copy(published, tmp_path)
-    shutil.rmtree(tree / "runs" / "gvdn-a__house-I__1")
+    shutil.rmtree(tree / "runs" / "line-of-sight_scene" / "gvdn-a__house-I__1")
     assert any("RESULTS.md" in d.where for d in check_tree(tree, tmp_path / "fresh"))
+
+
+def test_an_edited_dialog_record_changes_the_regenerated_report(
+    published: Path, tmp_path: Path, quick_figures: None
+) -> None:
+    tree = _copy(published, tmp_path)
+    path = tree / "runs" / "line-of-sight_scene" / "gvdn-a__house-I__0" / "dialogs.json"
+    record = json.loads(path.read_text())
+    record["houses"][0]["viewpoints"][0]["policy"]["acts"] = ["inform(fireplace)"]
+    path.write_text(json.dumps(record))
+    found = check_tree(tree, tmp_path / "fresh")
+    assert found and all("RESULTS.md" in d.where for d in found)
 
 
 def test_a_tree_without_runs_has_no_evidence(published: Path, tmp_path: Path) -> None:
@@ -188,7 +336,8 @@ def test_a_tree_without_runs_has_no_evidence(published: Path, tmp_path: Path) ->
 def test_publish_refuses_to_mix_grids(published: Path, tmp_path: Path) -> None:
     tree = _copy(published, tmp_path)
     other = write_grid(tmp_path / "other", paper_like, methods=("nav-dqn",), houses=("house-I",),
-                       seeds=(0,), frames=np.arange(0, 50_001, 10_000))  # fmt: skip
+                       seeds=(0,), frames=np.arange(0, 50_001, 10_000),
+                       world=LINE_OF_SIGHT)  # fmt: skip
     assert main(["plot", str(other), "--publish", str(tree)]) == 2
 
 

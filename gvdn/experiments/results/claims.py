@@ -1,0 +1,266 @@
+"""The paper's five claims (a)–(e), checked per house on one world's runs with `stats`.
+
+(a) GVDN-A's final success above each of the four baselines; (b) GVDN-D's AUC above
+Nav-RBD-DQN's and GVDN-A's above Nav-RBD-A2C's, with the frames each needs to reach half the
+pair's best final success; (c) every method's AUC lower in house-II than in house-I;
+(d) successful dialogs of Nav-RBD-A2C and GVDN-A lower over the last 10 % of training than
+around 750k frames, paired by seed; (e) total cost averaged over training: GVDN-D below
+Nav-DQN and Nav-RBD-DQN, GVDN-A and Nav-RBD-A2C below Nav-A2C.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gvdn.experiments.results.curves import (
+    area_mean,
+    budget,
+    final_value,
+    frames_to_reach,
+    late_span,
+    seed_mean_curve,
+    window_mean,
+)
+from gvdn.experiments.results.runs import RunRecord, group, houses_of, label, methods_of
+from gvdn.experiments.results.stats import (
+    INCONCLUSIVE,
+    Comparison,
+    Estimate,
+    combine,
+    compare,
+    finite,
+    paired,
+)
+
+PAPER_FRAMES = 1_750_000
+DECLINE_FRAMES = 750_000
+"""paper §3.3: "After 750,000 training frames, the successful dialogs decrease" """
+DECLINE_WINDOW = 100_000
+"""± frames around the decline point averaged as the "before" level (scaled for short runs)"""
+BASELINES = ("nav-dqn", "nav-a2c", "nav-rbd-dqn", "nav-rbd-a2c")
+DECLINE_METHODS = ("nav-rbd-a2c", "gvdn-a")
+"""the four experiments of Fig. 4: these two methods in both houses"""
+COST_PAIRS = (
+    ("gvdn-d", "nav-dqn"),
+    ("gvdn-d", "nav-rbd-dqn"),
+    ("gvdn-a", "nav-a2c"),
+    ("nav-rbd-a2c", "nav-a2c"),
+)
+"""paper §3.3: "GVDN-D ... lower cost than Nav-DQN and Nav-RBD-DQN. Similarly, GVDN-A and
+Nav-RBD-A2C has lower cost than Nav-A2C" """
+
+Runs = dict[tuple[str, str], list[RunRecord]]
+
+
+@dataclass
+class Claim:
+    """One claim of the paper, its verdict on our numbers and the comparisons behind it."""
+
+    key: str
+    statement: str
+    measure: str
+    checks: list[Comparison] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def verdict(self) -> str:
+        """The combined verdict of the checks."""
+        return combine([c.verdict for c in self.checks])
+
+
+def estimate(
+    records: Sequence[RunRecord], stat: str = "final", column: str = "success_rate"
+) -> Estimate:
+    """A per-run statistic (``final`` or ``auc``) of a column, over the given runs."""
+    fn = final_value if stat == "final" else area_mean
+    return Estimate(tuple(fn(r, column) for r in records))
+
+
+def check_claims(records: Sequence[RunRecord]) -> list[Claim]:
+    """The five claims (a)–(e) on the runs of one world."""
+    runs = group(records)
+    houses = houses_of(records)
+    return [
+        claim_gvdn_a_best(runs, houses),
+        claim_learns_faster(runs, houses),
+        claim_house_ii_harder(runs, methods_of(records)),
+        claim_dialogs_decline(runs, houses),
+        claim_lower_cost(runs, houses),
+    ]
+
+
+def _runs(runs: Runs, method: str, house: str) -> list[RunRecord]:
+    return runs.get((method, house), [])
+
+
+def claim_gvdn_a_best(runs: Runs, houses: list[str]) -> Claim:
+    """(a) GVDN-A's final success is above every baseline's, in each house."""
+    claim = Claim(
+        "a",
+        "GVDN-A performed consistently better than the four baselines (Fig. 2)",
+        "final success (mean of the last 5 evaluations), per house",
+    )
+    for house in houses:
+        a = estimate(_runs(runs, "gvdn-a", house))
+        for base in BASELINES:
+            b = estimate(_runs(runs, base, house))
+            claim.checks.append(compare(f"{house}: GVDN-A > {label(base)}", a, b))
+    return claim
+
+
+def claim_learns_faster(runs: Runs, houses: list[str]) -> Claim:
+    """(b) GVDN-D / GVDN-A learn faster than Nav-RBD-DQN / Nav-RBD-A2C (AUC)."""
+    claim = Claim(
+        "b",
+        "GVDN-D and GVDN-A are respectively learning faster than Nav-RBD-DQN and "
+        "Nav-RBD-A2C (Fig. 2)",
+        "AUC of the success curve (mean success over training)",
+    )
+    for house in houses:
+        for ours, theirs in (("gvdn-d", "nav-rbd-dqn"), ("gvdn-a", "nav-rbd-a2c")):
+            a_runs, b_runs = _runs(runs, ours, house), _runs(runs, theirs, house)
+            claim.checks.append(
+                compare(
+                    f"{house}: {label(ours)} > {label(theirs)}",
+                    estimate(a_runs, "auc"),
+                    estimate(b_runs, "auc"),
+                )
+            )
+            if a_runs and b_runs:
+                claim.notes.append(threshold_note(house, ours, a_runs, theirs, b_runs))
+    return claim
+
+
+def threshold_note(
+    house: str, ours: str, a: list[RunRecord], theirs: str, b: list[RunRecord]
+) -> str:
+    """Frames each of a pair needs to reach half the pair's best final success."""
+    threshold = 0.5 * max(estimate(a).mean, estimate(b).mean)
+    fa, fb = frames_to_reach(a, threshold), frames_to_reach(b, threshold)
+
+    def show(f: float | None) -> str:
+        return "never" if f is None else f"{f:,.0f} frames"
+
+    return (
+        f"{house}: frames to reach half the pair's best final success ({threshold:.2f}): "
+        f"{label(ours)} {show(fa)}, {label(theirs)} {show(fb)}"
+    )
+
+
+def claim_house_ii_harder(runs: Runs, methods: list[str]) -> Claim:
+    """(c) Every method's AUC is lower in house-II than in house-I."""
+    claim = Claim(
+        "c",
+        "the learning rates of all methods in house-II are lower than in house-I",
+        "AUC of the success curve, house-II < house-I for every method",
+    )
+    for method in methods:
+        one, two = _runs(runs, method, "house-I"), _runs(runs, method, "house-II")
+        claim.checks.append(
+            compare(
+                f"{label(method)}: house-II < house-I",
+                estimate(two, "auc"),
+                estimate(one, "auc"),
+                greater=False,
+            )
+        )
+        if one and two:
+            claim.notes.append(
+                f"{label(method)} final success: house-I {estimate(one).format(percent=True)}, "
+                f"house-II {estimate(two).format(percent=True)}"
+            )
+    return claim
+
+
+def decline_points(records: Sequence[RunRecord]) -> tuple[float, float]:
+    """(decline point, half window) in frames, scaled for runs shorter than 1.75 M."""
+    end = budget(records)
+    scale = 1.0 if end >= PAPER_FRAMES else end / PAPER_FRAMES
+    return DECLINE_FRAMES * scale, DECLINE_WINDOW * scale
+
+
+def decline_levels(
+    records: Sequence[RunRecord], column: str = "successful_dialogs_in_window"
+) -> tuple[list[float], list[float]]:
+    """Per seed: (mean around the decline point, mean over the last 10 %) of a window column."""
+    point, half = decline_points(records)
+    late = late_span(records)
+    mid = [window_mean(r, column, point - half, point + half) for r in records]
+    return mid, [window_mean(r, column, *late) for r in records]
+
+
+def claim_dialogs_decline(runs: Runs, houses: list[str]) -> Claim:
+    """(d) Successful dialogs in training are fewer late in training than around 750 k frames."""
+    claim = Claim(
+        "d",
+        "after 750,000 training frames, the successful dialogs decrease in all four "
+        "experiments (Nav-RBD-A2C and GVDN-A, both houses; Fig. 4)",
+        "successful dialogs per evaluation window: mean over the last 10 % of training "
+        "< mean over 650k–850k frames (paired by seed)",
+    )
+    scaled: set[str] = set()
+    for house in houses:
+        for method in DECLINE_METHODS:
+            recs = _runs(runs, method, house)
+            name = f"{house}: {label(method)} late < at 750k"
+            if not recs:
+                claim.checks.append(
+                    Comparison(name, INCONCLUSIVE, math.nan, None, Estimate(()), None, 1, "no runs")
+                )
+                continue
+            mid, late = decline_levels(recs)
+            check = paired(name, mid, late, greater=False, digits=1)
+            claim.checks.append(check)
+            claim.notes.append(peak_note(house, method, recs, mid, late))
+            point, half = decline_points(recs)
+            if point < DECLINE_FRAMES:
+                scaled.add(
+                    f"runs end at {budget(recs):,.0f} frames, so the 750k point is scaled to "
+                    f"{point:,.0f} frames (the same fraction of training), the window to "
+                    f"±{half:,.0f}: a proxy for the paper's claim"
+                )
+    claim.notes += sorted(scaled)
+    return claim
+
+
+def peak_note(
+    house: str, method: str, records: Sequence[RunRecord], mid: list[float], late: list[float]
+) -> str:
+    """Where the seed-mean successful-dialogs curve peaks, and the two levels compared."""
+    frames, curve = seed_mean_curve(records, "successful_dialogs_in_window")
+    i = int(np.nanargmax(curve))
+    return (
+        f"{house} {label(method)}: successful dialogs per window at the decline point "
+        f"{finite(mid).format(1)}, late {finite(late).format(1)}; the seed-mean curve peaks at "
+        f"{curve[i]:.1f} ({frames[i]:,.0f} frames) and ends at {curve[-1]:.1f}"
+    )
+
+
+def claim_lower_cost(runs: Runs, houses: list[str]) -> Claim:
+    """(e) GVDN-D costs less than Nav-DQN and Nav-RBD-DQN, GVDN-A and Nav-RBD-A2C less than
+    Nav-A2C."""
+    claim = Claim(
+        "e",
+        "GVDN-D has a lower total cost than Nav-DQN and Nav-RBD-DQN; GVDN-A and "
+        "Nav-RBD-A2C lower than Nav-A2C (Figs. 5–6)",
+        "total cost per evaluation episode (2 × steps + 1 × dialog turns), averaged over training",
+    )
+    for house in houses:
+        for ours, theirs in COST_PAIRS:
+            a = estimate(_runs(runs, ours, house), "auc", "mean_cost")
+            b = estimate(_runs(runs, theirs, house), "auc", "mean_cost")
+            claim.checks.append(
+                compare(f"{house}: {label(ours)} < {label(theirs)}", a, b, greater=False, digits=1)
+            )
+        for m in ("gvdn-d", "gvdn-a", "nav-dqn", "nav-rbd-dqn", "nav-a2c", "nav-rbd-a2c"):
+            recs = _runs(runs, m, house)
+            if recs:
+                claim.notes.append(
+                    f"{house} {label(m)}: final cost "
+                    f"{estimate(recs, 'final', 'mean_cost').format(1)}"
+                )
+    return claim

@@ -1,0 +1,240 @@
+"""RESULTS.md: every world's numbers, the paper's claims side by side, the dialogs, the figures.
+
+The text is a function of the run files alone (`RunSet`), so that regenerating it from the
+committed evidence gives the committed report line for line; only lines that record a date
+or a wall time may differ (`gvdn.experiments.evidence.VOLATILE_LINE`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gvdn.errors import ConfigError
+from gvdn.experiments.results.claims import Claim, check_claims, estimate
+from gvdn.experiments.results.dialog_tables import dialogs_section
+from gvdn.experiments.results.runs import (
+    RANDOM_SUCCESS,
+    REPORT_FILE,
+    RunRecord,
+    RunSet,
+    group,
+    houses_of,
+    label,
+    load_run_set,
+    methods_of,
+)
+from gvdn.experiments.results.stats import NOT_REPRODUCED, REPRODUCED
+from gvdn.experiments.results.worlds import World
+from gvdn.experiments.storage import atomic_write_text
+
+RULE = (
+    'Rule (seeds are the units): a claimed direction "A > B" is **reproduced** when the 95 % '
+    "Welch interval of mean(A) − mean(B) excludes 0 on the claimed side, **not reproduced** when "
+    "it excludes 0 on the opposite side (the data contradict the claim), and **inconclusive** "
+    "otherwise (within noise, one seed, or no runs). Claim (d) compares each seed with itself "
+    "(a one-sample t-interval of the per-seed changes). A claim is reproduced when all its "
+    "comparisons are, not reproduced when any is, else inconclusive. Each cell: verdict, the two "
+    "means and the difference [95 % interval]."
+)
+
+
+def success_table(records: Sequence[RunRecord]) -> str:
+    """Markdown: final success and AUC per method (rows) and house (columns), with 95 % CIs."""
+    runs = group(records)
+    houses = houses_of(records)
+    head = "| method | " + " | ".join(f"{h} final | {h} AUC" for h in houses) + " | seeds |"
+    lines = [head, "|---|" + "---:|---:|" * len(houses) + "---:|"]
+    for method in methods_of(records):
+        cells, seeds = [], set()
+        for h in houses:
+            recs = runs.get((method, h), [])
+            seeds.add(len(recs))
+            cells += [
+                estimate(recs).format(percent=True),
+                estimate(recs, "auc").format(percent=True),
+            ]
+        lines.append(
+            f"| {label(method)} | "
+            + " | ".join(cells)
+            + f" | {'/'.join(map(str, sorted(seeds)))} |"
+        )
+    ref = [
+        f"{RANDOM_SUCCESS[h] * 100:.1f} % | —" if h in RANDOM_SUCCESS else "— | —" for h in houses
+    ]
+    lines.append("| uniformly random policy (SPEC §7) | " + " | ".join(ref) + " | |")
+    return "\n".join(lines)
+
+
+def worlds_table(run_set: RunSet) -> str:
+    """Markdown: each world, its folder name and what was run in it."""
+    lines = [
+        "| world | folder | runs | methods × houses × seeds | frames per run |",
+        "|---|---|---:|---|---:|",
+    ]
+    for world in run_set.worlds:
+        recs = run_set.of(world)
+        seeds = sorted({r.seed for r in recs})
+        frames = ", ".join(f"{f:,}" for f in sorted({int(r.frames[-1]) for r in recs}))
+        lines.append(
+            f"| {world.title} | `{world.name}` | {len(recs)} | {len(methods_of(recs))} × "
+            f"{len(houses_of(recs))} × {len(seeds)} | {frames} |"
+        )
+    return "\n".join(lines)
+
+
+def setup_section(records: Sequence[RunRecord], invocations: Sequence[dict[str, Any]]) -> str:
+    """Markdown: what was run in one world, how long it took, and the reference points."""
+    runs = group(records)
+    frames = sorted({int(r.frames[-1]) for r in records})
+    steps = sorted({int(np.median(np.diff(r.frames))) for r in records if len(r.frames) > 1})
+    seeds = sorted({r.seed for r in records})
+    train_s = sum(float(r.data["wall_seconds"][-1]) for r in records if r.has("wall_seconds"))
+    lines = [
+        f"- runs: {len(records)} ({len(methods_of(records))} methods × "
+        f"{len(houses_of(records))} houses, seeds {', '.join(map(str, seeds))}; "
+        f"{len(runs)} method–house cells)",
+        f"- frames per run (last evaluation): {', '.join(f'{f:,}' for f in frames)}; "
+        f"evaluation every {', '.join(f'{s:,}' for s in steps) or '—'} frames",
+        f"- training time summed over runs (metrics' wall_seconds): {train_s / 3600:.2f} h",
+    ]
+    return "\n".join(lines + [invocation_line(inv) for inv in invocations])
+
+
+def invocation_line(inv: dict[str, Any]) -> str:
+    """One ``gvdn reproduce`` invocation of reproduce.json: command, start, wall time, runs."""
+    runs = inv.get("runs", {})
+    return (
+        f"- `{inv.get('command', '?')}` ({inv.get('started', '?')}): wall time "
+        f"{float(inv.get('wall_seconds', 0)) / 60:.1f} min on {inv.get('workers', '?')} "
+        f"{inv.get('backend', '?')} workers; runs trained {runs.get('trained', '?')}, "
+        f"skipped {runs.get('skipped', '?')}, failed {runs.get('failed', '?')}"
+    )
+
+
+def _tally(claim: Claim) -> str:
+    verdicts = [c.verdict for c in claim.checks]
+    good, bad = verdicts.count(REPRODUCED), verdicts.count(NOT_REPRODUCED)
+    return f"{good} reproduced, {bad} not, {len(verdicts) - good - bad} inconclusive"
+
+
+def claims_table(claims: dict[World, list[Claim]]) -> str:
+    """Markdown: one table of the claims and their comparisons, a column per world."""
+    worlds = list(claims)
+    lines = [
+        "| claim | " + " | ".join(w.title for w in worlds) + " |",
+        "|---|" + "---|" * len(worlds),
+    ]
+    first = next(iter(claims.values()))
+    for i, claim in enumerate(first):
+        per_world = [claims[w][i] for w in worlds]
+        cells = [f"**{c.verdict}** ({_tally(c)})" for c in per_world]
+        lines.append(f"| **({claim.key})** {claim.statement} | " + " | ".join(cells) + " |")
+        labels = list(dict.fromkeys(x.label for c in per_world for x in c.checks))
+        for name in labels:
+            cells = []
+            for c in per_world:
+                check = next((x for x in c.checks if x.label == name), None)
+                cells.append("—" if check is None else f"{check.verdict}: {check.numbers}")
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def claims_detail(claims: Sequence[Claim]) -> str:
+    """Markdown: each claim's measure, comparisons and notes, for one world."""
+    lines: list[str] = []
+    for c in claims:
+        lines += [
+            "",
+            f"#### ({c.key}) {c.statement}: **{c.verdict}**",
+            "",
+            f"Measure: {c.measure}.",
+            "",
+        ]
+        lines += [f"- {x.label}: **{x.verdict}** — {x.evidence}" for x in c.checks]
+        lines += [f"- {note}" for note in c.notes]
+    return "\n".join(lines[1:])
+
+
+def figures_section(run_set: RunSet, figures: Sequence[str]) -> list[str]:
+    """Markdown lines: the figures, under their world's heading when filed by world."""
+    names = {w.name: w for w in run_set.worlds}
+    out: list[str] = []
+    loose = [f for f in figures if Path(f).parent.name not in names]
+    out += [f"![{Path(f).stem}]({f})" for f in loose]
+    for name, world in names.items():
+        mine = [f for f in figures if Path(f).parent.name == name]
+        if mine:
+            out += ["", f"### {world.title}", ""] + [f"![{Path(f).stem}]({f})" for f in mine]
+    return out[1:] if out and out[0] == "" else out
+
+
+def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
+    """The whole RESULTS.md text."""
+    if not run_set.runs:
+        raise ConfigError("no runs with a metrics.csv to report on")
+    worlds = run_set.worlds
+    claims = {w: check_claims(run_set.of(w)) for w in worlds}
+    parts = [
+        "# Results",
+        "",
+        "Generated by `gvdn reproduce` / `gvdn plot` from the runs' metrics.csv, config.toml, "
+        "dialogs.json and reproduce.json files alone.",
+        "",
+        "## Worlds",
+        "",
+        "A world is what the robot saw: its perception (SPEC §4a) and visual features, read "
+        "from each run's config.toml (a config without perception is `annotated`).",
+        "",
+        worlds_table(run_set),
+        "",
+        "## Setup",
+        "",
+    ]
+    parts += [
+        "- reference: a uniformly random policy succeeds "
+        + ", ".join(f"{v * 100:.1f} % in {h}" for h, v in RANDOM_SUCCESS.items())
+        + " (SPEC §7; MatterSim transitions, noise on, 1000 fixed episodes); "
+        "the optimal policy 100 %"
+    ]
+    parts += [invocation_line(inv) for inv in run_set.invocations.get("", [])]
+    for w in worlds:
+        parts += [
+            "",
+            f"### {w.title}",
+            "",
+            setup_section(run_set.of(w), run_set.invocations.get(w.name, [])),
+        ]
+    parts += [
+        "",
+        "## Final success rate and area under the success curve",
+        "",
+        "Final = mean success rate of a run's last 5 evaluations; AUC = area under its success "
+        "curve over the frames it spans, divided by that span (its mean success over training). "
+        "Each cell: mean over seeds [95 % Student-t interval over seeds; none with one seed].",
+    ]
+    for w in worlds:
+        parts += ["", f"### {w.title}", "", success_table(run_set.of(w))]
+    parts += ["", "## The paper's claims, checked, world by world", "", RULE]
+    parts += ["", claims_table(claims)]
+    parts += ["", dialogs_section(run_set)]
+    parts += ["", "## Per-world detail: the evidence behind each claim"]
+    for w in worlds:
+        parts += ["", f"### {w.title}", "", claims_detail(claims[w])]
+    if figures:
+        parts += ["", "## Figures", "", *figures_section(run_set, figures)]
+    return "\n".join(parts) + "\n"
+
+
+def write_report(
+    path: str | Path, out_dir: str | Path | None = None, figures: Sequence[str] = ()
+) -> Path:
+    """Write ``RESULTS.md`` for the runs under ``path`` into ``out_dir`` (default: path)."""
+    path = Path(path)
+    out = Path(out_dir) if out_dir is not None else path
+    target = out / REPORT_FILE
+    atomic_write_text(target, render_report(load_run_set(path), figures))
+    return target

@@ -1,0 +1,87 @@
+"""Worlds: what a run's robot saw, read from its config.toml.
+
+The grid is run in more than one world: the robot's perception (``[task.perception] mode``,
+SPEC §4a: ``line-of-sight`` or ``annotated``) and its visual features (``[task] visual``,
+e.g. ``scene`` or ``semantic``). A config written before perception was configurable has no
+perception: its robot saw REVERIE's boxes only, so it is ``annotated`` (the rule of
+`gvdn.experiments.config.saved_config`); one without ``visual`` used the features that were the
+default before ``scene``, ``semantic``.
+
+A world's folder name in a results tree is ``<perception>_<features>``, e.g.
+``line-of-sight_scene`` and ``annotated_semantic``: perception modes hold no ``_``, so the name
+reads back (`World.from_name`). A features option after ``:`` is kept (``scene:no-appearance``
+→ ``scene-no-appearance``) unless it is a file path (``resnet-tsv:/data/f.tsv`` → ``resnet-tsv``).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Any
+
+LEGACY_PERCEPTION = "annotated"
+"""the perception of a config that names none (runs from before SPEC §4a)"""
+LEGACY_VISUAL = "semantic"
+"""the features of a config that names none (the default before ``scene``)"""
+PERCEPTION_ORDER = ("line-of-sight", "annotated")
+"""the new default world first, then the previous one, then any other"""
+UNRECORDED = "unrecorded"
+
+
+@dataclass(frozen=True, order=True)
+class World:
+    """A perception mode and a visual-features name."""
+
+    perception: str
+    visual: str
+
+    @property
+    def name(self) -> str:
+        """The folder name: ``<perception>_<features>`` (``unrecorded`` without a config)."""
+        if self.perception == UNRECORDED:
+            return UNRECORDED
+        return f"{_slug(self.perception)}_{_features_slug(self.visual)}"
+
+    @property
+    def title(self) -> str:
+        """A heading: ``line-of-sight perception, scene features``."""
+        if self.perception == UNRECORDED:
+            return "world not recorded (runs without config.toml)"
+        return f"{self.perception} perception, {self.visual} features"
+
+    @classmethod
+    def from_name(cls, name: str) -> World:
+        """The world a folder name stands for (for runs without a config.toml)."""
+        if name == UNRECORDED or "_" not in name:
+            return UNRECORDED_WORLD
+        perception, visual = name.split("_", 1)
+        return cls(perception, visual)
+
+    def sort_key(self) -> tuple[int, str, str]:
+        """Line-of-sight, then annotated, then the others; features by name."""
+        rank = PERCEPTION_ORDER.index(self.perception) if self.perception in PERCEPTION_ORDER else 9
+        return (rank, self.perception, self.visual)
+
+
+UNRECORDED_WORLD = World(UNRECORDED, UNRECORDED)
+
+
+def world_of_config(config: dict[str, Any]) -> World:
+    """The world of a parsed config.toml (missing entries get the pre-§4a values)."""
+    task = config.get("task")
+    task = task if isinstance(task, dict) else {}
+    perception = task.get("perception", LEGACY_PERCEPTION)
+    if isinstance(perception, dict):
+        perception = perception.get("mode", LEGACY_PERCEPTION)
+    return World(str(perception), str(task.get("visual", LEGACY_VISUAL)))
+
+
+def _features_slug(visual: str) -> str:
+    kind, _, option = visual.partition(":")
+    if option and ("/" in option or "." in option):
+        option = ""
+    return _slug(f"{kind}-{option}" if option else kind)
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.-]+", "-", text).strip("-") or "unnamed"

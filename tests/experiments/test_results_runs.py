@@ -1,0 +1,201 @@
+"""Loading runs: worlds from config.toml, the three layouts, and what is refused."""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gvdn.errors import ConfigError
+from gvdn.experiments.config import ExperimentConfig, dumps_toml
+from gvdn.experiments.results.runs import load_run_set
+from gvdn.experiments.results.worlds import UNRECORDED_WORLD, World, world_of_config
+
+from .synthetic_runs import (
+    ANNOTATED,
+    LINE_OF_SIGHT,
+    config_text,
+    paper_like,
+    write_grid,
+    write_reproduce,
+)
+
+FRAMES = np.arange(0, 50_001, 10_000)
+
+
+def test_world_of_a_config() -> None:
+    assert world_of_config(
+        {"task": {"visual": "scene", "perception": {"mode": "line-of-sight"}}}
+    ) == World("line-of-sight", "scene")
+    assert world_of_config({"task": {"visual": "scene", "perception": "annotated"}}) == World(
+        "annotated", "scene"
+    )
+    # before SPEC §4a: no perception = REVERIE's boxes only; no visual = the old default
+    assert world_of_config({"task": {"visual": "semantic"}}) == World("annotated", "semantic")
+    assert world_of_config({"method": "gvdn-a"}) == World("annotated", "semantic")
+
+
+def test_the_packages_own_config_gives_its_world() -> None:
+    """The world read from a config.toml the package writes is the config's own."""
+    config = ExperimentConfig()
+    world = world_of_config(tomllib.loads(dumps_toml(config)))
+    mode = getattr(config.task, "perception", None)
+    assert world.visual == config.task.visual
+    assert world.perception == (mode.mode if mode is not None else "annotated")
+
+
+def test_world_folder_names_read_back() -> None:
+    assert World("line-of-sight", "scene").name == "line-of-sight_scene"
+    assert World("annotated", "semantic").name == "annotated_semantic"
+    assert World("line-of-sight", "scene:no-appearance").name == "line-of-sight_scene-no-appearance"
+    assert World("annotated", "resnet-tsv:/data/f.tsv").name == "annotated_resnet-tsv"
+    for world in (World("line-of-sight", "scene"), World("annotated", "semantic")):
+        assert World.from_name(world.name) == world
+    assert World.from_name("unrecorded") == UNRECORDED_WORLD
+    ordered = sorted(
+        [World("annotated", "semantic"), World("x", "y"), World("line-of-sight", "scene")],
+        key=World.sort_key,
+    )
+    assert [w.perception for w in ordered] == ["line-of-sight", "annotated", "x"]
+
+
+def test_a_grid_and_its_invocations(tmp_path: Path) -> None:
+    grid = write_grid(
+        tmp_path / "g",
+        paper_like,
+        methods=("gvdn-a",),
+        houses=("house-I",),
+        seeds=(0, 1),
+        frames=FRAMES,
+        world=LINE_OF_SIGHT,
+    )
+    write_reproduce(grid, "gvdn reproduce --out g")
+    run_set = load_run_set(grid)
+    assert [w.name for w in run_set.worlds] == ["line-of-sight_scene"]
+    assert not run_set.by_world and not run_set.figures_by_world
+    assert [i["command"] for i in run_set.invocations["line-of-sight_scene"]] == [
+        "gvdn reproduce --out g"
+    ]
+    assert [(r.method, r.house, r.seed) for r in run_set.runs] == [
+        ("gvdn-a", "house-I", 0),
+        ("gvdn-a", "house-I", 1),
+    ]
+
+
+def test_a_tree_by_world_and_the_old_flat_tree(tmp_path: Path) -> None:
+    tree = tmp_path / "tree"
+    write_grid(
+        tree / "runs" / "line-of-sight_scene",
+        paper_like,
+        methods=("gvdn-a",),
+        houses=("house-I",),
+        seeds=(0,),
+        frames=FRAMES,
+        world=LINE_OF_SIGHT,
+    )
+    write_grid(
+        tree / "runs" / "annotated_semantic",
+        paper_like,
+        methods=("gvdn-a",),
+        houses=("house-I",),
+        seeds=(0,),
+        frames=FRAMES,
+    )  # fmt: skip  (no config: the folder names the world)
+    write_reproduce(tree / "runs" / "annotated_semantic", "gvdn reproduce --out a")
+    run_set = load_run_set(tree)
+    assert [w.name for w in run_set.worlds] == ["line-of-sight_scene", "annotated_semantic"]
+    assert run_set.by_world and run_set.figures_by_world
+    assert run_set.invocations == {
+        "line-of-sight_scene": [],
+        "annotated_semantic": run_set.invocations["annotated_semantic"],
+    }
+    assert len(run_set.invocations["annotated_semantic"]) == 1
+    flat = tmp_path / "flat"
+    write_grid(
+        flat / "runs",
+        paper_like,
+        methods=("gvdn-a",),
+        houses=("house-I",),
+        seeds=(0,),
+        frames=FRAMES,
+        world=ANNOTATED,
+    )
+    write_reproduce(flat, "gvdn reproduce --out old")
+    old = load_run_set(flat)
+    assert [w.name for w in old.worlds] == ["annotated_semantic"] and not old.by_world
+    assert len(old.invocations["annotated_semantic"]) == 1
+
+
+def test_a_run_filed_under_the_wrong_world_is_refused(tmp_path: Path) -> None:
+    tree = tmp_path / "tree"
+    write_grid(
+        tree / "runs" / "annotated_semantic",
+        paper_like,
+        methods=("gvdn-a",),
+        houses=("house-I",),
+        seeds=(0,),
+        frames=FRAMES,
+        world=LINE_OF_SIGHT,
+    )
+    with pytest.raises(ConfigError, match=r"config\.toml is world line-of-sight_scene"):
+        load_run_set(tree)
+
+
+def test_mixed_layouts_are_refused(tmp_path: Path) -> None:
+    write_grid(
+        tmp_path / "runs" / "annotated_semantic",
+        paper_like,
+        methods=("gvdn-a",),
+        houses=("house-I",),
+        seeds=(0,),
+        frames=FRAMES,
+    )
+    shutil.copytree(
+        tmp_path / "runs" / "annotated_semantic" / "gvdn-a__house-I__0", tmp_path / "runs" / "x"
+    )
+    with pytest.raises(ConfigError, match="keep one layout"):
+        load_run_set(tmp_path)
+
+
+def test_empty_metrics_cells_are_nan_and_unknown_worlds_are_unrecorded(tmp_path: Path) -> None:
+    write_grid(
+        tmp_path, paper_like, methods=("nav-dqn",), houses=("house-I",), seeds=(0,), frames=FRAMES
+    )
+    [run] = load_run_set(tmp_path).runs
+    assert run.world == UNRECORDED_WORLD
+    assert run.has("td_loss") and all(math.isnan(v) for v in run.column("td_loss"))
+    with pytest.raises(ConfigError, match="no column 'nope'"):
+        run.column("nope")
+    (tmp_path / "nav-dqn__house-I__0" / "config.toml").write_text(
+        config_text("nav-dqn", "house-I", 0, None)
+    )
+    assert load_run_set(tmp_path).runs[0].world == World("annotated", "semantic")
+
+
+def test_merging_two_grids_refuses_a_run_twice(tmp_path: Path) -> None:
+    a = write_grid(
+        tmp_path / "a",
+        paper_like,
+        methods=("gvdn-a",),
+        houses=("house-I",),
+        seeds=(0,),
+        frames=FRAMES,
+        world=ANNOTATED,
+    )
+    b = write_grid(
+        tmp_path / "b",
+        paper_like,
+        methods=("gvdn-a",),
+        houses=("house-I",),
+        seeds=(0,),
+        frames=FRAMES,
+        world=LINE_OF_SIGHT,
+    )
+    both = load_run_set(a).merged(load_run_set(b))
+    assert len(both.worlds) == 2 and both.figures_by_world
+    with pytest.raises(ConfigError, match="given twice"):
+        load_run_set(a).merged(load_run_set(a))
