@@ -8,6 +8,7 @@ Seeds are the units: each run contributes one number (its final success, its AUC
   Welch–Satterthwaite degrees of freedom (not rounded), ``t(0.975, df)``.
 * A paired change (the same seed measured twice) gets the one-sample t-interval of the
   per-seed changes.
+* With no spread at all (every seed of both sides equal) the interval is the difference itself.
 
 Quantiles come from `scipy.stats.t`. The verdict of a claimed direction is **symmetric**:
 *reproduced* when the 95 % interval of the difference excludes 0 on the claimed side,
