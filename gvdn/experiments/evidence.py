@@ -9,7 +9,9 @@ A *results tree* is what a repository commits to back a report (``docs/results/`
 
 ``<world>`` is the run's perception and features (`gvdn.experiments.results.worlds`, e.g.
 ``line-of-sight_scene``, ``annotated_semantic``). The first edition's layout, one world with
-``TREE/runs/<run>/``, ``TREE/reproduce.json`` and ``TREE/figures/``, is still read.
+``TREE/runs/<run>/``, ``TREE/reproduce.json`` and ``TREE/figures/``, is still read. A
+cross-house tree also holds ``TREE/experiment.json`` and each run's ``unseen.json``
+(`gvdn.experiments.cross_house`), and is published from its one grid.
 
 `publish` copies the evidence of one or more grids (never checkpoints) into a tree, each grid
 into its world's folder, and draws the report from the copy, so that what is published is
@@ -28,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gvdn.errors import ConfigError
+from gvdn.experiments.cross_house import EXPERIMENT_FILE, UNSEEN_FILE
 from gvdn.experiments.report import draw
 from gvdn.experiments.results.runs import (
     CONFIG_FILE,
@@ -41,7 +44,7 @@ from gvdn.experiments.results.runs import (
 from gvdn.experiments.storage import atomic_write_text
 
 FIGURES_DIR = "figures"
-EVIDENCE_FILES = (METRICS_FILE, CONFIG_FILE, DIALOGS_FILE)
+EVIDENCE_FILES = (METRICS_FILE, CONFIG_FILE, DIALOGS_FILE, UNSEEN_FILE)
 """what `publish` copies of each run when present (checkpoints are large and not evidence)"""
 REQUIRED_FILES = (METRICS_FILE, CONFIG_FILE)
 """what every committed run must have (dialogs.json exists for methods that talk)"""
@@ -79,6 +82,9 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
     """
     if not grids:
         raise ConfigError("no grid to publish")
+    experiments = [g / EXPERIMENT_FILE for g in grids if (g / EXPERIMENT_FILE).is_file()]
+    if experiments and len(grids) > 1:
+        raise ConfigError(f"{experiments[0].parent} is a cross-house grid: publish it on its own")
     plan: dict[tuple[str, str], Path] = {}
     invocations: dict[str, list[dict]] = {}
     for grid in grids:
@@ -119,6 +125,8 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
         if recorded:
             text = json.dumps({"invocations": recorded}, indent=2) + "\n"
             atomic_write_text(target / world / REPRODUCE_FILE, text)
+    if experiments:
+        shutil.copyfile(experiments[0], tree / EXPERIMENT_FILE)
     return draw([tree])
 
 

@@ -13,19 +13,24 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from gvdn.errors import ConfigError
+from gvdn.experiments import cross_house
+from gvdn.experiments.results.curves import FINAL_EVALS, final_value
 from gvdn.experiments.results.markdown import render_report, write_report
 from gvdn.experiments.results.runs import (
     REPORT_FILE,
     REPRODUCE_FILE,
     RunSet,
+    label,
     load_run_set,
     load_runs,
     read_invocations,
+    runs_root,
 )
 from gvdn.experiments.storage import atomic_write_text
 
-__all__ = ["REPORT_FILE", "REPRODUCE_FILE", "draw", "load", "load_runs", "read_invocations",
-           "render_report", "write_report"]  # fmt: skip
+__all__ = ["FINAL_EVALS", "REPORT_FILE", "REPRODUCE_FILE", "draw", "final_value", "label", "load",
+           "load_runs", "read_invocations", "render_report", "write_report"]  # fmt: skip
+"""FINAL_EVALS, final_value and label are here for `gvdn.experiments.cross_house`"""
 
 log = logging.getLogger(__name__)
 FIGURE_SUFFIXES = (".png", ".pdf", ".md")
@@ -43,6 +48,9 @@ def load(paths: Sequence[Path]) -> RunSet:
 
 def draw(paths: Sequence[Path], out: Path | None = None) -> list[Path]:
     """Draw the figures and RESULTS.md of the runs under ``paths`` into ``out``; PNG paths.
+
+    A cross-house grid or tree (one with an experiment.json) gets the cross-house report
+    (`gvdn.experiments.cross_house.render`) beside the same figures.
 
     ``out`` defaults to the one path given. Figure files under ``out/figures`` that this
     drawing did not write (a layout or a method that is gone) are removed, so that a report
@@ -62,7 +70,13 @@ def draw(paths: Sequence[Path], out: Path | None = None) -> list[Path]:
     figures = plot_run_set(run_set, out)
     _remove_stale(out / FIGURES_DIR, figures)
     relative = [str(p.relative_to(out)) for p in figures]
-    atomic_write_text(out / REPORT_FILE, render_report(run_set, relative))
+    experiment = cross_house.read_spec(paths[0]) if len(paths) == 1 else None
+    if experiment is not None:  # a cross-house grid or tree: its own report
+        invocations = [inv for world in run_set.invocations.values() for inv in world]
+        text = cross_house.render(runs_root(paths[0]), experiment, invocations)
+    else:
+        text = render_report(run_set, relative)
+    atomic_write_text(out / REPORT_FILE, text)
     return figures
 
 

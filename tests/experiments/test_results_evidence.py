@@ -355,3 +355,24 @@ def test_readme_table_check(published: Path, tmp_path: Path) -> None:
     changed = quoted.replace(next(c for c in quoted if c.isdigit() and c != "0"), "0", 1)
     assert check_readme_table(source, changed)
     assert check_readme_table(tmp_path / "nowhere.md", quoted)
+
+
+def test_a_cross_house_grid_publishes_and_regenerates(tmp_path: Path, quick_figures: None) -> None:
+    """A grid with an experiment.json keeps its own report, its unseen.json files and spec."""
+    grid = write_grid(tmp_path / "cross", paper_like, methods=("nav-dqn", "gvdn-a"), houses=("a,b",),
+                      seeds=(0, 1), frames=np.arange(0, 50_001, 10_000), world=LINE_OF_SIGHT)  # fmt: skip
+    spec = {"experiment": "cross-house", "train_houses": ["a", "b"], "eval_houses": ["c"],
+            "frames": 50_000, "eval_episodes": 10, "unseen_episodes": 20}  # fmt: skip
+    (grid / "experiment.json").write_text(json.dumps(spec))
+    for i, run in enumerate(sorted(p for p in grid.iterdir() if p.is_dir())):
+        unseen = {"success_rate": 0.1 * i, "per_house": {"c": 0.1 * i}}
+        (run / "unseen.json").write_text(json.dumps(unseen))
+    tree = tmp_path / "tree"
+    assert main(["plot", str(grid), "--publish", str(tree)]) == 0
+    assert (tree / "experiment.json").is_file()
+    assert (tree / "runs" / "line-of-sight_scene" / "gvdn-a__a,b__1" / "unseen.json").is_file()
+    report = (tree / "RESULTS.md").read_text()
+    assert report.startswith("# Results: learning across houses")
+    assert "| GVDN-A | 2 |" in report
+    assert check_tree(tree, tmp_path / "fresh") == []
+    assert main(["plot", str(grid), str(grid), "--publish", str(tmp_path / "two")]) == 2
