@@ -229,13 +229,12 @@ def _cpus() -> int:
 
 
 def _plot_and_report(out: Path) -> list[Path]:
-    from gvdn.experiments.evidence import draw
-    from gvdn.experiments.report import load_runs
+    from gvdn.experiments.report import draw, load_runs
 
     if not load_runs(out):
         print(f"no run of {out} has metrics yet: no figures, no report", file=sys.stderr)
         return []
-    return draw(out)
+    return draw([out], out)
 
 
 class GridDisplay:
