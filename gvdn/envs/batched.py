@@ -144,11 +144,13 @@ class BatchedNavigation:
         moving = actions < N_MOVES
         locomotive = np.minimum(actions, N_MOVES - 1)
         moved = self.next_flat[self.poses * N_MOVES + locomotive]
-        go = moving
-        ok = self.noise_ok()
-        if ok is not None:
-            go = go & ok
-        self.poses = np.where(go, moved, self.poses)
+        if self.noise > 0.0:
+            ok = (self.rngs[0].random(self.n_envs, dtype=np.float32) >= self.noise
+                  if len(self.rngs) == 1 else self.noise_ok())  # fmt: skip
+            moving_ok = moving & ok
+        else:
+            moving_ok = moving
+        self.poses = np.where(moving_ok, moved, self.poses)
         self.steps += 1
         self.nav_steps += moving
         asked = (~moving).view(np.uint8)
@@ -156,7 +158,8 @@ class BatchedNavigation:
             kind = asked * np.uint8(DIALOG_UNJUDGED)
         else:
             kind = asked * (np.uint8(2) - np.asarray(dialog_success, dtype=bool).view(np.uint8))
-        return self.rules.outcomes(kind, self.target_index, self.poses, self.steps)
+        rows = self.rules.rows(self.target_index, self.poses)
+        return self.rules.outcomes_at(kind, rows, self.steps)
 
     def observations(self, out: NDArray[np.float32] | None = None) -> NDArray[np.float32]:
         """The (n_envs, obs_dim) observations: visual feature of the pose ⊕ target word."""

@@ -119,7 +119,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         self.dialog_mode = dialog
         self.dialog_policy = dialog_policy or (RuleDialogPolicy() if dialog == "rule" else None)
         self.noise = float(noise)
-        self.rewards = rewards or NavigationRewards()
+        self._rewards = rewards or NavigationRewards()
         self.dialog_rewards = dialog_rewards or DialogRewards()
         self.operator_config = operator or OperatorConfig()
         self.max_steps = max_steps
@@ -130,7 +130,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
             choose_targets(self.house, max_distance=max_start_distance, categories=targets)
         )
         self._visual = feature_table(self.house, visual, self.perception)
-        self.rules = EpisodeRules(self.house, self.targets, self._visual, self.rewards, max_steps)
+        self.rules = EpisodeRules(self.house, self.targets, self._visual, self._rewards, max_steps)
         self.targets = self.rules.targets
         self._pose_tuples = [self._pose_tuple(p) for p in range(self.house.n_poses)]
         self.action_names: tuple[str, ...] = MOVE_NAMES + (("dialog",) if dialog != "none" else ())
@@ -204,7 +204,6 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         else:
             raise ValueError(f"expected an action in [0, {self.action_space.n}), got {action!r}")
         self._steps += 1
-        self.rules.rewards = self.rewards
         reward, terminated, truncated = self.rules.outcome(
             kind, self._target_index, self._pose, self._steps
         )
@@ -279,6 +278,15 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         )
 
     # -- helpers for wrappers and agents ----------------------------------------------------
+
+    @property
+    def rewards(self) -> NavigationRewards:
+        """The rewards (`NavigationRewards`); assign a new one to change them."""
+        return self.rules.rewards
+
+    @rewards.setter
+    def rewards(self, value: NavigationRewards) -> None:
+        self.rules.rewards = value
 
     @property
     def pose(self) -> int:

@@ -164,7 +164,8 @@ class EpisodeRules:
 
     def outcome(self, kind: int, target: int, pose: int, steps: int) -> tuple[float, bool, bool]:
         """(reward, terminated, truncated) of one robot's step (``steps`` counts it)."""
-        self.rewards_table()
+        if self._rewards_for is not self.rewards:
+            self.rewards_table()
         terminated = pose in self.target_sets[target]
         truncated = not terminated and steps >= self.max_steps
         end = TERMINATED if terminated else TRUNCATED if truncated else RUNNING
@@ -196,10 +197,13 @@ class EpisodeRules:
             # one (Σ blocks, dim) table: gathering observations is a single take
             obs_table = np.concatenate(self.obs).astype(np.float32)
             self._arrays = (is_target, distance, starts, n_starts, obs_table, row_base)
+            self._is_target = is_target
         return self._arrays
 
     def rows(self, targets: NDArray[np.int64], poses: NDArray[np.int64]) -> NDArray[np.int64]:
         """The table row of each (target, global pose)."""
+        if len(self.houses) == 1:  # equal blocks: a multiply-add instead of a gather
+            return targets * self.house.n_poses + poses
         return self.arrays()[5][targets] + poses
 
     def outcomes(
@@ -210,7 +214,13 @@ class EpisodeRules:
         steps: NDArray[np.int64],
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
         """`outcome` for arrays of robots."""
-        terminated = self.arrays()[0][self.rows(targets, poses)]
+        return self.outcomes_at(kind, self.rows(targets, poses), steps)
+
+    def outcomes_at(
+        self, kind: NDArray[np.uint8], rows: NDArray[np.int64], steps: NDArray[np.int64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
+        """`outcomes` of robots at table rows ``rows`` (see `rows`)."""
+        terminated = self._is_target[rows] if self._arrays is not None else self.arrays()[0][rows]
         truncated = ~terminated & (steps >= self.max_steps)
         end = terminated.view(np.uint8) + truncated.view(np.uint8) * np.uint8(2)
         return self.rewards_table().take(kind + end * np.uint8(4)), terminated, truncated
