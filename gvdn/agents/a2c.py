@@ -114,7 +114,7 @@ class A2CGroup:
         if not explore:
             return p.argmax(axis=1)
         n = len(obs) // self.n_seeds
-        u = np.concatenate([rng.random((n, 1)) for rng in self.rngs])
+        u = self.rngs[0].random((n, 1)) if self.n_seeds == 1 else np.concatenate([rng.random((n, 1)) for rng in self.rngs])
         return np.minimum((p.cumsum(axis=1) < u).sum(axis=1), p.shape[1] - 1)
 
     def values(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
@@ -149,9 +149,9 @@ class A2CGroup:
 
     def update(self) -> Logs:
         """One A2C step for every seed once the rollout holds ``n_steps`` steps."""
-        logs = nan_logs(self.n_seeds, *LOG_KEYS)
         if len(self.rollout) < self.config.n_steps:
-            return logs
+            return {}
+        logs = nan_logs(self.n_seeds, *LOG_KEYS)
         values = self._learn()
         self.rollout = []
         self.updates += 1

@@ -131,9 +131,9 @@ class DQNGroup:
     def q_values(self, obs: NDArray[np.float32], seeds: NDArray[np.int64]) -> NDArray[np.float32]:
         """Q(s, ·) of each row under its seed's network: one batched pass for rows laid out
         seed-major (the robots), else each row with its own seed's gathered weights (dialogs)."""
-        _, n, dense = seed_rows(seeds, self.n_seeds)
+        dense = self.n_seeds == 1 or seed_rows(seeds, self.n_seeds)[2]
         if dense:
-            x = torch.from_numpy(obs).view(self.n_seeds, n, -1)
+            x = torch.from_numpy(obs).view(self.n_seeds, -1, obs.shape[1])
             return self.q.forward(x).reshape(len(obs), -1).numpy()
         x = torch.from_numpy(obs)[:, None, :]
         return self.q.forward(x, torch.from_numpy(seeds)).reshape(len(obs), -1).numpy()
@@ -151,7 +151,10 @@ class DQNGroup:
         eps = self.config.epsilon(progress) if explore else 0.0
         if eps <= 0.0:
             return greedy
-        out = greedy.copy()
+        if self.n_seeds == 1:
+            rng = self.rngs[0]
+            explore_rows = rng.random(len(obs)) < eps
+            return np.where(explore_rows, rng.integers(self.n_actions, size=len(obs)), greedy)
         counts = np.bincount(seeds, minlength=self.n_seeds)
         order = np.argsort(seeds, kind="stable")
         draws, randoms = [], []
@@ -163,7 +166,7 @@ class DQNGroup:
         explore_rows[order] = np.concatenate(draws) < eps
         random = np.empty(len(seeds), dtype=np.int64)
         random[order] = np.concatenate(randoms)
-        return np.where(explore_rows, random, out)
+        return np.where(explore_rows, random, greedy)
 
     # -- experience and schedule ---------------------------------------------------------------
 
@@ -187,15 +190,17 @@ class DQNGroup:
         c = self.config
         period = c.update_every_episodes
         rounds = self.episodes // period - self.updated_at // period
-        logs = self._learn(rounds)
-        due = rounds > 0
-        self.collected[due] = 0
-        self.updated_at[due] = self.episodes[due]
+        logs: Logs = {}
+        if rounds.any():
+            logs = self._learn(rounds)
+            due = rounds > 0
+            self.collected[due] = 0
+            self.updated_at[due] = self.episodes[due]
         clock = self.episodes if self.sync_on == "navigation" else self.dialogs
         sync = clock // c.target_every_episodes > self.synced_at // c.target_every_episodes
         if sync.any():
             self.target.copy_from(self.q, torch.from_numpy(np.flatnonzero(sync)))
-        self.synced_at = np.where(sync, clock, self.synced_at)
+            self.synced_at[sync] = clock[sync]
         return logs
 
     def _learn(self, rounds: NDArray[np.int64]) -> Logs:

@@ -89,8 +89,8 @@ class StackedMLP:
 
     def forward(self, x: Tensor, seeds: Tensor | None = None) -> Tensor:
         """Outputs without autograd for ``x (S', N, in)``: all seeds, or the rows ``seeds``."""
-        with torch.inference_mode():
-            return mlp_forward(self.views(self.rows(seeds)), x)
+        with torch.no_grad():
+            return mlp_forward(self.params if seeds is None else self.views(self.rows(seeds)), x)
 
     def copy_from(self, other: StackedMLP, seeds: Tensor | None = None) -> None:
         """Copy ``other``'s parameters (of some seeds) into this one (a target-network sync)."""

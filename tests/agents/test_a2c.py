@@ -76,6 +76,6 @@ def test_update_waits_for_n_steps_and_logs_per_seed() -> None:
     for k in range(3):
         agent.observe(step)
         logs = agent.update()
-        assert np.isnan(logs["policy_loss"]).all() == (k < 2)
+        assert (logs == {}) == (k < 2)  # nothing logged before the rollout is full
     assert agent.updates.tolist() == [1, 1] and agent.rollout == []
     assert np.isfinite(logs["entropy"]).all()
