@@ -50,8 +50,8 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
 
     ## Observation Space
     ``Box(dim,)`` float32: the visual feature of the current view ⊕ GloVe(target) (paper
-    Eq. 2). ``dim`` = visual dim + 50 (semantic features: 50 + vocabulary + 64; scene
-    features: the same in every house).
+    Eq. 2). ``dim`` = visual dim + 50 (scene features, the default: 144 in every house, so
+    194; semantic: 50 + vocabulary + 64).
 
     ## Starting State
     A target drawn uniformly from the house's targets, then a pose drawn uniformly among those
@@ -78,7 +78,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
     ## Arguments
     ``house`` (name, scan id or `House`), ``dialog`` (none | rule | learned), ``dialog_policy``
     (callable ``(state, info) -> dialog action``; default for ``learned``: uniformly random),
-    ``visual`` (semantic | scene | resnet-tsv[:PATH]), ``perception`` (line-of-sight |
+    ``visual`` (scene | semantic | scene:no-appearance | resnet-tsv[:PATH]), ``perception`` (line-of-sight |
     annotated | a `Perception`: what the features and the dialog's visible objects see),
     ``noise`` (0.1), ``targets`` (categories),
     ``rewards``, ``max_steps`` (50), ``max_start_distance`` (15), ``data_dir``, ``seed``.

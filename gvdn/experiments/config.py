@@ -41,8 +41,10 @@ class TaskConfig:
     targets: tuple[str, ...] = ()
     """target categories; empty = the SPEC §3 rule (4 per house)"""
     visual: str = DEFAULT_VISUAL
-    """visual features: semantic (default), scene (what a camera would show, from the
-    perception and the house geometry) or resnet-tsv[:PATH]"""
+    """visual features: scene (default: what a camera would show, from the perception and the
+    house geometry, the same size in every house; docs/perception.md has the measurement that
+    chose it), semantic (the default before, with a per-view random code), scene:no-appearance
+    or resnet-tsv[:PATH]"""
     perception: Perception = DEFAULT_PERCEPTION
     """what the robot sees, the same for features and dialogs (SPEC §4a): mode line-of-sight
     (default) or annotated (REVERIE's boxes only, the behaviour before SPEC §4a), with the

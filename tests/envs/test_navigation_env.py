@@ -455,3 +455,13 @@ def test_bench_json_has_the_documented_shape(data_dir: Path) -> None:
     for b in out["batched"]:
         assert set(b) == {"n_envs", "steps_per_s", "with_features_steps_per_s"}
         assert b["steps_per_s"] > 0 and b["with_features_steps_per_s"] > 0
+
+
+def test_default_observation_has_the_same_size_in_every_house(
+    house_i: House, house_ii: House
+) -> None:
+    """The default (scene) features have no per-house vocabulary: 144 + 50 floats anywhere."""
+    sizes = {
+        NavigationEnv(h).observation_space.shape for h in (house_i, house_ii, generate_house(4))
+    }
+    assert sizes == {(144 + 50,)}

@@ -31,9 +31,9 @@ from gvdn.world.perception import PERCEPTIONS, Perception
 HOUSE = "procedural-0"
 
 
-def test_default_perception_is_line_of_sight() -> None:
+def test_defaults_are_line_of_sight_and_scene() -> None:
     task = ExperimentConfig().task
-    assert task.perception == PERCEPTIONS["line-of-sight"]
+    assert task.perception == PERCEPTIONS["line-of-sight"] and task.visual == "scene"
     text = dumps_toml(ExperimentConfig())
     assert '[task.perception]\nmode = "line-of-sight"\nrange_m = 8.0\nmin_box_px = 8' in text
 
