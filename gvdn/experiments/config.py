@@ -199,15 +199,21 @@ def merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def load_config(path: str | Path, **overrides: Any) -> ExperimentConfig:
-    """Read a TOML config over the defaults of its method; ``overrides`` win (None ignored)."""
+def read_toml(path: str | Path, missing: str = "") -> dict[str, Any]:
+    """A TOML file's contents; a missing or malformed file is a one-line ConfigError naming it
+    (``missing`` is added to the message of a missing one)."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
+        raise ConfigError(f"{path}: file not found{missing}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: malformed TOML ({exc})") from None
+
+
+def load_config(path: str | Path, **overrides: Any) -> ExperimentConfig:
+    """Read a TOML config over the defaults of its method; ``overrides`` win (None ignored)."""
+    data = read_toml(path)
     data = merge(data, {k: v for k, v in overrides.items() if v is not None})
     method = data.get("method", ExperimentConfig.method)
     base = to_dict(method_config(method))
@@ -237,14 +243,7 @@ def build_config(config_file: str | Path | None = None, **overrides: Any) -> Exp
 def read_config(path: str | Path) -> ExperimentConfig:
     """A run directory's saved ``config.toml`` (as written by `dumps_toml`; old layouts
     migrated); a missing or malformed file is a ConfigError naming it."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: malformed TOML ({exc})") from None
-    return saved_config(migrate(data))
+    return saved_config(migrate(read_toml(path)))
 
 
 def saved_config(data: dict[str, Any]) -> ExperimentConfig:

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -80,13 +79,10 @@ class CrossHouseSpec:
 
 def load_spec(path: str | Path, quick: bool = False) -> CrossHouseSpec:
     """The spec of a cross-house TOML file (its ``[quick]`` table applied with ``quick``)."""
+    from gvdn.experiments.config import read_toml
+
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found (run from the repository root, or give a path)") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: malformed TOML ({exc})") from None
+    data = read_toml(path, " (run from the repository root, or give a path)")
     table = dict(data.get(EXPERIMENT, {}))
     if quick:
         table.update(data.get("quick", {}))

@@ -81,11 +81,25 @@ def navigable(
     house: House, viewpoint_index: int, heading_index: int, elevation_index: int
 ) -> list[int]:
     """MatterSim's ``navigableLocations`` minus the current viewpoint, best candidate first."""
-    vp = house.viewpoints[viewpoint_index]
     adjusted = math.pi / 2 - heading_rad(heading_index)
     cam_x, cam_y = math.cos(adjusted), math.sin(adjusted)
     elevation = elevation_rad(elevation_index)
     scored = []
+    for j, tx, ty, pitch in neighbour_geometry(house, viewpoint_index):
+        if tx * cam_x + ty * cam_y < COS_HALF_HFOV:
+            continue
+        rel_heading = math.atan2(tx * cam_y - ty * cam_x, tx * cam_x + ty * cam_y)
+        rel_elevation = pitch - elevation
+        scored.append((math.sqrt(rel_heading**2 + rel_elevation**2), j))
+    scored.sort(key=lambda s: s[0])  # stable, like MatterSim's sort on distinct keys
+    return [j for _, j in scored]
+
+
+def neighbour_geometry(house: House, viewpoint_index: int) -> list[tuple[int, float, float, float]]:
+    """``(j, tx, ty, pitch)`` of each unobstructed neighbour ``j`` at another horizontal place:
+    the unit horizontal direction to it and the angle up to it (``atan2(dz, horizontal)``)."""
+    vp = house.viewpoints[viewpoint_index]
+    out = []
     for neighbor_id in vp.neighbors:
         j = house.viewpoint_index[neighbor_id]
         nx, ny, nz = house.viewpoints[j].position
@@ -93,14 +107,8 @@ def navigable(
         horizontal = math.hypot(dx, dy)
         if horizontal == 0.0:
             continue
-        tx, ty = dx / horizontal, dy / horizontal
-        if tx * cam_x + ty * cam_y < COS_HALF_HFOV:
-            continue
-        rel_heading = math.atan2(tx * cam_y - ty * cam_x, tx * cam_x + ty * cam_y)
-        rel_elevation = math.atan2(dz, horizontal) - elevation
-        scored.append((math.sqrt(rel_heading**2 + rel_elevation**2), j))
-    scored.sort(key=lambda s: s[0])  # stable, like MatterSim's sort on distinct keys
-    return [j for _, j in scored]
+        out.append((j, dx / horizontal, dy / horizontal, math.atan2(dz, horizontal)))
+    return out
 
 
 @dataclass(frozen=True)
@@ -163,16 +171,7 @@ def _forward_candidates(house: House, viewpoint_index: int) -> list[list[int | N
     neighbour geometry is computed once per viewpoint and the field-of-view test and
     relative heading once per heading, instead of once per pose.
     """
-    vp = house.viewpoints[viewpoint_index]
-    geometry = []
-    for neighbor_id in vp.neighbors:
-        j = house.viewpoint_index[neighbor_id]
-        nx, ny, nz = house.viewpoints[j].position
-        dx, dy, dz = nx - vp.position[0], ny - vp.position[1], nz - vp.position[2]
-        horizontal = math.hypot(dx, dy)
-        if horizontal == 0.0:
-            continue
-        geometry.append((j, dx / horizontal, dy / horizontal, math.atan2(dz, horizontal)))
+    geometry = neighbour_geometry(house, viewpoint_index)
     best: list[list[int | None]] = [[None] * N_HEADINGS for _ in range(N_ELEVATIONS)]
     for h in range(N_HEADINGS):
         adjusted = math.pi / 2 - heading_rad(h)
