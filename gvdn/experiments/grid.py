@@ -141,11 +141,15 @@ def run_name(config: ExperimentConfig) -> str:
 
 
 def check_houses(houses: Sequence[str], data_dir: str | None) -> None:
-    """Load every house once, so a bad name or missing data fails before any worker starts."""
+    """Load every house once, so a bad name or missing data fails before any worker starts.
+
+    A multi-house run's ``house`` is its houses joined by commas (``A,B,C``); each is checked.
+    """
     from gvdn.envs.setup import resolve_house
 
-    for house in _unique(houses):
-        resolve_house(house, data_dir or None)
+    names = [name.strip() for house in houses for name in house.split(",")]
+    for name in _unique(names):
+        resolve_house(name, data_dir or None)
 
 
 # -- outcomes and events -------------------------------------------------------------------

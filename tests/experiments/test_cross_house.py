@@ -66,3 +66,16 @@ def test_quick_cross_house_reports_seen_and_unseen_success(tmp_path: Path) -> No
     assert (tree / "experiment.json").is_file()
     assert all(any(tree.glob(f"runs/*/{r.name}/{UNSEEN_FILE}")) for r in runs)  # runs/<world>/
     assert check_tree(tree, tmp_path / "fresh") == []
+
+
+def test_the_full_specs_houses_pass_the_grids_house_check() -> None:
+    """The full run's house is ``A,B,...``: the grid's up-front check must take each scan."""
+    from gvdn.errors import GvdnError
+    from gvdn.experiments.grid import check_houses
+
+    spec = load_spec(SPEC)
+    if not all((DATA_DIR / "connectivity" / f"{s}_connectivity.json").is_file() for s in spec.train_houses):
+        pytest.skip("the full spec's scans are not in the data directory")
+    check_houses([spec.house], str(DATA_DIR))
+    with pytest.raises(GvdnError, match="unknown house 'nowhere'"):
+        check_houses([spec.house + ",nowhere"], str(DATA_DIR))
