@@ -10,6 +10,7 @@ from gvdn.cli.common import add_data_dir, add_perception, positive_int, seed_lis
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the command."""
+    from gvdn.experiments.config import ExperimentConfig as D  # the defaults, so help cannot drift
     from gvdn.experiments.methods import METHODS
 
     p = sub.add_parser(
@@ -19,25 +20,31 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "once in one process (--seeds: a seed group, every seed's robots stepped and networks "
         "computed as one batch, each seed with its own random streams and its own run directory "
         "OUT/<method>__<house>__<seed>). Every --eval-every frames the greedy policy is "
-        "evaluated on 100 fixed episodes (noise on), a row is appended to metrics.csv and a "
-        "checkpoint written; re-running the same command resumes.",
+        f"evaluated on {D.eval_episodes} fixed episodes (noise on), a row is appended to "
+        "metrics.csv and a checkpoint written; re-running the same command resumes.",
     )
-    p.add_argument("--method", choices=sorted(METHODS), help="method (default gvdn-a)")
+    p.add_argument("--method", choices=sorted(METHODS), help=f"method (default {D.method})")
     p.add_argument(
-        "--house", help="house-I, house-II, a scan id or procedural-<seed> (default house-I)"
+        "--house", help=f"house-I, house-II, a scan id or procedural-<seed> (default {D.house})"
     )
     seeds = p.add_mutually_exclusive_group()
-    seeds.add_argument("--seed", type=int, help="random seed (default 0)")
+    seeds.add_argument("--seed", type=int, help=f"random seed (default {D.seed})")
     seeds.add_argument("--seeds", type=seed_list, metavar="SEEDS",
                        help="a seed group: N (seeds 0..N-1), A-B or A,B,C; needs --out")  # fmt: skip
-    p.add_argument("--frames", type=positive_int, help="navigation frames (default 1750000)")
+    p.add_argument("--frames", type=positive_int, help=f"navigation frames (default {D.frames})")
     p.add_argument(
-        "--eval-every", type=positive_int, help="frames between evaluations (default 5000)"
+        "--eval-every",
+        type=positive_int,
+        help=f"frames between evaluations (default {D.eval_every})",
     )
     p.add_argument(
-        "--eval-episodes", type=positive_int, help="episodes per evaluation (default 100)"
+        "--eval-episodes",
+        type=positive_int,
+        help=f"episodes per evaluation (default {D.eval_episodes})",
     )
-    p.add_argument("--n-envs", type=positive_int, help="robots per seed stepped together (default 10)")
+    p.add_argument(
+        "--n-envs", type=positive_int, help=f"robots per seed stepped together (default {D.n_envs})"
+    )
     add_perception(p, "features and dialogs; default: the config's, line-of-sight")
     p.add_argument("--config", metavar="FILE", help="a TOML config; flags override it")
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/METHOD__HOUSE__SEED); "
