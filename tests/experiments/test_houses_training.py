@@ -15,6 +15,8 @@ from gvdn.experiments.config import build_config
 from gvdn.experiments.runner import VOCABULARY_FILE, load_run, train
 from gvdn.experiments.training import GroupTrainer, house_names
 
+from ..conftest import DATA_DIR, requires_all_scans
+
 A, B, UNSEEN = "procedural-1-1x2x2", "procedural-3-1x2x2", "procedural-2-1x2x2"
 """small procedural houses (the default scene features have one size in every house)"""
 
@@ -60,3 +62,31 @@ def test_houses_whose_features_differ_in_size_are_refused() -> None:
     assert house_names(f" {A} , {B}") == [A, B]
     with pytest.raises(ConfigError):
         house_names(f"{A},{A}")
+
+
+REAL_A, REAL_B, REAL_UNSEEN = "17DRP5sb8fy", "HxpKQynjfin", "zsNo4HB9uLZ"
+"""three small Matterport scans that are neither of the paper's houses (train, train, val)"""
+
+
+@requires_all_scans
+@pytest.mark.parametrize("method", ["nav-dqn", "nav-a2c", "nav-rbd-dqn", "nav-rbd-a2c", "gvdn-d", "gvdn-a"])
+def test_every_method_trains_on_a_scan_other_than_the_papers(method: str, tmp_path: Path) -> None:
+    config = build_config(method=method, house=REAL_A, frames=1000, eval_every=500, eval_episodes=10,
+                          data_dir=str(DATA_DIR))  # fmt: skip
+    run = train(config, tmp_path / "run", tensorboard=False)
+    rows = (run / "metrics.csv").read_text().splitlines()
+    assert len(rows) == 1 + 3  # header, frames 0, 500, 1000
+    trainer = load_run(run)
+    assert trainer.envs.obs_dim == GroupTrainer([build_config(
+        method=method, house="house-I", data_dir=str(DATA_DIR))]).envs.obs_dim  # fmt: skip
+
+
+@requires_all_scans
+def test_training_across_real_scans_and_evaluating_on_an_unseen_one(tmp_path: Path) -> None:
+    config = build_config(method="gvdn-a", house=f"{REAL_A},{REAL_B}", frames=1000, eval_every=1000,
+                          eval_episodes=10, data_dir=str(DATA_DIR))  # fmt: skip
+    run = train(config, tmp_path / "run", tensorboard=False)
+    record = json.loads((run / VOCABULARY_FILE).read_text())
+    assert record["houses"] == [REAL_A, REAL_B]
+    result = load_run(run).evaluate_on([REAL_UNSEEN], 20)
+    assert len(result.success) == 20 and set(result.per_house([REAL_UNSEEN])) == {REAL_UNSEEN}
