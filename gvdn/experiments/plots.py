@@ -277,12 +277,16 @@ def plot_final_success(records: Sequence[RunRecord], houses: Sequence[str] | Non
 
 
 def save(fig: Figure, out_dir: str | Path, name: str) -> list[Path]:
-    """Write ``name.png`` (150 dpi) and ``name.pdf``; return both paths."""
+    """Write ``name.png`` (150 dpi) and ``name.pdf``; return both paths.
+
+    The PDF carries no creation date, so redrawing committed figures from the same evidence
+    gives the same bytes and leaves ``git status`` clean.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{name}.png", out / f"{name}.pdf"]
     fig.savefig(paths[0], dpi=150)
-    fig.savefig(paths[1])
+    fig.savefig(paths[1], metadata={"CreationDate": None})
     return paths
 
 

@@ -199,3 +199,17 @@ def test_merging_two_grids_refuses_a_run_twice(tmp_path: Path) -> None:
     assert len(both.worlds) == 2 and both.figures_by_world
     with pytest.raises(ConfigError, match="given twice"):
         load_run_set(a).merged(load_run_set(a))
+
+
+def test_a_seed_groups_wall_time_counts_once() -> None:
+    """Runs trained as one group share a clock; summing them would count the process 10 times."""
+    from gvdn.experiments.results.markdown import training_seconds
+    from gvdn.experiments.results.runs import RunRecord
+
+    def run(method: str, seed: int, wall: float) -> RunRecord:
+        data = {"frames": FRAMES.astype(float), "wall_seconds": np.linspace(0, wall, len(FRAMES))}
+        return RunRecord(method, "house-I", seed, Path(f"{method}{seed}"), data)
+
+    group = [run("nav-dqn", seed, 600.0) for seed in range(10)]
+    alone = [run("gvdn-d", 0, 300.0), run("gvdn-d", 1, 310.0)]
+    assert training_seconds(group + alone) == (600.0 + 300.0 + 310.0, 3)

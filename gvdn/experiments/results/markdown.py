@@ -92,16 +92,29 @@ def setup_section(records: Sequence[RunRecord], invocations: Sequence[dict[str, 
     frames = sorted({int(r.frames[-1]) for r in records})
     steps = sorted({int(np.median(np.diff(r.frames))) for r in records if len(r.frames) > 1})
     seeds = sorted({r.seed for r in records})
-    train_s = sum(float(r.data["wall_seconds"][-1]) for r in records if r.has("wall_seconds"))
+    train_s, processes = training_seconds(records)
     lines = [
         f"- runs: {len(records)} ({len(methods_of(records))} methods × "
         f"{len(houses_of(records))} houses, seeds {', '.join(map(str, seeds))}; "
         f"{len(runs)} method–house cells)",
         f"- frames per run (last evaluation): {', '.join(f'{f:,}' for f in frames)}; "
         f"evaluation every {', '.join(f'{s:,}' for s in steps) or '—'} frames",
-        f"- training time summed over runs (metrics' wall_seconds): {train_s / 3600:.2f} h",
+        f"- training wall time: {train_s / 3600:.2f} h summed over {processes} training processes "
+        "(the runs of a seed group share one clock, metrics' wall_seconds, and count once)",
     ]
     return "\n".join(lines + [invocation_line(inv) for inv in invocations])
+
+
+def training_seconds(records: Sequence[RunRecord]) -> tuple[float, int]:
+    """Wall time of the processes that trained the runs, and how many there were.
+
+    The seeds of a seed group are trained by one process, and each of their metrics.csv
+    records that process's clock, so their final ``wall_seconds`` are equal: such runs (same
+    method and house, same final clock) count once, a run trained alone counts by itself.
+    """
+    clocks = {(r.method, r.house, float(r.data["wall_seconds"][-1]))
+              for r in records if r.has("wall_seconds")}  # fmt: skip
+    return sum(c[2] for c in clocks), len(clocks)
 
 
 def invocation_line(inv: dict[str, Any]) -> str:
