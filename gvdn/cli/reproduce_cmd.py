@@ -173,8 +173,12 @@ def _header(spec: Any, out: Path, plan: Any, args: argparse.Namespace) -> str:
     where = args.address or "local"
     workers = f"{args.workers or default_workers()} workers"
     backend = f"ray ({where})" if args.address else f"{args.backend} ({workers})"
-    return (f"gvdn reproduce: {spec.size} runs ({len(set(spec.methods))} methods × {len(set(spec.houses))} "
-            f"houses × {len(set(spec.seeds))} seeds) × {spec.frames:,} frames into {out}; "
+    houses = sorted(set(spec.houses))
+    sizes = sorted({h.count(",") + 1 for h in houses})
+    sets = ("houses" if sizes == [1] else  # a multi-house run's house is "A,B,C"
+            f"house set{'s' if len(houses) > 1 else ''} of {'/'.join(map(str, sizes))} houses")  # fmt: skip
+    return (f"gvdn reproduce: {spec.size} runs ({len(set(spec.methods))} methods × {len(houses)} "
+            f"{sets} × {len(set(spec.seeds))} seeds) × {spec.frames:,} frames into {out}; "
             f"{skipped} complete, {resumed} to resume, {len(plan.jobs) - resumed} new; backend {backend}")  # fmt: skip
 
 
