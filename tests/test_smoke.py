@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import subprocess
 import sys
 
@@ -18,9 +19,16 @@ def test_import_registers_envs() -> None:
 
 
 def test_cli_help_lists_every_command() -> None:
+    """Each command is registered, and `gvdn --help` names every one in its command list."""
+    from gvdn.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    commands = {"houses", "perception", "data", "train", "evaluate", "reproduce", "plot", "demo",
+                "bench", "dialog", "operator"}  # fmt: skip
+    assert commands <= set(sub.choices)
     out = subprocess.run(
         [sys.executable, "-m", "gvdn", "--help"], capture_output=True, text=True, check=True
     ).stdout
-    commands = ("houses", "perception", "data", "train", "evaluate", "reproduce", "plot", "demo")
-    for command in (*commands, "bench"):
-        assert command in out
+    listed = {line.split()[0] for line in out.splitlines() if line.startswith("    ") and line.split()}
+    assert set(sub.choices) <= listed
