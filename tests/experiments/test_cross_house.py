@@ -14,18 +14,16 @@ from gvdn.errors import ConfigError
 from gvdn.experiments.cross_house import UNSEEN_FILE, load_spec
 from gvdn.experiments.evidence import check_tree
 
-from ..conftest import DATA_DIR, REPO, requires_data
+from ..conftest import DATA_DIR, REPO, requires_all_scans, requires_data
 
 SPEC = REPO / "configs" / "cross-house.toml"
 
 
+@requires_all_scans  # the split metadata and the spec's scans come with the 90-scan data
 def test_the_committed_spec_trains_on_train_scans_and_tests_on_val_scans() -> None:
     import csv
 
-    splits = {}
     metadata = DATA_DIR / "sstk-metadata" / "matterport3d.csv"
-    if not metadata.is_file():
-        pytest.skip(f"no {metadata}")
     with metadata.open() as f:
         splits = {row["id"]: row["split"] for row in csv.DictReader(f)}
     for quick in (False, True):
@@ -68,14 +66,13 @@ def test_quick_cross_house_reports_seen_and_unseen_success(tmp_path: Path) -> No
     assert check_tree(tree, tmp_path / "fresh") == []
 
 
+@requires_all_scans
 def test_the_full_specs_houses_pass_the_grids_house_check() -> None:
     """The full run's house is ``A,B,...``: the grid's up-front check must take each scan."""
     from gvdn.errors import GvdnError
     from gvdn.experiments.grid import check_houses
 
     spec = load_spec(SPEC)
-    if not all((DATA_DIR / "connectivity" / f"{s}_connectivity.json").is_file() for s in spec.train_houses):
-        pytest.skip("the full spec's scans are not in the data directory")
     check_houses([spec.house], str(DATA_DIR))
     with pytest.raises(GvdnError, match="unknown house 'nowhere'"):
         check_houses([spec.house + ",nowhere"], str(DATA_DIR))
