@@ -134,6 +134,7 @@ def _interval(values: list[float]) -> str:
 def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any]]) -> str:
     """RESULTS.md of a cross-house grid: seen and unseen success per method, with intervals."""
     from gvdn.experiments.report import FINAL_EVALS, final_value, label, load_runs
+    from gvdn.experiments.results.markdown import invocation_line, training_seconds
 
     records = load_runs(runs_dir)
     if not records:
@@ -157,9 +158,10 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
         f"evaluations on the training houses ({spec['eval_episodes']} episodes each); unseen = "
         f"success over {spec['unseen_episodes']} episodes on the unseen houses, greedy, noise on",
     ]
-    for inv in invocations:
-        lines.append(f"- `{inv.get('command', '?')}` ({inv.get('started', '?')}): wall time "
-                     f"{float(inv.get('wall_seconds', 0)) / 60:.1f} min on {inv.get('workers', '?')} workers")  # fmt: skip
+    train_s, processes = training_seconds(records)
+    lines.append(f"- training wall time: {train_s / 3600:.2f} h summed over {processes} training "
+                 "processes (metrics' wall_seconds; the runs of a seed group share one clock)")  # fmt: skip
+    lines += [invocation_line(inv) for inv in invocations]
     lines += [
         "",
         "## Success on seen and unseen houses",

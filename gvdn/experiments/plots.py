@@ -16,6 +16,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -63,6 +64,23 @@ MISLED_SHARE = "misled_share"
 def style(method: str) -> dict[str, object]:
     """Colour, line style and width of a method (grey for an unknown one)."""
     return STYLES.get(method, {"color": "#999999", "linestyle": "--", "linewidth": 1.4})
+
+
+def house_title(house: str) -> str:
+    """A panel's title: the house, or for runs over a house set (``A,B,C``) how many houses."""
+    n = house.count(",") + 1
+    return house if n == 1 else f"{n} houses, one drawn per episode"
+
+
+def house_slug(house: str) -> str:
+    """A house in a file name: the house, or ``<n>-houses`` for a house set."""
+    n = house.count(",") + 1
+    return house if n == 1 else f"{n}-houses"
+
+
+def _suptitle(fig: Figure, text: str, **kwargs: Any) -> None:
+    """The figure's title, wrapped to its width (a one-panel figure is narrow)."""
+    fig.suptitle(text, wrap=True, **kwargs)
 
 
 def _figure(n_rows: int, n_cols: int) -> tuple[Figure, np.ndarray]:
@@ -114,7 +132,8 @@ def _legend(fig: Figure, axes: np.ndarray, records: Sequence[RunRecord], methods
     handles = [Line2D([], [], label=label(m), **style(m)) for m in methods]  # type: ignore[arg-type]
     note = _seeds_text(records, methods)
     if window > 1:
-        note += f"; moving average over {window} evaluations ({window * every:,.0f} frames)"
+        note += ";\n" if fig.get_figwidth() < 2 * PANEL_SIZE_IN[0] else "; "
+        note += f"moving average over {window} evaluations ({window * every:,.0f} frames)"
     entries = [*handles, *extra]
     fits = max(2, int(fig.get_figwidth() / 2.3))  # legend entries per row that fit the width
     fig.legend(handles=entries, loc="outside lower center", ncol=min(fits, len(entries)),
@@ -149,12 +168,12 @@ def plot_success(records: Sequence[RunRecord], houses: Sequence[str] | None = No
         window = draw_curves(ax, records, methods, house, "success_rate")
         line = _random_line(ax, house)
         extra = [line] if line is not None else extra
-        ax.set_title(house)
+        ax.set_title(house_title(house))
         ax.set_ylabel("success rate")
         ax.set_ylim(0, 1)
         ax.yaxis.set_major_formatter(PercentFormatter(xmax=1.0))
         _frames_axis(ax)
-    fig.suptitle("Fig. 2 — Success rate during training (greedy evaluation on fixed episodes, noise on)")
+    _suptitle(fig, "Fig. 2 — Success rate during training (greedy evaluation on fixed episodes, noise on)")
     _legend(fig, axes, records, methods, window, _eval_every(records), extra)
     return fig
 
@@ -170,7 +189,7 @@ def plot_successful_dialogs(records: Sequence[RunRecord], houses: Sequence[str] 
     mark = None
     for ax, house in zip(axes[0], houses, strict=True):
         window = draw_curves(ax, records, present, house, "successful_dialogs_in_window")
-        ax.set_title(house)
+        ax.set_title(house_title(house))
         ax.set_ylabel(f"successful dialogs per {every:,.0f} frames")
         _frames_axis(ax)
         ax.set_ylim(bottom=0)
@@ -180,7 +199,7 @@ def plot_successful_dialogs(records: Sequence[RunRecord], houses: Sequence[str] 
                           label="750k frames (paper: decline after)")  # fmt: skip
     for ax in axes[0]:
         ax.sharey(axes[0][0]) if ax is not axes[0][0] else None
-    fig.suptitle("Fig. 4 — Successful dialogs during training")
+    _suptitle(fig, "Fig. 4 — Successful dialogs during training")
     _legend(fig, axes, records, present, window, every, [mark] if mark else [])
     return fig
 
@@ -196,7 +215,7 @@ def plot_cost(records: Sequence[RunRecord], house: str, figure_number: int | Non
     _frames_axis(ax)
     ax.set_title("2 units per navigation step + 1 unit per dialog turn", fontsize="medium")
     prefix = f"Fig. {figure_number} — " if figure_number else ""
-    fig.suptitle(f"{prefix}Total cost per episode, {house}")
+    _suptitle(fig, f"{prefix}Total cost per episode, {house_title(house)}")
     fig.set_size_inches(7.5, 5.2)
     _legend(fig, axes, records, methods, window, _eval_every(records))
     return fig
@@ -213,11 +232,11 @@ def plot_dialogs_per_episode(records: Sequence[RunRecord], houses: Sequence[str]
     for r, (column, ylabel) in enumerate(rows):
         for ax, house in zip(axes[r], houses, strict=True):
             window = draw_curves(ax, records, methods, house, column)
-            ax.set_title(f"{house}: {'training' if r == 0 else 'greedy evaluation'}")
+            ax.set_title(f"{house_title(house)}: {'training' if r == 0 else 'greedy evaluation'}")
             ax.set_ylabel(ylabel)
             ax.set_ylim(bottom=0)
             _frames_axis(ax)
-    fig.suptitle("Dialogs per episode over training (a policy can loop on the dialog action)")
+    _suptitle(fig, "Dialogs per episode over training (a policy can loop on the dialog action)")
     _legend(fig, axes, records, methods, window, _eval_every(records))
     return fig
 
@@ -230,11 +249,11 @@ def plot_dialog_turns(records: Sequence[RunRecord], houses: Sequence[str] | None
     window = 1
     for ax, house in zip(axes[0], houses, strict=True):
         window = draw_curves(ax, records, methods, house, "mean_dialog_turns")
-        ax.set_title(house)
+        ax.set_title(house_title(house))
         ax.set_ylabel("turns per dialog (training)")
         ax.set_ylim(bottom=0)
         _frames_axis(ax)
-    fig.suptitle("Mean dialog turns during training (at most 20 per dialog)")
+    _suptitle(fig, "Mean dialog turns during training (at most 20 per dialog)")
     _legend(fig, axes, records, methods, window, _eval_every(records))
     return fig
 
@@ -269,9 +288,9 @@ def plot_final_success(records: Sequence[RunRecord], houses: Sequence[str] | Non
         ax.set_ylim(0, 1.08)
         ax.yaxis.set_major_formatter(PercentFormatter(xmax=1.0))
         ax.set_ylabel("final success rate")
-        ax.set_title(house)
+        ax.set_title(house_title(house))
         ax.grid(True, axis="y", alpha=0.3, linewidth=0.6)
-    fig.suptitle("Final success rate: mean of the last 5 evaluations, mean over seeds\n"
+    _suptitle(fig, "Final success rate: mean of the last 5 evaluations, mean over seeds\n"
                  "(error bar: 95 % t-interval over seeds; dots: single seeds)", fontsize="large")  # fmt: skip
     return fig
 
@@ -300,12 +319,12 @@ def plot_misled_dialogs(records: Sequence[RunRecord], houses: Sequence[str] | No
     window = 1
     for ax, house in zip(axes[0], houses, strict=True):
         window = draw_curves(ax, shares, methods, house, MISLED_SHARE)
-        ax.set_title(house)
+        ax.set_title(house_title(house))
         ax.set_ylabel("training dialogs that misled")
         ax.set_ylim(0, 1)
         ax.yaxis.set_major_formatter(PercentFormatter(xmax=1.0))
         _frames_axis(ax)
-    fig.suptitle("Training dialogs that name a wrong room")
+    _suptitle(fig, "Training dialogs that name a wrong room")
     _legend(fig, axes, shares, methods, window, _eval_every(records))
     return fig
 
@@ -326,7 +345,7 @@ def world_figures(records: Sequence[RunRecord]) -> list[tuple[str, Figure]]:
         figures.append(("fig4_successful_dialogs", plot_successful_dialogs(records, houses)))
     for house in houses:
         number = {"house-I": 5, "house-II": 6}.get(house)
-        name = f"fig{number}_total_cost_{house}" if number else f"total_cost_{house}"
+        name = f"fig{number}_total_cost_{house}" if number else f"total_cost_{house_slug(house)}"
         figures.append((name, plot_cost(records, house, number)))
     if any(r.method in DIALOG_METHODS for r in records):
         figures.append(("dialogs_per_episode", plot_dialogs_per_episode(records, houses)))
@@ -359,7 +378,7 @@ def plot_run_set(run_set: RunSet, out: Path) -> list[Path]:
             target = target / world.name
         for name, fig in world_figures(records):
             if run_set.figures_by_world:
-                fig.suptitle(f"{fig.get_suptitle()}\n{world.title}")
+                _suptitle(fig, f"{fig.get_suptitle()}\n{world.title}")
             pngs.append(save(fig, target, name)[0])
         atomic_write_text(target / "final_success.md", success_table(records) + "\n")
     return pngs

@@ -124,3 +124,14 @@ def test_misled_share_is_misled_over_dialogs_per_window(grid: Path) -> None:
     expected = misled[keep] / dialogs[keep]
     assert line.get_xdata() == pytest.approx(run.frames[keep])
     assert line.get_ydata() == pytest.approx(expected)  # no smoothing over 30 evaluations
+
+
+def test_a_house_set_is_named_by_its_size_in_titles_and_file_names(tmp_path: Path) -> None:
+    """A multi-house run's house is ``A,B,C``: the panels and file names say "3 houses"."""
+    root = write_grid(tmp_path, paper_like, methods=("nav-a2c",), houses=("house-I,house-II,procedural-3",),
+                      seeds=(0,), frames=FRAMES)  # fmt: skip
+    fig = plot_success(load_runs(root))
+    assert [ax.get_title() for ax in fig.axes] == ["3 houses, one drawn per episode"]
+    names = {p.stem for p in plot_all(root)}
+    assert "total_cost_3-houses" in names
+    assert not any("," in name for name in names)
