@@ -172,8 +172,12 @@ def test_report_puts_both_worlds_side_by_side(two_worlds: Path) -> None:
     table = text.split("## The paper's claims, checked, world by world")[1].split("## Dialogs")[0]
     header = f"| claim | {LOS_TITLE} | {ANNOTATED_TITLE} |"
     assert header in table
-    claim_rows = [line for line in table.splitlines() if line.startswith("| **(")]
+    short, full = table.split("Every comparison:")
+    claim_rows = [line for line in full.splitlines() if line.startswith("| **(")]
     assert len(claim_rows) == 5
+    # the summary above the full table repeats its verdict rows, and only those
+    assert header in short
+    assert [line for line in short.splitlines() if line.startswith("| ")][1:] == claim_rows
     for row in claim_rows:
         cells = row.split(" | ")
         assert cells[1].startswith("**reproduced**") and cells[2].startswith(

@@ -134,6 +134,19 @@ def _tally(claim: Claim) -> str:
     return f"{good} reproduced, {bad} not, {len(verdicts) - good - bad} inconclusive"
 
 
+def claims_summary(claims: dict[World, list[Claim]]) -> str:
+    """Markdown: the claims' verdicts alone, a column per world (the table's bold rows)."""
+    worlds = list(claims)
+    lines = [
+        "| claim | " + " | ".join(w.title for w in worlds) + " |",
+        "|---|" + "---|" * len(worlds),
+    ]
+    for i, claim in enumerate(next(iter(claims.values()))):
+        cells = [f"**{claims[w][i].verdict}** ({_tally(claims[w][i])})" for w in worlds]
+        lines.append(f"| **({claim.key})** {claim.statement} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def claims_table(claims: dict[World, list[Claim]]) -> str:
     """Markdown: one table of the claims and their comparisons, a column per world."""
     worlds = list(claims)
@@ -232,7 +245,8 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
     for w in worlds:
         parts += ["", f"### {w.title}", "", success_table(run_set.of(w))]
     parts += ["", "## The paper's claims, checked, world by world", "", RULE]
-    parts += ["", claims_table(claims)]
+    parts += ["", "In short:", "", claims_summary(claims)]
+    parts += ["", "Every comparison:", "", claims_table(claims)]
     parts += ["", dialogs_section(run_set)]
     parts += ["", "## Per-world detail: the evidence behind each claim"]
     for w in worlds:
