@@ -68,14 +68,12 @@ def style(method: str) -> dict[str, object]:
 
 def house_title(house: str) -> str:
     """A panel's title: the house, or for runs over a house set (``A,B,C``) how many houses."""
-    n = house.count(",") + 1
-    return house if n == 1 else f"{n} houses, one drawn per episode"
+    return house if "," not in house else f"{house.count(',') + 1} houses, one drawn per episode"
 
 
 def house_slug(house: str) -> str:
     """A house in a file name: the house, or ``<n>-houses`` for a house set."""
-    n = house.count(",") + 1
-    return house if n == 1 else f"{n}-houses"
+    return house if "," not in house else f"{house.count(',') + 1}-houses"
 
 
 def _suptitle(fig: Figure, text: str, **kwargs: Any) -> None:

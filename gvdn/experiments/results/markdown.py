@@ -134,31 +134,31 @@ def _tally(claim: Claim) -> str:
     return f"{good} reproduced, {bad} not, {len(verdicts) - good - bad} inconclusive"
 
 
+def _claims_header(worlds: Sequence[World]) -> list[str]:
+    return ["| claim | " + " | ".join(w.title for w in worlds) + " |", "|---|" + "---|" * len(worlds)]
+
+
+def _claim_row(claim: Claim, per_world: Sequence[Claim]) -> str:
+    """A claim's bold row: its verdict and tally in each world."""
+    cells = [f"**{c.verdict}** ({_tally(c)})" for c in per_world]
+    return f"| **({claim.key})** {claim.statement} | " + " | ".join(cells) + " |"
+
+
 def claims_summary(claims: dict[World, list[Claim]]) -> str:
     """Markdown: the claims' verdicts alone, a column per world (the table's bold rows)."""
     worlds = list(claims)
-    lines = [
-        "| claim | " + " | ".join(w.title for w in worlds) + " |",
-        "|---|" + "---|" * len(worlds),
-    ]
-    for i, claim in enumerate(next(iter(claims.values()))):
-        cells = [f"**{claims[w][i].verdict}** ({_tally(claims[w][i])})" for w in worlds]
-        lines.append(f"| **({claim.key})** {claim.statement} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    rows = [_claim_row(claim, [claims[w][i] for w in worlds])
+            for i, claim in enumerate(next(iter(claims.values())))]  # fmt: skip
+    return "\n".join(_claims_header(worlds) + rows)
 
 
 def claims_table(claims: dict[World, list[Claim]]) -> str:
     """Markdown: one table of the claims and their comparisons, a column per world."""
     worlds = list(claims)
-    lines = [
-        "| claim | " + " | ".join(w.title for w in worlds) + " |",
-        "|---|" + "---|" * len(worlds),
-    ]
-    first = next(iter(claims.values()))
-    for i, claim in enumerate(first):
+    lines = _claims_header(worlds)
+    for i, claim in enumerate(next(iter(claims.values()))):
         per_world = [claims[w][i] for w in worlds]
-        cells = [f"**{c.verdict}** ({_tally(c)})" for c in per_world]
-        lines.append(f"| **({claim.key})** {claim.statement} | " + " | ".join(cells) + " |")
+        lines.append(_claim_row(claim, per_world))
         labels = list(dict.fromkeys(x.label for c in per_world for x in c.checks))
         for name in labels:
             cells = []
