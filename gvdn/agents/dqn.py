@@ -173,6 +173,11 @@ class DQNGroup:
     def observe(self, step: Transitions) -> None:
         """Store the learnable rows in each seed's buffer; count every row as collected."""
         self.collected += np.bincount(step.seeds, minlength=self.n_seeds)
+        self.store(step)
+
+    def store(self, step: Transitions) -> None:
+        """Store the learnable rows in each seed's buffer without counting them as collected
+        (a warm start's dialogs: they do not pace the updates)."""
         keep = step.learn & (step.actions < self.n_actions)
         for s in range(self.n_seeds):
             rows = keep & (step.seeds == s)
@@ -216,6 +221,11 @@ class DQNGroup:
                 per_round = np.minimum(per_round, c.max_gradient_steps)
             steps += np.where((rounds > r) & ready, per_round, 0)
         self.updates += (rounds > 0) & ready
+        return self.train_steps(steps)
+
+    def train_steps(self, steps: NDArray[np.int64]) -> Logs:
+        """``steps[s]`` minibatch steps for each seed ``s`` (all seeds' k-th steps batched);
+        the logs are each seed's means (NaN for a seed without a step)."""
         logs = nan_logs(self.n_seeds, *(self.log_prefix + k for k in LOG_KEYS))
         if not steps.any():
             return logs
@@ -248,6 +258,10 @@ class DQNGroup:
             clip_grad_norm([grad], c.max_grad_norm)
         self.optimizer.step(idx, leaf, grad)
         return loss.detach().double().numpy(), q.detach().mean(dim=1).double().numpy()
+
+    def clear_buffer(self, seed: int) -> None:
+        """Empty one seed's replay buffer (TC-Bot's replay refresh)."""
+        self.buffer.clear(seed)
 
     # -- checkpoints ---------------------------------------------------------------------------
 

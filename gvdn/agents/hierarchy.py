@@ -77,7 +77,10 @@ class Coordinator:
         record_dialogs: bool = False,
         operator_factory: OperatorFactory | None = None,
         vocabulary: tuple[str, ...] | None = None,
+        hearing: list[np.random.Generator] | None = None,
     ) -> None:
+        """``hearing``: one generator per seed for what the operator mishears (needed when the
+        operator config's NLU errors are on, `gvdn.dialog.hearing`)."""
         self.envs = envs
         self.central = central
         self.dialog = dialog
@@ -101,6 +104,11 @@ class Coordinator:
             for i, h in enumerate(envs.houses)
         ]  # fmt: skip
         self.dialogs = self.dialog_batches[0]
+        if self.operator.mishears and hearing is None:
+            raise ConfigError("the operator mishears (slot_error/intent_error > 0): give one generator per seed")
+        self.hearing = hearing
+        for batch in self.dialog_batches:
+            batch.hearing.rngs = list(hearing or [])
 
     def decide(self, obs: NDArray[np.float32], explore: bool, progress: float) -> StepDecision:
         """Eq. 3 plus the trigger: commands first, then the rule trigger, then the policy."""
@@ -141,7 +149,7 @@ class Coordinator:
               outcome: DialogOutcome, explore: bool, progress: float, learn: bool) -> None:  # fmt: skip
         """The dialogs of ``robots`` (all in ``batch``'s house), turn by turn in lockstep."""
         envs = self.envs
-        batch.start(robots, envs.poses[robots] - offset, envs.target_index[robots])
+        batch.start(robots, envs.poses[robots] - offset, envs.target_index[robots], self.seeds[robots])
         active = robots
         turns: list[tuple[np.ndarray, ...]] = []
         while active.size:
@@ -175,7 +183,8 @@ class Coordinator:
         sessions = {
             int(r): DialogSession(envs.house, envs.targets[int(envs.target_index[r])],
                                   int(envs.poses[r]), self.operator, self.dialog_rewards,
-                                  self.operator_factory, perception=envs.perception)  # fmt: skip
+                                  self.operator_factory, perception=envs.perception,
+                                  rng=None if self.hearing is None else self.hearing[int(self.seeds[r])])  # fmt: skip
             for r in robots
         }
         active = [int(r) for r in robots]

@@ -73,6 +73,11 @@ class GroupReplay:
         self.position[seed] = (start + n) % self.capacity
         self.size[seed] = min(int(self.size[seed]) + n, self.capacity)
 
+    def clear(self, seed: int) -> None:
+        """Empty one seed's buffer (its memory is overwritten by later appends)."""
+        self.position[seed] = 0
+        self.size[seed] = 0
+
     def sample(
         self, seeds: NDArray[np.int64], batch_size: int, rngs: list[np.random.Generator]
     ) -> Batch:

@@ -84,3 +84,49 @@ def seed_list(text: str) -> list[int]:
     if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
         raise argparse.ArgumentTypeError(f"expected distinct seeds >= 0, got {text!r}")
     return seeds
+
+
+def add_tcbot_options(parser: Any) -> None:
+    """TC-Bot's training of the dialog agent (docs/dialog.md §10): flags over the config's
+    ``[dialog_dqn]`` and ``[operator]`` fields."""
+    parser.add_argument("--warm-start", type=_non_negative_int, metavar="DIALOGS",
+                        help="dialog_dqn.warm_start_dialogs: RBD-script dialogs in the dialog replay "
+                        "before learning (0: off, the default)")
+    parser.add_argument("--refresh-every", type=_non_negative_int, metavar="DIALOGS",
+                        help="dialog_dqn.refresh_every_dialogs: TC-Bot's replay refresh after every "
+                        "this many training dialogs (0: off, the default)")
+    parser.add_argument("--slot-error", type=_probability, metavar="P",
+                        help="operator.slot_error: probability that the operator mishears an "
+                        "informed object (default 0)")
+    parser.add_argument("--intent-error", type=_probability, metavar="P",
+                        help="operator.intent_error: probability that the operator mishears the act "
+                        "(default 0)")
+
+
+def tcbot_overrides(args: Any) -> dict[str, Any]:
+    """The ``dialog_dqn`` and ``operator`` overrides of `add_tcbot_options`'s flags."""
+    dialog = {k: v for k, v in (("warm_start_dialogs", args.warm_start),
+                                ("refresh_every_dialogs", args.refresh_every)) if v is not None}
+    operator = {k: v for k, v in (("slot_error", args.slot_error),
+                                  ("intent_error", args.intent_error)) if v is not None}  # fmt: skip
+    return {"dialog_dqn": dialog or None, "operator": operator or None}
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value}")
+    return value
+
+
+def _probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a probability, got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {value}")
+    return value

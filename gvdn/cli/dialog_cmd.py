@@ -5,6 +5,10 @@ Two modes:
 * ``gvdn dialog --house house-I --pose VIEWPOINT,H,E --target fireplace`` plays the rule-based
   dialog (RBD) from that pose and prints the transcript, the operator's commands, success and
   the believed / true room;
+* ``gvdn dialog --train --house H --turns N --seed S [--config F] [--json]`` trains the
+  config's dialog DQN on ``gvdn/Dialog-v0`` alone and plays its greedy dialog from every
+  viewpoint (`gvdn.experiments.dialog_alone`): viewpoints, successes and misled dialogs, beside
+  the RBD script's and the ceiling's (docs/dialog.md §10);
 * ``gvdn dialog --interactive`` lets a person be the robot: a numbered menu lists the feasible
   dialog actions, each line typed (a number or a name) is one turn, the operator answers, until
   the dialog ends. ``quit`` or end of input stops cleanly. Without ``--pose``/``--target`` a
@@ -24,7 +28,14 @@ from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
-from gvdn.cli.common import add_data_dir, add_perception
+from gvdn.cli.common import (
+    add_data_dir,
+    add_perception,
+    add_tcbot_options,
+    positive_int,
+    print_json,
+    tcbot_overrides,
+)
 from gvdn.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -61,8 +72,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--interactive", action="store_true", help="type the robot's dialog acts yourself"
     )
     p.add_argument(
-        "--seed", type=int, default=None, help="seed of the random start in --interactive mode"
+        "--seed", type=int, default=None,
+        help="seed of the random start in --interactive mode; with --train the run seed (default 0)",
     )
+    train = p.add_argument_group("training the dialog agent alone (--train)")
+    train.add_argument("--train", action="store_true",
+                       help="train the dialog DQN on gvdn/Dialog-v0, then probe every viewpoint")
+    train.add_argument("--turns", type=positive_int, default=100_000,
+                       help="dialog turns to train (default 100000)")
+    train.add_argument("--config", metavar="FILE",
+                       help="a TOML config: its [dialog_dqn], [operator], [dialog_rewards], [task]")
+    train.add_argument("--probe-every", type=positive_int, metavar="TURNS",
+                       help="also probe every this many turns (a 'probes' list)")
+    add_tcbot_options(train)
+    train.add_argument("--json", action="store_true", help="print the result as JSON")
     add_perception(p, "what the robot lists and informs")
     add_data_dir(p)
     p.set_defaults(run=run)
@@ -75,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
 
     perception = make_perception(args.perception)
     house = resolve_house(args.house, args.data_dir)
+    if args.train:
+        return train(args, house)
     if not args.interactive:
         if not args.pose:
             raise ConfigError("--pose VIEWPOINT,H,E is required (or use --interactive)")
@@ -86,6 +111,34 @@ def run(args: argparse.Namespace) -> int:
     if args.interactive:
         return interactive(house, target, pose, sys.stdin, sys.stdout, perception)
     return play(house, target, pose, sys.stdout, perception)
+
+
+# -- training alone -------------------------------------------------------------------------
+
+
+def train(args: argparse.Namespace, house: House) -> int:
+    """``--train``: the dialog DQN on gvdn/Dialog-v0 alone, then the probe (module docstring)."""
+    from gvdn.experiments.config import build_config, perception_override
+    from gvdn.experiments.dialog_alone import train_dialog_alone
+
+    if args.interactive:
+        raise ConfigError("--train and --interactive exclude each other")
+    config = build_config(args.config, seed=0 if args.seed is None else args.seed,
+                          task=perception_override(args.perception), **tcbot_overrides(args))  # fmt: skip
+    every = args.probe_every
+    at = tuple(range(every, args.turns + 1, every)) if every else ()
+    result = train_dialog_alone(house, config, args.turns, probe_at=at)
+    if args.json:
+        print_json(result)
+        return 0
+    print(f"{house.name}: dialog DQN trained alone for {args.turns} turns ({result['dialogs']} dialogs), "
+          f"seed {config.seed}; greedy dialog from {result['viewpoints']} viewpoints")  # fmt: skip
+    for label, counts in (("learned", result), ("RBD script", result["script"])):
+        print(f"  {label:<11} succeeded {counts['success']:>3}, misled {counts['misled']:>3}")
+    print(f"  {'ceiling':<11} succeeded {result['ceiling']['success']:>3}, misled   0")
+    for p in result.get("probes", []):
+        print(f"  after {p['turns']:>7} turns: succeeded {p['success']}, misled {p['misled']}")
+    return 0
 
 
 # -- arguments ------------------------------------------------------------------------------

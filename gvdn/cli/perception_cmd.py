@@ -6,8 +6,12 @@
   names a wrong room (over every pose × default target);
 * ``gvdn perception --house H [--perception P] --json`` prints every sighting of every pose:
   ``{"house", "scan", "perception", "range_m", "sightings": [{"viewpoint", "view", "object",
-  "category", "box", "distance_m", "source"}, ...]}`` (``range_m`` is null for ``annotated``,
-  which has no range; ``distance_m`` is rounded to the millimetre).
+  "category", "box", "distance_m", "source"}, ...], "ceiling": {...}}`` (``range_m`` is null
+  for ``annotated``, which has no range; ``distance_m`` is rounded to the millimetre).
+  ``"ceiling"`` counts the probe viewpoints (every viewpoint with neighbours, heading 0, level,
+  the house's first target): ``{"viewpoints", "success", "script_success", "script_misled"}``,
+  where the best dialog possible succeeds and where the RBD script succeeds and misleads
+  (`gvdn.dialog.ceiling`, docs/dialog.md §10).
 """
 
 from __future__ import annotations
@@ -55,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
 
 def sightings_document(house: Any, perception: Any) -> dict[str, Any]:
     """The ``--json`` document."""
+    from gvdn.dialog.ceiling import ceiling_summary
     from gvdn.world.perception import sightings
+    from gvdn.world.task import choose_targets
 
     seen = sightings(house, perception)
     return {
@@ -64,6 +70,7 @@ def sightings_document(house: Any, perception: Any) -> dict[str, Any]:
         "perception": perception.mode,
         "range_m": perception.range_m if perception.mode == "line-of-sight" else None,
         "sightings": seen.records(),
+        "ceiling": ceiling_summary(house, choose_targets(house)[0], perception),
     }
 
 

@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gvdn.cli.common import add_data_dir, add_perception, positive_int, seed_list
+from gvdn.cli.common import (
+    add_data_dir,
+    add_perception,
+    add_tcbot_options,
+    positive_int,
+    seed_list,
+    tcbot_overrides,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -46,6 +53,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--n-envs", type=positive_int, help=f"robots per seed stepped together (default {D.n_envs})"
     )
     add_perception(p, "features and dialogs; default: the config's, line-of-sight")
+    add_tcbot_options(p.add_argument_group("TC-Bot's training of the dialog agent (gvdn-d, gvdn-a)"))
     p.add_argument("--config", metavar="FILE", help="a TOML config; flags override it")
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/METHOD__HOUSE__SEED); "
                    "with --seeds the directory that holds one run directory per seed")  # fmt: skip
@@ -66,8 +74,8 @@ def run(args: argparse.Namespace) -> int:
         return build_config(args.config, method=args.method, house=args.house, seed=seed,
                             frames=args.frames, eval_every=args.eval_every,
                             eval_episodes=args.eval_episodes, n_envs=args.n_envs,
-                            data_dir=args.data_dir,
-                            task=perception_override(args.perception))  # fmt: skip
+                            data_dir=args.data_dir, task=perception_override(args.perception),
+                            **tcbot_overrides(args))  # fmt: skip
 
     if args.seeds:
         if not args.out:

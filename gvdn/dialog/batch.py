@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTS, DialogAct, robot_actions
+from gvdn.dialog.hearing import BatchHearing
 from gvdn.dialog.operator import (
     CLOSING,
     COMMANDS,
@@ -138,6 +139,9 @@ class DialogBatch:
         self.perception = make_perception(perception)
         self.tables = dialog_tables(house, self.vocabulary, self.perception)
         self.layout = StateLayout(len(self.vocabulary), self.config.max_turns)
+        self.hearing = BatchHearing(self.config, len(self.vocabulary))
+        """what the operator hears (`gvdn.dialog.hearing`); give it one generator per stream
+        (``hearing.rngs``) when the config's NLU errors are on"""
         self._plans: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
         n_rooms, n_cat = len(house.rooms), len(self.vocabulary)
         m = capacity
@@ -155,6 +159,8 @@ class DialogBatch:
         self.n_commands = np.zeros(m, dtype=np.int64)
         self.pose = np.zeros(m, dtype=np.int64)
         self.target = np.zeros(m, dtype=np.int64)
+        self.stream = np.zeros(m, dtype=np.int64)
+        """each row's random stream (its seed in a group): what the operator mishears"""
         self.true_room = np.zeros(m, dtype=np.int64)
         self.total_reward = np.zeros(m)
         self.vectors = np.zeros((m, self.layout.dim), dtype=np.float32)
@@ -173,13 +179,19 @@ class DialogBatch:
         return self.pose // N_VIEWS
 
     def start(
-        self, rows: NDArray[np.int64], poses: NDArray[np.integer], targets: NDArray[np.integer]
+        self,
+        rows: NDArray[np.int64],
+        poses: NDArray[np.integer],
+        targets: NDArray[np.integer],
+        streams: NDArray[np.integer] | None = None,
     ) -> None:
-        """Begin dialogs in ``rows``: robots at ``poses`` asking the way to ``targets``."""
+        """Begin dialogs in ``rows``: robots at ``poses`` asking the way to ``targets``; each
+        row's mishearing draws from ``hearing.rngs[streams[i]]`` (default stream 0)."""
         lay = self.layout
         viewpoints = np.asarray(poses) // N_VIEWS
         self.pose[rows] = poses
         self.target[rows] = targets
+        self.stream[rows] = 0 if streams is None else streams
         self.true_room[rows] = [self.house.viewpoints[v].region for v in viewpoints]
         self.candidates[rows] = True
         self.informed[rows] = False
@@ -206,13 +218,16 @@ class DialogBatch:
         t = self.tables
         kind = t.kind[actions]
         category = t.category[actions]
-        informs = kind == _KIND["inform"]
+        heard_kind, heard_category = kind, category
+        if self.hearing.active:
+            heard_kind, heard_category = self.hearing(kind, category, self.stream[rows])
+        informs = heard_kind == _KIND["inform"]
         if informs.any():
             narrowed = rows[informs]
-            self.candidates[narrowed] &= t.room_has[category[informs]]
+            self.candidates[narrowed] &= t.room_has[heard_category[informs]]
         n_left = self.candidates[rows].sum(axis=1)
-        code = reply_code(kind, n_left)
-        self._reply(rows, code, kind, category)
+        code = reply_code(heard_kind, n_left)
+        self._reply(rows, code)
         self.turn[rows] += 1
         reward = np.full(len(rows), self.rewards.per_turn)
         over = self.ended_by_operator[rows] | (self.turn[rows] >= self.config.max_turns)
@@ -234,13 +249,7 @@ class DialogBatch:
 
     # -- the operator's reply ----------------------------------------------------------------
 
-    def _reply(
-        self,
-        rows: NDArray[np.int64],
-        code: NDArray[np.int64],
-        kind: NDArray[np.int64],
-        category: NDArray[np.int64],
-    ) -> None:
+    def _reply(self, rows: NDArray[np.int64], code: NDArray[np.int64]) -> None:
         prev_act, prev_slots = self.op_act[rows], self.op_slots[rows]
         act = _CODE_ACT[code]
         slots = _CODE_SLOTS[code]

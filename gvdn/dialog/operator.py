@@ -51,6 +51,26 @@ class OperatorConfig:
     """commands informed at most ("no more than 3", A.2)"""
     max_turns: int = MAX_TURNS
     """dialog turns at most ("the max dialog turns are set 20", A.2)"""
+    slot_error: float = 0.0
+    """probability that the object the operator hears in an ``inform`` is replaced by a random
+    category of the vocabulary (TC-Bot's ``--slot_err_prob``; 0: the paper's semantic level,
+    `gvdn.dialog.hearing`)"""
+    intent_error: float = 0.0
+    """probability that the act the operator hears is replaced by a random robot act (TC-Bot's
+    ``--intent_err_prob``; 0: the paper's semantic level)"""
+
+    def __post_init__(self) -> None:
+        from gvdn.errors import ConfigError
+
+        for name in ("slot_error", "intent_error"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ConfigError(f"operator.{name} must be a probability in [0, 1], got {value}")
+
+    @property
+    def mishears(self) -> bool:
+        """Whether the NLU error model is on."""
+        return self.slot_error > 0.0 or self.intent_error > 0.0
 
 
 def room_masks(house: House) -> dict[str, int]:

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.dialog.acts import DialogAct, house_actions
+from gvdn.dialog.hearing import hear_act
 from gvdn.dialog.operator import Operator, OperatorConfig
 from gvdn.dialog.state import DialogState
 from gvdn.world.house import House
@@ -86,6 +87,7 @@ class DialogSession:
         operator: OperatorFactory | None = None,
         *,
         perception: str | Perception | None = None,
+        rng: np.random.Generator | None = None,
     ) -> None:
         self.house = house
         self.config = config or OperatorConfig()
@@ -98,13 +100,23 @@ class DialogSession:
         self.history: list[str] = []
         self.total_reward = 0.0
         self.done = False
+        if self.config.mishears and rng is None:
+            raise ValueError("the operator mishears (slot_error/intent_error > 0): give the session an rng")
+        self.rng = rng
+        """draws what the operator mishears (`gvdn.dialog.hearing`); unused when errors are off"""
+        self.heard: list[DialogAct] = []
+        """what the operator heard of each robot act (the act itself without NLU errors)"""
 
     def step(self, action: int) -> float:
         """Play one turn; return its reward (the end bonus arrives on the last turn)."""
         if self.done:
             raise RuntimeError("the dialog is over; start a new session")
         robot_act = self.actions[action]
-        answer = self.operator.reply(robot_act)
+        heard = robot_act
+        if self.config.mishears:
+            heard = hear_act(robot_act, self.house.vocabulary, self.config, self.rng)  # type: ignore[arg-type]
+        self.heard.append(heard)
+        answer = self.operator.reply(heard)
         self.state.update(robot_act, answer)
         self.transcript += [("robot", robot_act), ("operator", answer)]
         self.history.append(robot_act.name)
@@ -157,10 +169,13 @@ def run_dialog(
     record: list[Turn] | None = None,
     operator: OperatorFactory | None = None,
     perception: str | Perception | None = None,
+    rng: np.random.Generator | None = None,
 ) -> DialogResult:
     """Play a whole dialog with a robot policy; append its turns to ``record`` if given;
-    ``operator`` builds the operator (default: the simulated `Operator`)."""
-    session = DialogSession(house, target, robot_pose, config, rewards, operator, perception=perception)
+    ``operator`` builds the operator (default: the simulated `Operator`); ``rng`` draws what
+    the operator mishears when the config's NLU errors are on."""
+    session = DialogSession(house, target, robot_pose, config, rewards, operator,
+                            perception=perception, rng=rng)  # fmt: skip
     state = session.observation()
     while not session.done:
         action = int(policy(state, session.info()))

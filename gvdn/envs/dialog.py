@@ -115,7 +115,8 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
         else:
             pose = int(target.start_poses[self.np_random.integers(target.start_poses.size)])
         self._session = DialogSession(
-            self.house, target, pose, self.operator_config, self.rewards, perception=self.perception
+            self.house, target, pose, self.operator_config, self.rewards, perception=self.perception,
+            rng=self.np_random,
         )
         return self._session.observation(), self._info([])
 

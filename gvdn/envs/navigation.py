@@ -231,6 +231,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
             config=self.operator_config,
             rewards=self.dialog_rewards,
             perception=self.perception,
+            rng=self.np_random,
         )
         self._dialogs += 1
         self._dialog_turns += result.turns

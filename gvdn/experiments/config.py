@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from gvdn.agents.a2c import A2CConfig
+from gvdn.agents.dialog_dqn import DialogDQNConfig
 from gvdn.agents.dqn import DQNConfig
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleDialogPolicy, TriggerConfig
@@ -50,9 +51,9 @@ class TaskConfig:
     line-of-sight range_m (8), min_box_px (8) and default_extent_m (0.5)"""
 
 
-def default_dialog_dqn() -> DQNConfig:
-    """The dialog DQN of paper A.2."""
-    return DQNConfig(
+def default_dialog_dqn() -> DialogDQNConfig:
+    """The dialog DQN of paper A.2 (TC-Bot's warm start and refresh off)."""
+    return DialogDQNConfig(
         hidden=60,
         gamma=0.9,
         buffer_size=8000,
@@ -98,12 +99,14 @@ class ExperimentConfig:
     """the central DQN (paper A.2)"""
     a2c: A2CConfig = field(default_factory=A2CConfig)
     """the central A2C (paper A.2)"""
-    dialog_dqn: DQNConfig = field(default_factory=default_dialog_dqn)
+    dialog_dqn: DialogDQNConfig = field(default_factory=default_dialog_dqn)
     """the dialog DQN (paper A.2: 60 units, batch 16, lr 1e-4, target every 200 dialogs);
     it is updated on its own period, every ``update_every_episodes`` (20) navigation episodes
     (Algorithm 1 updates both agents at the end of navigation episodes), with
     ``steps_per_frame`` minibatch steps per dialog turn collected since (our choice: 0.5),
-    at most ``max_gradient_steps`` (20); it explores by its own ``eps_*`` schedule"""
+    at most ``max_gradient_steps`` (20); it explores by its own ``eps_*`` schedule. TC-Bot's
+    warm start and replay refresh are its options (``warm_start_dialogs``,
+    ``refresh_every_dialogs``: off by default; docs/dialog.md §10)"""
     dialog_rewards: DialogRewards = field(default_factory=DialogRewards)
     operator: OperatorConfig = field(default_factory=OperatorConfig)
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
@@ -288,9 +291,9 @@ __all__ = [
     "dumps_toml",
     "from_dict",
     "load_config",
-    "read_config",
     "method_config",
     "perception_override",
+    "read_config",
     "saved_config",
     "to_dict",
 ]

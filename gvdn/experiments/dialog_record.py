@@ -1,12 +1,14 @@
-"""What a trained run says: its greedy dialog from every viewpoint, beside the RBD script's.
+"""What a trained run says: its greedy dialog from every viewpoint, beside the RBD script's
+and the ceiling's.
 
 Written at the end of a run as ``dialogs.json`` (small, committed as evidence with
 metrics.csv), so that a report can say how often a method's dialogs name a room that is not
-the robot's and what the learned dialog says that the script does not, without checkpoints
-or house data. The dialog agent's state holds no target (SPEC §5: acts, slots, what was
-informed, Objs, the turn), so what it says depends on the viewpoint only: each viewpoint with
-neighbours is asked once, at heading 0 and level elevation, for the run's first target (the
-target changes only which commands the operator gives).
+the robot's, what the learned dialog says that the script does not, and how far both are from
+the best dialog possible there (`gvdn.dialog.ceiling`), without checkpoints or house data. The
+dialog agent's state holds no target (acts, slots, what was informed, Objs, the turn), so what
+it says depends on the viewpoint only: each viewpoint with neighbours is asked once, at heading
+0 and level elevation, for the run's first target (the target changes only which commands the
+operator gives). `probe` plays that for any dialog agent (`gvdn dialog --train` uses it too).
 """
 
 from __future__ import annotations
@@ -18,7 +20,12 @@ import numpy as np
 from gvdn.agents.base import Agent
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.batch import DialogBatch
-from gvdn.world.navigation import pose_index
+from gvdn.dialog.ceiling import ceiling_dialogs, probe_pose, probe_viewpoints
+from gvdn.dialog.operator import OperatorConfig
+from gvdn.dialog.session import DialogRewards
+from gvdn.world.house import House
+from gvdn.world.perception import Perception
+from gvdn.world.task import Target
 
 DIALOGS_FILE = "dialogs.json"
 
@@ -33,34 +40,53 @@ def dialog_record(trainer: Any, seed_index: int) -> dict[str, Any] | None:
     record: dict[str, Any] = {"method": config.method, "seed": config.seed,
                               "perception": config.task.perception.name,
                               "houses": []}  # fmt: skip
+    if trainer.schedule is not None:
+        record["dialog_schedule"] = trainer.schedule.record(seed_index)
     offsets = trainer.envs.rules.viewpoint_offset()
     for h, house in enumerate(trainer.houses):
-        targets = trainer.envs.rules.house_targets[h]
-        viewpoints = [v for v, vp in enumerate(house.viewpoints) if vp.neighbors]
-        policy = _play(trainer, h, trainer.dialog_agent, viewpoints, targets[0], int(offsets[h]), seed_index)
-        rules = _play(trainer, h, script, viewpoints, targets[0], int(offsets[h]), seed_index)
+        target = trainer.envs.rules.house_targets[h][0]
+        args = (house, trainer.targets, target, config.operator, config.dialog_rewards,
+                trainer.vocabulary, config.task.perception, int(offsets[h]), seed_index)  # fmt: skip
+        policy = probe(trainer.dialog_agent, *args)
+        rules = probe(script, *args)
+        best = ceiling_dialogs(house, trainer.targets[target], config.task.perception)
         record["houses"].append({
             "house": house.name,
-            "target": trainer.targets[targets[0]].category,
+            "target": trainer.targets[target].category,
             "viewpoints": [
-                {"viewpoint": house.viewpoints[v].id, "room": house.rooms[house.viewpoints[v].region].name,
-                 "policy": p, "script": s}
-                for v, p, s in zip(viewpoints, policy, rules, strict=True)
+                {"viewpoint": house.viewpoints[b.viewpoint].id,
+                 "room": house.rooms[house.viewpoints[b.viewpoint].region].name,
+                 "policy": p, "script": s,
+                 "ceiling": {"success": b.success, "acts": [f"inform({c})" for c in b.informs]}}
+                for b, p, s in zip(best, policy, rules, strict=True)
             ],
         })  # fmt: skip
     return record
 
 
-def _play(trainer: Any, h: int, agent: Agent, viewpoints: list[int], target: int, offset: int,
-          seed_index: int) -> list[dict[str, Any]]:  # fmt: skip
-    house = trainer.houses[h]
-    config = trainer.config
-    batch = DialogBatch(house, trainer.targets, len(viewpoints), config.operator, config.dialog_rewards,
-                        record=True, vocabulary=trainer.vocabulary, viewpoint_offset=offset,
-                        perception=config.task.perception)  # fmt: skip
+def probe(
+    agent: Agent,
+    house: House,
+    targets: list[Target],
+    target: int,
+    operator: OperatorConfig,
+    rewards: DialogRewards,
+    vocabulary: tuple[str, ...],
+    perception: Perception,
+    viewpoint_offset: int = 0,
+    seed_index: int = 0,
+) -> list[dict[str, Any]]:
+    """The greedy dialog of seed ``seed_index``'s agent from every probe viewpoint of a house
+    (`gvdn.dialog.ceiling.probe_viewpoints`), for ``targets[target]``: acts, success, the room
+    the operator settled on and whether it misled. The operator hears without NLU errors (the
+    probe shows what the policy says, not what a noisy channel makes of it)."""
+    viewpoints = probe_viewpoints(house)
+    clean = OperatorConfig(max_commands=operator.max_commands, max_turns=operator.max_turns)
+    batch = DialogBatch(house, targets, len(viewpoints), clean, rewards, record=True,
+                        vocabulary=vocabulary, viewpoint_offset=viewpoint_offset,
+                        perception=perception)  # fmt: skip
     rows = np.arange(len(viewpoints))
-    poses = np.array([pose_index(v, 0, 1) for v in viewpoints])
-    batch.start(rows, poses, np.full(len(rows), target))
+    batch.start(rows, np.array([probe_pose(v) for v in viewpoints]), np.full(len(rows), target))
     seeds = np.full(len(rows), seed_index)
     active = rows
     while active.size:
@@ -78,3 +104,39 @@ def _play(trainer: Any, h: int, agent: Agent, viewpoints: list[int], target: int
             "misled": believed is not None and believed != result.true_room,
         })  # fmt: skip
     return out
+
+
+def with_ceiling(record: dict[str, Any], data_dir: str | None = None) -> dict[str, Any]:
+    """A dialogs.json record with every viewpoint's ``"ceiling"`` entry (re)computed from the
+    house data: for records written before the ceiling was recorded (it depends on the house,
+    the perception, the probe pose and the target only, not on the run)."""
+    from gvdn.envs.setup import resolve_house
+    from gvdn.world.perception import make_perception
+    from gvdn.world.task import make_target
+
+    perception = make_perception(record["perception"])
+    out = dict(record, houses=[])
+    for entry in record["houses"]:
+        house = resolve_house(entry["house"], data_dir)
+        best = {house.viewpoints[b.viewpoint].id: b
+                for b in ceiling_dialogs(house, make_target(house, entry["target"]), perception)}  # fmt: skip
+        viewpoints = [
+            dict(v, ceiling={"success": best[v["viewpoint"]].success,
+                             "acts": [f"inform({c})" for c in best[v["viewpoint"]].informs]})
+            for v in entry["viewpoints"]
+        ]  # fmt: skip
+        out["houses"].append(dict(entry, viewpoints=viewpoints))
+    return out
+
+
+if __name__ == "__main__":  # python -m gvdn.experiments.dialog_record FILE...: add the ceiling
+    import json
+    import sys
+    from pathlib import Path
+
+    from gvdn.experiments.storage import atomic_write_text
+
+    for name in sys.argv[1:]:
+        with open(name, encoding="utf-8") as f:
+            data = json.load(f)
+        atomic_write_text(Path(name), json.dumps(with_ceiling(data), indent=1) + "\n")

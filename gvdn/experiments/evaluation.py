@@ -20,6 +20,7 @@ from gvdn.dialog.session import OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.rules import World
 from gvdn.experiments.config import ExperimentConfig
+from gvdn.experiments.dialog_schedule import dialog_streams
 from gvdn.world.navigation import N_MOVES
 
 
@@ -136,10 +137,13 @@ def run_episodes(
                              rewards=config.rewards, max_steps=config.task.max_steps,
                              seed=[seed] * n_seeds, perception=config.task.perception)  # fmt: skip
     envs.set_episodes(np.tile(target_index, n_seeds), np.tile(poses, n_seeds))
+    hearing = None
+    if config.operator.mishears:  # every seed hears with its own copy of one stream, as noise
+        hearing = [np.random.default_rng(dialog_streams(seed)[0]) for _ in range(n_seeds)]
     coord = Coordinator(envs, central, dialog, trigger=config.trigger if config.spec.dialog == "rule" else None,
                         operator=config.operator, dialog_rewards=config.dialog_rewards,
                         record_dialogs=recorder is not None, operator_factory=operator,
-                        vocabulary=vocabulary)  # fmt: skip
+                        vocabulary=vocabulary, hearing=hearing)  # fmt: skip
     done = np.zeros(envs.n_envs, dtype=bool)
     result = EvalResult.zeros(envs.n_envs)
     result.house = envs.house_index.copy()

@@ -36,6 +36,7 @@ from gvdn.envs.rules import World
 from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig
+from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs, dialog_streams
 from gvdn.experiments.evaluation import EvalResult, evaluation_set, run_episodes
 from gvdn.experiments.metrics import LEARNING_COLUMNS, total_cost
 from gvdn.world.features import feature_table
@@ -151,12 +152,26 @@ class GroupTrainer:
             self.dialog_agent = RuleDialogAgent(self.houses, self.n_seeds, config.rule_dialog,
                                                 vocabulary=self.vocabulary,
                                                 perception=config.task.perception)  # fmt: skip
+        hearing_seeds, offline_seeds = zip(*(dialog_streams(c.seed) for c in configs), strict=True)
+        self.hearing: list[np.random.Generator] | None = (
+            [np.random.default_rng(h) for h in hearing_seeds] if config.operator.mishears else None
+        )
+        """per seed, what the operator mishears (`gvdn.dialog.hearing`; None: no NLU errors)"""
         self.coordinator = Coordinator(
             self.envs, self.central, self.dialog_agent,
             trigger=config.trigger if spec.dialog == "rule" else None,
             operator=config.operator, dialog_rewards=config.dialog_rewards,
-            vocabulary=self.vocabulary,
+            vocabulary=self.vocabulary, hearing=self.hearing,
         )  # fmt: skip
+        self.schedule: DialogSchedule | None = None
+        """TC-Bot's warm start and replay refresh of the dialog DQN, when configured"""
+        if self.learns_dialog and (config.dialog_dqn.warm_starts or config.dialog_dqn.refreshes):
+            script = RuleDialogAgent(self.houses, self.n_seeds, config.rule_dialog,
+                                     vocabulary=self.vocabulary, perception=config.task.perception)  # fmt: skip
+            offline = OfflineDialogs(self.envs.rules, config.operator, config.dialog_rewards,
+                                     self.vocabulary, config.task.perception)  # fmt: skip
+            self.schedule = DialogSchedule(config.dialog_dqn, self.dialog_agent, script, offline,
+                                           list(offline_seeds), self.hearing)  # fmt: skip
         self.agents = [a for a in (self.central, self.dialog_agent) if a is not None]
         self.frames = 0
         """frames of each seed (they train in lockstep)"""
@@ -176,6 +191,8 @@ class GroupTrainer:
         """One batched step of every robot of every seed (Algorithm 1, lines 6–13), then the
         agents' due updates (lines 15–16)."""
         envs, coord, seeds = self.envs, self.coordinator, self.envs.stream
+        if self.schedule is not None and self.frames == 0:
+            self.schedule.warm_start()  # before the first frame; no frame is spent on it
         obs = envs.observations()
         decision = coord.decide(obs, explore=True, progress=self.progress)
         actions = decision.actions
@@ -201,6 +218,8 @@ class GroupTrainer:
             if logs:
                 for i, w in enumerate(self.windows):
                     w.add_logs(logs, i)
+        if self.schedule is not None and dialogs.any():
+            self.schedule.dialogs_ended(dialogs, self.dialog_agent.dialogs, self.progress)  # type: ignore[union-attr]
 
     def _count(self, done: NDArray[np.bool_], terminated: NDArray[np.bool_],
                asked: NDArray[np.bool_], outcome: Any) -> None:  # fmt: skip
@@ -281,6 +300,8 @@ class GroupTrainer:
                 "envs": self.envs.state_dict(i),
                 "coordinator": self.coordinator.state_dict(i),
                 "agents": [states[i] for states in agents],
+                "dialog_schedule": self.schedule.state_dict(i) if self.schedule else {},
+                "hearing": self.hearing[i].bit_generator.state if self.hearing else None,
             }
             for i, c in enumerate(self.configs)
         ]
@@ -297,6 +318,10 @@ class GroupTrainer:
             self.rows[i] = [dict(row) for row in state["rows"]]
             self.envs.load_state_dict(i, state["envs"])
             self.coordinator.load_state_dict(i, state["coordinator"])
+            if self.schedule is not None:
+                self.schedule.load_state_dict(i, state.get("dialog_schedule") or {})
+            if self.hearing is not None and state.get("hearing") is not None:
+                self.hearing[i].bit_generator.state = state["hearing"]
         for k, agent in enumerate(self.agents):
             agent.load_state_dict([s["agents"][k] for s in states])
 

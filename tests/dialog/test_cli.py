@@ -4,6 +4,7 @@ program through a pipe and through a pseudo-terminal, as a person would use it."
 from __future__ import annotations
 
 import io
+import json
 import os
 import select
 import subprocess
@@ -266,3 +267,23 @@ def test_interactive_lists_what_the_perception_sees(house_i: House) -> None:
         seen = visible_categories(house_i, v, mode)
         assert lines[mode] == (", ".join(seen) if seen else "nothing")
     assert lines["annotated"] == "nothing" and lines["line-of-sight"] != "nothing"
+
+
+def test_dialog_train_alone_prints_the_probe_beside_script_and_ceiling(
+    capsys: pytest.CaptureFixture[str], data_dir: Path
+) -> None:
+    """gvdn dialog --train: the dialog DQN on gvdn/Dialog-v0 alone, probed at every viewpoint
+    with neighbours; the same seed gives the same numbers."""
+    args = ["dialog", "--train", "--house", "house-II", "--turns", "3000", "--seed", "3",
+            "--warm-start", "200", "--json", "--data-dir", str(data_dir)]  # fmt: skip
+    assert main(args) == 0
+    first = json.loads(capsys.readouterr().out)
+    required = {"house", "turns", "seed", "viewpoints", "success", "misled", "script", "ceiling"}
+    assert required <= set(first)
+    assert (first["house"], first["turns"], first["seed"], first["viewpoints"]) == ("house-II", 3000, 3, 49)
+    assert first["script"] == {"success": 34, "misled": 8} and first["ceiling"] == {"success": 41}
+    assert 0 <= first["success"] <= 41 and first["success"] + first["misled"] <= 49
+    assert first["warm_start"]["dialogs"] == 200 and first["dialogs"] > 0
+    assert main(args) == 0
+    assert json.loads(capsys.readouterr().out) == first
+    assert main([*args[:-3], "--config", str(data_dir / "missing.toml")]) == 2

@@ -28,6 +28,11 @@ def _pct(e: Estimate) -> str:
     return e.format(percent=True)
 
 
+def _ceiling(e: Estimate | None) -> str:
+    """The ceiling's share (the same for every seed of a house, so its mean alone)."""
+    return "—" if e is None else f"{e.mean * 100:.0f} %"
+
+
 def _method_houses(
     records: Sequence[RunRecord], methods: Sequence[str]
 ) -> list[tuple[str, str, list[RunRecord]]]:
@@ -40,8 +45,8 @@ def wrong_room_table(records: Sequence[RunRecord]) -> str:
     lines = [
         "| method | house | training dialogs that misled: early (first 10 %) | late (last 10 %) "
         "| final dialog from every viewpoint: misled | succeeded | the RBD script there: misled "
-        "| succeeded |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| succeeded | the best dialog possible there: succeeded |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for m, h, recs in _method_houses(records, DIALOG_METHODS):
         early, late = misled_rates(recs)
@@ -52,9 +57,10 @@ def wrong_room_table(records: Sequence[RunRecord]) -> str:
                 _pct(g.policy_success),
                 _pct(g.script_misled),
                 _pct(g.script_success),
+                _ceiling(g.ceiling_success),
             ]
             if g
-            else ["—"] * 4
+            else ["—"] * 5
         )
         lines.append(
             f"| {label(m)} | {h} | {_pct(early)} | {_pct(late)} | " + " | ".join(greedy) + " |"
@@ -158,8 +164,9 @@ def learned_vs_script(records: Sequence[RunRecord]) -> str:
             f"**{house}**",
             "",
             "| method | dialogs (viewpoints × seeds) | first inform differs from the script's "
-            "| policy succeeded | policy misled | script succeeded | script misled |",
-            "|---|---:|---:|---:|---:|---:|---:|",
+            "| policy succeeded | policy misled | script succeeded | script misled "
+            "| best possible: succeeded |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for m in by_method:
             g = greedy_rates(runs[m], house)
@@ -171,7 +178,8 @@ def learned_vs_script(records: Sequence[RunRecord]) -> str:
                     g.script_success,
                     g.script_misled,
                 )
-                parts.append(f"| {label(m)} | {g.dialogs} | " + " | ".join(map(_pct, rates)) + " |")
+                parts.append(f"| {label(m)} | {g.dialogs} | " + " | ".join(map(_pct, rates))
+                             + f" | {_ceiling(g.ceiling_success)} |")  # fmt: skip
         for m, found in by_method.items():
             if found.get(house):
                 parts += [
@@ -191,8 +199,10 @@ SECTIONS: tuple[tuple[str, str, Table], ...] = (
         "Training: misled / dialogs summed over the rows of the first and the last 10 % of "
         "training (metrics.csv's `misled_dialogs_in_window`, `dialogs_in_window`), one value per "
         "seed; final: the share of viewpoints whose final greedy dialog misled or succeeded "
-        "(dialogs.json), beside the RBD script's from the same viewpoints. Each cell: mean over "
-        "seeds [95 % t-interval]; — where the runs did not record it.",
+        "(dialogs.json), beside the RBD script's from the same viewpoints and the best dialog "
+        "possible there (inform only what the operator's map places in the robot's room, "
+        "docs/dialog.md §10). Each cell: mean over seeds [95 % t-interval]; — where the runs did "
+        "not record it.",
         wrong_room_table,
     ),
     (

@@ -77,6 +77,8 @@ class Asked:
     room: str
     policy: Spoken
     script: Spoken
+    ceiling: bool | None = None
+    """whether the best dialog possible succeeds there (None: dialogs.json does not say)"""
 
 
 def recorded(record: RunRecord) -> list[Asked] | None:
@@ -86,7 +88,8 @@ def recorded(record: RunRecord) -> list[Asked] | None:
         return None
     try:
         return [
-            Asked(str(h["house"]), str(v["room"]), _spoken(v["policy"]), _spoken(v["script"]))
+            Asked(str(h["house"]), str(v["room"]), _spoken(v["policy"]), _spoken(v["script"]),
+                  bool(v["ceiling"]["success"]) if "ceiling" in v else None)
             for h in data["houses"]
             for v in h["viewpoints"]
         ]
@@ -110,6 +113,9 @@ class GreedyRates:
     """share of viewpoints whose first inform differs from the script's"""
     dialogs: int
     """viewpoints × seeds"""
+    ceiling_success: Estimate | None = None
+    """share of viewpoints where the best dialog possible succeeds (`gvdn.dialog.ceiling`;
+    None when a dialogs.json does not record it)"""
 
 
 def greedy_rates(records: Sequence[RunRecord], house: str | None = None) -> GreedyRates | None:
@@ -133,6 +139,7 @@ def greedy_rates(records: Sequence[RunRecord], house: str | None = None) -> Gree
         share(lambda a: a.script.misled),
         share(lambda a: a.policy.first_inform != a.script.first_inform),
         sum(len(a) for a in per_run),
+        share(lambda a: bool(a.ceiling)) if all(a.ceiling is not None for r in per_run for a in r) else None,
     )
 
 

@@ -1,0 +1,65 @@
+"""The dialog agent's DQN config: the paper's numbers, plus TC-Bot's way of training it.
+
+The paper trains its dialog DQN (A.2: 60 hidden units, γ 0.9, replay 8000, minibatches of 16,
+lr 1e-4, RMSProp, target every 200 dialogs) with TC-Bot. TC-Bot's ``run.py`` does not start
+that DQN from nothing: by default (``--warm_start 1``) it first fills the replay pool with
+dialogs of its rule policy, and whenever a simulation epoch sets a new best success rate of at
+least ``--success_rate_threshold`` (0.30) it empties the pool and refills it with the current
+policy's dialogs. `DialogDQNConfig` holds both as options, off by default so that the paper's
+methods keep the paper's numbers; `gvdn.experiments.dialog_schedule` plays them and
+``docs/dialog.md`` §10 says how they map onto the paper's loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gvdn.agents.dqn import DQNConfig
+from gvdn.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class DialogDQNConfig(DQNConfig):
+    """A dialog DQN: `DQNConfig`'s hyper-parameters and TC-Bot's warm start and refresh."""
+
+    warm_start_dialogs: int = 0
+    """before any training, this many dialogs of the RBD script from the run's own start-pose
+    distribution fill the replay buffer, stopping before the first that no longer fits
+    (TC-Bot ``--warm_start 1 --warm_start_epochs N``); they cost no navigation frames and are
+    not counted as collected turns. 0 = off (the paper's methods)"""
+    warm_start_steps: int = 0
+    """minibatch steps on the warm-started buffer before the first turn of the agent's own
+    (TC-Bot trains on its whole pool after its first epoch; 0 = none)"""
+    refresh_every_dialogs: int = 0
+    """TC-Bot's replay refresh: after every this many training dialogs of a seed, a simulation
+    epoch of ``refresh_dialogs`` greedy dialogs from the run's start poses; when its success
+    rate is at least the best so far and at least ``refresh_threshold``, the buffer is emptied
+    and refilled with one more such epoch. 0 = off"""
+    refresh_dialogs: int = 100
+    """dialogs of a simulation epoch (TC-Bot ``--simulation_epoch_size``; its README uses 100)"""
+    refresh_threshold: float = 0.3
+    """success rate a refresh needs at least (TC-Bot ``--success_rate_threshold``, 0.30)"""
+
+    def __post_init__(self) -> None:
+        parent = getattr(super(), "__post_init__", None)
+        if parent is not None:
+            parent()
+        for name in ("warm_start_dialogs", "warm_start_steps", "refresh_every_dialogs"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"dialog_dqn.{name} must be >= 0, got {getattr(self, name)}")
+        if self.refresh_dialogs < 1:
+            raise ConfigError(f"dialog_dqn.refresh_dialogs must be >= 1, got {self.refresh_dialogs}")
+        if not 0.0 <= self.refresh_threshold <= 1.0:
+            raise ConfigError(
+                f"dialog_dqn.refresh_threshold must be in [0, 1], got {self.refresh_threshold}"
+            )
+
+    @property
+    def warm_starts(self) -> bool:
+        """Whether the buffer is filled with script dialogs first."""
+        return self.warm_start_dialogs > 0
+
+    @property
+    def refreshes(self) -> bool:
+        """Whether the replay refresh is on."""
+        return self.refresh_every_dialogs > 0
