@@ -39,6 +39,12 @@ class DialogDQNConfig(DQNConfig):
     """dialogs of a simulation epoch (TC-Bot ``--simulation_epoch_size``; its README uses 100)"""
     refresh_threshold: float = 0.3
     """success rate a refresh needs at least (TC-Bot ``--success_rate_threshold``, 0.30)"""
+    inform_seen_only: bool = False
+    """the robot informs only objects it sees (the paper: "the inform action is to tell the
+    operator objects which the robot has seen"): an ``inform`` of a category outside the
+    state's Objs is masked out of the agent's choices and of its TD targets. Off: every
+    feasible act in every state, as the paper's 42 output units (the operator cannot check,
+    so a policy may name an object of its room that it infers rather than sees)"""
 
     def __post_init__(self) -> None:
         parent = getattr(super(), "__post_init__", None)

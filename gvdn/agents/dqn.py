@@ -91,6 +91,27 @@ class DQNConfig:
         return self.eps_start + t * (self.eps_end - self.eps_start)
 
 
+@dataclass(frozen=True)
+class ActionMask:
+    """Actions a state allows: action ``first_action + i`` only where the state's entry
+    ``first_column + i`` is set, every action before ``first_action`` always (the dialog agent's
+    ``inform`` of the objects it sees: `gvdn.agents.dialog_dqn.DialogDQNConfig.inform_seen_only`).
+    Masked actions are left out of the greedy choice, the ε-greedy draw and the TD target's max."""
+
+    first_action: int
+    first_column: int
+    size: int
+
+    def allowed(self, obs: Any) -> Any:
+        """``(..., first_action + size)`` booleans for states ``(..., dim)`` (numpy or torch)."""
+        seen = obs[..., self.first_column : self.first_column + self.size] > 0
+        if isinstance(obs, torch.Tensor):
+            always = torch.ones((*obs.shape[:-1], self.first_action), dtype=torch.bool)
+            return torch.cat([always, seen], dim=-1)
+        always = np.ones((*obs.shape[:-1], self.first_action), dtype=bool)
+        return np.concatenate([always, seen], axis=-1)
+
+
 class DQNGroup:
     """The Q-networks, target networks, optimizers and replay buffers of a group of seeds."""
 
@@ -103,8 +124,11 @@ class DQNGroup:
         *,
         sync_on: Literal["navigation", "dialogs"] = "navigation",
         log_prefix: str = "",
+        action_mask: ActionMask | None = None,
     ) -> None:
         self.config = config
+        self.action_mask = action_mask
+        """actions the states allow (None: every action in every state)"""
         self.n_actions = n_actions
         self.n_seeds = len(seeds)
         self.sync_on = sync_on
@@ -147,7 +171,10 @@ class DQNGroup:
         context: Any = None,
     ) -> NDArray[np.int64]:
         """ε-greedy actions by the schedule when exploring, else greedy."""
-        greedy = self.q_values(obs, seeds).argmax(axis=1)
+        q = self.q_values(obs, seeds)
+        if self.action_mask is not None:
+            return self._act_masked(q, self.action_mask.allowed(obs), seeds, explore, progress)
+        greedy = q.argmax(axis=1)
         eps = self.config.epsilon(progress) if explore else 0.0
         if eps <= 0.0:
             return greedy
@@ -167,6 +194,22 @@ class DQNGroup:
         random = np.empty(len(seeds), dtype=np.int64)
         random[order] = np.concatenate(randoms)
         return np.where(explore_rows, random, greedy)
+
+    def _act_masked(self, q: NDArray[np.float32], allowed: NDArray[np.bool_], seeds: NDArray[np.int64],
+                    explore: bool, progress: float) -> NDArray[np.int64]:  # fmt: skip
+        """ε-greedy among the allowed actions: a row explores with one uniform draw for whether
+        and one for which allowed action, from its seed's generator (in row order per seed)."""
+        greedy = np.where(allowed, q, -np.inf).argmax(axis=1)
+        eps = self.config.epsilon(progress) if explore else 0.0
+        if eps <= 0.0:
+            return greedy
+        draws = np.empty((len(q), 2))
+        for s in np.unique(seeds).tolist():
+            rows = seeds == s
+            draws[rows] = self.rngs[s].random((int(rows.sum()), 2))
+        k = (draws[:, 1] * allowed.sum(axis=1)).astype(np.int64)
+        random = (allowed.cumsum(axis=1) > k[:, None]).argmax(axis=1)
+        return np.where(draws[:, 0] < eps, random, greedy)
 
     # -- experience and schedule ---------------------------------------------------------------
 
@@ -246,7 +289,10 @@ class DQNGroup:
         idx = None if len(seeds) == self.n_seeds else torch.from_numpy(seeds)
         b = self.buffer.sample(seeds, c.batch_size, self.rngs)
         with torch.no_grad():
-            next_q = mlp_forward(self.target.views(self.target.rows(idx)), b.next_obs).max(dim=2).values
+            next_all = mlp_forward(self.target.views(self.target.rows(idx)), b.next_obs)
+            if self.action_mask is not None:
+                next_all = next_all.masked_fill(~self.action_mask.allowed(b.next_obs), -torch.inf)
+            next_q = next_all.max(dim=2).values
             td_target = b.reward + c.gamma * next_q * (1.0 - b.terminated)
         leaf, params = trainable(self.q, idx)
         q = mlp_forward(params, b.obs).gather(2, b.action[:, :, None]).squeeze(2)

@@ -16,7 +16,7 @@ from typing import Any
 
 from gvdn.agents.a2c import A2CConfig, A2CGroup
 from gvdn.agents.base import Agent
-from gvdn.agents.dqn import DQNConfig, DQNGroup
+from gvdn.agents.dqn import ActionMask, DQNConfig, DQNGroup
 
 
 @dataclass(frozen=True)
@@ -48,5 +48,22 @@ def build_central(name: str, experiment: Any, obs_dim: int, n_actions: int, seed
 
 
 def build_learned_dialog(config: DQNConfig, state_dim: int, n_actions: int, seeds: list[int]) -> Agent:
-    """The dialog DQN of paper A.2: its target network follows dialogs, not episodes."""
-    return DQNGroup(state_dim, n_actions, config, seeds, sync_on="dialogs", log_prefix="dialog_")
+    """The dialog DQN of paper A.2: its target network follows dialogs, not episodes; with
+    ``inform_seen_only`` its informs are masked to the objects the state says it sees."""
+    from gvdn.dialog.acts import SLOTLESS_ROBOT_ACTS
+    from gvdn.dialog.state import StateLayout
+
+    mask = None
+    if getattr(config, "inform_seen_only", False):
+        first = len(SLOTLESS_ROBOT_ACTS)
+        layout = StateLayout(n_actions - first, _max_turns(state_dim, n_actions - first))
+        mask = ActionMask(first, layout.objs, n_actions - first)
+    return DQNGroup(state_dim, n_actions, config, seeds, sync_on="dialogs", log_prefix="dialog_",
+                    action_mask=mask)  # fmt: skip
+
+
+def _max_turns(state_dim: int, n_categories: int) -> int:
+    """The turn one-hot's size of a dialog state (`gvdn.dialog.state.StateLayout`)."""
+    from gvdn.dialog.state import StateLayout
+
+    return state_dim - StateLayout(n_categories, 0).dim

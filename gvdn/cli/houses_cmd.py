@@ -117,5 +117,14 @@ def _text(s: dict[str, Any]) -> str:
             f"({p['pairs_in_another_room']} in another room), "
             f"{p['viewpoints_seeing_nothing']} viewpoints see nothing; rule-based dialog "
             f"{p['rbd_success_rate']:.1%} success, {p['rbd_wrong_room_rate']:.1%} wrong room"
+            + _probe_text(p.get("ceiling"))
         )
     return "\n".join(lines)
+
+
+def _probe_text(probe: dict[str, int] | None) -> str:
+    """The dialog probe of every viewpoint: the script against the best dialog possible."""
+    if not probe:
+        return ""
+    return (f"; probe of {probe['viewpoints']} viewpoints: script {probe['script_success']} "
+            f"succeed / {probe['script_misled']} mislead, best possible {probe['success']}")  # fmt: skip

@@ -100,4 +100,19 @@ def comparison_table(house: Any) -> str:
     for label, key, fmt in ROWS:
         cells = "".join(f"{fmt.format(columns[m][key]):>15}" for m in MODES)
         lines.append(f"{label:<{width}}{cells}")
+    for label, key in PROBE_ROWS:
+        cells = "".join(f"{_probe(columns[m]['ceiling'], key):>15}" for m in MODES)
+        lines.append(f"{label:<{width}}{cells}")
     return "\n".join(lines)
+
+
+PROBE_ROWS = (
+    ("probe: script succeeds", "script_success"),
+    ("probe: script misleads", "script_misled"),
+    ("probe: best dialog possible succeeds", "success"),
+)
+"""the dialog probe of every viewpoint with neighbours (docs/dialog.md §10)"""
+
+
+def _probe(counts: dict[str, int] | None, key: str) -> str:
+    return "—" if counts is None else f"{counts[key]} of {counts['viewpoints']}"

@@ -80,10 +80,17 @@ def rbd_outcomes(house: House, perception: str | Perception | None = None) -> di
 
 def perception_summary(house: House, perception: str | Perception | None = None) -> dict[str, Any]:
     """The counts of `gvdn perception`'s table for one mode: what is seen
-    (`perception_counts`) and how the rule-based script does with it."""
+    (`perception_counts`), how the rule-based script does with it, and the dialog probe of
+    every viewpoint: the script against the best dialog possible (``"ceiling"``,
+    `gvdn.dialog.ceiling.ceiling_summary`)."""
+    from gvdn.dialog.ceiling import ceiling_summary
+
     rbd = rbd_outcomes(house, perception)
+    targets = choose_targets(house)
+    probe = ceiling_summary(house, targets[0], perception) if targets else None
     return {
         **perception_counts(house, perception),
         "rbd_success_rate": round(rbd["success_rate_all_poses"], 4),
         "rbd_wrong_room_rate": round(rbd["wrong_room_rate_all_poses"], 4),
+        "ceiling": probe,
     }

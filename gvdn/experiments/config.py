@@ -78,6 +78,10 @@ class ExperimentConfig:
     """house-I, house-II, a scan id or procedural-<seed>"""
     seed: int = 0
     """seeds every random choice of the run"""
+    variant: str = ""
+    """the name of a configuration that departs from the paper's (a named file under
+    configs/, e.g. ``tcbot-dialog``); reports show its runs as a world of their own, labelled
+    as ours. Empty: the paper's settings (and our documented defaults where it is silent)"""
     frames: int = 1_750_000
     """navigation frames = central environment steps ("1,750,000 navigation frames", §3.3)"""
     eval_every: int = 5000

@@ -83,6 +83,8 @@ class DialogProblem:
             "script": {"success": sum(d["success"] for d in script),
                        "misled": sum(d["misled"] for d in script)},
             "ceiling": {"success": sum(b.success for b in best)},
+            "unseen": sum(bool(d["unseen"]) for d in policy),
+            "success_seen_only": sum(d["success"] and not d["unseen"] for d in policy),
         }  # fmt: skip
 
 
@@ -142,4 +144,4 @@ def train_dialog_alone(
 
 
 def _short(counts: dict[str, Any]) -> dict[str, Any]:
-    return {"success": counts["success"], "misled": counts["misled"]}
+    return {k: counts[k] for k in ("success", "misled", "unseen", "success_seen_only")}

@@ -23,6 +23,7 @@ from gvdn.dialog.batch import DialogBatch
 from gvdn.dialog.ceiling import ceiling_dialogs, probe_pose, probe_viewpoints
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.session import DialogRewards
+from gvdn.dialog.state import visible_categories
 from gvdn.world.house import House
 from gvdn.world.perception import Perception
 from gvdn.world.task import Target
@@ -78,8 +79,10 @@ def probe(
 ) -> list[dict[str, Any]]:
     """The greedy dialog of seed ``seed_index``'s agent from every probe viewpoint of a house
     (`gvdn.dialog.ceiling.probe_viewpoints`), for ``targets[target]``: acts, success, the room
-    the operator settled on and whether it misled. The operator hears without NLU errors (the
-    probe shows what the policy says, not what a noisy channel makes of it)."""
+    the operator settled on, whether it misled, and the objects it named that the robot does
+    not see there (``unseen``: the operator cannot check, so a policy can name an object of its
+    room that it infers rather than sees). The operator hears without NLU errors (the probe
+    shows what the policy says, not what a noisy channel makes of it)."""
     viewpoints = probe_viewpoints(house)
     clean = OperatorConfig(max_commands=operator.max_commands, max_turns=operator.max_turns)
     batch = DialogBatch(house, targets, len(viewpoints), clean, rewards, record=True,
@@ -94,7 +97,7 @@ def probe(
         batch.step(active, acts)
         active = active[~batch.done[active]]
     out = []
-    for r in rows.tolist():
+    for r, v in enumerate(viewpoints):
         result = batch.result(r)
         believed = result.believed_room
         out.append({
@@ -102,14 +105,22 @@ def probe(
             "success": result.success,
             "believed_room": None if believed is None else house.rooms[believed].name,
             "misled": believed is not None and believed != result.true_room,
+            "unseen": unseen_informs(batch.history[r], set(visible_categories(house, v, perception))),
         })  # fmt: skip
     return out
 
 
+def unseen_informs(acts: list[str], seen: set[str]) -> list[str]:
+    """The objects a dialog's ``inform(...)`` acts name that are not among ``seen`` (Objs)."""
+    named = [a[len("inform(") : -1] for a in acts if a.startswith("inform(")]
+    return [c for c in named if c not in seen]
+
+
 def with_ceiling(record: dict[str, Any], data_dir: str | None = None) -> dict[str, Any]:
-    """A dialogs.json record with every viewpoint's ``"ceiling"`` entry (re)computed from the
-    house data: for records written before the ceiling was recorded (it depends on the house,
-    the perception, the probe pose and the target only, not on the run)."""
+    """A dialogs.json record with every viewpoint's ``"ceiling"`` entry and each dialog's
+    ``"unseen"`` objects (re)computed from the house data: for records written before they were
+    recorded (they depend on the house, the perception, the probe pose, the target and the acts
+    recorded, not on anything else of the run)."""
     from gvdn.envs.setup import resolve_house
     from gvdn.world.perception import make_perception
     from gvdn.world.task import make_target
@@ -120,9 +131,14 @@ def with_ceiling(record: dict[str, Any], data_dir: str | None = None) -> dict[st
         house = resolve_house(entry["house"], data_dir)
         best = {house.viewpoints[b.viewpoint].id: b
                 for b in ceiling_dialogs(house, make_target(house, entry["target"]), perception)}  # fmt: skip
+        def seen(viewpoint: str) -> set[str]:
+            return set(visible_categories(house, house.viewpoint_index[viewpoint], perception))
+
         viewpoints = [
             dict(v, ceiling={"success": best[v["viewpoint"]].success,
-                             "acts": [f"inform({c})" for c in best[v["viewpoint"]].informs]})
+                             "acts": [f"inform({c})" for c in best[v["viewpoint"]].informs]},
+                 **{side: dict(v[side], unseen=unseen_informs(v[side]["acts"], seen(v["viewpoint"])))
+                    for side in ("policy", "script")})
             for v in entry["viewpoints"]
         ]  # fmt: skip
         out["houses"].append(dict(entry, viewpoints=viewpoints))

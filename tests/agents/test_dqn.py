@@ -143,3 +143,39 @@ def test_stacked_rmsprop_is_torch_rmsprop_for_the_seeds_it_steps() -> None:
     torch.testing.assert_close(w1, ref[0].weight.t(), rtol=1e-6, atol=1e-7)
     torch.testing.assert_close(net.flat[[0, 2]], untouched, rtol=0, atol=0)
     assert mine.steps.tolist() == [0, 5, 0] and (mine.square_avg[[0, 2]] == 0).all()
+
+
+def test_a_masked_dqn_never_chooses_and_never_bootstraps_from_a_masked_action() -> None:
+    """ActionMask (the dialog agent's inform_seen_only): actions 0-1 always allowed, actions
+    2-4 only where state columns 1-3 are set."""
+    from gvdn.agents.dqn import ActionMask
+
+    mask = ActionMask(first_action=2, first_column=1, size=3)
+    config = DQNConfig(hidden=8, lr=1e-2, batch_size=4, gradient_steps=300, learning_starts=0,
+                       update_every_episodes=1, eps_start=0.5, eps_end=0.5)  # fmt: skip
+    agent = DQNGroup(4, 5, config, [0, 1], action_mask=mask)
+    rng = np.random.default_rng(0)
+    obs = (rng.random((4000, 4)) < 0.3).astype(np.float32)
+    seeds = np.repeat([0, 1], 2000)
+    allowed = mask.allowed(obs)
+    for explore in (False, True):
+        actions = agent.act(obs, seeds, explore, 0.0)
+        assert allowed[np.arange(len(obs)), actions].all()
+    # exploring, each allowed action of a state with all five allowed is drawn about equally
+    full = np.ones((6000, 4), dtype=np.float32)
+    drawn = agent.act(full, np.zeros(6000, dtype=np.int64), True, 0.0)
+    greedy = agent.act(full[:1], np.zeros(1, dtype=np.int64), False, 0.0)[0]
+    counts = np.bincount(drawn, minlength=5)
+    others = np.delete(counts, greedy)
+    expected = 6000 * 0.5 / 5  # ε = 0.5, one of five
+    assert 0.8 * expected < others.min() and others.max() < 1.25 * expected
+    # the TD target's max leaves out the next state's masked actions: make action 4 look huge
+    with torch.no_grad():
+        agent.target.flat.zero_()
+        agent.target.params[3][:, 0, 4] = 100.0  # Q⁻(s', 4) = 100 everywhere, 0 for the rest
+    state = np.array([[1.0, 0.0, 0.0, 0.0]] * 4, dtype=np.float32)  # nothing seen: 2-4 masked
+    _fill(agent, 0, state, 0, 1.0, state, False)
+    _fill(agent, 1, state, 0, 1.0, state, False)
+    agent.end_episodes(np.array([1, 1]), np.array([0, 0]))
+    agent.update()
+    assert abs(_q(agent, state[:1])[0, 0] - 1.0) < 0.05  # r + γ·0, not r + γ·100

@@ -220,6 +220,10 @@ def test_perception_table_shows_both_modes(
     assert rows["pairs whose object is in another room"] == ["194", "0"]
     assert rows["viewpoints that see nothing"] == ["0", "19"]
     assert rows["rule-based dialog: names a wrong room"][1] == "0.0%"
+    # the probe of every viewpoint with neighbours: the script beside the best dialog possible
+    assert rows["probe: script succeeds"] == ["34", "of", "49", "21", "of", "49"]
+    assert rows["probe: script misleads"] == ["8", "of", "49", "0", "of", "49"]
+    assert rows["probe: best dialog possible succeeds"] == ["41", "of", "49", "21", "of", "49"]
 
 
 @pytest.mark.parametrize("mode", ["line-of-sight", "annotated"])
@@ -233,7 +237,7 @@ def test_perception_json_is_every_sighting(
     args = ["perception", "--house", "house-I", "--data-dir", str(data_dir), "--json"]
     assert main([*args, "--perception", mode]) == 0
     document = json.loads(capsys.readouterr().out)
-    assert list(document) == ["house", "scan", "perception", "range_m", "sightings"]
+    assert list(document) == ["house", "scan", "perception", "range_m", "sightings", "ceiling"]
     assert (document["house"], document["scan"], document["perception"]) == (
         "house-I", "8194nk5LbLH", mode,
     )  # fmt: skip

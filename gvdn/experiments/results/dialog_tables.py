@@ -44,9 +44,9 @@ def wrong_room_table(records: Sequence[RunRecord]) -> str:
     """Markdown: the share of dialogs that misled, in training and in the final greedy dialog."""
     lines = [
         "| method | house | training dialogs that misled: early (first 10 %) | late (last 10 %) "
-        "| final dialog from every viewpoint: misled | succeeded | the RBD script there: misled "
-        "| succeeded | the best dialog possible there: succeeded |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| final dialog from every viewpoint: misled | succeeded | named an object it does not see "
+        "| the RBD script there: misled | succeeded | the best dialog possible there: succeeded |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for m, h, recs in _method_houses(records, DIALOG_METHODS):
         early, late = misled_rates(recs)
@@ -55,12 +55,13 @@ def wrong_room_table(records: Sequence[RunRecord]) -> str:
             [
                 _pct(g.policy_misled),
                 _pct(g.policy_success),
+                "—" if g.policy_unseen is None else _pct(g.policy_unseen),
                 _pct(g.script_misled),
                 _pct(g.script_success),
                 _ceiling(g.ceiling_success),
             ]
             if g
-            else ["—"] * 5
+            else ["—"] * 6
         )
         lines.append(
             f"| {label(m)} | {h} | {_pct(early)} | {_pct(late)} | " + " | ".join(greedy) + " |"
@@ -200,8 +201,10 @@ SECTIONS: tuple[tuple[str, str, Table], ...] = (
         "training (metrics.csv's `misled_dialogs_in_window`, `dialogs_in_window`), one value per "
         "seed; final: the share of viewpoints whose final greedy dialog misled or succeeded "
         "(dialogs.json), beside the RBD script's from the same viewpoints and the best dialog "
-        "possible there (inform only what the operator's map places in the robot's room, "
-        "docs/dialog.md §10). Each cell: mean over seeds [95 % t-interval]; — where the runs did "
+        "possible there (inform only objects the robot sees that the operator's map places in "
+        "its room, docs/dialog.md §10), and how often the final dialog named an object the robot "
+        "does not see there (the operator cannot check; a policy can infer an object of its room "
+        "from what it sees). Each cell: mean over seeds [95 % t-interval]; — where the runs did "
         "not record it.",
         wrong_room_table,
     ),

@@ -57,6 +57,8 @@ class Spoken:
     acts: tuple[str, ...]
     success: bool
     misled: bool
+    unseen: bool | None = None
+    """whether it named an object the robot does not see there (None: not recorded)"""
 
     @property
     def first_inform(self) -> str:
@@ -98,7 +100,8 @@ def recorded(record: RunRecord) -> list[Asked] | None:
 
 
 def _spoken(entry: dict[str, Any]) -> Spoken:
-    return Spoken(tuple(map(str, entry["acts"])), bool(entry["success"]), bool(entry["misled"]))
+    unseen = bool(entry["unseen"]) if "unseen" in entry else None
+    return Spoken(tuple(map(str, entry["acts"])), bool(entry["success"]), bool(entry["misled"]), unseen)
 
 
 @dataclass(frozen=True)
@@ -116,6 +119,9 @@ class GreedyRates:
     ceiling_success: Estimate | None = None
     """share of viewpoints where the best dialog possible succeeds (`gvdn.dialog.ceiling`;
     None when a dialogs.json does not record it)"""
+    policy_unseen: Estimate | None = None
+    """share of viewpoints whose dialog named an object the robot does not see there (None
+    when a dialogs.json does not record it)"""
 
 
 def greedy_rates(records: Sequence[RunRecord], house: str | None = None) -> GreedyRates | None:
@@ -140,6 +146,8 @@ def greedy_rates(records: Sequence[RunRecord], house: str | None = None) -> Gree
         share(lambda a: a.policy.first_inform != a.script.first_inform),
         sum(len(a) for a in per_run),
         share(lambda a: bool(a.ceiling)) if all(a.ceiling is not None for r in per_run for a in r) else None,
+        share(lambda a: bool(a.policy.unseen))
+        if all(a.policy.unseen is not None for r in per_run for a in r) else None,
     )
 
 

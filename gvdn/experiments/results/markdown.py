@@ -77,13 +77,25 @@ def worlds_table(run_set: RunSet) -> str:
     ]
     for world in run_set.worlds:
         recs = run_set.of(world)
+        borrowed = run_set.borrowed(world)
         seeds = sorted({r.seed for r in recs})
         frames = ", ".join(f"{f:,}" for f in sorted({int(r.frames[-1]) for r in recs}))
+        runs = f"{len(recs) - len(borrowed)} (+ {len(borrowed)} of `{world.base.name}`)" if borrowed else len(recs)
         lines.append(
-            f"| {world.title} | `{world.name}` | {len(recs)} | {len(methods_of(recs))} × "
+            f"| {world.title} | `{world.name}` | {runs} | {len(methods_of(recs))} × "
             f"{len(houses_of(recs))} × {len(seeds)} | {frames} |"
         )
     return "\n".join(lines)
+
+
+def borrowed_line(run_set: RunSet, world: Any) -> list[str]:
+    """The setup line of a variant world that takes methods from its base world."""
+    borrowed = run_set.borrowed(world)
+    if not borrowed:
+        return []
+    names = ", ".join(label(m) for m in methods_of(borrowed))
+    return [f"- {names}: the runs of `{world.base.name}` (not rerun: the variant changes only "
+            "what these methods do not use)"]  # fmt: skip
 
 
 def setup_section(records: Sequence[RunRecord], invocations: Sequence[dict[str, Any]]) -> str:
@@ -213,7 +225,10 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
         "## Worlds",
         "",
         "A world is what the robot saw: its perception (SPEC §4a) and visual features, read "
-        "from each run's config.toml (a config without perception is `annotated`).",
+        "from each run's config.toml (a config without perception is `annotated`), and for a "
+        "variant a configuration of ours that departs from the paper's (its config's `variant`, "
+        "a file under configs/), whose world takes the methods it did not rerun from its base "
+        "world.",
         "",
         worlds_table(run_set),
         "",
@@ -232,7 +247,8 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
             "",
             f"### {w.title}",
             "",
-            setup_section(run_set.of(w), run_set.invocations.get(w.name, [])),
+            setup_section([r for r in run_set.of(w) if r.world == w], run_set.invocations.get(w.name, [])),
+            *borrowed_line(run_set, w),
         ]
     parts += [
         "",

@@ -101,8 +101,17 @@ class RunSet:
         return sorted({r.world for r in self.runs}, key=World.sort_key)
 
     def of(self, world: World) -> list[RunRecord]:
-        """The runs of one world."""
-        return [r for r in self.runs if r.world == world]
+        """The runs of one world; a variant world's include its base world's runs of the
+        methods it did not rerun (`gvdn.experiments.results.worlds`)."""
+        own = [r for r in self.runs if r.world == world]
+        if not world.variant:
+            return own
+        rerun = {r.method for r in own}
+        return own + [r for r in self.runs if r.world == world.base and r.method not in rerun]
+
+    def borrowed(self, world: World) -> list[RunRecord]:
+        """The runs a variant world takes from its base world (none for another world)."""
+        return [r for r in self.of(world) if r.world != world]
 
     @property
     def figures_by_world(self) -> bool:

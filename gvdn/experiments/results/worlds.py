@@ -11,6 +11,13 @@ A world's folder name in a results tree is ``<perception>_<features>``, e.g.
 ``line-of-sight_scene`` and ``annotated_semantic``: perception modes hold no ``_``, so the name
 reads back (`World.from_name`). A features option after ``:`` is kept (``scene:no-appearance``
 → ``scene-no-appearance``) unless it is a file path (``resnet-tsv:/data/f.tsv`` → ``resnet-tsv``).
+
+A run whose config names a ``variant`` (a configuration of ours that departs from the paper's,
+a file under configs/) is in the *variant world* ``<perception>_<features>_<variant>``, e.g.
+``line-of-sight_scene_tcbot-dialog``. A variant world need not rerun every method: the methods
+it lacks are taken from its base world (same perception and features, no variant), because a
+variant changes what those methods do not use (the dialog DQN's training, say). Its title says
+that it is ours.
 """
 
 from __future__ import annotations
@@ -34,33 +41,44 @@ class World:
 
     perception: str
     visual: str
+    variant: str = ""
+    """a configuration of ours (configs/<variant>.toml); empty: the paper's settings"""
 
     @property
     def name(self) -> str:
-        """The folder name: ``<perception>_<features>`` (``unrecorded`` without a config)."""
+        """The folder name: ``<perception>_<features>[_<variant>]`` (``unrecorded`` without a
+        config)."""
         if self.perception == UNRECORDED:
             return UNRECORDED
-        return f"{_slug(self.perception)}_{_features_slug(self.visual)}"
+        name = f"{_slug(self.perception)}_{_features_slug(self.visual)}"
+        return f"{name}_{_slug(self.variant)}" if self.variant else name
 
     @property
     def title(self) -> str:
-        """A heading: ``line-of-sight perception, scene features``."""
+        """A heading: ``line-of-sight perception, scene features`` (and a variant's name)."""
         if self.perception == UNRECORDED:
             return "world not recorded (runs without config.toml)"
-        return f"{self.perception} perception, {self.visual} features"
+        title = f"{self.perception} perception, {self.visual} features"
+        return f"{title}, {self.variant} (ours: configs/{self.variant}.toml)" if self.variant else title
+
+    @property
+    def base(self) -> World:
+        """The world without the variant (the one a variant world takes its other methods from)."""
+        return World(self.perception, self.visual)
 
     @classmethod
     def from_name(cls, name: str) -> World:
         """The world a folder name stands for (for runs without a config.toml)."""
         if name == UNRECORDED or "_" not in name:
             return UNRECORDED_WORLD
-        perception, visual = name.split("_", 1)
-        return cls(perception, visual)
+        perception, visual, *variant = name.split("_", 2)
+        return cls(perception, visual, variant[0] if variant else "")
 
-    def sort_key(self) -> tuple[int, str, str]:
-        """Line-of-sight, then annotated, then the others; features by name."""
+    def sort_key(self) -> tuple[int, str, str, str]:
+        """Line-of-sight, then annotated, then the others; features by name; a variant after
+        its base world."""
         rank = PERCEPTION_ORDER.index(self.perception) if self.perception in PERCEPTION_ORDER else 9
-        return (rank, self.perception, self.visual)
+        return (rank, self.perception, self.visual, self.variant)
 
 
 UNRECORDED_WORLD = World(UNRECORDED, UNRECORDED)
@@ -73,7 +91,7 @@ def world_of_config(config: dict[str, Any]) -> World:
     perception = task.get("perception", LEGACY_PERCEPTION)
     if isinstance(perception, dict):
         perception = perception.get("mode", LEGACY_PERCEPTION)
-    return World(str(perception), str(task.get("visual", LEGACY_VISUAL)))
+    return World(str(perception), str(task.get("visual", LEGACY_VISUAL)), str(config.get("variant", "")))
 
 
 def _features_slug(visual: str) -> str:
