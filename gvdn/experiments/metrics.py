@@ -20,6 +20,8 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "dialogs_per_episode",
     "train_success_rate",
     "eval_dialogs_per_episode",
+    "first_dialogs_in_window",
+    "successful_first_dialogs_in_window",
     "td_loss",
     "mean_q",
     "policy_loss",
@@ -30,6 +32,9 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "wall_seconds",
 )
 """columns of metrics.csv; every column but wall_seconds is a deterministic function of the seed.
+``first_dialogs_in_window`` counts the dialogs a robot started at a viewpoint where it had not
+asked before in its episode (the RBD trigger's rule), so that a dialog policy's success can be
+told apart from a central policy that asks again and again where dialogs fail.
 The learning columns (``td_loss`` … ``dialog_mean_q``) are means over the updates of the
 evaluation window, empty where the method has no such learner or it did not update."""
 LEARNING_COLUMNS: tuple[str, ...] = METRIC_COLUMNS[METRIC_COLUMNS.index("td_loss") : -1]

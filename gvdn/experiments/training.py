@@ -40,7 +40,7 @@ from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs, dia
 from gvdn.experiments.evaluation import EvalResult, evaluation_set, run_episodes
 from gvdn.experiments.metrics import LEARNING_COLUMNS, total_cost
 from gvdn.world.features import feature_table
-from gvdn.world.house import House
+from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import Target, choose_targets
 
 
@@ -57,6 +57,9 @@ class Window:
     dialogs: int = 0
     successful_dialogs: int = 0
     misled_dialogs: int = 0
+    first_dialogs: int = 0
+    """dialogs at a viewpoint where the robot had not asked before in its episode"""
+    successful_first_dialogs: int = 0
     dialog_turns: int = 0
     episodes: int = 0
     successes: int = 0
@@ -173,6 +176,8 @@ class GroupTrainer:
             self.schedule = DialogSchedule(config.dialog_dqn, self.dialog_agent, script, offline,
                                            list(offline_seeds), self.hearing)  # fmt: skip
         self.agents = [a for a in (self.central, self.dialog_agent) if a is not None]
+        self.asked_at = np.zeros((self.envs.n_envs, self.world.n_viewpoints), dtype=bool)
+        """per robot, the viewpoints where it asked in its episode (for the first-dialog counts)"""
         self.frames = 0
         """frames of each seed (they train in lockstep)"""
         self.windows = [Window() for _ in configs]
@@ -194,6 +199,7 @@ class GroupTrainer:
         if self.schedule is not None and self.frames == 0:
             self.schedule.warm_start()  # before the first frame; no frame is spent on it
         obs = envs.observations()
+        obs_poses = envs.poses.copy()
         decision = coord.decide(obs, explore=True, progress=self.progress)
         actions = decision.actions
         asked = actions == DIALOG
@@ -208,7 +214,8 @@ class GroupTrainer:
         per_seed = self.n_seeds
         ended = np.bincount(seeds[done], minlength=per_seed)
         dialogs = outcome.per_seed if outcome is not None else np.zeros(per_seed, dtype=np.int64)
-        self._count(done, terminated, asked, outcome)
+        self._count(done, terminated, asked, outcome, obs_poses)
+        self.asked_at[done] = False
         envs.reset(done)
         coord.episodes_ended(done)
         self.frames += self.config.n_envs
@@ -222,7 +229,7 @@ class GroupTrainer:
             self.schedule.dialogs_ended(dialogs, self.dialog_agent.dialogs, self.progress)  # type: ignore[union-attr]
 
     def _count(self, done: NDArray[np.bool_], terminated: NDArray[np.bool_],
-               asked: NDArray[np.bool_], outcome: Any) -> None:  # fmt: skip
+               asked: NDArray[np.bool_], outcome: Any, poses: NDArray[np.int64]) -> None:  # fmt: skip
         seeds, s = self.envs.stream, self.n_seeds
         episodes = np.bincount(seeds[done], minlength=s)
         successes = np.bincount(seeds[terminated], minlength=s)
@@ -231,6 +238,12 @@ class GroupTrainer:
             good = np.bincount(seeds[asked & outcome.success], minlength=s)
             misled = np.bincount(seeds[asked & outcome.misled], minlength=s)
             turns = np.bincount(seeds[asked], weights=outcome.turns[asked], minlength=s)
+            robots, viewpoints = np.flatnonzero(asked), poses[asked] // N_VIEWS
+            first = np.zeros_like(asked)
+            first[robots] = ~self.asked_at[robots, viewpoints]
+            self.asked_at[robots, viewpoints] = True
+            firsts = np.bincount(seeds[first], minlength=s)
+            good_firsts = np.bincount(seeds[first & outcome.success], minlength=s)
         for i, w in enumerate(self.windows):
             w.episodes += int(episodes[i])
             w.successes += int(successes[i])
@@ -239,6 +252,8 @@ class GroupTrainer:
                 w.successful_dialogs += int(good[i])
                 w.misled_dialogs += int(misled[i])
                 w.dialog_turns += int(turns[i])
+                w.first_dialogs += int(firsts[i])
+                w.successful_first_dialogs += int(good_firsts[i])
 
     # -- evaluation ----------------------------------------------------------------------------
 
@@ -301,6 +316,7 @@ class GroupTrainer:
                 "coordinator": self.coordinator.state_dict(i),
                 "agents": [states[i] for states in agents],
                 "dialog_schedule": self.schedule.state_dict(i) if self.schedule else {},
+                "asked_at": self.asked_at[self.envs.stream == i].copy(),
                 "hearing": self.hearing[i].bit_generator.state if self.hearing else None,
             }
             for i, c in enumerate(self.configs)
@@ -320,6 +336,8 @@ class GroupTrainer:
             self.coordinator.load_state_dict(i, state["coordinator"])
             if self.schedule is not None:
                 self.schedule.load_state_dict(i, state.get("dialog_schedule") or {})
+            if state.get("asked_at") is not None:
+                self.asked_at[self.envs.stream == i] = np.asarray(state["asked_at"])
             if self.hearing is not None and state.get("hearing") is not None:
                 self.hearing[i].bit_generator.state = state["hearing"]
         for k, agent in enumerate(self.agents):
@@ -341,6 +359,8 @@ def metric_row(frames: int, ev: EvalResult, w: Window, wall_seconds: float) -> d
         "dialogs_per_episode": round(w.dialogs / w.episodes, 6) if w.episodes else 0.0,
         "train_success_rate": round(w.successes / w.episodes, 6) if w.episodes else 0.0,
         "eval_dialogs_per_episode": round(float(ev.dialogs.mean()), 6),
+        "first_dialogs_in_window": w.first_dialogs,
+        "successful_first_dialogs_in_window": w.successful_first_dialogs,
     }
     row.update(w.log_means())
     row["wall_seconds"] = round(wall_seconds, 3)
