@@ -12,7 +12,7 @@ Side by side with an older commit (whose loader may fail on some scans and lack
         --exclude cV4RVeZvu5T,gTV8FGcVJC9,gxdoqLR6rwA; done
 
 Builds, for every scan, what an environment needs: the `House` (files read and sha256-checked
-against the manifest), the transition table, the SPEC §3 targets with their distance tables,
+against the manifest), the transition table, the docs/design.md §3 targets with their distance tables,
 and (unless ``--features none``) the visual feature table of the given provider. Each phase
 is timed as CPU time of this process (pinned to one core, so other users of the machine do
 not count) and as wall time. Memory is the peak resident set of the process, with the bytes

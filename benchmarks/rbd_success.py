@@ -1,5 +1,5 @@
 """How often the rule-based dialog (RBD) succeeds, over every pose of each house and target,
-under each perception mode (SPEC §4a: ``annotated`` and ``line-of-sight``).
+under each perception mode (docs/design.md §4a: ``annotated`` and ``line-of-sight``).
 
 Plays the RBD script (`gvdn.dialog.RuleDialogPolicy`) with the simulated operator from every
 viewpoint × all 36 views × every default target and sorts each dialog's outcome

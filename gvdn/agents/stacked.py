@@ -1,8 +1,8 @@
-"""Networks and optimizers of many seeds as one batched computation (SPEC §11).
+"""Networks and optimizers of many seeds as one batched computation (docs/design.md §11).
 
 Every seed of a group owns one copy of the paper's small MLP (one ReLU hidden layer). The
 copies are stacked along a leading seed axis, so that acting and learning for all seeds is a
-handful of ``torch.baddbmm`` calls instead of one small call per seed (STYLE §13: a
+handful of ``torch.baddbmm`` calls instead of one small call per seed (docs/design.md §16: a
 hand-batched MLP over stacked weights). A single run is a group of one, so there is one code
 path.
 

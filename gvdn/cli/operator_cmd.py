@@ -1,4 +1,4 @@
-"""``gvdn operator``: serve the page in which a person plays the remote operator (SPEC §10).
+"""``gvdn operator``: serve the page in which a person plays the remote operator (docs/design.md §10).
 
 The robot is a trained run (``--robot RUN_DIR``), the rule-based robot (``rule``, the default)
 or a person at this terminal (``terminal``); the ``rule`` robot is always offered besides.

@@ -1,4 +1,4 @@
-"""``gvdn perception``: what the robot sees in a house, under each perception mode (SPEC §4a).
+"""``gvdn perception``: what the robot sees in a house, under each perception mode (docs/design.md §4a).
 
 * ``gvdn perception --house H`` prints both modes side by side: named objects seen,
   (viewpoint, object) pairs, pairs whose object lies in another room than the viewpoint,

@@ -5,7 +5,7 @@ training loop plays hundreds per step, where that costs more than learning. `Dia
 plays them with array operations and the *same* rules: the operator's choice of reply is
 `gvdn.dialog.operator.reply_code` (one function for both), the candidate rooms shrink by
 `room_masks`, commands come from the operator's plan table, and the state vector has
-`gvdn.dialog.state`'s layout. A test plays every script of a hand-written SPEC operator
+`gvdn.dialog.state`'s layout. A test plays every script of a hand-written operator (docs/design.md §5)
 through both and compares replies, states, rewards and outcomes.
 
 Rows are dialogs; `start` adds dialogs from robot poses, `step` plays one robot act in each

@@ -1,4 +1,4 @@
-"""A person as the operator (SPEC §10): their answers are given from outside, one per robot act.
+"""A person as the operator (docs/design.md §10): their answers are given from outside, one per robot act.
 
 `HumanOperator` is an `Operator` whose `reply` returns the answer the person chose, so that a
 `DialogSession` (state vector, transcript, turn limit, rewards) runs exactly as with the

@@ -1,4 +1,4 @@
-"""The simulated remote operator (paper A.2, SPEC §5): knows the map, not the robot's pose.
+"""The simulated remote operator (paper A.2, docs/design.md §5): knows the map, not the robot's pose.
 
 It keeps a list of candidate rooms, starting with every Matterport region. Each
 ``inform(object=c)`` deletes the rooms holding no object of category ``c`` (an object's room is

@@ -1,4 +1,4 @@
-"""The human-operator log (SPEC §10): one JSON line per dialog, appended atomically, read back.
+"""The human-operator log (docs/design.md §10): one JSON line per dialog, appended atomically, read back.
 
 Every dialog a person plays as the operator (`gvdn operator`) becomes one line holding the
 house, the target, the robot's true pose and room, both sides' acts and words turn by turn,

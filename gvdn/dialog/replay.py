@@ -11,7 +11,7 @@ function, and `ReplayOperator` answers with it:
    that person answered. Candidates that answered differently are dropped, so the dialog so far
    always agrees with every remaining candidate: the answers come from the empirical
    distribution of the logged people's answers given the same dialog so far.
-3. A logged room answer is planned anew, as SPEC §5 plans it: from the robot's true pose in the
+3. A logged room answer is planned anew, as docs/design.md §5 plans it: from the robot's true pose in the
    evaluation if that room is the robot's room, else from the room's representative pose. So a
    person who named the right room for a robot at another pose still gives correct commands.
 4. When no logged dialog matches (the robot said what no logged robot said at that point), the

@@ -55,7 +55,7 @@ class RuleDialogPolicy:
 
 @dataclass(frozen=True)
 class TriggerConfig:
-    """When the RBD baselines start a dialog (SPEC §5)."""
+    """When the RBD baselines start a dialog (docs/design.md §5)."""
 
     ask_first: bool = True
     """ask on the episode's first step (VNLA's ask_first); False only skips that step, so the

@@ -1,4 +1,4 @@
-"""The dialog vocabulary of an experiment over several houses (SPEC §9).
+"""The dialog vocabulary of an experiment over several houses (docs/design.md §9).
 
 One house's dialog actions and state are built from its own categories (`House.vocabulary`).
 A run that trains or evaluates on several houses needs one action set and one state layout

@@ -2,7 +2,7 @@
 
 `BatchedNavigation` steps N robots by the rules of `EpisodeRules` (the same tables and the
 same judgement as `NavigationEnv`; a test checks the two step by step). Its robots may belong
-to several *streams* (the seeds of a seed group, SPEC §11): robots ``[s·n, (s+1)·n)`` draw their
+to several *streams* (the seeds of a seed group, docs/design.md §11): robots ``[s·n, (s+1)·n)`` draw their
 action noise and new episodes from stream ``s``'s own generator, in the same order as a batch
 with that stream alone, so a seed's episodes do not depend on the group it is trained in.
 Dialog activations are the caller's business: `step` takes the dialog outcome of the robots

@@ -1,4 +1,4 @@
-"""The central agent's rewards (paper §3, A.1; SPEC §3), all configurable."""
+"""The central agent's rewards (paper §3, A.1; docs/design.md §3), all configurable."""
 
 from __future__ import annotations
 

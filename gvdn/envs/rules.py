@@ -8,7 +8,7 @@ the step limit without success, and the reward is one look-up in a 12-entry tabl
 microsecond) calls `outcome`; `BatchedNavigation` (arrays) calls `outcomes`. Both read the
 same tables, so they cannot disagree on a rule.
 
-Several houses (SPEC §9: a house is drawn per episode) share one index space: house ``h``'s
+Several houses (docs/design.md §9: a house is drawn per episode) share one index space: house ``h``'s
 pose ``p`` is the *global* pose ``pose_offset[h] + p`` (a multiple of 36 apart, so a global
 pose // 36 is a global viewpoint), the transition tables are concatenated, and every target
 owns a block of rows (one per pose of its house) in the observation and target tables. With

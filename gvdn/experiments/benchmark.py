@@ -3,7 +3,7 @@
 A measurement trains fresh runs for ``frames`` frames per seed exactly as `gvdn train` does
 (the same defaults, evaluations every ``eval_every`` frames included) and divides the frames
 (summed over the seeds) by the wall time; the time spent in evaluations is also reported. With
-``seeds`` > 1 the seeds train as one seed group (SPEC §11) and the figure is
+``seeds`` > 1 the seeds train as one seed group (docs/design.md §11) and the figure is
 ``group_frames_per_s``; `training_benchmark` measures both, one after the other in one
 process, so that they compare side by side. Full 1.75 M-frame runs are timed by the grid
 (``wall_seconds`` in each run's metrics.csv).

@@ -30,7 +30,7 @@ from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, make_perceptio
 
 @dataclass(frozen=True)
 class TaskConfig:
-    """The navigation task (paper §3, SPEC §3)."""
+    """The navigation task (paper §3, docs/design.md §3)."""
 
     noise: float = 0.1
     """probability that a locomotive action fails (paper §3)"""
@@ -39,15 +39,15 @@ class TaskConfig:
     max_start_distance: int = 15
     """start poses at most this many optimal actions away ("no more than 15 steps", §3)"""
     targets: tuple[str, ...] = ()
-    """target categories; empty = the SPEC §3 rule (4 per house)"""
+    """target categories; empty = the docs/design.md §3 rule (4 per house)"""
     visual: str = DEFAULT_VISUAL
     """visual features: scene (default: what a camera would show, from the perception and the
     house geometry, the same size in every house; docs/perception.md has the measurement that
     chose it), semantic (the default before, with a per-view random code), scene:no-appearance
     or resnet-tsv[:PATH]"""
     perception: Perception = DEFAULT_PERCEPTION
-    """what the robot sees, the same for features and dialogs (SPEC §4a): mode line-of-sight
-    (default) or annotated (REVERIE's boxes only, the behaviour before SPEC §4a), with the
+    """what the robot sees, the same for features and dialogs (docs/design.md §4a): mode line-of-sight
+    (default) or annotated (REVERIE's boxes only, the behaviour before docs/design.md §4a), with the
     line-of-sight range_m (8), min_box_px (8) and default_extent_m (0.5)"""
 
 
@@ -70,7 +70,7 @@ def default_dialog_dqn() -> DialogDQNConfig:
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """A run: one method × one house × one seed (paper §3.3, SPEC §7)."""
+    """A run: one method × one house × one seed (paper §3.3, docs/design.md §7)."""
 
     method: str = "gvdn-a"
     """nav-dqn, nav-a2c, nav-rbd-dqn, nav-rbd-a2c, gvdn-d or gvdn-a (paper §3.2)"""
@@ -114,9 +114,9 @@ class ExperimentConfig:
     dialog_rewards: DialogRewards = field(default_factory=DialogRewards)
     operator: OperatorConfig = field(default_factory=OperatorConfig)
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
-    """when the RBD baselines ask (SPEC §5)"""
+    """when the RBD baselines ask (docs/design.md §5)"""
     rule_dialog: RuleDialogPolicy = field(default_factory=RuleDialogPolicy)
-    """what the RBD baselines say (SPEC §5)"""
+    """what the RBD baselines say (docs/design.md §5)"""
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:

@@ -1,4 +1,4 @@
-"""The cross-house experiment (SPEC §9): train on some Matterport scans, test on others.
+"""The cross-house experiment (docs/design.md §9): train on some Matterport scans, test on others.
 
 The paper's opening complaint is that learned policies "are not adaptive to domain changes";
 this experiment measures it. Every method trains, with several seeds, on a set of train-split

@@ -1,7 +1,7 @@
 """The experiment grid of `gvdn reproduce`: methods × houses × seeds, run locally or on Ray.
 
 Each run trains into ``OUT/<method>__<house>__<seed>/``. The seeds of a (method, house) cell
-train together as one seed group (SPEC §11; `gvdn.experiments.runner.train_group`), which
+train together as one seed group (docs/design.md §11; `gvdn.experiments.runner.train_group`), which
 skips complete runs and resumes interrupted ones from their last checkpoint. A run is a
 deterministic function of its config, so which backend ran it (a local process pool or a Ray
 task) does not change a single number of its metrics.csv.

@@ -1,4 +1,4 @@
-"""The six methods of the paper (§3.2; SPEC §6)."""
+"""The six methods of the paper (§3.2; docs/design.md §6)."""
 
 from __future__ import annotations
 

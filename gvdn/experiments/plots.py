@@ -220,7 +220,7 @@ def plot_cost(records: Sequence[RunRecord], house: str, figure_number: int | Non
 
 
 def plot_dialogs_per_episode(records: Sequence[RunRecord], houses: Sequence[str] | None = None) -> Figure:
-    """Ours: dialogs per episode in training and in greedy evaluation (the SPEC §3 pitfall)."""
+    """Ours: dialogs per episode in training and in greedy evaluation (the docs/design.md §3 pitfall)."""
     houses = list(houses or houses_of(records))
     methods = [m for m in DIALOG_METHODS if m in methods_of(records)]
     fig, axes = _figure(2, len(houses))

@@ -4,7 +4,7 @@ A run directory holds ``config.toml`` (the resolved config), ``metrics.csv`` (on
 evaluation, rewritten atomically), ``checkpoint.pt`` (everything needed to continue: networks,
 optimizers, replay buffers, RNG states, robots' episodes, counters and the metrics so far) and
 ``done`` once the run is complete, and ``vocabulary.json`` (its houses and the dialog
-vocabulary, the union of their categories; SPEC §9) and, for methods that talk,
+vocabulary, the union of their categories; docs/design.md §9) and, for methods that talk,
 ``dialogs.json`` (the final greedy dialog from every viewpoint, `dialog_record`). Running the same command again resumes from the
 checkpoint and produces the same numbers as an uninterrupted run: every random draw comes from
 generators seeded by the config and saved in checkpoints.
@@ -193,7 +193,7 @@ def _evaluate_and_save(
 
 
 def _check_vocabulary(run_dir: Path, record: str) -> None:
-    """Record the run's houses and dialog vocabulary (SPEC §9), or check a resumed run's."""
+    """Record the run's houses and dialog vocabulary (docs/design.md §9), or check a resumed run's."""
     path = run_dir / VOCABULARY_FILE
     if not path.exists():
         atomic_write_text(path, record)

@@ -1,4 +1,4 @@
-"""The training loop of the paper's Algorithms 1–2 for a group of seeds (SPEC §11).
+"""The training loop of the paper's Algorithms 1–2 for a group of seeds (docs/design.md §11).
 
 `GroupTrainer` trains the seeds of one (method, house) config in one process: the robots of
 every seed are one `BatchedNavigation` (each seed its own streams), the agents hold every
@@ -133,7 +133,7 @@ class GroupTrainer:
         self.houses: list[House] = list(self.world.houses)
         self.house = self.houses[0]
         self.vocabulary = union_vocabulary(self.houses)
-        """the dialog vocabulary: the union of the houses' categories (SPEC §9)"""
+        """the dialog vocabulary: the union of the houses' categories (docs/design.md §9)"""
         self.targets: list[Target] = [t for ts in self.world.targets for t in ts]
         self.visual = self.world.visuals[0]
         streams = [seed_streams(c.seed) for c in configs]
@@ -271,7 +271,7 @@ class GroupTrainer:
                             vocabulary=self.vocabulary)  # fmt: skip
 
     def evaluate_on(self, houses: Sequence[str], n_episodes: int | None = None) -> EvalResult:
-        """The agents on other houses (SPEC §9: houses a run never saw), with the run's dialog
+        """The agents on other houses (docs/design.md §9: houses a run never saw), with the run's dialog
         vocabulary; the episodes are drawn as the run's are (its ``eval_seed``)."""
         world = build_world(self.config, list(houses))
         if world.visuals[0].shape[1] != self.visual.shape[1]:

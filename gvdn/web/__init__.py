@@ -1,4 +1,4 @@
-"""A person plays the operator in a web page (SPEC §10, `gvdn operator`, docs/operator.md).
+"""A person plays the operator in a web page (docs/design.md §10, `gvdn operator`, docs/operator.md).
 
 ``plan`` draws the house as the operator knows it, ``episode`` plays one navigation episode with
 a person answering the robot, ``robots`` says who plays the robot (``run_robot``, the one module

@@ -1,6 +1,6 @@
 """One navigation episode with a person as the operator, played as an asyncio task.
 
-The episode follows the navigation task's rules (SPEC §2–3, the same functions the environments
+The episode follows the navigation task's rules (docs/design.md §2–3, the same functions the environments
 use): a target and a start pose 1..15 actions away drawn from the episode's seed, action noise,
 success on reaching a target pose, truncation after the robot's ``max_steps`` central steps
 (moves, executed commands and dialogs alike). Each step the robot executes a pending operator

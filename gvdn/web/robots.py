@@ -6,14 +6,14 @@ are coroutines so that a person at the terminal (`gvdn.cli.terminal_robot`) can 
 while other episodes go on. The operator's commands are not the player's business: the episode
 executes them first (paper Eq. 3) and asks the player only when none is pending.
 
-The ``rule`` robot is the RBD baselines' dialog (SPEC §5) on a documented navigation policy:
+The ``rule`` robot is the RBD baselines' dialog (docs/design.md §5) on a documented navigation policy:
 
 * **when to ask**: `RuleTrigger` with its defaults — on the first step, and whenever no command
   is pending at a viewpoint where it has not asked yet in this episode;
 * **what to say**: `RuleDialogPolicy` — greeting, the visible objects largest first,
   request_next_act, thanks, closing;
 * **how to move otherwise**: a uniformly random locomotive action (a seeded random walk, the
-  reference policy of SPEC §7), so that every bit of progress comes from the operator.
+  reference policy of docs/design.md §7), so that every bit of progress comes from the operator.
 """
 
 from __future__ import annotations

@@ -76,7 +76,7 @@ class SemanticFeatures:
         self, house: House, perception: str | Perception | None = None
     ) -> NDArray[np.float32]:
         """The ``(n_poses, dim)`` table; with ``annotated`` perception exactly the table of
-        REVERIE's boxes (the provider before SPEC §4a)."""
+        REVERIE's boxes (the provider before docs/design.md §4a)."""
         vocab = {c: i for i, c in enumerate(house.vocabulary)}
         vectors = {c: embed(c) for c in vocab}
         area = np.zeros((house.n_poses, len(vocab)), dtype=np.float64)

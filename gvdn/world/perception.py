@@ -1,10 +1,10 @@
-"""What the robot sees from each pose: the perception model of SPEC §4a.
+"""What the robot sees from each pose: the perception model of docs/design.md §4a.
 
 The paper's robot sees rendered images, so it also sees objects in other rooms through doors
 and open plans. REVERIE's boxes annotate only objects within 2 m of each viewpoint, so a
 perception that uses them alone never shows the robot anything misleading. Two modes:
 
-* ``annotated``: REVERIE's boxes exactly as they are (the behaviour before SPEC §4a).
+* ``annotated``: REVERIE's boxes exactly as they are (the behaviour before docs/design.md §4a).
 * ``line-of-sight`` (the default): every annotated box, plus every *named* object (one whose
   category some REVERIE box gives) that the camera of the pose can see:
 
@@ -61,7 +61,7 @@ DEFAULT_EXTENT_M = 0.5
 
 @dataclass(frozen=True)
 class Perception:
-    """How the robot sees: a mode and the line-of-sight mode's parameters (SPEC §4a)."""
+    """How the robot sees: a mode and the line-of-sight mode's parameters (docs/design.md §4a)."""
 
     mode: str = "line-of-sight"
     """``line-of-sight`` (annotated boxes plus what the camera sees) or ``annotated``"""
@@ -140,7 +140,7 @@ class Sighting:
 def camera_axes(
     heading_index: NDArray[np.integer] | int, elevation_index: NDArray[np.integer] | int
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """(forward F, right R, up U) of views, each ``(..., 3)`` (SPEC §4a)."""
+    """(forward F, right R, up U) of views, each ``(..., 3)`` (docs/design.md §4a)."""
     theta = np.radians(30.0 * np.asarray(heading_index, dtype=np.float64))
     phi = np.radians(30.0 * (np.asarray(elevation_index, dtype=np.float64) - 1))
     forward = np.stack(

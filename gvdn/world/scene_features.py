@@ -17,7 +17,7 @@ navigable        4  unobstructed neighbours where ``forward`` looks for them (wi
                     MatterSim's half horizontal field of view, 40°), soft counts per
                     horizontal image bin (the outermost bins take the few beyond the image)
 stuff          4×2  every Matterport object (named or not) that the line-of-sight rules
-                    of SPEC §4a let the camera see: soft counts per horizontal image bin
+                    of docs/design.md §4a let the camera see: soft counts per horizontal image bin
                     × distance (< 3 m, ≥ 3 m); a camera sees unnamed things too
 room ahead       2  where the robot's room lies relative to the view: (cos, sin) of the
                     horizontal angle from the heading to the centre of the room's objects

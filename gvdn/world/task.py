@@ -1,6 +1,6 @@
 """Targets, target poses and start poses: the GVDN task as pure functions of a house.
 
-Target rule (SPEC §3, deterministic from the data): among the *single-instance* categories,
+Target rule (docs/design.md §3, deterministic from the data): among the *single-instance* categories,
 keep those whose target poses can be reached within ``max_start_distance`` (15) actions from
 at least ``min_reachable_fraction`` (10 %) of the house's poses; rank them by the number of
 views whose box contains the image centre (320, 240), ties by largest single box area, then by
@@ -161,7 +161,7 @@ def _no_target_reason(
     house: House, ranked: list[str], best: tuple[int, str], max_distance: int, enough: float
 ) -> str:
     """One line: why the target rule finds nothing in this house, and what to do instead."""
-    where = f"{house.name}: no object satisfies the target rule (SPEC §3)"
+    where = f"{house.name}: no object satisfies the target rule (docs/design.md §3)"
     fix = "give the target categories explicitly (task.targets)"
     if not ranked:
         return f"{where}: no single-instance category has a REVERIE view; {fix}"

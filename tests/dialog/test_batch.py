@@ -1,6 +1,6 @@
 """`DialogBatch` plays exactly the dialogs `DialogSession` plays: replies, states, rewards, ends.
 
-Every (target, viewpoint) of both real houses, with the scripts of the SPEC-operator test
+Every (target, viewpoint) of both real houses, with the scripts of the hand-written operator test
 (RBD-like, every category, the visible ones backwards, random acts), run as one batch of
 dialogs in lockstep and one session at a time.
 """

@@ -1,5 +1,5 @@
 """A person as the operator: their answers, and commands planned exactly as the simulated
-operator plans them (SPEC §5), checked on the hand-worked door house."""
+operator plans them (docs/design.md §5), checked on the hand-worked door house."""
 
 from __future__ import annotations
 

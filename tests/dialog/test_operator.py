@@ -1,4 +1,4 @@
-"""The simulated operator against hand-worked cases (paper A.2, SPEC §5).
+"""The simulated operator against hand-worked cases (paper A.2, docs/design.md §5).
 
 The procedural cases use ``door_house`` (tests/conftest.py), whose geometry makes every
 expected answer derivable by hand (its annotated boxes: ``annotated`` perception); the house-I

@@ -13,7 +13,7 @@ from gvdn.world.task import choose_targets, make_target
 
 MEASURED_HOUSE_I = {"annotated": 0.845, "line-of-sight": 0.895}
 """RBD success over all poses × default targets of house-I (benchmarks/rbd_success.py), per
-perception (annotated was the only one, 0.845, before SPEC §4a)"""
+perception (annotated was the only one, 0.845, before docs/design.md §4a)"""
 
 
 def robot_acts(result) -> list[str]:
@@ -99,7 +99,7 @@ def test_rbd_succeeds_from_most_house_i_viewpoints(
 def test_seeing_through_doors_makes_the_script_name_wrong_rooms_in_house_ii(
     house_ii: House,
 ) -> None:
-    """SPEC §4a: with REVERIE's near-only boxes the script never names a wrong room; with line
+    """docs/design.md §4a: with REVERIE's near-only boxes the script never names a wrong room; with line
     of sight it does (measured 16.0 % of all pose × target dialogs), and it succeeds more
     often because 19 viewpoints no longer see nothing (41.8 % → 67.8 %)."""
     annotated = rbd_outcomes(house_ii, "annotated")

@@ -1,4 +1,4 @@
-"""The shared dialog vocabulary of several houses (SPEC §9): a sorted union, same for any order."""
+"""The shared dialog vocabulary of several houses (docs/design.md §9): a sorted union, same for any order."""
 
 from __future__ import annotations
 

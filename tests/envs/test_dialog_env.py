@@ -1,4 +1,4 @@
-"""`gvdn/Dialog-v0`, checked against a second operator written from SPEC §5 alone, and the
+"""`gvdn/Dialog-v0`, checked against a second operator written from docs/design.md §5 alone, and the
 navigation env's dialog activation."""
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ from gvdn.world.task import choose_targets
 
 MOVES = ("left", "right", "up", "down", "forward")
 
-# -- a second operator, from SPEC §5's text only ----------------------------------------------
+# -- a second operator, from docs/design.md §5's text only ----------------------------------------------
 
 
 class SpecOperator:
-    """SPEC §5: candidate rooms start as all rooms; inform(object) deletes the rooms holding
+    """docs/design.md §5: candidate rooms start as all rooms; inform(object) deletes the rooms holding
     no such object (an object's room is its region); one room left → shortest path to the
     target from the true pose if it is the robot's room, else from that room's representative
     pose (docs/dialog.md: its connected viewpoint nearest the room centroid, heading 0, level),

@@ -1,4 +1,4 @@
-"""`gvdn/Navigation-v0` (SPEC §3, §8) and `BatchedNavigation`, which must follow it exactly."""
+"""`gvdn/Navigation-v0` (docs/design.md §3, §8) and `BatchedNavigation`, which must follow it exactly."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Seed groups (SPEC §11): a seed trains the same in a group as alone, groups are
+"""Seed groups (docs/design.md §11): a seed trains the same in a group as alone, groups are
 deterministic, resume after SIGKILL with identical metrics, and every config field acts."""
 
 from __future__ import annotations

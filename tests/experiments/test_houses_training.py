@@ -1,4 +1,4 @@
-"""Training across houses (SPEC §9): a house per episode, one dialog vocabulary (the union),
+"""Training across houses (docs/design.md §9): a house per episode, one dialog vocabulary (the union),
 evaluation on a house the run never saw."""
 
 from __future__ import annotations

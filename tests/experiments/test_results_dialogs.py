@@ -124,7 +124,7 @@ def test_the_report_has_every_dialog_analysis_for_both_worlds(tmp_path: Path) ->
     sections = dialogs.split("\n### ")[1:]
     assert [s.splitlines()[0] for s in sections] == [
         "Dialogs that name a wrong room",
-        "Dialogs per episode over training (the dialog-loop pitfall, SPEC §3)",
+        "Dialogs per episode over training (the dialog-loop pitfall, docs/design.md §3)",
         "Successful dialogs per evaluation window (Fig. 4)",
         "What the learned dialog says that the script does not",
     ]

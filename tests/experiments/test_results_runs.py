@@ -34,7 +34,7 @@ def test_world_of_a_config() -> None:
     assert world_of_config({"task": {"visual": "scene", "perception": "annotated"}}) == World(
         "annotated", "scene"
     )
-    # before SPEC §4a: no perception = REVERIE's boxes only; no visual = the old default
+    # before docs/design.md §4a: no perception = REVERIE's boxes only; no visual = the old default
     assert world_of_config({"task": {"visual": "semantic"}}) == World("annotated", "semantic")
     assert world_of_config({"method": "gvdn-a"}) == World("annotated", "semantic")
 

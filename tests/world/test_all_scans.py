@@ -1,4 +1,4 @@
-"""All 90 Matterport3D scans (SPEC §9): `gvdn houses --all --json` against counts computed
+"""All 90 Matterport3D scans (docs/design.md §9): `gvdn houses --all --json` against counts computed
 here, independently, from the raw files (plain json/csv, no loader code), and the bad-input
 rules of issue 11 (unknown scan, scans without room labels, missing files).
 
@@ -40,7 +40,7 @@ UNLABELLED = ("dhjEzFoUFzH", "gYvKGZ5eRqb", "gZ6f7yhEvPG", "gxdoqLR6rwA", "pLe4w
 HALF_LEVELS = {"cV4RVeZvu5T": 3, "gTV8FGcVJC9": 5, "gxdoqLR6rwA": 2}
 """sstk writes 2.5, 4.5 and 1.5 levels for these: a half level counts as a level"""
 TARGET_COUNTS = {4: 84, 3: 1, 2: 3, 1: 2}
-"""scans per number of targets the SPEC §3 rule gives (docs/data.md)"""
+"""scans per number of targets the docs/design.md §3 rule gives (docs/data.md)"""
 NEW_SCAN = "ZZtestScan1"
 
 

@@ -1,4 +1,4 @@
-"""Observations (SPEC §4): GloVe word vectors, the `semantic` provider and the R2R TSV reader.
+"""Observations (docs/design.md §4): GloVe word vectors, the `semantic` provider and the R2R TSV reader.
 
 The `scene` provider (the default) has its own tests in test_scene_features.py.
 """
@@ -137,7 +137,7 @@ def test_semantic_feature_under_line_of_sight_reflects_the_sightings(any_house: 
 
 def test_semantic_feature_reflects_the_annotations(any_house: House) -> None:
     """Annotated perception: the area histogram is non-zero exactly for the categories
-    annotated in the view (the provider as it was before SPEC §4a)."""
+    annotated in the view (the provider as it was before docs/design.md §4a)."""
     table = feature_table(any_house, "semantic", "annotated")
     vocab = {c: i for i, c in enumerate(any_house.vocabulary)}
     hist = table[:, GLOVE_DIM : GLOVE_DIM + len(vocab)]

@@ -1,6 +1,6 @@
 """The loader against the shared reference files, the alternative room source, and bad data.
 
-`shared/data/houses/house-{I,II}.json` are the expected result of loading `raw/` (SPEC §1): the
+`shared/data/houses/house-{I,II}.json` are the expected result of loading `raw/` (docs/design.md §1): the
 loader must agree with them on every field the `House` model holds. Broken data is built by
 copying `raw/` into tmp_path and changing one file; every error must be one line naming it,
 and the CLI must turn it into exit status 2 without a traceback.
@@ -542,7 +542,7 @@ def test_cli_missing_data_directory(tmp_path: Path) -> None:
 
 
 def test_positions_are_camera_centres(house_i: House, data_dir: Path) -> None:
-    """SPEC §1: position = (pose[3], pose[7], pose[11]); floor_z = z − height."""
+    """docs/design.md §1: position = (pose[3], pose[7], pose[11]); floor_z = z − height."""
     records = {r["image_id"]: r for r in json.loads((data_dir / CONN_I).read_text())}
     for vp in house_i.viewpoints:
         pose = records[vp.id]["pose"]

@@ -1,4 +1,4 @@
-"""Navigation rules (SPEC §2) on the real houses and on procedural ones, and the MatterSim oracle.
+"""Navigation rules (docs/design.md §2) on the real houses and on procedural ones, and the MatterSim oracle.
 
 Each rule is checked exhaustively over every pose of a house by an ``assert_*`` helper; the
 helpers run on house-I, house-II, fixed procedural houses, and (hypothesis) on procedural
@@ -129,7 +129,7 @@ def assert_forward(house: House) -> None:
 
 
 def assert_rules(house: House) -> None:
-    """Every navigation rule of SPEC §2."""
+    """Every navigation rule of docs/design.md §2."""
     table = transitions(house)
     assert table.next_pose.shape == (house.n_poses, N_MOVES)
     assert table.next_pose.dtype == np.int32

@@ -1,4 +1,4 @@
-"""Perception (SPEC §4a) on the real data: the camera model against REVERIE, the rules of
+"""Perception (docs/design.md §4a) on the real data: the camera model against REVERIE, the rules of
 line-of-sight sightings checked against the raw files, and the counts of both modes."""
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def border_free_boxes(data_dir: Path, house: House) -> list[tuple[str, int, int,
 def agreement(data_dir: Path, house: House, sx: int, sy: int, clockwise: int) -> float:
     """Share of border-free boxes holding the projected object centre (box widened by 10 px)
     under a sign convention: sx / sy mirror the image axes, clockwise = -1 turns headings
-    counter-clockwise. Written from SPEC §4a's formulas, independently of the package."""
+    counter-clockwise. Written from docs/design.md §4a's formulas, independently of the package."""
     positions = raw_connectivity(data_dir, house)
     centres = json.loads((data_dir / "reverie/objpos.json").read_text())[house.scan]
     f = 240 / math.tan(math.radians(30))
@@ -90,7 +90,7 @@ def agreement(data_dir: Path, house: House, sx: int, sy: int, clockwise: int) ->
 
 
 def test_camera_model_agrees_with_reverie(data_dir: Path, real_house: House) -> None:
-    """SPEC §4a: the projected centre lies in ≥ 85 % of the border-free boxes (measured
+    """docs/design.md §4a: the projected centre lies in ≥ 85 % of the border-free boxes (measured
     86.2 % of 116 in house-I, 88.8 % of 161 in house-II); every mirrored convention at most
     29 %, so the test tells the right convention from the wrong ones."""
     assert len(border_free_boxes(data_dir, real_house)) > 100
@@ -102,7 +102,7 @@ def test_camera_model_agrees_with_reverie(data_dir: Path, real_house: House) -> 
 
 def test_the_package_projects_as_the_spec_writes(data_dir: Path, real_house: House) -> None:
     """Line-of-sight boxes of objects without a REVERIE box at the view are centred on the
-    SPEC's projection of the object centre (up to rounding and clipping)."""
+    the camera model's projection of the object centre (docs/design.md §4a) (up to rounding and clipping)."""
     perception = sightings(real_house, "line-of-sight")
     positions = raw_connectivity(data_dir, real_house)
     checked = 0
@@ -285,7 +285,7 @@ MEASURED = {
     ("house-II", "line-of-sight"): (95, 506, 194, 0),
 }
 """(named objects seen, (viewpoint, object) pairs, pairs in another room, viewpoints seeing
-nothing); the annotated figures are SPEC §4a's and the data README's"""
+nothing); the annotated figures are docs/design.md §4a's and the data README's"""
 
 
 @pytest.mark.parametrize("mode", ["annotated", "line-of-sight"])
@@ -306,7 +306,7 @@ def test_a_shorter_range_sees_less(real_house: House) -> None:
     far = perception_counts(real_house, DEFAULT_PERCEPTION)
     assert near["viewpoint_object_pairs"] < far["viewpoint_object_pairs"]
     assert near["perception"] == "line-of-sight(range_m=4)"
-    # SPEC §4a's prototype of rules 1-3 at 6 m: 365 pairs, 146 in another room, in house-I
+    # docs/design.md §4a's prototype of rules 1-3 at 6 m: 365 pairs, 146 in another room, in house-I
     if real_house.name == "house-I":
         six = perception_counts(real_house, Perception(range_m=6.0, min_box_px=0))
         assert (six["viewpoint_object_pairs"], six["pairs_in_another_room"]) == (365, 146)

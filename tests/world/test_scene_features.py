@@ -1,4 +1,4 @@
-"""The ``scene`` visual features (SPEC §4's new default): fixed size, built from the
+"""The ``scene`` visual features (docs/design.md §4's new default): fixed size, built from the
 perception's sightings and the geometry, neighbouring headings alike, blank views distinct."""
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ def test_same_dimension_in_every_house(any_house: House) -> None:
 
 
 def test_neighbouring_headings_are_more_alike_than_random_pairs(any_house: House) -> None:
-    """Two headings 30° apart share about 60 % of their 75° wide image (SPEC §4)."""
+    """Two headings 30° apart share about 60 % of their 75° wide image (docs/design.md §4)."""
     table = feature_table(any_house, "scene").astype(np.float64)
     pose = np.arange(any_house.n_poses)
     right = pose // 12 * 12 + (pose % 12 + 1) % 12

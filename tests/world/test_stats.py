@@ -166,7 +166,7 @@ def test_text_output(data_dir: Path) -> None:
 
 
 def test_perception_counts_under_both_modes(summaries: dict[str, dict[str, Any]]) -> None:
-    """`gvdn houses --json` carries `gvdn perception`'s counts per mode (SPEC §4a)."""
+    """`gvdn houses --json` carries `gvdn perception`'s counts per mode (docs/design.md §4a)."""
     expected = {
         "house-I": {"annotated": (62, 72, 0, 1), "line-of-sight": (79, 401, 168, 0)},
         "house-II": {"annotated": (64, 89, 0, 19), "line-of-sight": (95, 506, 194, 0)},

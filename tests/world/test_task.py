@@ -1,4 +1,4 @@
-"""The task of SPEC §3: the target rule, target poses and start poses, on the real houses.
+"""The task of docs/design.md §3: the target rule, target poses and start poses, on the real houses.
 
 The rule is re-derived here from the raw object annotations (single-instance categories,
 boxes holding the image centre, reachability) and compared with `choose_targets`.
@@ -82,7 +82,7 @@ def test_rule_ranks_by_centred_views_then_box_area(real_house: House) -> None:
 
 
 def test_separator_is_excluded_because_only_the_isolated_viewpoint_sees_it(house_ii: House) -> None:
-    """house-II's top-ranked category fails the reachability clause (SPEC §3)."""
+    """house-II's top-ranked category fails the reachability clause (docs/design.md §3)."""
     top = candidate_targets(house_ii)[0]
     assert top.category == "separator"
     isolated = house_ii.viewpoint_index[ISOLATED_VIEWPOINT]

@@ -1,4 +1,4 @@
-"""The mele labels are a pickle: it must be read without ever running code (SPEC §1).
+"""The mele labels are a pickle: it must be read without ever running code (docs/design.md §1).
 
 Every way a pickle can call something (GLOBAL, STACK_GLOBAL, INST, EXT*) resolves its callable
 through `find_class`; these tests build such pickles, some by hand, and check that loading

@@ -70,7 +70,7 @@ def wrong_room_table(records: Sequence[RunRecord]) -> str:
 
 
 def pitfall_table(records: Sequence[RunRecord]) -> str:
-    """Markdown: dialogs per episode over training (the dialog-loop pitfall, SPEC §3)."""
+    """Markdown: dialogs per episode over training (the dialog-loop pitfall, docs/design.md §3)."""
     lines = [
         "| method | house | peak dialogs / episode (training) | at frames | near 25k frames "
         "| final (training) | final (greedy evaluation) | final turns / dialog |",
@@ -209,7 +209,7 @@ SECTIONS: tuple[tuple[str, str, Table], ...] = (
         wrong_room_table,
     ),
     (
-        "Dialogs per episode over training (the dialog-loop pitfall, SPEC §3)",
+        "Dialogs per episode over training (the dialog-loop pitfall, docs/design.md §3)",
         "Dialogs per episode: in training (per evaluation window, ε-greedy acting, rule trigger "
         "for the RBD methods) and in the greedy evaluation episodes; mean over seeds. A failed "
         "dialog leaves the central state unchanged, so a policy can loop on `dialog`.",

@@ -65,7 +65,7 @@ def success_table(records: Sequence[RunRecord]) -> str:
     ref = [
         f"{RANDOM_SUCCESS[h] * 100:.1f} % | —" if h in RANDOM_SUCCESS else "— | —" for h in houses
     ]
-    lines.append("| uniformly random policy (SPEC §7) | " + " | ".join(ref) + " | |")
+    lines.append("| uniformly random policy (docs/design.md §7) | " + " | ".join(ref) + " | |")
     return "\n".join(lines)
 
 
@@ -224,7 +224,7 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
         "",
         "## Worlds",
         "",
-        "A world is what the robot saw: its perception (SPEC §4a) and visual features, read "
+        "A world is what the robot saw: its perception (docs/design.md §4a) and visual features, read "
         "from each run's config.toml (a config without perception is `annotated`), and for a "
         "variant a configuration of ours that departs from the paper's (its config's `variant`, "
         "a file under configs/), whose world takes the methods it did not rerun from its base "
@@ -238,7 +238,7 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
     parts += [
         "- reference: a uniformly random policy succeeds "
         + ", ".join(f"{v * 100:.1f} % in {h}" for h, v in RANDOM_SUCCESS.items())
-        + " (SPEC §7; MatterSim transitions, noise on, 1000 fixed episodes); "
+        + " (docs/design.md §7; MatterSim transitions, noise on, 1000 fixed episodes); "
         "the optimal policy 100 %"
     ]
     parts += [invocation_line(inv) for inv in run_set.invocations.get("", [])]

@@ -44,7 +44,7 @@ REPRODUCE_FILE = "reproduce.json"
 RUNS_DIR = "runs"
 PAPER_HOUSES = ("house-I", "house-II")
 RANDOM_SUCCESS = {"house-I": 0.067, "house-II": 0.042}
-"""a uniformly random policy's success rate (SPEC §7: MatterSim transitions, noise on,
+"""a uniformly random policy's success rate (docs/design.md §7: MatterSim transitions, noise on,
 1000 episodes)"""
 
 

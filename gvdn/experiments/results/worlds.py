@@ -1,7 +1,7 @@
 """Worlds: what a run's robot saw, read from its config.toml.
 
 The grid is run in more than one world: the robot's perception (``[task.perception] mode``,
-SPEC §4a: ``line-of-sight`` or ``annotated``) and its visual features (``[task] visual``,
+docs/design.md §4a: ``line-of-sight`` or ``annotated``) and its visual features (``[task] visual``,
 e.g. ``scene`` or ``semantic``). A config written before perception was configurable has no
 perception: its robot saw REVERIE's boxes only, so it is ``annotated`` (the rule of
 `gvdn.experiments.config.saved_config`); one without ``visual`` used the features that were the
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 LEGACY_PERCEPTION = "annotated"
-"""the perception of a config that names none (runs from before SPEC §4a)"""
+"""the perception of a config that names none (runs from before docs/design.md §4a)"""
 LEGACY_VISUAL = "semantic"
 """the features of a config that names none (the default before ``scene``)"""
 PERCEPTION_ORDER = ("line-of-sight", "annotated")
