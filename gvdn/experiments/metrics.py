@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,3 +61,36 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def navigation_metrics(
+    house: Any, target: Any, path: Sequence[int], success: bool
+) -> dict[str, float | bool]:
+    """The field's navigation metrics of one episode (docs/navigation.md §9), from the
+    viewpoints it visited, in order, the start included.
+
+    * ``shortest_path_m`` ℓ: metres along the viewpoint graph from the start viewpoint to the
+      nearest viewpoint holding a target pose (noise-free, whatever the episode's noise did);
+    * ``path_length_m`` p: metres moved, the graph distance between consecutive viewpoints
+      summed (R2R's eval.py); a turn in place adds nothing;
+    * ``spl``: S · ℓ / max(p, ℓ) (Anderson et al. 2018); when ℓ = 0 (the start viewpoint holds a
+      target pose, only turns are needed) it is S;
+    * ``navigation_error_m``: metres from the final viewpoint to the nearest target viewpoint;
+    * ``oracle_success``: the path passed a target viewpoint.
+    """
+    from gvdn.world.geodesic import geodesic_m
+    from gvdn.world.house import N_VIEWS
+
+    distance = geodesic_m(house)
+    goals = np.unique(np.asarray(target.poses) // N_VIEWS)
+    visited = np.asarray(path, dtype=np.int64)
+    shortest = float(distance[visited[0], goals].min())
+    moved = float(distance[visited[:-1], visited[1:]].sum()) if len(visited) > 1 else 0.0
+    spl = float(success) if shortest == 0.0 else float(success) * shortest / max(moved, shortest)
+    return {
+        "spl": spl,
+        "navigation_error_m": float(distance[visited[-1], goals].min()),
+        "oracle_success": bool(np.isin(visited, goals).any()),
+        "path_length_m": moved,
+        "shortest_path_m": shortest,
+    }

@@ -1,0 +1,56 @@
+"""SPL, navigation error, oracle success and path length, computed by hand on a house whose
+geometry is known (door_house: viewpoints on a line at x = 1, 3, 5.5, 7.5 and one at
+(6.5, 1.0); the clock is faced from vp2 and vp3)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from gvdn.experiments.metrics import navigation_metrics
+from gvdn.world.geodesic import geodesic_m
+from gvdn.world.house import House
+from gvdn.world.task import make_target
+
+DIAGONAL = math.hypot(1.0, 1.5)
+"""vp2 (5.5, 2.5) ↔ vp4 (6.5, 1.0) and vp4 ↔ vp3 (7.5, 2.5)"""
+
+
+@pytest.fixture(scope="module")
+def clock(door_house: House) -> object:
+    return make_target(door_house, "clock")
+
+
+def test_the_graph_distances_are_metres_along_edges(door_house: House) -> None:
+    d = geodesic_m(door_house)
+    assert d[0, 1] == pytest.approx(2.0) and d[0, 2] == pytest.approx(4.5)
+    assert d[2, 3] == pytest.approx(2.0)  # the direct edge, not the detour through vp4
+    assert d[1, 4] == pytest.approx(2.5 + DIAGONAL)
+
+
+@pytest.mark.parametrize(
+    ("path", "success", "spl", "length", "error", "oracle"),
+    [
+        ([0, 1, 2], True, 1.0, 4.5, 0.0, True),  # the shortest path
+        ([0, 1, 0, 1, 2], True, 4.5 / 8.5, 8.5, 0.0, True),  # a detour back and forth
+        ([0, 0, 1, 1, 2], True, 1.0, 4.5, 0.0, True),  # turns in place cost no metres
+        ([1, 2, 4, 3], True, 2.5 / (2.5 + 2 * DIAGONAL), 2.5 + 2 * DIAGONAL, 0.0, True),
+        ([0, 1], False, 0.0, 2.0, 2.5, False),  # stopped short
+        ([0, 1, 2, 1], False, 0.0, 7.0, 2.5, True),  # passed the target: oracle success only
+    ],
+)
+def test_metrics_by_hand(door_house: House, clock: object, path: list[int], success: bool,
+                         spl: float, length: float, error: float, oracle: bool) -> None:  # fmt: skip
+    m = navigation_metrics(door_house, clock, path, success)
+    assert m["spl"] == pytest.approx(spl)
+    assert m["path_length_m"] == pytest.approx(length)
+    assert m["navigation_error_m"] == pytest.approx(error)
+    assert m["oracle_success"] is oracle
+    assert 0.0 <= m["spl"] <= float(success)  # SPL never exceeds success (R2R's invariant)
+
+
+def test_a_start_at_a_target_viewpoint_needs_no_metres(door_house: House, clock: object) -> None:
+    assert navigation_metrics(door_house, clock, [2], True)["spl"] == 1.0
+    assert navigation_metrics(door_house, clock, [2], False)["spl"] == 0.0
+    assert navigation_metrics(door_house, clock, [2], True)["shortest_path_m"] == 0.0
