@@ -1,10 +1,17 @@
 """The package's exceptions: one flat hierarchy, one-line messages (Gymnasium's `error.py` style).
 
 Every error a user can cause (bad files, unknown names, bad configuration) is a `GvdnError`;
-the CLI turns it into a one-line message and exit status 2.
+the CLI turns it into a one-line message and exit status 2. `check_ranges` is how a config
+dataclass checks its fields (docs/experiments.md, "Config validation").
 """
 
 from __future__ import annotations
+
+import math
+import numbers
+import re
+from collections.abc import Callable
+from functools import cache
 
 
 class GvdnError(Exception):
@@ -41,5 +48,72 @@ class ConfigError(GvdnError, ValueError):
     """A configuration value or command-line option is invalid."""
 
 
+class FieldError(ConfigError):
+    """A config field's value is out of its range: ``key`` names the field (the dotted path
+    once `gvdn.experiments.config.from_dict` has prefixed it, e.g. ``task.noise``)."""
+
+    def __init__(self, key: str, problem: str) -> None:
+        super().__init__(f"{key} {problem}")
+        self.key = key
+        self.problem = problem
+
+
+class CheckpointError(DataError):
+    """A checkpoint cannot be read, fails its digest, or does not fit the run."""
+
+
 class DependencyNotInstalled(GvdnError):
     """An optional dependency (an extra of the package) is not installed."""
+
+
+def first_line(exc: BaseException, limit: int = 200) -> str:
+    """An exception's message as one short line (its first line, else its type's name)."""
+    lines = str(exc).strip().splitlines()
+    line = lines[0].strip() if lines else type(exc).__name__
+    return line if len(line) <= limit else line[: limit - 1] + "…"
+
+
+def check_ranges(config: object, **rules: str) -> None:
+    """Raise `FieldError` for the first field of ``config`` outside its rule.
+
+    A rule is an interval (``"[0, 1]"``, ``"(0, 1]"``), a bound (``">= 1"``, ``"> 0"``) or
+    ``"finite"``; the value must be a finite number (a bool is not one) within it. A rule
+    starting ``"None or "`` also admits None. Called from the config dataclasses'
+    ``__post_init__``, e.g. ``check_ranges(self, noise="[0, 1]", max_steps=">= 1")``.
+    """
+    for name, rule in rules.items():
+        value = getattr(config, name)
+        optional = rule.startswith("None or ")
+        rule = rule.removeprefix("None or ")
+        if value is None and optional:
+            continue
+        number = isinstance(value, numbers.Real) and not isinstance(value, bool)
+        finite = number and (isinstance(value, numbers.Integral) or math.isfinite(value))
+        if not (finite and _rule(rule)(value)):
+            what = "a finite number" if rule == "finite" else rule
+            what = f"in {what}" if rule[0] in "[(" else what
+            unset = " (or unset)" if optional else ""
+            raise FieldError(name, f"must be {what}{unset}, got {value!r}")
+
+
+_INTERVAL = re.compile(r"^([\[(])\s*(\S+?)\s*,\s*(\S+?)\s*([\])])$")
+_BOUND = re.compile(r"^(>=|>|<=|<)\s*(\S+)$")
+
+
+@cache
+def _rule(rule: str) -> Callable[[float], bool]:
+    """The test of a `check_ranges` rule (parsed once)."""
+    if rule == "finite":
+        return lambda v: True
+    if m := _INTERVAL.match(rule):
+        lo, a, b, hi = m.group(1), _number(m.group(2)), _number(m.group(3)), m.group(4)
+        return lambda v: (a <= v if lo == "[" else a < v) and (v <= b if hi == "]" else v < b)
+    if m := _BOUND.match(rule):
+        op, a = m.group(1), _number(m.group(2))
+        return {">=": lambda v: v >= a, ">": lambda v: v > a,
+                "<=": lambda v: v <= a, "<": lambda v: v < a}[op]  # fmt: skip
+    raise ValueError(f"not a range rule: {rule!r}")
+
+
+def _number(text: str) -> float:
+    return int(text) if re.fullmatch(r"-?\d+", text) else float(text)

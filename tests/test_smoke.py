@@ -32,3 +32,17 @@ def test_cli_help_lists_every_command() -> None:
     ).stdout
     listed = {line.split()[0] for line in out.splitlines() if line.startswith("    ") and line.split()}
     assert set(sub.choices) <= listed
+
+
+def test_a_negative_seed_flag_is_refused_before_any_work(capsys) -> None:
+    """``--seed -5`` used to reach numpy and end in a traceback."""
+    import pytest
+
+    from gvdn.cli import main
+
+    for argv in (["demo", "--seed", "-5"], ["dialog", "--interactive", "--seed", "-5"],
+                 ["evaluate", "DIR", "--replay-seed", "-1"]):  # fmt: skip
+        with pytest.raises(SystemExit) as info:
+            main(argv)
+        assert info.value.code == 2
+        assert "expected a seed" in capsys.readouterr().err

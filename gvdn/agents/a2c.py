@@ -36,6 +36,7 @@ from gvdn.agents.stacked import (
     seed_generators,
     trainable,
 )
+from gvdn.errors import check_ranges
 
 LOG_KEYS = ("policy_loss", "value_loss", "entropy")
 """what an update logs, per seed"""
@@ -73,6 +74,11 @@ class A2CConfig:
     choice: no; the critic learns from them either way). They were not drawn from π, so an
     on-policy gradient on them is biased: measured on house-I, gvdn-a seed 0 ends at 0.68
     with them and 0.99 without (seed 1: 1.0)"""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, hidden=">= 1", n_steps=">= 1", lr="> 0", critic_lr=">= 0",
+                     gamma="[0, 1]", entropy_coef=">= 0", value_coef=">= 0",
+                     max_grad_norm=">= 0", rmsprop_alpha="[0, 1)", rmsprop_eps="> 0")  # fmt: skip
 
 
 class A2CGroup:

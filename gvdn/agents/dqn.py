@@ -32,6 +32,7 @@ from gvdn.agents.stacked import (
     seed_generators,
     trainable,
 )
+from gvdn.errors import check_ranges
 
 LOG_KEYS = ("td_loss", "mean_q")
 """what an update logs, per seed: mean TD loss and mean Q of the minibatches' actions"""
@@ -82,6 +83,14 @@ class DQNConfig:
     max_grad_norm: float = 0.0
     """gradient-norm clip, 0 = none (our choice: the paper clips nothing, and clipping costs
     as much as the rest of a minibatch step on these tiny networks)"""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, hidden=">= 1", gamma="[0, 1]", buffer_size=">= 1", lr="> 0",
+                     rmsprop_alpha="[0, 1)", rmsprop_eps="> 0", batch_size=">= 1",
+                     gradient_steps=">= 0", steps_per_frame=">= 0", max_gradient_steps=">= 0",
+                     update_every_episodes=">= 1", target_every_episodes=">= 1",
+                     learning_starts=">= 0", eps_start="[0, 1]", eps_end="[0, 1]",
+                     eps_decay_fraction=">= 0", max_grad_norm=">= 0")  # fmt: skip
 
     def epsilon(self, progress: float) -> float:
         """ε after a fraction ``progress`` of the budget (linear decay, then constant)."""

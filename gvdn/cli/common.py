@@ -66,6 +66,17 @@ def positive_int(text: str) -> int:
     return value
 
 
+def seed(text: str) -> int:
+    """argparse type: a seed, a whole number 0 … 2**63 − 1 (numpy refuses negative ones)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"expected a seed 0 … 2**63 − 1, got {value}")
+    return value
+
+
 def seed_list(text: str) -> list[int]:
     """argparse type for ``--seeds``: ``N`` (seeds 0..N-1), ``A-B`` (A..B) or ``A,B,C``."""
     text = text.strip()

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from gvdn.cli.common import add_data_dir, add_perception, positive_int
+from gvdn.cli.common import seed as seed_arg
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -25,7 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--run", dest="run_dir", metavar="DIR", help="a run directory (gvdn train / gvdn reproduce)")
     p.add_argument("--house", help="house to train on without --run (default house-I)")
     p.add_argument("--target", help="target category or index (default: drawn by --seed)")
-    p.add_argument("--seed", type=int, help="seed of the start pose and the action noise (default: the first "
+    p.add_argument("--seed", type=seed_arg, help="seed of the start pose and the action noise (default: the first "
                    "of 0-19 whose episode succeeds with a dialog, as the paper's example does; said so)")  # fmt: skip
     p.add_argument("--out", metavar="DIR", help="where the picture goes (default runs/demo)")
     p.add_argument("--method", choices=["gvdn-d", "gvdn-a"], help=f"method to train without --run (default {DEMO_METHOD})")

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
-from gvdn.cli.common import add_data_dir, add_perception
+from gvdn.cli.common import add_data_dir, add_perception, seed
 from gvdn.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -61,7 +61,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--interactive", action="store_true", help="type the robot's dialog acts yourself"
     )
     p.add_argument(
-        "--seed", type=int, default=None, help="seed of the random start in --interactive mode"
+        "--seed", type=seed, default=None, help="seed of the random start in --interactive mode"
     )
     add_perception(p, "what the robot lists and informs")
     add_data_dir(p)

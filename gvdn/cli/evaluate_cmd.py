@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
-from gvdn.cli.common import positive_int, print_json
+from gvdn.cli.common import positive_int, print_json, seed
 
 if TYPE_CHECKING:
     from gvdn.dialog.replay import ReplayOperators
@@ -32,7 +32,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="replay the human operators logged by `gvdn operator` as the operator "
         "(docs/operator.md, 'Replay'); the simulated operator answers what the log cannot",
     )
-    p.add_argument("--replay-seed", type=int, default=0, help="seed of the replay's draws")
+    p.add_argument("--replay-seed", type=seed, default=0, help="seed of the replay's draws")
     p.set_defaults(run=run)
 
 

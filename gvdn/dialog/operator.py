@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.dialog.acts import ROBOT_ACTS, DialogAct
+from gvdn.errors import check_ranges
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, pose_index, transitions
 from gvdn.world.paths import UNREACHABLE, optimal_actions
@@ -51,6 +52,9 @@ class OperatorConfig:
     """commands informed at most ("no more than 3", A.2)"""
     max_turns: int = MAX_TURNS
     """dialog turns at most ("the max dialog turns are set 20", A.2)"""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, max_commands=">= 1", max_turns=">= 1")
 
 
 def room_masks(house: House) -> dict[str, int]:

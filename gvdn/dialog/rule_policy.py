@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from gvdn.errors import check_ranges
+
 
 @dataclass(frozen=True)
 class RuleDialogPolicy:
@@ -32,6 +34,9 @@ class RuleDialogPolicy:
     """ask what to do next once the objects are exhausted"""
     thank: bool = True
     """say thanks before closing"""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, max_informs="None or >= 0")
 
     def __call__(self, state: NDArray[np.float32], info: dict[str, Any]) -> int:
         """The next act's index among ``info["action_names"]``."""
@@ -64,6 +69,9 @@ class TriggerConfig:
     """ask at most once per viewpoint and episode (HANNA's already_asked)"""
     max_dialogs: int = 0
     """cap on dialogs per episode, 0 = none"""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, max_dialogs=">= 0")
 
 
 class RuleTrigger:

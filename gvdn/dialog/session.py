@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from gvdn.dialog.acts import DialogAct, house_actions
 from gvdn.dialog.operator import Operator, OperatorConfig
 from gvdn.dialog.state import DialogState
+from gvdn.errors import check_ranges
 from gvdn.world.house import House
 from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import Target
@@ -43,6 +44,9 @@ class DialogRewards:
     """−max_turn otherwise"""
     per_turn: float = -1.0
     """every turn, "to encourage shorter dialogs\""""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, success="finite", failure="finite", per_turn="finite")
 
 
 @dataclass(frozen=True)

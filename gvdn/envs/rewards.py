@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from gvdn.errors import check_ranges
+
 
 @dataclass(frozen=True)
 class NavigationRewards:
@@ -26,3 +28,7 @@ class NavigationRewards:
     our value)"""
     dialog_fail: float = 0.05
     """r_dialog_fail, a dialog activation whose dialog failed (our value)"""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, success="finite", failure="finite", step="finite",
+                     dialog_ok="finite", dialog_fail="finite")  # fmt: skip

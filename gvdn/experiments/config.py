@@ -21,10 +21,13 @@ from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleDialogPolicy, TriggerConfig
 from gvdn.dialog.session import DialogRewards
 from gvdn.envs.rewards import NavigationRewards
-from gvdn.errors import ConfigError
+from gvdn.errors import ConfigError, FieldError, check_ranges
 from gvdn.experiments.methods import METHODS, MethodSpec
 from gvdn.world.features import DEFAULT_VISUAL
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, make_perception
+
+MAX_SEED = 2**63 - 1
+"""seeds are TOML integers (signed 64-bit); a negative one seeds nothing (numpy refuses it)"""
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,11 @@ class TaskConfig:
     """what the robot sees, the same for features and dialogs (SPEC §4a): mode line-of-sight
     (default) or annotated (REVERIE's boxes only, the behaviour before SPEC §4a), with the
     line-of-sight range_m (8), min_box_px (8) and default_extent_m (0.5)"""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, noise="[0, 1]", max_steps=">= 1", max_start_distance=">= 1")
+        if not all(isinstance(t, str) and t for t in self.targets):
+            raise FieldError("targets", f"must be category names, got {list(self.targets)!r}")
 
 
 def default_dialog_dqn() -> DQNConfig:
@@ -114,9 +122,9 @@ class ExperimentConfig:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ConfigError(f"unknown method {self.method!r}: use {', '.join(METHODS)}")
-        for name in ("frames", "eval_every", "eval_episodes", "n_envs"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        seeds = f"[0, {MAX_SEED}]"
+        check_ranges(self, seed=seeds, eval_seed=seeds, frames=">= 1", eval_every=">= 1",
+                     eval_episodes=">= 1", n_envs=">= 1")  # fmt: skip
         if self.eval_every % self.n_envs:
             raise ConfigError(
                 f"eval_every ({self.eval_every}) must be a multiple of n_envs ({self.n_envs})"
@@ -162,6 +170,8 @@ def from_dict(cls: type, data: dict[str, Any], where: str = "") -> Any:
         kwargs[key] = _coerce(hints[key], value, name)
     try:
         return cls(**kwargs)
+    except FieldError as exc:  # the field's own check names it; the dotted path goes before
+        raise FieldError(f"{where}{exc.key}", exc.problem) from None
     except TypeError as exc:
         raise ConfigError(f"bad config for {where or cls.__name__}: {exc}") from None
 

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.errors import ConfigError
+from gvdn.errors import ConfigError, FieldError, check_ranges
 from gvdn.world.house import (
     IMAGE_HEIGHT_PX,
     IMAGE_WIDTH_PX,
@@ -74,15 +74,9 @@ class Perception:
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
-            raise ConfigError(f"unknown perception {self.mode!r}: use {' or '.join(MODES)}")
-        if not self.range_m > 0:
-            raise ConfigError(f"perception range_m must be > 0, got {self.range_m}")
-        if self.min_box_px < 0:
-            raise ConfigError(f"perception min_box_px must be >= 0, got {self.min_box_px}")
-        if not self.default_extent_m > 0:
-            raise ConfigError(
-                f"perception default_extent_m must be > 0, got {self.default_extent_m}"
-            )
+            raise FieldError("mode", f"is an unknown perception {self.mode!r}: use "
+                             f"{' or '.join(MODES)}")  # fmt: skip
+        check_ranges(self, range_m="> 0", min_box_px=">= 0", default_extent_m="> 0")
 
     @property
     def name(self) -> str:

@@ -73,3 +73,77 @@ def test_bad_configs_are_one_line_errors(tmp_path: Path, text: str, message: str
     with pytest.raises(ConfigError, match=message) as info:
         load_config(path)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("seed = -5\n", "seed"),
+        ("eval_seed = -1\n", "eval_seed"),
+        ("[task]\nnoise = 2.0\n", "task.noise"),
+        ("[task]\nnoise = -1\n", "task.noise"),
+        ("[task]\nmax_steps = 0\n", "task.max_steps"),
+        ("[task]\nmax_start_distance = 0\n", "task.max_start_distance"),
+        ("[task.perception]\nrange_m = 0\n", "task.perception.range_m"),
+        ("[dqn]\nlr = -1\n", "dqn.lr"),
+        ("[dqn]\nhidden = 0\n", "dqn.hidden"),
+        ("[dqn]\ngamma = 5\n", "dqn.gamma"),
+        ("[dqn]\nbatch_size = 0\n", "dqn.batch_size"),
+        ("[dqn]\nbuffer_size = -10\n", "dqn.buffer_size"),
+        ("[dqn]\nlr = nan\n", "dqn.lr"),
+        ("[dialog_dqn]\neps_end = 1.5\n", "dialog_dqn.eps_end"),
+        ("[a2c]\nn_steps = 0\n", "a2c.n_steps"),
+        ("[a2c]\nentropy_coef = -0.1\n", "a2c.entropy_coef"),
+        ("[operator]\nmax_turns = 0\n", "operator.max_turns"),
+        ("[rewards]\nstep = inf\n", "rewards.step"),
+        ("[dialog_rewards]\nsuccess = nan\n", "dialog_rewards.success"),
+        ("[trigger]\nmax_dialogs = -1\n", "trigger.max_dialogs"),
+        ("[rule_dialog]\nmax_informs = -2\n", "rule_dialog.max_informs"),
+    ],
+)
+def test_out_of_range_fields_are_one_line_errors_naming_the_key(
+    tmp_path: Path, text: str, key: str
+) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    message = str(info.value)
+    assert message.startswith(f"{key} must be ") and "got" in message and "\n" not in message
+
+
+def test_gvdn_train_refuses_an_out_of_range_seed_or_field(tmp_path: Path, capsys) -> None:
+    from gvdn.cli import main
+
+    out = tmp_path / "run"
+    assert main(["train", "--method", "nav-dqn", "--seed", "-5", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"gvdn train: error: seed must be in [0, {2**63 - 1}], got -5"
+    path = tmp_path / "c.toml"
+    path.write_text("[task]\nnoise = 2.0\n")
+    assert main(["train", "--config", str(path), "--out", str(out)]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "gvdn train: error: task.noise must be in [0, 1], got 2.0"
+    )
+    assert not out.exists()
+
+
+def test_a_config_subclass_keeps_its_parents_checks() -> None:
+    from dataclasses import dataclass
+
+    from gvdn.agents.dqn import DQNConfig
+    from gvdn.errors import check_ranges
+
+    @dataclass(frozen=True)
+    class Warm(DQNConfig):
+        warm_start: int = 0
+
+        def __post_init__(self) -> None:
+            super().__post_init__()
+            check_ranges(self, warm_start=">= 0")
+
+    assert Warm(warm_start=3).warm_start == 3
+    with pytest.raises(ConfigError, match="hidden must be >= 1"):
+        Warm(hidden=0)
+    with pytest.raises(ConfigError, match="warm_start must be >= 0"):
+        Warm(warm_start=-1)
