@@ -32,11 +32,18 @@ from typing import Any
 import numpy as np
 import torch
 
-from gvdn.errors import ConfigError
+from gvdn.errors import CheckpointError, ConfigError, GvdnError, first_line
 from gvdn.experiments.config import ExperimentConfig, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
 from gvdn.experiments.metrics import METRIC_COLUMNS
-from gvdn.experiments.storage import atomic_write_text, load_torch, read_csv, save_torch, write_csv
+from gvdn.experiments.storage import (
+    atomic_write_text,
+    load_torch,
+    read_csv,
+    remove_stale_temporaries,
+    save_torch,
+    write_csv,
+)
 from gvdn.experiments.tensorboard import TensorBoardLog
 from gvdn.experiments.training import GroupTrainer
 
@@ -49,6 +56,10 @@ PENDING_FILE = "checkpoint.pt.pending"
 DONE_FILE = "done"
 VOCABULARY_FILE = "vocabulary.json"
 """the run's houses and its dialog vocabulary (the union of their categories)"""
+
+RUN_FILES = (CONFIG_FILE, METRICS_FILE, PENDING_FILE, CHECKPOINT_FILE, DONE_FILE, VOCABULARY_FILE,
+             DIALOGS_FILE)  # fmt: skip
+"""the files a run writes atomically (their temporaries: ``.<name>.<random>.tmp``)"""
 
 ProgressCallback = Callable[[int, dict[str, Any] | None], None]
 """``progress(frames, row_or_None)``: frames of each seed so far; the first seed's new row"""
@@ -108,6 +119,9 @@ def train_group(
     todo = [(c, d) for c, d in zip(configs, dirs, strict=True) if not (d / DONE_FILE).exists()]
     if not todo:
         return dirs
+    for _, d in todo:  # a run killed while writing a file left its temporary copy
+        for tmp in remove_stale_temporaries(d, RUN_FILES):
+            log.info("removed %s (left by a killed run)", tmp)
     recover_pending([d for _, d in todo])
     states = [_load_state(d) for _, d in todo]
     by_frames: dict[int, list[int]] = {}
@@ -138,7 +152,7 @@ def _train_part(
     boards = [TensorBoardLog(d, enabled=tensorboard) for d in dirs]
     try:
         if states[0] is not None:
-            trainer.load_seed_states(states)  # type: ignore[arg-type]
+            restore(trainer, states, dirs)  # type: ignore[arg-type]
             for d, rows in zip(dirs, trainer.rows, strict=True):
                 write_csv(d / METRICS_FILE, METRIC_COLUMNS, rows)
             log.info("resumed %s at %d frames", ", ".join(map(str, dirs)), trainer.frames)
@@ -234,6 +248,20 @@ def recover_pending(dirs: Sequence[Path]) -> None:
     log.info("%s %d pending checkpoints", "finished" if complete else "dropped", len(pending))
 
 
+def restore(trainer: GroupTrainer, states: Sequence[dict[str, Any]], dirs: Sequence[Path]) -> None:
+    """Load checkpoints into ``trainer``; one that does not fit it (other shapes, missing
+    keys: another method's or a doctored file) is a `CheckpointError` naming the files."""
+    try:
+        trainer.load_seed_states(states)
+    except GvdnError:
+        raise
+    except (KeyError, IndexError, TypeError, ValueError, RuntimeError, AttributeError) as exc:
+        files = ", ".join(str(d / CHECKPOINT_FILE) for d in dirs)
+        raise CheckpointError(
+            f"{files}: the checkpoint does not fit the run's config ({first_line(exc)})"
+        ) from None
+
+
 def _load_state(run_dir: Path) -> dict[str, Any] | None:
     path = run_dir / CHECKPOINT_FILE
     return _arrays(load_torch(path)) if path.exists() else None
@@ -274,7 +302,7 @@ def load_run(run_dir: str | Path) -> GroupTrainer:
     if state is None:
         raise ConfigError(f"{run_dir}: no checkpoint yet")
     trainer = GroupTrainer([config])
-    trainer.load_seed_states([state])
+    restore(trainer, [state], [run_dir])
     return trainer
 
 

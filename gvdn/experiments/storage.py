@@ -1,16 +1,35 @@
-"""Atomic files: a run never leaves a half-written checkpoint or metrics file behind."""
+"""Atomic files: a run never leaves a half-written checkpoint or metrics file behind.
+
+Checkpoints carry their own sha256 (`save_torch`): the file is a torch file holding
+``{"format": "gvdn-checkpoint", "version": 2, "sha256": ..., "payload": <uint8 tensor>}``,
+the payload being the ``torch.save`` bytes of the state. `load_torch` checks the digest, loads
+tensors, numbers and strings only, and refuses non-finite floating-point tensors; every
+failure is one `CheckpointError` line naming the file. A checkpoint written before digests
+(the state itself at the top level) still loads, with the finite check only.
+"""
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
+import logging
 import os
+import pickle
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import torch
+
+from gvdn.errors import CheckpointError, first_line
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT_FORMAT = "gvdn-checkpoint"
+CHECKPOINT_VERSION = 2
+"""1: the state at the top level, no digest; 2: the state's bytes with their sha256"""
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -27,21 +46,111 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         Path(tmp).unlink(missing_ok=True)
 
 
+def remove_stale_temporaries(directory: Path, names: Sequence[str]) -> list[Path]:
+    """Remove the temporary files that `atomic_write_bytes` of these file names left in
+    ``directory`` when its process was killed outright (``kill -9`` between the write and the
+    rename); return them. Call it only where no other process writes those files."""
+    removed = []
+    for name in names:
+        for tmp in directory.glob(f".{name}.*.tmp"):
+            tmp.unlink(missing_ok=True)
+            removed.append(tmp)
+    return removed
+
+
 def atomic_write_text(path: Path, text: str) -> None:
     """`atomic_write_bytes` for text."""
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def save_torch(path: Path, state: dict[str, Any]) -> None:
-    """torch.save, atomically."""
-    buffer = io.BytesIO()
-    torch.save(state, buffer)
-    atomic_write_bytes(path, buffer.getvalue())
+    """torch.save with the state's sha256 beside it in the file, atomically."""
+    inner = io.BytesIO()
+    torch.save(state, inner)
+    payload = inner.getvalue()
+    outer = io.BytesIO()
+    torch.save({"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+                "sha256": hashlib.sha256(payload).hexdigest(),
+                "payload": torch.frombuffer(bytearray(payload), dtype=torch.uint8)},
+               outer)  # fmt: skip
+    atomic_write_bytes(path, outer.getvalue())
 
 
 def load_torch(path: Path) -> dict[str, Any]:
-    """Load a checkpoint written by `save_torch` (tensors, numbers, strings and containers)."""
-    return torch.load(path, map_location="cpu", weights_only=True)
+    """A checkpoint written by `save_torch`, its digest checked and its floats finite.
+
+    Raises:
+        CheckpointError: the file is missing, unreadable, not a checkpoint, holds Python
+            objects other than tensors, numbers, strings and containers, fails its sha256,
+            or holds NaN or infinite values.
+    """
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise CheckpointError(f"{path}: cannot read the checkpoint ({exc.strerror})") from None
+    if not raw:
+        raise CheckpointError(f"{path}: not a readable checkpoint (the file is empty)")
+    if not raw.startswith((b"PK\x03\x04", b"\x80")):  # a torch zip, or torch's legacy pickle
+        raise CheckpointError(f"{path}: not a readable checkpoint (not a file torch.save wrote)")
+    outer = _torch_load(io.BytesIO(raw), path)
+    if isinstance(outer, dict) and outer.get("format") == CHECKPOINT_FORMAT:
+        payload, stored = outer.get("payload"), outer.get("sha256")
+        if not (isinstance(payload, torch.Tensor) and payload.dtype == torch.uint8
+                and isinstance(stored, str)):  # fmt: skip
+            raise CheckpointError(f"{path}: a malformed checkpoint (no payload or digest)")
+        data = payload.numpy().tobytes()
+        actual = hashlib.sha256(data).hexdigest()
+        if actual != stored:
+            raise CheckpointError(
+                f"{path}: the checkpoint is corrupted (its sha256 is {actual[:12]}…, "
+                f"{stored[:12]}… was stored with it)"
+            )
+        state = _torch_load(io.BytesIO(data), path)
+    else:
+        state = outer  # written before checkpoints carried a digest: the finite check only
+        log.info("%s: a checkpoint without a digest (written before version 2)", path)
+    if not isinstance(state, dict):
+        raise CheckpointError(f"{path}: not a checkpoint (it holds a {type(state).__name__})")
+    bad = _non_finite(state)
+    if bad is not None:
+        raise CheckpointError(
+            f"{path}: the checkpoint holds NaN or infinite values (in {bad}); a corrupted "
+            "file or a diverged run: refusing it"
+        )
+    return state
+
+
+def _torch_load(source: io.BytesIO, path: Path) -> Any:
+    """torch.load of tensors, numbers, strings and containers only; a failure names ``path``."""
+    try:
+        return torch.load(source, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        if "weights only" in str(exc).lower():  # torch's refusal of other Python objects
+            raise CheckpointError(
+                f"{path}: refused: it holds Python objects other than tensors, numbers and "
+                "strings (not a checkpoint that gvdn wrote), and loading it could run code"
+            ) from None
+        raise CheckpointError(f"{path}: not a readable checkpoint ({first_line(exc)})") from None
+    except Exception as exc:  # torch raises RuntimeError, EOFError, KeyError... on a bad file
+        reason = first_line(exc).split(". ")[0]  # torch's advice after the first sentence
+        raise CheckpointError(f"{path}: not a readable checkpoint ({reason})") from None
+
+
+def _non_finite(state: Any, where: str = "") -> str | None:
+    """The key path of the first floating-point tensor holding NaN or ±inf, else None."""
+    if isinstance(state, dict):
+        items = state.items()
+    elif isinstance(state, list | tuple):
+        items = enumerate(state)
+    else:
+        if isinstance(state, torch.Tensor) and (state.is_floating_point() or state.is_complex()):
+            return None if bool(torch.isfinite(state).all()) else where or "the state"
+        return None
+    for key, value in items:
+        bad = _non_finite(value, f"{where}.{key}" if where else str(key))
+        if bad is not None:
+            return bad
+    return None
 
 
 def write_csv(path: Path, columns: Sequence[str], rows: Sequence[dict[str, Any]]) -> None:

@@ -107,7 +107,7 @@ def test_a_group_killed_mid_run_resumes_with_identical_metrics(tmp_path: Path) -
 
 
 def test_an_interrupted_commit_is_finished_or_undone(tmp_path: Path) -> None:
-    from gvdn.experiments.storage import save_torch
+    from gvdn.experiments.storage import load_torch, save_torch
 
     dirs = [tmp_path / str(i) for i in range(3)]
     for d in dirs:
@@ -118,13 +118,13 @@ def test_an_interrupted_commit_is_finished_or_undone(tmp_path: Path) -> None:
         save_torch(d / PENDING_FILE, {"frames": 2000})
     recover_pending(dirs)
     assert not any((d / PENDING_FILE).exists() for d in dirs)
-    assert {torch.load(d / CHECKPOINT_FILE)["frames"] for d in dirs} == {1000}
+    assert {load_torch(d / CHECKPOINT_FILE)["frames"] for d in dirs} == {1000}
     # killed in the rename phase: seed 0 renamed already → finish
     save_torch(dirs[0] / CHECKPOINT_FILE, {"frames": 2000})
     for d in dirs[1:]:
         save_torch(d / PENDING_FILE, {"frames": 2000})
     recover_pending(dirs)
-    assert {torch.load(d / CHECKPOINT_FILE)["frames"] for d in dirs} == {2000}
+    assert {load_torch(d / CHECKPOINT_FILE)["frames"] for d in dirs} == {2000}
 
 
 @requires_data
