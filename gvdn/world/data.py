@@ -3,11 +3,15 @@
 The data directory is, in order: an explicit ``--data-dir``, the ``GVDN_DATA_DIR`` environment
 variable, then the user cache (``platformdirs.user_cache_dir("gvdn")/houses``).
 `download` fills the cache from the addresses in the packaged manifest, verifying every sha256
-and writing each file atomically, so a partial download never looks complete.
+and writing each file atomically, so a partial download never looks complete. A download
+killed outright (``kill -9``) leaves its temporary ``.part`` files behind; the next download
+into the same directory removes them (`_download_lock`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import http.client
 import logging
 import os
@@ -15,7 +19,7 @@ import re
 import tempfile
 import urllib.error
 import urllib.request
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 from pathlib import Path
@@ -128,16 +132,42 @@ def download(
             _fetch_atomically(url, target, entry["sha256"])
         return target
 
-    if jobs <= 1:
-        return [fetch(i, relative) for i, relative in enumerate(todo)]
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(fetch, i, relative) for i, relative in enumerate(todo)]
+    with _download_lock(root):
+        if jobs <= 1:
+            return [fetch(i, relative) for i, relative in enumerate(todo)]
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(fetch, i, relative) for i, relative in enumerate(todo)]
+            try:
+                return [f.result() for f in futures]
+            except BaseException:
+                for f in futures:  # files in flight finish (atomically); the rest never start
+                    f.cancel()
+                raise
+
+
+@contextlib.contextmanager
+def _download_lock(root: Path) -> Iterator[None]:
+    """Hold a shared ``flock`` on the data directory while downloading into it.
+
+    A download that gets the lock exclusively is the only one running, so every ``.part``
+    file there was left by a killed one: it removes them first. With another download
+    running it removes nothing (those files are live).
+    """
+    root.mkdir(parents=True, exist_ok=True)
+    fd = os.open(root, os.O_RDONLY)
+    try:
         try:
-            return [f.result() for f in futures]
-        except BaseException:
-            for f in futures:  # files in flight finish (atomically); the rest never start
-                f.cancel()
-            raise
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log.info("another download into %s is running: its .part files stay", root)
+        else:
+            for stale in root.rglob(".*.part"):
+                stale.unlink(missing_ok=True)
+                log.info("removed %s (left by a killed download)", stale)
+        fcntl.flock(fd, fcntl.LOCK_SH)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def _fetch_atomically(url: str, target: Path, sha256: str) -> None:
@@ -186,6 +216,8 @@ def _reason(exc: Exception) -> str:
     (IncompleteRead, an HTTPException, is what newer Pythons raise on a short body.)
     """
     if isinstance(exc, urllib.error.HTTPError):
-        return f"HTTP {exc.code} {exc.reason}"
+        if str(exc.reason).startswith(urllib.request.HTTPRedirectHandler.inf_msg):
+            return f"too many redirects (HTTP {exc.code}), a redirect loop"
+        return " ".join(f"HTTP {exc.code} {exc.reason}".split())
     reason = getattr(exc, "reason", None) or str(exc) or type(exc).__name__
     return " ".join(str(reason).split())

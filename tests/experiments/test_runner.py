@@ -90,3 +90,20 @@ def test_changed_config_in_an_existing_run_dir_is_refused(tmp_path: Path) -> Non
     prepare_run_dir(build_config(method="nav-dqn", house="procedural-0"), tmp_path)
     with pytest.raises(ConfigError, match="different config"):
         prepare_run_dir(build_config(method="nav-dqn", house="procedural-0", seed=4), tmp_path)
+
+
+@requires_data
+def test_a_killed_writes_temporary_files_are_removed_when_the_run_goes_on(tmp_path: Path) -> None:
+    """kill -9 between an atomic write and its rename leaves ``.<name>.<random>.tmp``; the
+    next start of the run removes those of the run's own files (and nothing else)."""
+    config = _small("nav-dqn", frames=2000)
+    run = train(config, tmp_path / "run", stop_after_evals=1)
+    stale = [run / ".checkpoint.pt.pending.k9x2ab.tmp", run / ".metrics.csv.7yq1zz.tmp",
+             run / ".config.toml.p0o9i8.tmp"]  # fmt: skip
+    for path in stale:
+        path.write_bytes(b"half a file")
+    other = run / ".notes.txt.abc.tmp"  # not the run's: kept
+    other.write_text("mine")
+    train(config, run)
+    assert not any(p.exists() for p in stale) and other.exists()
+    assert (run / DONE_FILE).exists()

@@ -14,7 +14,9 @@ import os
 import socket
 import subprocess
 import sys
+import signal
 import threading
+import time
 import urllib.request
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -57,10 +59,13 @@ SHARED_FILES = {
 
 
 class _Handler(http.server.SimpleHTTPRequestHandler):
-    """Serves a directory; logs requests; can die midway through chosen files."""
+    """Serves a directory; logs requests; can die midway through chosen files, stall in the
+    middle of them, or redirect them to themselves."""
 
     timeout = 10  # a stuck client cannot hold a handler thread for ever
     truncate: frozenset[str] = frozenset()
+    stall: frozenset[str] = frozenset()
+    loop: frozenset[str] = frozenset()
     requests: list[str]
 
     def log_message(self, format: str, *args: Any) -> None:  # quiet
@@ -71,8 +76,25 @@ class _Handler(http.server.SimpleHTTPRequestHandler):
         self.requests.append(relative)
         if relative in self.truncate:
             self._die_midway(Path(self.directory) / relative)
+        elif relative in self.stall:
+            self._stall_midway(Path(self.directory) / relative)
+        elif relative in self.loop:
+            self.send_response(302)
+            self.send_header("Location", self.path)
+            self.send_header("Content-Length", "0")
+            self.end_headers()
         else:
             super().do_GET()
+
+    def _stall_midway(self, path: Path) -> None:
+        """Send half the file, then nothing (the client is killed meanwhile)."""
+        body = path.read_bytes()
+        self.send_response(200)
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body[: len(body) // 2])
+        self.wfile.flush()
+        time.sleep(30)
 
     def _die_midway(self, path: Path) -> None:
         """Promise the whole file (Content-Length), send half, close the connection."""
@@ -87,10 +109,16 @@ class _Handler(http.server.SimpleHTTPRequestHandler):
 
 
 @contextmanager
-def serve(root: Path, truncate: frozenset[str] = frozenset()) -> Iterator[tuple[str, list[str]]]:
+def serve(
+    root: Path,
+    truncate: frozenset[str] = frozenset(),
+    stall: frozenset[str] = frozenset(),
+    loop: frozenset[str] = frozenset(),
+) -> Iterator[tuple[str, list[str]]]:
     """(base URL, request log) of a server for `root` on 127.0.0.1; stopped on exit or deadline."""
     requests: list[str] = []
-    handler = type("Handler", (_Handler,), {"truncate": truncate, "requests": requests})
+    handler = type("Handler", (_Handler,), {"truncate": truncate, "stall": stall, "loop": loop,
+                                            "requests": requests})  # fmt: skip
     server = http.server.ThreadingHTTPServer(
         ("127.0.0.1", 0), functools.partial(handler, directory=str(root))
     )
@@ -302,6 +330,59 @@ def test_unreachable_mirror_is_a_download_error(tmp_path: Path) -> None:
     assert leftovers(tmp_path / "dest") == []
 
 
+def test_a_redirect_loop_is_a_one_line_download_error(mirror_dir: Path, tmp_path: Path) -> None:
+    with serve(mirror_dir, loop=frozenset({CONN_I})) as (url, _), pytest.raises(DownloadError) as info:
+        download([SCAN_I], tmp_path / "dest", mirror=url)
+    message = str(info.value)
+    assert "\n" not in message and CONN_I in message and "redirect loop" in message
+    assert leftovers(tmp_path / "dest") == []
+
+
+def test_a_killed_download_leaves_part_files_that_the_next_one_removes(
+    mirror_dir: Path, tmp_path: Path
+) -> None:
+    dest = tmp_path / "dest"
+    with serve(mirror_dir, stall=frozenset({OBJPOS})) as (url, _):
+        env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache")}
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "gvdn", "data", "download", "--mirror", url, "--dest",
+             str(dest), "--house", "house-I", "--jobs", "1"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+        )  # fmt: skip
+        stalled = (dest / OBJPOS).parent
+        try:
+            deadline = time.monotonic() + 60
+            while not list(stalled.glob(".objpos.json.*.part")) and time.monotonic() < deadline:
+                time.sleep(0.05)
+        finally:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(timeout=30)
+    (part,) = leftovers(dest)  # what kill -9 leaves: the file it was writing
+    assert part.parent == stalled and not (dest / OBJPOS).exists()
+    with serve(mirror_dir) as (url, _):
+        download([SCAN_I], dest, mirror=url)
+    assert_nothing_corrupt(dest)
+
+
+def test_a_running_downloads_part_files_are_left_alone(mirror_dir: Path, tmp_path: Path) -> None:
+    import fcntl
+
+    dest = tmp_path / "dest"
+    live = dest / "reverie" / ".objpos.json.abc123.part"
+    live.parent.mkdir(parents=True)
+    live.write_bytes(b"half")
+    fd = os.open(dest, os.O_RDONLY)  # what a running download holds: a shared lock on dest
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH)
+        with serve(mirror_dir) as (url, _):
+            download([SCAN_I], dest, mirror=url)
+        assert live.exists()
+    finally:
+        os.close(fd)
+    live.unlink()
+    assert_nothing_corrupt(dest)
+
+
 def test_a_corrupt_local_file_is_replaced(mirror_dir: Path, tmp_path: Path) -> None:
     dest = tmp_path / "dest"
     with serve(mirror_dir) as (url, requests):
@@ -375,9 +456,10 @@ def test_cli_download_then_houses(mirror_dir: Path, tmp_path: Path) -> None:
     assert (house["name"], house["viewpoints"], house["objects"]) == ("house-I", 20, 200)
 
 
-def test_cli_download_failure_is_one_error_line(mirror_dir: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("how", ["truncate", "loop"])
+def test_cli_download_failure_is_one_error_line(mirror_dir: Path, tmp_path: Path, how: str) -> None:
     dest = tmp_path / "dest"
-    with serve(mirror_dir, truncate=frozenset({OBJPOS})) as (url, _):
+    with serve(mirror_dir, **{how: frozenset({OBJPOS})}) as (url, _):
         done = run_gvdn(
             "data", "download", "--mirror", url, "--dest", str(dest), "--house", "house-I",
             home=tmp_path,
