@@ -6,8 +6,10 @@ the commands, the outcome and who played each side. `docs/operator.md` lists eve
 
 Appending is atomic: the whole line is one ``os.write`` on a file descriptor opened with
 ``O_APPEND``, under a process-wide lock and an exclusive ``flock`` (so several server processes
-sharing one file never interleave either). `read_log` reads the file back as `LoggedDialog`s
-— the data set that `gvdn.dialog.replay` replays as the operator of an evaluation.
+sharing one file never interleave either). Lines are ASCII JSON (``\u2028`` and the like
+escaped), and `read_log` splits the file on ``\n`` only, so no character a client sends can
+break a line in two. `read_log` reads the file back as `LoggedDialog`s — the data set that
+`gvdn.dialog.replay` replays as the operator of an evaluation.
 """
 
 from __future__ import annotations
@@ -89,7 +91,8 @@ class LogWriter:
 
     def append(self, record: Mapping[str, Any]) -> None:
         """Write ``record`` as one line: one ``os.write`` under the lock and ``flock``."""
-        line = (json.dumps(record, ensure_ascii=False, separators=(",", ":")) + "\n").encode()
+        # ASCII: U+2028, U+0085 and friends escaped, never raw line separators in the file
+        line = (json.dumps(record, separators=(",", ":")) + "\n").encode("ascii")
         with self._lock:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
@@ -113,7 +116,8 @@ def read_log(path: str | Path) -> list[LoggedDialog]:
     except (OSError, UnicodeDecodeError) as exc:
         raise DataError(f"{path}: cannot read the operator log ({exc})") from None
     out = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    # "\n" only: str.splitlines() also splits at U+2028, U+0085..., which older logs hold raw
+    for number, line in enumerate(text.split("\n"), start=1):
         if line.strip():
             out.append(_parse(line, f"{path}:{number}"))
     return out

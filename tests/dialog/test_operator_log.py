@@ -95,3 +95,30 @@ def test_a_malformed_line_is_an_error_naming_it(tmp_path: Path, line: str, words
 def test_a_missing_log_is_an_error(tmp_path: Path) -> None:
     with pytest.raises(DataError, match="no such operator log"):
         read_log(tmp_path / "nope.jsonl")
+
+
+LINE_BREAKERS = "\u2028\u2029\x85\x1c\x1d\x1e\x0b\x0c\r"
+"""what str.splitlines() splits at besides \\n"""
+
+
+def test_line_separators_in_a_record_never_split_its_line(tmp_path: Path) -> None:
+    path = tmp_path / "log.jsonl"
+    writer = LogWriter(path)
+    record = _record("a", 0, 10)
+    record["operator"] = {"name": f"x{LINE_BREAKERS}y", "user_agent": "Mozilla\x85/5.0"}
+    writer.append(record)
+    writer.append(_record("b", 1, 10))
+    raw = path.read_bytes()
+    assert raw.isascii() and raw.count(b"\n") == 2  # escaped JSON, one line per record
+    first, second = read_log(path)
+    assert first.record["operator"]["name"] == f"x{LINE_BREAKERS}y"
+    assert second.record["operator"]["name"] == "b-1"
+
+
+def test_an_older_log_with_raw_separators_reads_back(tmp_path: Path) -> None:
+    path = tmp_path / "log.jsonl"
+    record = _record("a", 0, 10)
+    record["operator"]["name"] = "x\u2028y\x85z"
+    path.write_text(json.dumps(record, ensure_ascii=False) + "\n", encoding="utf-8")
+    (d,) = read_log(path)
+    assert d.record["operator"]["name"] == "x\u2028y\x85z"
