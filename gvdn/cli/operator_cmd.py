@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import socket
 import sys
 from pathlib import Path
 
@@ -44,6 +45,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1)")
     p.add_argument(
+        "--allow-host",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="also answer requests that reach the server by this host name (repeatable); "
+        "besides it takes the --host address, and for a loopback or wildcard --host the "
+        "loopback names (and for a wildcard the machine's names and any IP address)",
+    )
+    p.add_argument(
         "--log",
         default=DEFAULT_LOG,
         metavar="FILE",
@@ -71,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
     """Build the robots and the app, then serve until Ctrl-C."""
     try:
         from gvdn.web.app import ServerState, create_app
+        from gvdn.web.guard import WILDCARDS, HostPolicy, is_loopback
         from gvdn.web.server import bind, serve
     except ImportError as exc:
         raise DependencyNotInstalled(
@@ -109,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
         args.target,
         step_delay=args.step_delay,
         idle_timeout=args.idle_timeout,
+        hosts=HostPolicy.for_bind(args.host, args.allow_host),
     )
     sock = bind(args.host, args.port)
 
@@ -118,9 +130,12 @@ def run(args: argparse.Namespace) -> int:
             f"dialogs are appended to {log_path}; Ctrl-C stops",
             flush=True,
         )
-        if args.host not in ("127.0.0.1", "localhost", "::1"):
+        if not is_loopback(args.host):
+            port = sock.getsockname()[1]
+            where = (f"every interface; other machines open http://{socket.getfqdn()}:{port}/"
+                     if args.host in WILDCARDS else args.host)  # fmt: skip
             print(
-                f"gvdn operator: warning: listening on {args.host}, not only this machine",
+                f"gvdn operator: warning: listening on {where}, not only this machine",
                 file=sys.stderr,
             )
 

@@ -77,6 +77,9 @@ class LogWriter:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        self.error: str | None = None
+        """why the last append failed (None once one succeeds): the server takes no new
+        episodes meanwhile"""
         self._lock = threading.Lock()
 
     def check(self) -> None:
@@ -94,16 +97,24 @@ class LogWriter:
         # ASCII: U+2028, U+0085 and friends escaped, never raw line separators in the file
         line = (json.dumps(record, separators=(",", ":")) + "\n").encode("ascii")
         with self._lock:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
             try:
-                fcntl.flock(fd, fcntl.LOCK_EX)
-                view = memoryview(line)
-                while view:  # one write for a regular file; the loop only guards a short write
-                    view = view[os.write(fd, view) :]
-                os.fsync(fd)
-            finally:
-                os.close(fd)  # also releases the flock
+                self._write(line)
+            except OSError as exc:
+                self.error = f"{self.path}: {exc.strerror or exc}"
+                raise
+            self.error = None
+
+    def _write(self, line: bytes) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            view = memoryview(line)
+            while view:  # one write for a regular file; the loop only guards a short write
+                view = view[os.write(fd, view) :]
+            os.fsync(fd)
+        finally:
+            os.close(fd)  # also releases the flock
 
 
 def read_log(path: str | Path) -> list[LoggedDialog]:

@@ -1,10 +1,12 @@
 """The operator server: a FastAPI app with the JSON API, the robot's messages as server-sent
 events, and the page (static files) that uses the same API.
 
-Every bad request gets a 4xx answer ``{"error": "..."}`` (bad JSON or fields 400, unknown
-episode or house 404, an answer out of turn or a busy robot 409, too many live episodes 503)
-and an unexpected exception a 500 of the same shape; the server itself never stops on one.
-`docs/operator.md` documents every route.
+Every bad request gets a 4xx answer ``{"error": "..."}`` (bad JSON or fields 400, a foreign
+host or origin 403, unknown episode or house 404, an answer out of turn, stale or repeated or a
+busy robot 409, a body too large 413, a body not sent as JSON 415, too many live episodes or
+an operator log that cannot be written 503) and an unexpected exception a 500 of the same
+shape; the server itself never stops on one. `gvdn.web.guard` says whom the server takes
+requests from. `docs/operator.md` documents every route.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from gvdn.dialog.human import ANSWER_ACTS, Answer
 from gvdn.dialog.operator_log import LogWriter
 from gvdn.errors import GvdnError
 from gvdn.web.episode import FINISHED, Episode, OutOfTurn, draw_episode
+from gvdn.web.guard import MAX_BODY, Guard, HostPolicy
 from gvdn.web.plan import house_plan
 from gvdn.web.robots import Busy, Robot
 from gvdn.world.house import House
@@ -53,6 +56,8 @@ class ServerState:
     idle_timeout: float | None = 3600.0
     max_live: int = 200
     max_kept: int = 1000
+    hosts: HostPolicy = field(default_factory=lambda: HostPolicy.for_bind("127.0.0.1"))
+    """the names a request's Host may give (`gvdn.web.guard`)"""
     episodes: dict[str, Episode] = field(default_factory=dict)
     tasks: dict[str, asyncio.Task[None]] = field(default_factory=dict)
 
@@ -70,11 +75,13 @@ class NewEpisode(BaseModel):
 
 
 class OperatorAnswer(BaseModel):
-    """``POST /api/episodes/{id}/operator``: an act or a room, not both."""
+    """``POST /api/episodes/{id}/operator``: an act or a room, not both, and the turn."""
 
     model_config = ConfigDict(extra="forbid")
     act: Literal["request", "not_clear", "greeting", "welcome", "closing"] | None = None
     room: StrictInt | None = None
+    turn: StrictInt
+    """the episode's ``turn`` this answers (the view's): a stale or repeated answer is a 409"""
 
     @model_validator(mode="after")
     def _one(self) -> OperatorAnswer:
@@ -96,6 +103,7 @@ def create_app(state: ServerState) -> FastAPI:
     # no /docs: Swagger UI loads its scripts from a CDN; docs/operator.md documents the API
     app = FastAPI(title="GVDN operator", lifespan=lifespan, docs_url=None, redoc_url=None)
     app.state.server = state
+    app.add_middleware(Guard, policy=state.hosts)
     _errors(app)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
 
@@ -120,7 +128,12 @@ def create_app(state: ServerState) -> FastAPI:
                 for name, r in state.robots.items()
             ],
             "operator_acts": list(ANSWER_ACTS),
-        }
+            "log": None if state.log_writer is None else {
+                "path": str(state.log_writer.path),
+                "ok": state.log_writer.error is None,
+                "error": state.log_writer.error,
+            },
+        }  # fmt: skip
 
     @app.get("/api/houses/{house}/plan")
     async def plan(house: str) -> dict[str, Any]:
@@ -139,8 +152,11 @@ def create_app(state: ServerState) -> FastAPI:
         name = body.robot or state.default_robot
         if name not in state.robots:
             raise _Http(
-                400, f"unknown robot {name!r}: this server offers {', '.join(state.robots)}"
+                400, f"unknown robot {_short(name)}: this server offers {', '.join(state.robots)}"
             )
+        if state.log_writer is not None and state.log_writer.error is not None:
+            raise _Http(503, f"the operator log cannot be written ({state.log_writer.error}): "
+                        "no new episodes until it can")  # fmt: skip
         live = sum(1 for e in state.episodes.values() if e.status != FINISHED)
         if live >= state.max_live:
             raise _Http(503, f"{live} episodes are in progress, the most this server runs at once")
@@ -183,7 +199,7 @@ def create_app(state: ServerState) -> FastAPI:
         """The operator's answer to the robot's last act; answers once the robot has reacted."""
         episode = _episode(state, episode_id)
         body = await _body(request, OperatorAnswer)
-        episode.answer(Answer(body.act, body.room))
+        episode.answer(Answer(body.act, body.room), body.turn)
         await _settle(episode)
         return episode.view()
 
@@ -219,14 +235,26 @@ _Model = TypeVar("_Model", bound=BaseModel)
 
 
 async def _body(request: Request, model: type[_Model]) -> _Model:
-    """The request's JSON body as ``model`` (whatever the Content-Type), or a 400."""
-    raw = await request.body()
+    """The request's JSON body as ``model``: 415 unless sent as ``application/json``, 413 over
+    `MAX_BODY` bytes (a chunked body is read that far only), else a 400 for anything wrong."""
+    kind = request.headers.get("content-type", "").partition(";")[0].strip().lower()
+    if kind != "application/json":
+        raise _Http(415, "send the body as JSON, with Content-Type: application/json")
+    raw = bytearray()
+    async for chunk in request.stream():
+        raw += chunk
+        if len(raw) > MAX_BODY:
+            raise _Http(413, f"the request body is over {MAX_BODY} bytes")
     if not raw.strip():
         raise _Http(400, "a JSON object body is required")
     try:
         data = json.loads(raw)
     except (json.JSONDecodeError, UnicodeDecodeError):
         raise _Http(400, "the request body is not valid JSON") from None
+    except ValueError:  # an integer of more than 4300 digits
+        raise _Http(400, "the request body holds a number too long to read") from None
+    except RecursionError:
+        raise _Http(400, "the request body is nested too deeply") from None
     if not isinstance(data, dict):
         raise _Http(400, "the request body must be a JSON object")
     try:
@@ -237,7 +265,7 @@ async def _body(request: Request, model: type[_Model]) -> _Model:
 
 def _house(state: ServerState, name: str) -> House:
     if name not in (state.house.name, state.house.scan):
-        raise _Http(404, f"house {name!r} is not served here (served: {state.house.name})")
+        raise _Http(404, f"house {_short(name)} is not served here (served: {state.house.name})")
     return state.house
 
 
@@ -245,7 +273,7 @@ def _episode(state: ServerState, episode_id: str) -> Episode:
     try:
         return state.episodes[episode_id]
     except KeyError:
-        raise _Http(404, f"no episode {episode_id!r}") from None
+        raise _Http(404, f"no episode {_short(episode_id)}") from None
 
 
 async def _settle(episode: Episode, timeout: float = 10.0) -> None:
@@ -276,7 +304,7 @@ def _errors(app: FastAPI) -> None:
     async def http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         message = str(exc.detail)
         if exc.status_code == 404 and message == "Not Found":
-            message = f"not found: {request.url.path}"
+            message = f"not found: {_short(request.url.path, quote=False)}"
         return reply(exc.status_code, message)
 
     @app.exception_handler(_Http)
@@ -299,6 +327,13 @@ def _errors(app: FastAPI) -> None:
     async def bug(request: Request, exc: Exception) -> JSONResponse:
         log.exception("internal error on %s %s", request.method, request.url.path)
         return reply(500, f"internal error: {type(exc).__name__}")
+
+
+def _short(text: str, limit: int = 80, quote: bool = True) -> str:
+    """A client's text in an error: quoted, at most ``limit`` characters (a 1 MB path or name
+    is not echoed back)."""
+    text = text if len(text) <= limit else text[: limit - 1] + "…"
+    return repr(text) if quote else text
 
 
 def _validation_message(errors: Sequence[Any]) -> str:

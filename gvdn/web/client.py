@@ -63,9 +63,11 @@ class OperatorClient:
         """``GET /api/episodes/{id}``."""
         return self.request("GET", f"/api/episodes/{episode_id}")
 
-    def answer(self, episode_id: str, answer: Answer) -> dict[str, Any]:
-        """``POST /api/episodes/{id}/operator``."""
-        return self.request("POST", f"/api/episodes/{episode_id}/operator", answer)
+    def answer(self, view: dict[str, Any], answer: Answer) -> dict[str, Any]:
+        """``POST /api/episodes/{id}/operator``: ``answer`` to the turn the episode ``view``
+        waits on (a stale view's turn gets a 409)."""
+        body = {**answer, "turn": view["turn"]}
+        return self.request("POST", f"/api/episodes/{view['id']}/operator", body)
 
 
 def narrowing_operator(plan: dict[str, Any]) -> Strategy:
@@ -116,5 +118,5 @@ def play(
             continue
         dialog_no = view["messages"][-1]["dialog"]
         dialog = [m for m in view["messages"] if m["dialog"] == dialog_no]
-        view = client.answer(view["id"], strategy(dialog))
+        view = client.answer(view, strategy(dialog))
     raise RuntimeError(f"episode {view['id']} did not end within {max_requests} requests")

@@ -9,7 +9,13 @@ dialog turn by turn against a `HumanOperator`, waiting for the person after ever
 
 Its public view (`Episode.view`, the JSON of ``GET /api/episodes/{id}``) holds the messages and
 the status but never the robot's pose, the dialogs' success or the true room before the episode
-is over; then ``outcome`` holds all of it and the path. Each dialog is logged when it ends.
+is over; then ``outcome`` holds all of it and the path. Each robot act that waits for the
+operator opens a new ``turn`` (a number in the view); an answer names the turn it answers, so a
+stale or repeated one is refused instead of answering a later act.
+
+Each dialog is logged when it ends. A dialog the log cannot keep (a full disk) ends its episode
+with ``outcome.error`` saying so, and an episode does not start a dialog while the log is
+failing (`LogWriter.error`): the person would play it for nothing.
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ from gvdn.dialog.nlg import render
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.operator_log import LOG_VERSION, LogWriter
 from gvdn.dialog.session import DialogSession
-from gvdn.errors import GvdnError
+from gvdn.errors import GvdnError, first_line
 from gvdn.web.robots import DIALOG, Robot, RobotGone, RobotPlayer
 from gvdn.world.house import N_VIEWS, House
 from gvdn.envs.rules import MOVED, EpisodeRules
@@ -68,7 +74,8 @@ def draw_episode(house: House, targets: list[Target], target: str | None, seed: 
         matches = [t for t in targets if t.category == target]
         if not matches:
             names = ", ".join(t.category for t in targets)
-            raise ConfigError(f"unknown target {target!r} in {house.name}: use one of {names}")
+            shown = repr(target if len(target) <= 80 else target[:79] + "…")
+            raise ConfigError(f"unknown target {shown} in {house.name}: use one of {names}")
         chosen = matches[0]
     if chosen.start_poses.size == 0:
         raise ConfigError(f"target {chosen.category!r} has no start pose in {house.name}")
@@ -153,6 +160,9 @@ class Episode:
         self.success = False
         self.end_reason = ""
         self.error: str | None = None
+        self.turn = 0
+        """robot acts so far that waited for the operator; the one waiting now, when waiting"""
+        self._log_failed = False
         self.created = time.time()
         self.version = 0
         self.settled = asyncio.Event()
@@ -175,6 +185,7 @@ class Episode:
             "target": self.target.category,
             "robot": self.robot.name,
             "status": self.status,
+            "turn": self.turn,
             "steps": self.steps,
             "max_steps": self.robot.max_steps,
             "dialogs": len(self.dialogs),
@@ -220,11 +231,16 @@ class Episode:
             await self._change.wait()
         return self.version
 
-    def answer(self, answer: Answer) -> None:
-        """The person's answer to the robot's last act (validated before it is used)."""
+    def answer(self, answer: Answer, turn: int) -> None:
+        """The person's answer to the robot's act of ``turn`` (validated before it is used)."""
         if self.status != WAITING or self._answer is None or self._answer.done():
             what = "the episode is over" if self.status == FINISHED else "the robot is moving"
             raise OutOfTurn(f"it is not the operator's turn: {what}")
+        if turn != self.turn:
+            raise OutOfTurn(
+                f"turn {turn} is not the turn waiting for an answer ({self.turn}): "
+                "a stale or repeated answer"
+            )
         HumanOperator(self.house, self.target, self.pose).prepare(answer)  # validates the room
         self.settled.clear()
         self._answer.set_result(answer)
@@ -237,6 +253,8 @@ class Episode:
             await self._play()
         except _Abandoned:
             pass  # the dialog is logged; the episode ends here
+        except _LogFailing:
+            self.end_reason = "the operator log cannot be written"
         except RobotGone as exc:
             self.end_reason = str(exc)
             self._end_dialog("robot_left")
@@ -272,7 +290,9 @@ class Episode:
                     raise ValueError(f"the robot chose action {action}, not 0..{DIALOG}")
                 source = "robot"
             if action == DIALOG:
+                self._check_log()
                 await self._play_dialog(step)
+                self._check_log()
             before = self.pose
             self.pose = self._move(table, action)
             self.path.append(self._step_record(table, step, action, source, before))
@@ -360,6 +380,7 @@ class Episode:
 
     async def _wait_for_operator(self) -> Answer:
         self._answer = asyncio.get_running_loop().create_future()
+        self.turn += 1
         self.status = WAITING
         self._changed()
         self.settled.set()
@@ -398,8 +419,19 @@ class Episode:
         if self.log_writer is not None:
             try:
                 self.log_writer.append(self._log_record(record))
-            except OSError:
+            except Exception as exc:  # a full disk, a bad file: said to the client, not only here
                 log.exception("episode %s: could not write the operator log", self.id)
+                self._log_failed = True
+                self.error = (f"dialog {record.number} is lost: the operator log cannot be "
+                              f"written ({self.log_writer.error or first_line(exc)})")  # fmt: skip
+
+    def _check_log(self) -> None:
+        """End the episode once a dialog was lost, or before a dialog the log cannot keep."""
+        if not self._log_failed and self.log_writer is not None and self.log_writer.error:
+            self._log_failed = True
+            self.error = f"the operator log cannot be written ({self.log_writer.error})"
+        if self._log_failed:
+            raise _LogFailing
 
     def _log_record(self, d: DialogRecord) -> dict[str, Any]:
         house = self.house
@@ -436,6 +468,10 @@ class Episode:
 
 class _Abandoned(Exception):
     """Raised inside the task when the operator stayed silent too long."""
+
+
+class _LogFailing(Exception):
+    """Raised inside the task when the operator log cannot keep the episode's dialogs."""
 
 
 def _frame(act: DialogAct) -> dict[str, Any]:

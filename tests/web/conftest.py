@@ -16,7 +16,7 @@ from gvdn.dialog.operator_log import LogWriter
 from gvdn.web.app import ServerState, create_app
 from gvdn.web.episode import Episode
 from gvdn.web.robots import RuleRobot
-from gvdn.web.server import bind, url_of
+from gvdn.web.server import bind, url_of, uvicorn_config
 from gvdn.world.house import N_VIEWS, House
 
 
@@ -41,7 +41,7 @@ class LiveServer:
 def start_server(state: ServerState) -> tuple[uvicorn.Server, threading.Thread, str]:
     """Serve ``state`` on 127.0.0.1, any free port; return once it answers."""
     sock = bind("127.0.0.1", 0)
-    server = uvicorn.Server(uvicorn.Config(create_app(state), log_level="warning"))
+    server = uvicorn.Server(uvicorn_config(create_app(state), log_level="warning"))
     thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
     thread.start()
     deadline = time.monotonic() + 20
@@ -77,6 +77,12 @@ def client(live: LiveServer) -> Iterator[httpx.Client]:
         yield c
 
 
+def answer(client: httpx.Client, view: dict, **body: object) -> httpx.Response:
+    """Answer the robot's act that ``view`` waits on (its turn), e.g. ``room=3`` or
+    ``act="closing"``."""
+    return client.post(f"/api/episodes/{view['id']}/operator", json={**body, "turn": view["turn"]})
+
+
 def play_true_room(client: httpx.Client, live: LiveServer, view: dict) -> list[dict]:
     """Answer every robot act by choosing the robot's true room, until the episode ends;
     return every view seen (the last one finished)."""
@@ -84,7 +90,7 @@ def play_true_room(client: httpx.Client, live: LiveServer, view: dict) -> list[d
     while view["status"] != "finished":
         assert view["status"] == "waiting_for_operator", view["status"]
         room = live.true_room(view["id"])
-        view = client.post(f"/api/episodes/{view['id']}/operator", json={"room": room}).json()
+        view = answer(client, view, room=room).json()
         views.append(view)
     return views
 

@@ -14,7 +14,7 @@ from gvdn.web.robots import RuleRobot
 from gvdn.world.house import N_VIEWS
 
 from ..conftest import requires_data
-from .conftest import LiveServer, play_true_room, start_server, stop_server
+from .conftest import LiveServer, answer, play_true_room, start_server, stop_server
 
 pytestmark = requires_data
 STATUSES = {"waiting_for_operator", "robot_moving", "finished"}
@@ -42,7 +42,7 @@ def test_the_true_room_gets_the_simulated_operators_commands(client, live: LiveS
     view = _new(client, seed=5, target="fireplace")
     e = live.episode(view["id"])
     pose, room = e.pose, live.true_room(view["id"])
-    after = client.post(f"/api/episodes/{view['id']}/operator", json={"room": room}).json()
+    after = answer(client, view, room=room).json()
     reply = next(m for m in after["messages"] if m["speaker"] == "operator")
     expected = plan_commands(e.house, e.target, pose, 3)
     assert expected and reply["frame"]["inform_slots"]["commands"] == expected
@@ -56,7 +56,7 @@ def test_a_wrong_room_plans_from_that_rooms_representative_pose(client, live) ->
     true = live.true_room(view["id"])
     wrong = next(r.id for r in e.house.rooms if r.id != true and r.all_viewpoints)
     pose = e.pose
-    after = client.post(f"/api/episodes/{view['id']}/operator", json={"room": wrong}).json()
+    after = answer(client, view, room=wrong).json()
     reply = next(m for m in after["messages"] if m["speaker"] == "operator")
     expected = plan_commands(e.house, e.target, representative_pose(e.house, wrong), 3)
     assert reply["frame"]["inform_slots"]["commands"] == expected
@@ -83,7 +83,7 @@ def test_the_pose_is_never_shown_before_the_episode_ends(client, live) -> None:
 
 def test_operator_closing_ends_the_dialog_without_commands(client, live) -> None:
     view = _new(client, seed=2, target="fireplace")
-    after = client.post(f"/api/episodes/{view['id']}/operator", json={"act": "closing"}).json()
+    after = answer(client, view, act="closing").json()
     e = live.episode(view["id"])
     d = e.dialogs[0]
     assert d.ended_by == "operator_closing" and d.commands == () and not d.success
@@ -103,7 +103,8 @@ BAD = [
     ("post", "/api/episodes", {"house": "house-I", "robot": "r2d2"}, 400, "unknown robot"),
     ("post", "/api/episodes", {"house": "house-I", "colour": 1}, 400, "colour"),
     ("get", "/api/episodes/doesnotexist", None, 404, "no episode"),
-    ("post", "/api/episodes/doesnotexist/operator", {"act": "request"}, 404, "no episode"),
+    ("post", "/api/episodes/doesnotexist/operator", {"act": "request", "turn": 1}, 404,
+     "no episode"),
     ("get", "/api/houses/house-II/plan", None, 404, "not served"),
     ("get", "/api/nothing-here", None, 404, "not found"),
     ("delete", "/api/episodes", None, 405, ""),
@@ -112,7 +113,8 @@ BAD = [
 
 @pytest.mark.parametrize(("method", "path", "body", "status", "words"), BAD)
 def test_bad_requests_get_a_4xx_json_error(client, method, path, body, status, words) -> None:
-    kw = {"content": body} if isinstance(body, bytes) else {} if body is None else {"json": body}
+    json_bytes = {"content": body, "headers": {"Content-Type": "application/json"}}
+    kw = json_bytes if isinstance(body, bytes) else {} if body is None else {"json": body}
     r = client.request(method.upper(), path, **kw)
     assert r.status_code == status, r.text
     error = r.json()["error"]
@@ -127,16 +129,16 @@ def test_bad_requests_get_a_4xx_json_error(client, method, path, body, status, w
 )  # fmt: skip
 def test_bad_answers_get_400_and_leave_the_turn_open(client, live, body, words) -> None:
     view = _new(client, seed=1)
-    r = client.post(f"/api/episodes/{view['id']}/operator", json=body)
+    r = answer(client, view, **body)
     assert r.status_code == 400 and words in r.json()["error"], r.text
     assert client.get(f"/api/episodes/{view['id']}").json()["status"] == "waiting_for_operator"
-    ok = client.post(f"/api/episodes/{view['id']}/operator", json={"act": "request"})
+    ok = answer(client, view, act="request")
     assert ok.status_code == 200
 
 
 def test_an_answer_out_of_turn_gets_409(client, live) -> None:
     views = play_true_room(client, live, _new(client, seed=11, target="kitchen counter"))
-    r = client.post(f"/api/episodes/{views[-1]['id']}/operator", json={"act": "request"})
+    r = answer(client, views[-1], act="request")
     assert r.status_code == 409 and "not the operator's turn" in r.json()["error"]
 
 
@@ -146,7 +148,7 @@ def test_events_stream_the_episode_until_it_ends(client, live) -> None:
         data = next(line for line in stream.iter_lines() if line.startswith("data:"))
     first = json.loads(data.removeprefix("data:").strip())
     assert first["id"] == view["id"] and first["status"] == "waiting_for_operator"
-    client.post(f"/api/episodes/{view['id']}/operator", json={"act": "closing"})
+    answer(client, view, act="closing")
     views = play_true_room(client, live, client.get(f"/api/episodes/{view['id']}").json())
     with client.stream("GET", f"/api/episodes/{view['id']}/events") as stream:  # ends by itself
         events = [json.loads(x[5:]) for x in stream.iter_lines() if x.startswith("data:")]

@@ -50,6 +50,9 @@ def _page(browser: object, url: str) -> object:
     page = browser.new_page(viewport={"width": 1280, "height": 800})  # type: ignore[attr-defined]
     page.errors = []
     page.on("pageerror", lambda e: page.errors.append(str(e)))
+    # console errors too: a request the server refuses, or what its content security policy
+    # blocks ("Refused to ..."), would show there
+    page.on("console", lambda m: page.errors.append(m.text) if m.type == "error" else None)
     page.goto(url)
     page.wait_for_selector("#plan .room")
     return page

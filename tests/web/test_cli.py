@@ -23,7 +23,7 @@ from gvdn.web.run_robot import RunRobot
 from gvdn.world.task import choose_targets
 
 from ..conftest import DATA_DIR, requires_data
-from .conftest import start_server, stop_server
+from .conftest import answer, start_server, stop_server
 
 pytestmark = requires_data
 
@@ -157,7 +157,7 @@ def test_a_person_at_the_terminal_plays_the_robot(house_i, tmp_path: Path) -> No
                 assert view["messages"][-1]["act"] == "greeting"
                 e = state.episodes[view["id"]]
                 room = e.house.viewpoints[e.pose // 36].region
-                c.post(f"/api/episodes/{view['id']}/operator", json={"room": room})
+                answer(c, view, room=room)
                 typing.close()  # the person leaves
                 view = wait(view["id"], "finished")
         finally:

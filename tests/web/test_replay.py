@@ -50,7 +50,7 @@ def _one_logged_dialog(client: httpx.Client, live: LiveServer, room: int) -> dic
     view = oc.new_episode("house-I", seed=5, target="fireplace")
     strategy = _stubborn(room)
     while live.episode(view["id"]).dialogs[0].ended_by is None:
-        view = oc.answer(view["id"], strategy([m for m in view["messages"] if m["dialog"] == 1]))
+        view = oc.answer(view, strategy([m for m in view["messages"] if m["dialog"] == 1]))
     return read_log(live.log)[0].record
 
 

@@ -281,7 +281,8 @@ async function answer(body) {
   if (!waiting()) { showError(ui.episode.status === "finished" ? "The episode is over: start a new one (N)." : "Wait: the robot is moving."); return; }
   try {
     ui.busy = true;
-    render(await api("POST", `/api/episodes/${ui.episode.id}/operator`, body));
+    // the turn answered: the server refuses a stale or repeated answer (409)
+    render(await api("POST", `/api/episodes/${ui.episode.id}/operator`, { ...body, turn: ui.episode.turn }));
   } catch (e) { showError(e.message); } finally { ui.busy = false; render(ui.episode); }
 }
 
@@ -339,6 +340,7 @@ function outcomeItem(view) {
   const o = view.outcome;
   const li = el("li", { class: "outcome" });
   li.append(el("h2", {}, o.success ? `✔ The robot reached the ${view.target} in ${o.steps} steps.` : `✘ ${o.reason}.`));
+  if (o.error) li.append(el("div", { class: "error" }, `Error: ${o.error}.`));
   li.append(el("div", {}, `It started ${o.optimal_distance} actions from the target, in the ${o.start.room.name}; its path is drawn on the plan (S → E).`));
   const list = el("ul");
   for (const d of o.dialog_results) {
