@@ -2,7 +2,7 @@
 
 Every error a user can cause (bad files, unknown names, bad configuration) is a `GvdnError`;
 the CLI turns it into a one-line message and exit status 2. `check_ranges` is how a config
-dataclass checks its fields (docs/experiments.md, "Config validation").
+dataclass checks its fields (docs/agents.md, "Config values are checked").
 """
 
 from __future__ import annotations

@@ -3,6 +3,7 @@
 ``plan`` draws the house as the operator knows it, ``episode`` plays one navigation episode with
 a person answering the robot, ``robots`` says who plays the robot (``run_robot``, the one module
 that touches training internals, adapts a trained run), ``app`` is the FastAPI server with its
-JSON API and page, ``server`` runs it under uvicorn. The log and its replay live in
+JSON API and page, ``guard`` says whom it takes requests from (its own host names and
+origin, small JSON bodies), ``server`` runs it under uvicorn. The log and its replay live in
 `gvdn.dialog.operator_log` and `gvdn.dialog.replay`.
 """
