@@ -92,7 +92,8 @@ def big_body(url: str, pid: int, megabytes: int) -> dict[str, Any]:
     reply = b""
     with socket.create_connection((host, int(port)), timeout=60) as s:
         s.sendall(f"POST /api/episodes HTTP/1.1\r\nHost: {host}:{port}\r\nContent-Type: "
-                  f"application/json\r\nContent-Length: {megabytes << 20}\r\n\r\n".encode())  # fmt: skip
+                  "application/json\r\n"
+                  f"Content-Length: {megabytes << 20}\r\n\r\n".encode())
         chunk = b" " * (1 << 20)
         try:
             while sent < megabytes << 20:

@@ -420,10 +420,12 @@ class Episode:
             try:
                 self.log_writer.append(self._log_record(record))
             except Exception as exc:  # a full disk, a bad file: said to the client, not only here
-                log.exception("episode %s: could not write the operator log", self.id)
                 self._log_failed = True
                 self.error = (f"dialog {record.number} is lost: the operator log cannot be "
                               f"written ({self.log_writer.error or first_line(exc)})")  # fmt: skip
+                # one line for a failing disk; a traceback for anything else (a bug)
+                log.error("episode %s: %s", self.id, self.error,
+                          exc_info=not isinstance(exc, OSError))  # fmt: skip
 
     def _check_log(self) -> None:
         """End the episode once a dialog was lost, or before a dialog the log cannot keep."""

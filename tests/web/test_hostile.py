@@ -42,8 +42,8 @@ def _port(live: LiveServer) -> int:
 def test_a_page_of_another_origin_cannot_start_episodes(client: httpx.Client, live) -> None:
     """``curl -H 'Content-Type: text/plain' -H 'Origin: http://evil.example' -d ...`` was 201."""
     body = json.dumps(EPISODE)
-    evil = client.post("/api/episodes", content=body,
-                       headers={"Content-Type": "text/plain", "Origin": "http://evil.example"})  # fmt: skip
+    foreign = {"Content-Type": "text/plain", "Origin": "http://evil.example"}
+    evil = client.post("/api/episodes", content=body, headers=foreign)
     assert evil.status_code == 403 and "other origins" in evil.json()["error"]
     null = client.post("/api/episodes", json=EPISODE, headers={"Origin": "null"})
     assert null.status_code == 403

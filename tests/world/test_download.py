@@ -331,8 +331,9 @@ def test_unreachable_mirror_is_a_download_error(tmp_path: Path) -> None:
 
 
 def test_a_redirect_loop_is_a_one_line_download_error(mirror_dir: Path, tmp_path: Path) -> None:
-    with serve(mirror_dir, loop=frozenset({CONN_I})) as (url, _), pytest.raises(DownloadError) as info:
-        download([SCAN_I], tmp_path / "dest", mirror=url)
+    with serve(mirror_dir, loop=frozenset({CONN_I})) as (url, _):
+        with pytest.raises(DownloadError) as info:
+            download([SCAN_I], tmp_path / "dest", mirror=url)
     message = str(info.value)
     assert "\n" not in message and CONN_I in message and "redirect loop" in message
     assert leftovers(tmp_path / "dest") == []
