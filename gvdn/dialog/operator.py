@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.dialog.acts import ROBOT_ACTS, DialogAct
+from gvdn.errors import check_ranges
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, pose_index, transitions
 from gvdn.world.paths import UNREACHABLE, optimal_actions
@@ -60,12 +61,8 @@ class OperatorConfig:
     ``--intent_err_prob``; 0: the paper's semantic level)"""
 
     def __post_init__(self) -> None:
-        from gvdn.errors import ConfigError
-
-        for name in ("slot_error", "intent_error"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ConfigError(f"operator.{name} must be a probability in [0, 1], got {value}")
+        check_ranges(self, max_commands=">= 1", max_turns=">= 1", slot_error="[0, 1]",
+                     intent_error="[0, 1]")  # fmt: skip
 
     @property
     def mishears(self) -> bool:
