@@ -16,7 +16,19 @@ from pathlib import Path
 from gvdn.cli.common import add_data_dir
 from gvdn.errors import ConfigError, DependencyNotInstalled
 
-DEFAULT_LOG = "operator_log.jsonl"
+LOG_NAME = "operator_log.jsonl"
+"""the log's file name in its default folder: the run directory of ``--robot RUN_DIR``, else
+the user data directory (never the current directory, where it would land in a checkout)"""
+
+
+def default_log(robot: str) -> Path:
+    """Where dialogs go without ``--log``: beside the run a trained robot comes from, else in
+    the user data directory (``~/.local/share/gvdn`` on Linux)."""
+    if robot not in ("rule", "terminal") and Path(robot).is_dir():
+        return Path(robot) / LOG_NAME
+    from platformdirs import user_data_dir
+
+    return Path(user_data_dir("gvdn")) / LOG_NAME
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -55,9 +67,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--log",
-        default=DEFAULT_LOG,
         metavar="FILE",
-        help=f"JSONL file every dialog is appended to (default: ./{DEFAULT_LOG})",
+        help=f"JSONL file every dialog is appended to (default: RUN_DIR/{LOG_NAME} with "
+        f"--robot RUN_DIR, else {LOG_NAME} in the user data directory)",
     )
     p.add_argument(
         "--step-delay",
@@ -86,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     except ImportError as exc:
         raise DependencyNotInstalled(
             f"gvdn operator needs FastAPI, uvicorn and sse-starlette ({exc.name} is missing): "
-            "pip install -e ."
+            "pip install 'gvdn[web]'"
         ) from None
     from gvdn.dialog.operator_log import LogWriter
     from gvdn.envs.setup import resolve_house
@@ -109,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
                 f"--target {args.target!r} is not a target in {house.name}: "
                 f"use one of {', '.join(names)}"
             )
-    log_path = Path(args.log).resolve()
+    log_path = (Path(args.log) if args.log else default_log(args.robot)).resolve()
+    log_path.parent.mkdir(parents=True, exist_ok=True)
     log_writer = LogWriter(log_path)
     log_writer.check()
     state = ServerState(

@@ -55,7 +55,9 @@ def test_quick_cross_house_reports_seen_and_unseen_success(tmp_path: Path) -> No
     for run in runs:
         unseen = json.loads((run / UNSEEN_FILE).read_text())
         assert unseen["houses"] == ["8194nk5LbLH"] and unseen["episodes"] == 40
-        assert 0.0 <= unseen["success_rate"] <= 1.0
+        rate = unseen["success_rate"]
+        assert rate * 40 == pytest.approx(round(rate * 40))  # successes of 40 episodes
+        assert unseen["per_house"] == {"8194nk5LbLH": rate}  # one unseen house: its rate
     report = (out / "RESULTS.md").read_text()
     assert "| Nav-A2C | 2 |" in report and "| GVDN-D | 2 |" in report
     assert "seen (train houses)" in report and "unseen (val houses)" in report

@@ -35,11 +35,18 @@ def test_episode_is_consistent_and_narrated(rbd_run: Path, tmp_path: Path) -> No
     assert steps[0].action == "dialog" and steps[0].source == "rule trigger"
     for s in episode.dialogs:
         assert s.pose_after == s.pose_before and s.dialog is not None
-    first = steps[0].dialog
-    if first.commands:  # the operator's commands are executed next, in order
-        executed = [s.action for s in steps[1 : 1 + len(first.commands)]]
-        assert executed == list(first.commands)[: len(executed)]
-        assert all(s.source == "operator command" for s in steps[1 : 1 + len(executed)])
+    # every dialog with commands is followed by them, in order, until they run out or the
+    # episode ends; a dialog without commands by the policy's (or the trigger's) next step
+    with_commands = 0
+    for i, s in enumerate(steps):
+        if s.dialog is None:
+            continue
+        following = steps[i + 1 : i + 1 + len(s.dialog.commands)]
+        assert [f.action for f in following] == list(s.dialog.commands)[: len(following)]
+        assert all(f.source == "operator command" for f in following)
+        assert i + 1 == len(steps) or s.dialog.commands or steps[i + 1].source != "operator command"
+        with_commands += bool(s.dialog.commands)
+    assert with_commands >= 1  # the seed's episode has a dialog that gave commands
     reached = int(steps[-1].pose_after) in set(episode.target.poses.tolist())
     assert episode.success == reached
     text = narrate(episode)
@@ -84,8 +91,8 @@ def test_without_a_seed_the_demo_picks_and_explains_an_illustrative_episode(rbd_
     trainer = load_run(rbd_run)
     episode, seed, why = pick_episode(trainer)
     assert why.startswith(f"seed {seed}: ")
-    if "succeeds with a dialog" in why and "no episode" not in why:
-        assert episode.success and episode.dialogs
+    # it explains what it picked: a successful episode with a dialog when there is one
+    assert ("whose episode succeeds with a dialog" in why) == bool(episode.success and episode.dialogs)
     assert narrate(episode) == narrate(run_episode(trainer, seed=seed))  # replayable with --seed
 
 

@@ -53,7 +53,10 @@ def test_local_grid_trains_then_skips_and_plots(tmp_path: Path) -> None:
     events: list[str] = []
     result = run_grid(TINY.configs(), tmp_path, workers=2, on_event=lambda e: events.append(e.kind))
     assert [o.status for o in result.outcomes] == ["trained", "trained"]
-    assert all(o.frames == 2000 and 0.0 <= o.success_rate <= 1.0 for o in result.outcomes)
+    for o in result.outcomes:  # each outcome reports its run's last evaluation
+        last = _rows(tmp_path / o.name)[-1]
+        assert o.frames == 2000 == int(last["frames"])
+        assert o.success_rate == float(last["success_rate"])
     assert events.count("finished") == 2 and "progress" in events
     runs = sorted(p.name for p in tmp_path.iterdir())
     assert runs == [f"gvdn-a__{HOUSE}__0", f"nav-dqn__{HOUSE}__0"]
@@ -106,10 +109,8 @@ def test_reproduce_quick_narrowed_runs_plots_and_records(tmp_path: Path) -> None
     out = tmp_path / "quick"
     args = ["reproduce", "--quick", "--out", str(out), "--methods", "nav-rbd-a2c", "gvdn-d", "--houses", HOUSE,
             "--frames", "2000", "--eval-every", "1000", "--eval-episodes", "10", "--no-progress"]  # fmt: skip
-    started = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "gvdn", *args], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    assert time.perf_counter() - started < 120
     assert "[4/4] gvdn-d" in proc.stdout and "final success rate" in proc.stdout
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(
         [f"{m}__{HOUSE}__{s}" for m in ("nav-rbd-a2c", "gvdn-d") for s in (0, 1)] + ["figures"])  # fmt: skip
@@ -154,12 +155,33 @@ def test_ray_backend_gives_the_same_metrics_as_local(tmp_path: Path) -> None:
         assert _rows(tmp_path / "ray" / o.name) == _rows(tmp_path / "local" / o.name)
 
 
-def test_unreachable_ray_cluster_fails_fast(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    started = time.perf_counter()
-    code = main(["reproduce", "--backend", "ray", "--address", "127.0.0.1:1", "--out", str(tmp_path),
+def _unreachable_ray(tmp_path: Path) -> int:
+    return main(["reproduce", "--backend", "ray", "--address", "127.0.0.1:1", "--out", str(tmp_path),
                  "--methods", "nav-dqn", "--houses", HOUSE, "--seeds", "1", "--frames", "1000"])  # fmt: skip
-    assert code == 2 and "no Ray cluster answers at 127.0.0.1:1" in capsys.readouterr().err
+
+
+def test_unreachable_ray_cluster_is_a_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert _unreachable_ray(tmp_path) == 2
+    assert "no Ray cluster answers at 127.0.0.1:1" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_unreachable_ray_cluster_fails_within_seconds(tmp_path: Path) -> None:
+    """A wall-clock check (machines differ): deselect with -m 'not slow'."""
+    started = time.perf_counter()
+    assert _unreachable_ray(tmp_path) == 2
     assert time.perf_counter() - started < 10
+
+
+@pytest.mark.slow
+def test_a_quick_narrowed_reproduce_takes_minutes_not_more(tmp_path: Path) -> None:
+    """A wall-clock check (machines differ): deselect with -m 'not slow'."""
+    args = ["reproduce", "--quick", "--out", str(tmp_path / "quick"), "--methods", "nav-rbd-a2c",
+            "--houses", HOUSE, "--frames", "2000", "--eval-every", "1000", "--eval-episodes", "10",
+            "--no-progress"]  # fmt: skip
+    started = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "gvdn", *args], capture_output=True, text=True, timeout=300, check=True)
+    assert time.perf_counter() - started < 120
 
 
 def test_a_dead_worker_is_charged_to_the_groups_it_left_marked(tmp_path: Path) -> None:

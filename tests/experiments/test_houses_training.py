@@ -40,7 +40,11 @@ def test_a_run_across_two_houses_visits_both(method: str) -> None:
         assert trainer.envs.rules.target_house[t] == h
         assert p - trainer.world.pose_offset[h] in set(trainer.targets[t].start_poses.tolist())
     row = trainer.record_evaluation()[0]
-    assert 0.0 <= row["success_rate"] <= 1.0
+    result = trainer.evaluate()  # the same episodes again: the same outcomes, house by house
+    assert row["success_rate"] == round(result.success_rate, 6)
+    rates = result.per_house([A, B])
+    counts = np.bincount(houses, minlength=2)
+    assert result.success.sum() == pytest.approx(sum(rates[h] * counts[i] for i, h in enumerate([A, B])))
 
 
 def test_evaluation_on_a_house_never_seen(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
