@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+from pathlib import Path
 
 import gymnasium as gym
 
@@ -46,3 +47,25 @@ def test_a_negative_seed_flag_is_refused_before_any_work(capsys) -> None:
             main(argv)
         assert info.value.code == 2
         assert "expected a seed" in capsys.readouterr().err
+
+
+def test_no_module_of_the_package_imports_itself_in_a_circle() -> None:
+    """Imports inside functions included: a circle between two modules means one job is split
+    between them (report ↔ cross_house once). A package's ``__init__`` re-exporting its
+    modules is not a circle of jobs, so edges into a package itself are left out."""
+    import ast
+
+    import networkx as nx
+
+    root = Path(__file__).resolve().parents[1] / "gvdn"
+    packages = {".".join(p.parent.relative_to(root.parent).parts) for p in root.rglob("__init__.py")}
+    graph = nx.DiGraph()
+    for path in root.rglob("*.py"):
+        module = ".".join(path.relative_to(root.parent).with_suffix("").parts).removesuffix(".__init__")
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = [node.module] if isinstance(node, ast.ImportFrom) and node.module else []
+            names += [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            for name in names:
+                if name.startswith("gvdn") and name not in packages:
+                    graph.add_edge(module, name)
+    assert list(nx.simple_cycles(graph)) == []

@@ -51,10 +51,9 @@ class A2CConfig:
     n_steps: int = 5
     """forward steps per update ("the number of forward steps in A2C is 5", A.2)"""
     lr: float = 1e-3
-    """RMSProp learning rate. DEVIATION from the paper's 0.00005 (A.2): measured on house-I,
-    nav-a2c with 5e-5 stays at the random policy's success (0.06 after 600 000 frames; also
-    with a 1e-3 critic, 10 or 4 envs), 3e-4 barely moves (0.08), 1e-3 learns (0.53 after
-    300 000 frames with 10 envs). Set ``a2c.lr = 5e-5`` for the paper's value."""
+    """RMSProp learning rate. DEVIATION from the paper's 0.00005 (A.2): with it nav-a2c stays
+    at the random policy's success (the measurement: docs/agents.md, "Where we depart from
+    the paper"). Set ``a2c.lr = 5e-5`` for the paper's value."""
     critic_lr: float = 0.0
     """RMSProp learning rate of the critic, 0 = the same as ``lr`` (our choice: one rate)"""
     gamma: float = 0.9
@@ -72,8 +71,7 @@ class A2CConfig:
     imitate_commands: bool = False
     """whether the actor's loss includes the operator's commands the robot executed (our
     choice: no; the critic learns from them either way). They were not drawn from π, so an
-    on-policy gradient on them is biased: measured on house-I, gvdn-a seed 0 ends at 0.68
-    with them and 0.99 without (seed 1: 1.0)"""
+    on-policy gradient on them is biased (measured: docs/agents.md)"""
 
     def __post_init__(self) -> None:
         check_ranges(self, hidden=">= 1", n_steps=">= 1", lr="> 0", critic_lr=">= 0",

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-import torch
 from numpy.typing import NDArray
 
 
@@ -55,9 +54,17 @@ class Agent(Protocol):
     n_seeds: int
 
     def act(
-        self, obs: NDArray[np.float32], seeds: NDArray[np.int64], explore: bool, progress: float
+        self,
+        obs: NDArray[np.float32],
+        seeds: NDArray[np.int64],
+        explore: bool,
+        progress: float,
+        context: dict[str, Any] | None = None,
     ) -> NDArray[np.int64]:
-        """One action per row; ``progress`` is the fraction of the frame budget used."""
+        """One action per row; ``progress`` is the fraction of the frame budget used.
+        ``context`` is what a rule-based agent reads besides the observation (a dialog
+        batch's ``{"viewpoints", "turns"}``, `gvdn.dialog.batch.DialogBatch.context`);
+        learned agents ignore it."""
         ...
 
     def observe(self, step: Transitions) -> None:
@@ -89,32 +96,6 @@ def seed_rows(seeds: NDArray[np.int64], n_seeds: int) -> tuple[NDArray[np.int64]
         n * n_seeds == len(seeds) and (counts == n).all() and (np.diff(seeds) >= 0).all()
     )
     return counts, n, dense
-
-
-def stack_by_seed(
-    x: NDArray[np.float32], seeds: NDArray[np.int64], n_seeds: int
-) -> tuple[torch.Tensor, NDArray[np.int64] | None]:
-    """Rows as ``(S, N, dim)`` for a batched forward: a reshape when dense, else zero-padded.
-
-    Returns the tensor and, when padded, each row's flat position in it (for `unstack`).
-    """
-    counts, n, dense = seed_rows(seeds, n_seeds)
-    if dense:
-        return torch.from_numpy(x).view(n_seeds, n, -1), None
-    order = np.argsort(seeds, kind="stable")
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    slot = np.empty(len(seeds), dtype=np.int64)
-    slot[order] = np.arange(len(seeds)) - np.repeat(starts, counts)
-    position = seeds * n + slot
-    padded = np.zeros((n_seeds * n, x.shape[1]), dtype=np.float32)
-    padded[position] = x
-    return torch.from_numpy(padded).view(n_seeds, n, -1), position
-
-
-def unstack(y: torch.Tensor, position: NDArray[np.int64] | None) -> torch.Tensor:
-    """``(S, N, k)`` outputs back to one row per input row."""
-    flat = y.reshape(-1, y.shape[-1])
-    return flat if position is None else flat[torch.from_numpy(position)]
 
 
 def nan_logs(n_seeds: int, *keys: str) -> Logs:

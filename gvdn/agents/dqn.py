@@ -49,8 +49,8 @@ class DQNConfig:
     buffer_size: int = 8000
     """replay capacity ("the experience buffer size is 8000", A.2)"""
     lr: float = 5e-4
-    """RMSProp learning rate (our choice: the paper gives none for the central DQN; 1e-3 and
-    5e-4 learn alike on house-I, 2e-3 is unstable)"""
+    """RMSProp learning rate (our choice: the paper gives none for the central DQN; measured:
+    docs/agents.md)"""
     rmsprop_alpha: float = 0.95
     """RMSProp smoothing (our choice, as in Mnih et al. 2015)"""
     rmsprop_eps: float = 1e-5
@@ -62,9 +62,8 @@ class DQNConfig:
     the previous update (our choice: the paper leaves the number open)"""
     steps_per_frame: float = 0.05
     """with ``gradient_steps = 0``: minibatch steps per collected frame (our choice: one step of
-    256 per 20 frames keeps the cost per frame constant while episodes shorten. Measured on
-    house-I, nav-dqn after 600 000 frames: 0.92 at 13 200 frames/s; one step of 128 per 4
-    frames learns alike (0.88) at 4 100 frames/s)"""
+    256 per 20 frames keeps the cost per frame constant while episodes shorten; measured:
+    docs/agents.md)"""
     max_gradient_steps: int = 0
     """cap on minibatch steps per update, 0 = none (our choice for the dialog DQN: 20, so that
     long dialog loops early in training do not multiply its cost)"""

@@ -101,8 +101,7 @@ class ExperimentConfig:
     same set for every method and seed of a house, so curves compare like with like)"""
     n_envs: int = 10
     """robots stepped in lockstep during training (our choice: batched acting for speed;
-    every robot runs Algorithm 1, all share the buffers; A2C learns faster per frame with 10
-    than with 20)"""
+    every robot runs Algorithm 1, all share the buffers; measured: docs/agents.md)"""
     data_dir: str = ""
     """data directory; empty = --data-dir / $GVDN_DATA_DIR / cache"""
     task: TaskConfig = field(default_factory=TaskConfig)

@@ -133,8 +133,9 @@ def _interval(values: list[float]) -> str:
 
 def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any]]) -> str:
     """RESULTS.md of a cross-house grid: seen and unseen success per method, with intervals."""
-    from gvdn.experiments.report import FINAL_EVALS, final_value, label, load_runs
+    from gvdn.experiments.results.curves import FINAL_EVALS, final_value
     from gvdn.experiments.results.markdown import invocation_line, training_seconds
+    from gvdn.experiments.results.runs import label, load_runs
 
     records = load_runs(runs_dir)
     if not records:

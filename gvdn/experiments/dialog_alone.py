@@ -37,7 +37,8 @@ from gvdn.dialog.state import state_dim
 from gvdn.envs.rules import EpisodeRules, World
 from gvdn.experiments.config import ExperimentConfig
 from gvdn.experiments.dialog_record import probe
-from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs, dialog_streams
+from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs
+from gvdn.experiments.streams import dialog_streams, seed_streams
 from gvdn.world.house import House
 
 
@@ -98,8 +99,6 @@ def train_dialog_alone(
 ) -> dict[str, Any]:
     """Train the config's dialog DQN for ``turns`` turns on ``gvdn/Dialog-v0`` in ``house``
     and probe its greedy dialog (also after each of ``probe_at`` turns: ``"probes"``)."""
-    from gvdn.experiments.training import seed_streams
-
     set_torch_determinism()
     problem = DialogProblem.build(house, config)
     env = problem.env()

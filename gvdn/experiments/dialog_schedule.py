@@ -18,7 +18,7 @@ between them (`gvdn.agents.dialog_dqn.DialogDQNConfig`, docs/dialog.md §10):
 
 `OfflineDialogs` plays such dialogs away from navigation (also the probe of every viewpoint
 that `gvdn dialog --train` reports). Each seed draws from its own generators
-(`dialog_streams`), so a seed's numbers do not depend on its group.
+(`gvdn.experiments.streams.dialog_streams`), so a seed's numbers do not depend on its group.
 """
 
 from __future__ import annotations
@@ -36,18 +36,11 @@ from gvdn.dialog.batch import DialogBatch
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.session import DialogRewards
 from gvdn.envs.rules import EpisodeRules
+from gvdn.experiments.evaluation import evaluation_set
 from gvdn.world.perception import Perception
 
 CHUNK = 512
 """dialogs played in lockstep at a time"""
-
-
-def dialog_streams(seed: int) -> tuple[int, int]:
-    """(what the operator mishears, offline dialogs' start draws) generator seeds of a run seed:
-    children of the run seed's fourth stream, which `seed_streams` leaves unused."""
-    fourth = np.random.SeedSequence(seed).spawn(4)[3]
-    hearing, offline = (int(s.generate_state(1)[0]) for s in fourth.spawn(2))
-    return hearing, offline
 
 
 @dataclass
@@ -186,8 +179,6 @@ class DialogSchedule:
         return self.config.warm_starts or self.config.refreshes
 
     def _starts(self, s: int, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        from gvdn.experiments.evaluation import evaluation_set
-
         return evaluation_set(self.offline.world, self.rngs[s], n)
 
     def _hearing(self, s: int) -> np.random.Generator | None:

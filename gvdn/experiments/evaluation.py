@@ -20,7 +20,7 @@ from gvdn.dialog.session import OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.rules import World
 from gvdn.experiments.config import ExperimentConfig
-from gvdn.experiments.dialog_schedule import dialog_streams
+from gvdn.experiments.streams import dialog_streams
 from gvdn.world.navigation import N_MOVES
 
 

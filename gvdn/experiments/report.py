@@ -30,7 +30,6 @@ from gvdn.experiments.storage import atomic_write_text
 
 __all__ = ["FINAL_EVALS", "REPORT_FILE", "REPRODUCE_FILE", "draw", "final_value", "label", "load",
            "load_runs", "read_invocations", "render_report", "write_report"]  # fmt: skip
-"""FINAL_EVALS, final_value and label are here for `gvdn.experiments.cross_house`"""
 
 log = logging.getLogger(__name__)
 FIGURE_SUFFIXES = (".png", ".pdf", ".md")

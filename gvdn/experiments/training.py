@@ -36,18 +36,13 @@ from gvdn.envs.rules import World
 from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig
-from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs, dialog_streams
+from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs
+from gvdn.experiments.streams import dialog_streams, seed_streams
 from gvdn.experiments.evaluation import EvalResult, evaluation_set, run_episodes
 from gvdn.experiments.metrics import LEARNING_COLUMNS, total_cost
 from gvdn.world.features import feature_table
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import Target, choose_targets
-
-
-def seed_streams(seed: int) -> tuple[int, int, int]:
-    """(environment, central agent, dialog agent) generator seeds of a run seed."""
-    env, central, dialog, _ = (int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(4))
-    return env, central, dialog
 
 
 @dataclass

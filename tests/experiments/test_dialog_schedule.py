@@ -18,7 +18,7 @@ from gvdn.dialog.rule_policy import RuleDialogPolicy
 from gvdn.dialog.session import run_dialog
 from gvdn.experiments.config import build_config, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE
-from gvdn.experiments.dialog_schedule import dialog_streams
+from gvdn.experiments.streams import dialog_streams
 from gvdn.experiments.evaluation import evaluation_set
 from gvdn.experiments.runner import CONFIG_FILE, METRICS_FILE, train_group
 from gvdn.experiments.training import GroupTrainer
