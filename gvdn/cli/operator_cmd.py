@@ -122,7 +122,8 @@ def run(args: argparse.Namespace) -> int:
                 f"use one of {', '.join(names)}"
             )
     log_path = (Path(args.log) if args.log else default_log(args.robot)).resolve()
-    log_path.parent.mkdir(parents=True, exist_ok=True)
+    if not args.log:  # the default folder may not exist yet; a --log FILE's is the user's
+        log_path.parent.mkdir(parents=True, exist_ok=True)
     log_writer = LogWriter(log_path)
     log_writer.check()
     state = ServerState(

@@ -78,7 +78,9 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
     Each grid must hold runs of one world. Its runs go to ``tree/runs/<world>/`` and its
     reproduce.json invocations to ``tree/runs/<world>/reproduce.json`` (the invocations of
     several grids of one world are kept in order). Refuses a tree that holds runs not in the
-    grids, so a published report never mixes in runs unnoticed. Returns the figure paths.
+    grids, so a published report never mixes in runs unnoticed. A world folder of the tree
+    itself may be one of the grids (to add a world to a published tree: give its world
+    folders and the new grid). Returns the figure paths.
     """
     if not grids:
         raise ConfigError("no grid to publish")
@@ -118,9 +120,10 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
         )
     for (world, name), run in sorted(plan.items()):
         for file in EVIDENCE_FILES:
-            if (run / file).is_file():
-                (target / world / name).mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(run / file, target / world / name / file)
+            destination = target / world / name / file
+            if (run / file).is_file() and not (destination.exists() and destination.samefile(run / file)):
+                destination.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(run / file, destination)
     for world, recorded in invocations.items():
         if recorded:
             text = json.dumps({"invocations": recorded}, indent=2) + "\n"

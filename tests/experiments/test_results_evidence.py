@@ -27,7 +27,10 @@ from gvdn.experiments.evidence import (
     readme_tables,
 )
 
-from .synthetic_runs import ANNOTATED, LINE_OF_SIGHT, contrary, paper_like, write_grid
+from gvdn.experiments.methods import METHODS
+from gvdn.experiments.results.runs import label
+
+from .synthetic_runs import ANNOTATED, LINE_OF_SIGHT, contrary, paper_like, write_grid, write_reproduce
 
 REPO = Path(__file__).resolve().parents[2]
 DOCS = REPO / "docs"
@@ -376,3 +379,31 @@ def test_a_cross_house_grid_publishes_and_regenerates(tmp_path: Path, quick_figu
     assert "| GVDN-A | 2 |" in report
     assert check_tree(tree, tmp_path / "fresh") == []
     assert main(["plot", str(grid), str(grid), "--publish", str(tmp_path / "two")]) == 2
+
+
+def test_a_variant_world_is_added_to_a_published_tree_and_borrows_its_baselines(
+    published: Path, tmp_path: Path, quick_figures: None
+) -> None:
+    """A rerun of the methods that talk under a config of ours (``variant``) is its own world:
+    the methods it did not rerun come from its base world, so its claims are decided."""
+    tree = _copy(published, tmp_path)
+    variant = write_grid(tmp_path / "tcbot", paper_like, methods=("gvdn-d", "gvdn-a"),
+                         world=LINE_OF_SIGHT, dialogs=True)  # fmt: skip
+    for config in variant.glob("*/config.toml"):
+        config.write_text('variant = "tcbot-dialog"\n' + config.read_text())
+    write_reproduce(variant, "gvdn reproduce --config configs/tcbot-dialog.toml", runs=12)
+    worlds = [str(p) for p in sorted((tree / "runs").iterdir()) if p.is_dir()]
+    assert main(["plot", *worlds, str(variant), "--publish", str(tree)]) == 0
+    assert sorted(p.name for p in (tree / "runs").iterdir()) == [
+        "annotated_semantic", "line-of-sight_scene", "line-of-sight_scene_tcbot-dialog"]  # fmt: skip
+    report = (tree / "RESULTS.md").read_text()
+    base = [p.name for p in (tree / "runs" / "line-of-sight_scene").iterdir() if p.is_dir()]
+    borrowed = sorted(n for n in base if not n.startswith(("gvdn-d__", "gvdn-a__")))
+    assert borrowed  # the published tree has baselines to lend
+    title = "line-of-sight perception, scene features, tcbot-dialog (ours: configs/tcbot-dialog.toml)"
+    assert f"| {title} | `line-of-sight_scene_tcbot-dialog` | 12 (+ {len(borrowed)} of `line-of-sight_scene`) |" in report
+    lent = ", ".join(label(m) for m in sorted({n.split("__")[0] for n in borrowed}, key=list(METHODS).index))
+    assert f"- {lent}: the runs of `line-of-sight_scene`" in report
+    claims = next(line for line in report.splitlines() if line.startswith("| claim |"))
+    assert title in claims  # the claims are decided for the variant world too
+    assert not check_tree(tree, tmp_path / "scratch")
