@@ -23,15 +23,9 @@ import torch
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Logs, Transitions, nan_logs, seed_rows
+from gvdn.agents.fused import FusedTD
 from gvdn.agents.replay import GroupReplay
-from gvdn.agents.stacked import (
-    StackedMLP,
-    StackedRMSprop,
-    clip_grad_norm,
-    mlp_forward,
-    seed_generators,
-    trainable,
-)
+from gvdn.agents.stacked import StackedMLP, StackedRMSprop, seed_generators
 
 LOG_KEYS = ("td_loss", "mean_q")
 """what an update logs, per seed: mean TD loss and mean Q of the minibatches' actions"""
@@ -114,6 +108,8 @@ class DQNGroup:
         self.target.copy_from(self.q)
         self.optimizer = StackedRMSprop(self.q, config.lr, config.rmsprop_alpha, config.rmsprop_eps)
         self.buffer = GroupReplay(self.n_seeds, config.buffer_size, obs_dim)
+        self.td = FusedTD(self.q, self.target, self.optimizer, self.buffer, config.batch_size,
+                          config.gamma, config.max_grad_norm)  # fmt: skip
         self.rngs = [np.random.default_rng(s) for s in seeds]
         s = self.n_seeds
         self.collected = np.zeros(s, dtype=np.int64)
@@ -216,38 +212,15 @@ class DQNGroup:
                 per_round = np.minimum(per_round, c.max_gradient_steps)
             steps += np.where((rounds > r) & ready, per_round, 0)
         self.updates += (rounds > 0) & ready
+        self.optimizer.steps += torch.from_numpy(steps)
         logs = nan_logs(self.n_seeds, *(self.log_prefix + k for k in LOG_KEYS))
         if not steps.any():
             return logs
-        sums = np.zeros((2, self.n_seeds))
-        for k in range(int(steps.max())):
-            active = np.flatnonzero(steps > k)
-            loss, q_mean = self._minibatch_step(active)
-            sums[0, active] += loss
-            sums[1, active] += q_mean
+        sums = self.td.learn(steps, self.rngs)
         did = steps > 0
         for i, key in enumerate(LOG_KEYS):
             logs[self.log_prefix + key][did] = sums[i, did] / steps[did]
         return logs
-
-    def _minibatch_step(self, seeds: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """One TD step for each of ``seeds``: ``y = r + γ (1 − terminated) max_a Q⁻(s', a)``."""
-        c = self.config
-        idx = None if len(seeds) == self.n_seeds else torch.from_numpy(seeds)
-        b = self.buffer.sample(seeds, c.batch_size, self.rngs)
-        with torch.no_grad():
-            next_q = mlp_forward(self.target.views(self.target.rows(idx)), b.next_obs).max(dim=2).values
-            td_target = b.reward + c.gamma * next_q * (1.0 - b.terminated)
-        leaf, params = trainable(self.q, idx)
-        q = mlp_forward(params, b.obs).gather(2, b.action[:, :, None]).squeeze(2)
-        loss = ((q - td_target) ** 2).mean(dim=1)
-        loss.sum().backward()
-        grad = leaf.grad
-        assert grad is not None
-        if c.max_grad_norm > 0:
-            clip_grad_norm([grad], c.max_grad_norm)
-        self.optimizer.step(idx, leaf, grad)
-        return loss.detach().double().numpy(), q.detach().mean(dim=1).double().numpy()
 
     # -- checkpoints ---------------------------------------------------------------------------
 

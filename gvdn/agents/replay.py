@@ -42,6 +42,7 @@ class GroupReplay:
         self.reward = torch.zeros((n_seeds, capacity), dtype=torch.float32)
         self.terminated = torch.zeros((n_seeds, capacity), dtype=torch.float32)
         self._views = {name: getattr(self, name).numpy() for name in _FIELDS}
+        self._flat = {name: v.reshape(n_seeds * capacity, *v.shape[2:]) for name, v in self._views.items()}
         self.position = np.zeros(n_seeds, dtype=np.int64)
         self.size = np.zeros(n_seeds, dtype=np.int64)
 
@@ -85,6 +86,23 @@ class GroupReplay:
             picked = flat.index_select(0, rows)
             out.append(picked.view(len(seeds), batch_size, *flat.shape[1:]))
         return Batch(*out)
+
+    def gather_into(
+        self,
+        seeds: NDArray[np.int64],
+        index: NDArray[np.int64],
+        obs: NDArray[np.float32],
+        action: NDArray[np.int64],
+        reward: NDArray[np.float32],
+        terminated: NDArray[np.float32],
+        next_obs: NDArray[np.float32],
+    ) -> None:
+        """Rows ``index[j]`` of seed ``seeds[j]``'s buffer (``index``: ``(len(seeds), n)``, each
+        below that seed's size) written into preallocated ``(len(seeds), n, ...)`` arrays."""
+        rows = index + (seeds * self.capacity)[:, None]
+        for name, out in (("obs", obs), ("action", action), ("reward", reward),
+                          ("terminated", terminated), ("next_obs", next_obs)):  # fmt: skip
+            np.take(self._flat[name], rows, axis=0, out=out, mode="clip")
 
     def seed_state(self, seed: int) -> dict[str, Any]:
         """Everything needed to restore one seed's buffer exactly."""

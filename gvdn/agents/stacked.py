@@ -92,6 +92,14 @@ class StackedMLP:
         with torch.no_grad():
             return mlp_forward(self.params if seeds is None else self.views(self.rows(seeds)), x)
 
+    def rebind(self, flat: Tensor) -> None:
+        """Keep the parameters in ``flat`` from now on (a ``(S, n_params)`` tensor holding
+        the same values, e.g. a view of a buffer shared with another network)."""
+        if flat.shape != self.flat.shape:
+            raise ValueError(f"expected parameters of shape {tuple(self.flat.shape)}, got {tuple(flat.shape)}")
+        self.flat = flat
+        self.params = self.views(flat)
+
     def copy_from(self, other: StackedMLP, seeds: Tensor | None = None) -> None:
         """Copy ``other``'s parameters (of some seeds) into this one (a target-network sync)."""
         if seeds is None:
