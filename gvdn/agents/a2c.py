@@ -27,7 +27,7 @@ import torch
 import torch.nn.functional as F
 from numpy.typing import NDArray
 
-from gvdn.agents.base import Logs, Transitions, nan_logs
+from gvdn.agents.base import Arithmetic, Logs, Transitions, nan_logs
 from gvdn.agents.stacked import (
     StackedMLP,
     StackedRMSprop,
@@ -91,6 +91,8 @@ class A2CGroup:
         self.rngs = [np.random.default_rng(s) for s in seeds]
         self.rollout: list[Transitions] = []
         self.updates = np.zeros(self.n_seeds, dtype=np.int64)
+        self.rows_per_update = 0
+        """rows of a seed's rollout at the last update (n_steps × its robots)"""
 
     def _by_seed(self, x: NDArray[np.float32]) -> torch.Tensor:
         """Rows laid out seed-major with equal counts (the central agent's layout) as (S, N, d)."""
@@ -173,6 +175,7 @@ class A2CGroup:
             self.returns().reshape(len(steps), s, -1).swapaxes(0, 1).reshape(s, -1).copy()
         ).float()
         obs = stacked("obs")
+        self.rows_per_update = int(obs.shape[1])
         actions = stacked("actions").clamp(max=self.n_actions - 1)
         mask = stacked("learn", np.float32) * (stacked("actions") < self.n_actions).float()
         actor_mask = mask if c.imitate_commands else mask * stacked("chosen", np.float32)
@@ -199,6 +202,21 @@ class A2CGroup:
             "value_loss": value_loss.detach().double().numpy(),
             "entropy": entropy.detach().double().numpy(),
         }
+
+    def update_arithmetic(self) -> Arithmetic:
+        """The updates so far: over a rollout's N = n_steps·n rows (n robots per seed), the
+        actor's and the critic's forward passes and weight gradients, 4·N·(D·H + H·A) +
+        4·N·(D·H + H), and the critic's bootstrap forward on the last observations,
+        2·n·(D·H + H)."""
+        d, h, a = self.actor.shape
+        hc = self.critic.shape[1]
+        n = self.rows_per_update
+        n_envs = n // self.config.n_steps
+        per_step = 4 * n * (d * h + h * a) + 4 * n * (d * hc + hc) + 2 * n_envs * (d * hc + hc)
+        steps = int(self.updates.sum())
+        formula = (f"4·N·(D·H + H·A) + 4·N·(D·H + H) + 2·n·(D·H + H) = 4·{n}·({d}·{h} + {h}·{a}) + "
+                   f"4·{n}·({d}·{hc} + {hc}) + 2·{n_envs}·({d}·{hc} + {hc}) = {per_step / 1e6:.3g} MFLOP per update")  # fmt: skip
+        return Arithmetic(float(per_step) * steps, steps, (n, d, h), formula)
 
     # -- checkpoints ---------------------------------------------------------------------------
 

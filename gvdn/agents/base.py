@@ -19,7 +19,7 @@ has these methods, plus one entry in `gvdn.agents.registry`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import torch
@@ -43,6 +43,20 @@ class Transitions:
     """rows the agent learns from: its own action space, not a dialog forced by the RBD trigger"""
     chosen: NDArray[np.bool_]
     """rows whose action the policy chose (not an executed operator command)"""
+
+
+class Arithmetic(NamedTuple):
+    """What an agent's updates have computed so far (for ``gvdn bench --train --limit``)."""
+
+    flop: float
+    """FLOP of the update steps so far, summed over the seeds (the products that every
+    implementation must do: forward passes and weight gradients)"""
+    steps: int
+    """update steps so far, summed over the seeds"""
+    shape: tuple[int, int, int]
+    """``(rows, in, hidden)`` of the products that dominate a step: ``(rows, in) @ (in, hidden)``"""
+    formula: str
+    """one step's FLOP as a formula, with its numbers"""
 
 
 Logs = dict[str, NDArray[np.float64]]

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from gvdn.agents.base import Logs, Transitions, nan_logs, seed_rows
+from gvdn.agents.base import Arithmetic, Logs, Transitions, nan_logs, seed_rows
 from gvdn.agents.fused import FusedTD
 from gvdn.agents.replay import GroupReplay
 from gvdn.agents.stacked import StackedMLP, StackedRMSprop, seed_generators
@@ -121,16 +121,21 @@ class DQNGroup:
         self.synced_at = np.zeros(s, dtype=np.int64)
         """episodes (or dialogs) at the seed's previous target sync"""
         self.updates = np.zeros(s, dtype=np.int64)
+        self._counted = True
+        """whether episodes or dialogs were counted since `update` last looked"""
 
     # -- acting --------------------------------------------------------------------------------
 
     def q_values(self, obs: NDArray[np.float32], seeds: NDArray[np.int64]) -> NDArray[np.float32]:
         """Q(s, ·) of each row under its seed's network: one batched pass for rows laid out
         seed-major (the robots), else each row with its own seed's gathered weights (dialogs)."""
+        return self._q_values(obs, seeds).copy()
+
+    def _q_values(self, obs: NDArray[np.float32], seeds: NDArray[np.int64]) -> NDArray[np.float32]:
+        """`q_values`, possibly a view of a buffer that the next call overwrites."""
         dense = self.n_seeds == 1 or seed_rows(seeds, self.n_seeds)[2]
         if dense:
-            x = torch.from_numpy(obs).view(self.n_seeds, -1, obs.shape[1])
-            return self.q.forward(x).reshape(len(obs), -1).numpy()
+            return self.q.forward_rows(obs)
         x = torch.from_numpy(obs)[:, None, :]
         return self.q.forward(x, torch.from_numpy(seeds)).reshape(len(obs), -1).numpy()
 
@@ -143,7 +148,7 @@ class DQNGroup:
         context: Any = None,
     ) -> NDArray[np.int64]:
         """ε-greedy actions by the schedule when exploring, else greedy."""
-        greedy = self.q_values(obs, seeds).argmax(axis=1)
+        greedy = self._q_values(obs, seeds).argmax(axis=1)
         eps = self.config.epsilon(progress) if explore else 0.0
         if eps <= 0.0:
             return greedy
@@ -168,21 +173,37 @@ class DQNGroup:
 
     def observe(self, step: Transitions) -> None:
         """Store the learnable rows in each seed's buffer; count every row as collected."""
-        self.collected += np.bincount(step.seeds, minlength=self.n_seeds)
         keep = step.learn & (step.actions < self.n_actions)
-        for s in range(self.n_seeds):
-            rows = keep & (step.seeds == s)
-            if rows.any():
-                self.buffer.add(s, step.obs[rows], step.actions[rows], step.rewards[rows],
-                                step.next_obs[rows], step.terminated[rows])  # fmt: skip
+        if self.n_seeds == 1:
+            self.collected[0] += len(keep)
+            self._store(0, step, slice(None) if keep.all() else keep)
+            return
+        counts, n, dense = seed_rows(step.seeds, self.n_seeds)
+        self.collected += counts
+        for s in np.flatnonzero(counts).tolist():
+            if dense:  # the robots: seed s's rows are one slice
+                rows = slice(s * n, (s + 1) * n)
+                self._store(s, step, rows if keep[rows].all() else np.flatnonzero(keep[rows]) + s * n)
+            else:
+                self._store(s, step, np.flatnonzero(keep & (step.seeds == s)))
+
+    def _store(self, s: int, step: Transitions, rows: slice | NDArray[np.bool_] | NDArray[np.int64]) -> None:
+        """Append ``step``'s rows ``rows`` to seed ``s``'s buffer (`GroupReplay.add` ignores none)."""
+        self.buffer.add(s, step.obs[rows], step.actions[rows], step.rewards[rows],
+                        step.next_obs[rows], step.terminated[rows])  # fmt: skip
 
     def end_episodes(self, navigation: NDArray[np.int64], dialogs: NDArray[np.int64]) -> None:
         """Count ended navigation episodes and dialogs per seed."""
-        self.episodes += navigation
-        self.dialogs += dialogs
+        if navigation.any() or dialogs.any():
+            self.episodes += navigation
+            self.dialogs += dialogs
+            self._counted = True
 
     def update(self) -> Logs:
         """Minibatch steps for the seeds whose update is due, then due target syncs."""
+        if not self._counted:  # nothing ended since the last check: nothing can be due
+            return {}
+        self._counted = False
         c = self.config
         period = c.update_every_episodes
         rounds = self.episodes // period - self.updated_at // period
@@ -222,6 +243,16 @@ class DQNGroup:
             logs[self.log_prefix + key][did] = sums[i, did] / steps[did]
         return logs
 
+    def update_arithmetic(self) -> Arithmetic:
+        """The minibatch steps so far: 6·B·(D·H + H·A) FLOP each (online forward, target
+        forward, weight gradients; the ReLU, TD error and RMSProp are O(B·H + n) beside it)."""
+        d, h, a = self.q.shape
+        b = self.config.batch_size
+        per_step = 6 * b * (d * h + h * a)
+        steps = int(self.optimizer.steps.sum())
+        formula = f"6·B·(D·H + H·A) = 6·{b}·({d}·{h} + {h}·{a}) = {per_step / 1e6:.3g} MFLOP per minibatch step"
+        return Arithmetic(float(per_step) * steps, steps, (b, d, h), formula)
+
     # -- checkpoints ---------------------------------------------------------------------------
 
     _COUNTERS = ("collected", "episodes", "dialogs", "updated_at", "synced_at", "updates")
@@ -250,3 +281,4 @@ class DQNGroup:
             self.rngs[i].bit_generator.state = state["rng"]
             for k in self._COUNTERS:
                 getattr(self, k)[i] = int(state[k])
+        self._counted = True

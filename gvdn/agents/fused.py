@@ -87,6 +87,10 @@ class _Seeds:
         self.grad_w2_t = td._grad_w2_t[:k]
         """``(k, A, H)``: w2's gradient in the fast layout, then copied into ``grad``"""
         self.grad_w2_from_t = self.grad_w2_t.transpose(1, 2)
+        # RMSProp runs on numpy views of the same memory: numpy's ufuncs cost a third of
+        # torch's per call on rows this small, with the same float32 arithmetic
+        self.rms = (self.online.flat.numpy(), self.square_avg.numpy(), self.grad.numpy(),
+                    self.denom.numpy(), td._scratch[:k].numpy())  # fmt: skip
 
 
 class _Chunk:
@@ -168,7 +172,7 @@ class FusedTD:
         self._hidden, self._d_hidden = torch.zeros(s, b, h), torch.zeros(s, b, h)
         self._grad, self._grad_w2_t = torch.zeros(s, n), torch.zeros(s, a, h)
         self._online_rows, self._target_rows = torch.zeros(s, n), torch.zeros(s, n)
-        self._square_avg, self._denom = torch.zeros(s, n), torch.zeros(s, n)
+        self._square_avg, self._denom, self._scratch = torch.zeros(s, n), torch.zeros(s, n), torch.zeros(s, n)
         self._logs = np.zeros((2, s), dtype=np.float32)
         self._seeds: dict[int, _Seeds] = {}
         self._chunks: dict[tuple[int, int], _Chunk] = {}
@@ -246,7 +250,19 @@ class FusedTD:
         torch.sum(g.d_hidden, dim=1, out=g.grad_b1)  # ∇b1 = Σ_b ∂L/∂h
         if self.max_grad_norm > 0:
             clip_grad_norm([g.grad], self.max_grad_norm)
-        opt, grad = self.optimizer, g.grad  # RMSProp, torch's arithmetic
-        g.square_avg.mul_(opt.alpha).addcmul_(grad, grad, value=1 - opt.alpha)
-        torch.sqrt(g.square_avg, out=g.denom).add_(opt.eps)
-        net.flat.addcdiv_(grad, g.denom, value=-opt.lr)
+        self._rmsprop(*g.rms)
+
+    def _rmsprop(self, params: NDArray[np.float32], avg: NDArray[np.float32], grad: NDArray[np.float32],
+                 denom: NDArray[np.float32], tmp: NDArray[np.float32]) -> None:  # fmt: skip
+        """torch.optim.RMSprop's step, operation by operation as its kernels round them:
+        ``v ← α v + ((1 − α) g) g``, ``θ ← θ + (−lr g) / (√v + ε)``."""
+        opt = self.optimizer
+        np.multiply(avg, opt.alpha, out=avg)
+        np.multiply(grad, 1 - opt.alpha, out=tmp)
+        tmp *= grad
+        avg += tmp
+        np.sqrt(avg, out=denom)
+        denom += np.float32(opt.eps)
+        np.multiply(grad, -opt.lr, out=tmp)
+        tmp /= denom
+        params += tmp

@@ -25,7 +25,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
 import torch
+from numpy.typing import NDArray
 from torch import Tensor
 
 Params = list[Tensor]
@@ -65,6 +67,7 @@ class StackedMLP:
             rows.append(torch.cat([w1.reshape(-1), b1, w2.reshape(-1), b2]))
         self.flat = torch.stack(rows)
         self.params: Params = self.views(self.flat)
+        self._acting: dict[int, tuple[Tensor, Tensor, Tensor, NDArray[np.float32]]] = {}
 
     def views(self, flat: Tensor) -> Params:
         """``[w1, b1, w2, b2]`` as views of a ``(S', n_params)`` tensor."""
@@ -91,6 +94,24 @@ class StackedMLP:
         """Outputs without autograd for ``x (S', N, in)``: all seeds, or the rows ``seeds``."""
         with torch.no_grad():
             return mlp_forward(self.params if seeds is None else self.views(self.rows(seeds)), x)
+
+    def forward_rows(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """`forward` of rows laid out seed-major, the same number per seed (the robots), as
+        ``(rows, out)``: the same operations on preallocated buffers, so the same numbers with
+        less per-call cost. The result is a view that the next call overwrites."""
+        buffers = self._acting.get(len(obs))
+        if buffers is None:
+            n = len(obs) // self.n_seeds
+            x = torch.zeros(self.n_seeds, n, self.shape[0])
+            hidden = torch.zeros(self.n_seeds, n, self.shape[1])
+            out = torch.zeros(self.n_seeds, n, self.shape[2])
+            buffers = self._acting[len(obs)] = (x, hidden, out, out.view(len(obs), -1).numpy())
+        x, hidden, out, out_np = buffers
+        np.copyto(x.view(len(obs), -1).numpy(), obs)
+        w1, b1, w2, b2 = self.params
+        torch.baddbmm(b1, x, w1, out=hidden).relu_()
+        torch.baddbmm(b2, hidden, w2, out=out)
+        return out_np
 
     def rebind(self, flat: Tensor) -> None:
         """Keep the parameters in ``flat`` from now on (a ``(S, n_params)`` tensor holding

@@ -66,6 +66,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="with --train: also train this many seeds as one seed group right after each single "
         "seed, and report group_frames_per_s (frames summed over the seeds) and the ratio",
     )
+    p.add_argument(
+        "--limit",
+        action="store_true",
+        help="with --train: also time the core's float32 GEMM rate at each update's shapes (before "
+        "and after each run) and report frames/s as a share of the limit the update arithmetic "
+        "implies (the formula is printed)",
+    )
     add_data_dir(p)
     p.add_argument(
         "--json",
@@ -104,25 +111,48 @@ def _training(args: argparse.Namespace) -> dict[str, Any]:
         raise ConfigError(f"unknown method {unknown[0]!r}: use {', '.join(METHODS)}")
     return training_benchmark(
         args.house or DEFAULT_TRAIN_HOUSE, args.frames, args.methods, args.data_dir, _progress,
-        seeds=args.seeds,
+        seeds=args.seeds, limit=args.limit,
     )
 
 
 def training_table(result: dict[str, Any]) -> str:
-    """Training throughput per method as a text table."""
-    group = any("seeds" in row for row in result["train"])
+    """Training throughput per method as a text table (with the limit and share if measured)."""
+    rows = result["train"]
+    group = any("seeds" in row for row in rows)
+    limit = "limit_formula" in result
     head = f"{'method':<12}  {'frames/s':>10}  {'without evaluations':>20}"
+    if limit:
+        head += f"  {'limit':>10}  {'share':>6}"
     if group:
-        seeds = result["train"][0]["seeds"]
-        head += f"  {f'{seeds} seeds, frames/s':>20}  {'ratio':>6}"
+        seeds = rows[0]["seeds"]
+        head += f"  {f'{seeds} seeds, frames/s':>20}  {'ratio':>6}" + (f"  {'share':>6}" if limit else "")
     lines = [f"training throughput on {result['house']}, one core, first {result['frames']} frames", head]
-    for row in result["train"]:
+    for row in rows:
         line = (f"{row['method']:<12}  {row['frames_per_s']:>10,.0f}"
                 f"  {row['train_only_frames_per_s']:>20,.0f}")  # fmt: skip
+        if limit:
+            line += f"  {_number(row.get('limit_frames_per_s'))}  {_share(row.get('share'))}"
         if group:
             line += f"  {row['group_frames_per_s']:>20,.0f}  {row['ratio']:>6.2f}"
+            if limit:
+                line += f"  {_share(row.get('group_share'))}"
         lines.append(line)
+    if limit:
+        lines += ["", result["limit_formula"]]
+        for row in rows:
+            for a in row["arithmetic"]:
+                lines.append(f"  {row['method']} {a['agent']}: {a['formula']} × {a['steps_per_frame']:.4g} "
+                             f"per frame = {a['flop_per_frame'] / 1e3:,.0f} kFLOP/frame at "
+                             f"{a['gemm_gflops']:.1f} GFLOP/s")  # fmt: skip
     return "\n".join(lines)
+
+
+def _number(value: float | None) -> str:
+    return f"{'-':>10}" if value is None else f"{value:>10,.0f}"
+
+
+def _share(value: float | None) -> str:
+    return f"{'-':>6}" if value is None else f"{value:>6.2f}"
 
 
 def _navigation(args: argparse.Namespace) -> dict[str, Any]:

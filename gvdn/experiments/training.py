@@ -160,6 +160,8 @@ class GroupTrainer:
         self.agents = [a for a in (self.central, self.dialog_agent) if a is not None]
         self.frames = 0
         """frames of each seed (they train in lockstep)"""
+        self._none = np.zeros(self.n_seeds, dtype=np.int64)
+        """no episodes or dialogs ended, per seed (read only)"""
         self.windows = [Window() for _ in configs]
         self.rows: list[list[dict[str, Any]]] = [[] for _ in configs]
         self.wall_seconds = 0.0
@@ -188,12 +190,16 @@ class GroupTrainer:
         self.central.observe(Transitions(seeds, obs, actions, rewards, next_obs, terminated,
                                          truncated, decision.learn, ~decision.commanded))  # fmt: skip
         done = terminated | truncated
-        per_seed = self.n_seeds
-        ended = np.bincount(seeds[done], minlength=per_seed)
-        dialogs = outcome.per_seed if outcome is not None else np.zeros(per_seed, dtype=np.int64)
-        self._count(done, terminated, asked, outcome)
-        envs.reset(done)
-        coord.episodes_ended(done)
+        ended_any = bool(done.any())
+        if ended_any or outcome is not None:
+            self._count(done, terminated, asked, outcome)
+        if ended_any:
+            ended = np.bincount(seeds[done], minlength=self.n_seeds)
+            envs.reset(done)
+            coord.episodes_ended(done)
+        else:
+            ended = self._none
+        dialogs = outcome.per_seed if outcome is not None else self._none
         self.frames += self.config.n_envs
         for agent in self.agents:
             agent.end_episodes(ended, dialogs)

@@ -143,3 +143,24 @@ def test_stacked_rmsprop_is_torch_rmsprop_for_the_seeds_it_steps() -> None:
     torch.testing.assert_close(w1, ref[0].weight.t(), rtol=1e-6, atol=1e-7)
     torch.testing.assert_close(net.flat[[0, 2]], untouched, rtol=0, atol=0)
     assert mine.steps.tolist() == [0, 5, 0] and (mine.square_avg[[0, 2]] == 0).all()
+
+
+def test_acting_gives_the_previous_forward_pass_bit_for_bit() -> None:
+    """Published policies must re-evaluate to their recorded success: the acting path
+    (preallocated buffers) computes exactly what `mlp_forward` computed before, for the robots'
+    seed-major layout and for dialog rows of any seeds."""
+    gen = torch.Generator().manual_seed(0)
+    for n_seeds, rows, dims in [(1, 10, (194, 100, 6)), (3, 30, (194, 100, 5)), (2, 7, (23, 60, 11))]:
+        agent = DQNGroup(dims[0], dims[2], DQNConfig(hidden=dims[1]), list(range(n_seeds)))
+        agent.q.flat.copy_(torch.randn(agent.q.flat.shape, generator=gen) * 0.3)
+        for _ in range(3):
+            obs = torch.randn(rows, dims[0], generator=gen).numpy()
+            seeds = np.repeat(np.arange(n_seeds), rows // n_seeds) if rows % n_seeds == 0 else \
+                np.random.default_rng(rows).integers(n_seeds, size=rows)  # fmt: skip
+            if rows % n_seeds == 0:
+                old = mlp_forward(agent.q.params, torch.from_numpy(obs).view(n_seeds, -1, dims[0]))
+            else:
+                old = mlp_forward(agent.q.views(agent.q.flat[torch.from_numpy(seeds)]), torch.from_numpy(obs)[:, None])
+            old = old.reshape(rows, -1).numpy()
+            assert np.array_equal(agent.q_values(obs, seeds), old)
+            assert np.array_equal(agent.act(obs, seeds, False, 0.0), old.argmax(axis=1))
