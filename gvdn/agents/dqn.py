@@ -147,15 +147,22 @@ class DQNGroup:
         progress: float,
         context: Any = None,
     ) -> NDArray[np.int64]:
-        """ε-greedy actions by the schedule when exploring, else greedy."""
-        greedy = self._q_values(obs, seeds).argmax(axis=1)
+        """ε-greedy actions by the schedule when exploring, else greedy. The exploration draws
+        come first (they do not depend on Q), and Q is not computed when every row explores."""
         eps = self.config.epsilon(progress) if explore else 0.0
         if eps <= 0.0:
-            return greedy
+            return self._q_values(obs, seeds).argmax(axis=1)
+        explore_rows, random = self._exploration(seeds, eps)
+        if explore_rows.all():
+            return random
+        return np.where(explore_rows, random, self._q_values(obs, seeds).argmax(axis=1))
+
+    def _exploration(self, seeds: NDArray[np.int64], eps: float) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
+        """Which rows explore and their random actions: each seed draws its rows' uniforms, then
+        their actions, from its own generator."""
         if self.n_seeds == 1:
             rng = self.rngs[0]
-            explore_rows = rng.random(len(obs)) < eps
-            return np.where(explore_rows, rng.integers(self.n_actions, size=len(obs)), greedy)
+            return rng.random(len(seeds)) < eps, rng.integers(self.n_actions, size=len(seeds))
         counts = np.bincount(seeds, minlength=self.n_seeds)
         order = np.argsort(seeds, kind="stable")
         draws, randoms = [], []
@@ -167,7 +174,7 @@ class DQNGroup:
         explore_rows[order] = np.concatenate(draws) < eps
         random = np.empty(len(seeds), dtype=np.int64)
         random[order] = np.concatenate(randoms)
-        return np.where(explore_rows, random, greedy)
+        return explore_rows, random
 
     # -- experience and schedule ---------------------------------------------------------------
 
