@@ -94,13 +94,9 @@ class A2CGroup:
         self.rows_per_update = 0
         """rows of a seed's rollout at the last update (n_steps × its robots)"""
 
-    def _by_seed(self, x: NDArray[np.float32]) -> torch.Tensor:
-        """Rows laid out seed-major with equal counts (the central agent's layout) as (S, N, d)."""
-        return torch.from_numpy(np.ascontiguousarray(x)).view(self.n_seeds, -1, x.shape[-1])
-
     def probabilities(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
         """π(· | s) of every row (rows seed-major, the same number per seed)."""
-        logits = self.actor.forward(self._by_seed(obs)).reshape(len(obs), -1)
+        logits = torch.from_numpy(self.actor.forward_rows(obs))
         return torch.softmax(logits.double(), dim=1).numpy()
 
     def act(
@@ -121,7 +117,7 @@ class A2CGroup:
 
     def values(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
         """V(s) of every row (seed-major, equal counts)."""
-        return self.critic.forward(self._by_seed(obs)).reshape(-1).double().numpy()
+        return self.critic.forward_rows(obs).reshape(-1).astype(np.float64)
 
     def observe(self, step: Transitions) -> None:
         """Add one step of every robot to the rollout."""

@@ -42,9 +42,18 @@ GEMM_SAMPLE_SECONDS = 0.05
 
 
 def gemm_rate(shape: tuple[int, int, int], seconds: float = GEMM_SECONDS) -> float:
-    """FLOP/s of an update's dominant products on this thread, float32: two forward products
-    ``(rows, in) @ (in, hidden)`` (the online and target networks) and the weight gradient
-    ``(in, rows) @ (rows, hidden)``, preallocated, repeated for about ``seconds``."""
+    """FLOP/s of an update's dominant products on one thread (as training runs), float32: two
+    forward products ``(rows, in) @ (in, hidden)`` (the online and target networks) and the
+    weight gradient ``(in, rows) @ (rows, hidden)``, preallocated, repeated for ``seconds``."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _gemm_rate(shape, seconds)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _gemm_rate(shape: tuple[int, int, int], seconds: float) -> float:
     rows, n_in, hidden = shape
     gen = torch.Generator().manual_seed(0)
     x, w = torch.rand(rows, n_in, generator=gen), torch.rand(n_in, hidden, generator=gen)

@@ -79,3 +79,21 @@ def test_update_waits_for_n_steps_and_logs_per_seed() -> None:
         assert (logs == {}) == (k < 2)  # nothing logged before the rollout is full
     assert agent.updates.tolist() == [1, 1] and agent.rollout == []
     assert np.isfinite(logs["entropy"]).all()
+
+
+def test_acting_gives_the_previous_forward_pass_bit_for_bit() -> None:
+    """π and V through the preallocated acting buffers are exactly what `mlp_forward` gave."""
+    from gvdn.agents.stacked import mlp_forward
+
+    gen = torch.Generator().manual_seed(1)
+    for n_seeds, rows in [(1, 10), (3, 30)]:
+        agent = A2CGroup(194, 6, A2CConfig(), list(range(n_seeds)))
+        agent.actor.flat.copy_(torch.randn(agent.actor.flat.shape, generator=gen) * 0.3)
+        obs = torch.randn(rows, 194, generator=gen).numpy()
+        x = torch.from_numpy(obs).view(n_seeds, -1, 194)
+        logits = mlp_forward(agent.actor.params, x).reshape(rows, -1)
+        assert np.array_equal(agent.probabilities(obs), torch.softmax(logits.double(), dim=1).numpy())
+        values = mlp_forward(agent.critic.params, x).reshape(-1).double().numpy()
+        assert np.array_equal(agent.values(obs), values)
+        assert np.array_equal(agent.act(obs, np.repeat(np.arange(n_seeds), rows // n_seeds), False, 0.0),
+                              logits.argmax(dim=1).numpy())  # fmt: skip
