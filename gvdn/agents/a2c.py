@@ -24,18 +24,11 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Arithmetic, Logs, Transitions, nan_logs
-from gvdn.agents.stacked import (
-    StackedMLP,
-    StackedRMSprop,
-    clip_grad_norm,
-    mlp_forward,
-    seed_generators,
-    trainable,
-)
+from gvdn.agents.fused import a2c_gradients, rmsprop
+from gvdn.agents.stacked import StackedMLP, StackedRMSprop, clip_grad_norm, seed_generators
 
 LOG_KEYS = ("policy_loss", "value_loss", "entropy")
 """what an update logs, per seed"""
@@ -177,27 +170,15 @@ class A2CGroup:
         actor_mask = mask if c.imitate_commands else mask * stacked("chosen", np.float32)
         n = mask.sum(dim=1).clamp(min=1.0)
         n_actor = actor_mask.sum(dim=1).clamp(min=1.0)
-        actor_leaf, actor = trainable(self.actor, None)
-        critic_leaf, critic = trainable(self.critic, None)
-        logits = mlp_forward(actor, obs)
-        values = mlp_forward(critic, obs).squeeze(2)
-        log_probs = F.log_softmax(logits, dim=2)
-        chosen = log_probs.gather(2, actions[:, :, None]).squeeze(2)
-        advantages = (returns - values).detach()
-        policy_loss = -(advantages * chosen * actor_mask).sum(dim=1) / n_actor
-        value_loss = (((returns - values) ** 2) * mask).sum(dim=1) / n
-        entropy = (-(log_probs.exp() * log_probs).sum(dim=2) * actor_mask).sum(dim=1) / n_actor
-        loss = policy_loss + c.value_coef * value_loss - c.entropy_coef * entropy
-        loss.sum().backward()
-        grads = [actor_leaf.grad, critic_leaf.grad]
-        clip_grad_norm(grads, c.max_grad_norm)  # type: ignore[arg-type]
-        self.actor_optimizer.step(None, actor_leaf, grads[0])  # type: ignore[arg-type]
-        self.critic_optimizer.step(None, critic_leaf, grads[1])  # type: ignore[arg-type]
-        return {
-            "policy_loss": policy_loss.detach().double().numpy(),
-            "value_loss": value_loss.detach().double().numpy(),
-            "entropy": entropy.detach().double().numpy(),
-        }
+        actor_grad, critic_grad, terms = a2c_gradients(self.actor, self.critic, obs, actions, returns, mask,
+                                                       actor_mask, c.value_coef, c.entropy_coef)  # fmt: skip
+        clip_grad_norm([actor_grad, critic_grad], c.max_grad_norm)
+        for net, opt, grad in ((self.actor, self.actor_optimizer, actor_grad),
+                               (self.critic, self.critic_optimizer, critic_grad)):  # fmt: skip
+            g = grad.numpy()
+            rmsprop(opt, net.flat.numpy(), opt.square_avg.numpy(), g, np.empty_like(g), np.empty_like(g))
+            opt.steps += 1
+        return {k: v.double().numpy() for k, v in terms.items()}
 
     def update_arithmetic(self) -> Arithmetic:
         """The updates so far: over a rollout's N = n_steps·n rows (n robots per seed), the

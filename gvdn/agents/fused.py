@@ -250,19 +250,72 @@ class FusedTD:
         torch.sum(g.d_hidden, dim=1, out=g.grad_b1)  # ∇b1 = Σ_b ∂L/∂h
         if self.max_grad_norm > 0:
             clip_grad_norm([g.grad], self.max_grad_norm)
-        self._rmsprop(*g.rms)
+        rmsprop(self.optimizer, *g.rms)
 
-    def _rmsprop(self, params: NDArray[np.float32], avg: NDArray[np.float32], grad: NDArray[np.float32],
-                 denom: NDArray[np.float32], tmp: NDArray[np.float32]) -> None:  # fmt: skip
-        """torch.optim.RMSprop's step, operation by operation as its kernels round them:
-        ``v ← α v + ((1 − α) g) g``, ``θ ← θ + (−lr g) / (√v + ε)``."""
-        opt = self.optimizer
-        np.multiply(avg, opt.alpha, out=avg)
-        np.multiply(grad, 1 - opt.alpha, out=tmp)
-        tmp *= grad
-        avg += tmp
-        np.sqrt(avg, out=denom)
-        denom += np.float32(opt.eps)
-        np.multiply(grad, -opt.lr, out=tmp)
-        tmp /= denom
-        params += tmp
+
+def rmsprop(opt: StackedRMSprop, params: NDArray[np.float32], avg: NDArray[np.float32],
+            grad: NDArray[np.float32], denom: NDArray[np.float32], tmp: NDArray[np.float32]) -> None:  # fmt: skip
+    """torch.optim.RMSprop's step (no momentum, not centred) with ``opt``'s hyper-parameters,
+    operation by operation as torch's kernels round them, ``v ← α v + ((1 − α) g) g``,
+    ``θ ← θ + (−lr g) / (√v + ε)``, on numpy views of flat rows: numpy's ufuncs cost a third of
+    torch's per call on rows this small, and its square root has no slow path for averages
+    that decay into denormals (torch's is 35× slower on them)."""
+    np.multiply(avg, opt.alpha, out=avg)
+    np.multiply(grad, 1 - opt.alpha, out=tmp)
+    tmp *= grad
+    avg += tmp
+    np.sqrt(avg, out=denom)
+    denom += np.float32(opt.eps)
+    np.multiply(grad, -opt.lr, out=tmp)
+    tmp /= denom
+    params += tmp
+
+
+def mlp_backward(net: StackedMLP, params: Tensor, x: Tensor, hidden: Tensor, d_out: Tensor) -> Tensor:
+    """The flat gradient ``(S, n)`` of ``Σ d_out ⊙ mlp(x)`` for an MLP (``params`` its flat
+    rows) whose ReLU hidden layer on ``x (S, N, in)`` was ``hidden``: ``∇w2 = hᵀ d``,
+    ``∇b2 = Σ d``, ``∂/∂h = d w2ᵀ ⊙ [h > 0]``, ``∇w1 = xᵀ ∂/∂h``, ``∇b1 = Σ ∂/∂h``."""
+    grad = torch.empty_like(params)
+    g_w1, g_b1, g_w2, g_b2 = net.views(grad)
+    w2 = net.views(params)[2]
+    torch.bmm(hidden.transpose(1, 2), d_out, out=g_w2)
+    torch.sum(d_out, dim=1, keepdim=True, out=g_b2)
+    d_hidden = torch.bmm(d_out, w2.transpose(1, 2))
+    _relu_backward(d_hidden, hidden, 0, grad_input=d_hidden)
+    torch.bmm(x.transpose(1, 2), d_hidden, out=g_w1)
+    torch.sum(d_hidden, dim=1, keepdim=True, out=g_b1)
+    return grad
+
+
+def a2c_gradients(
+    actor: StackedMLP, critic: StackedMLP, obs: Tensor, actions: Tensor, returns: Tensor,
+    mask: Tensor, actor_mask: Tensor, value_coef: float, entropy_coef: float,
+) -> tuple[Tensor, Tensor, dict[str, Tensor]]:  # fmt: skip
+    """The actor's and the critic's flat gradients of every seed's A2C loss
+    ``L = −Σ A log π(a|s) m_π / n_π + c_v Σ (R − V)² m / n − c_H Σ H(π) m_π / n_π``
+    (``A = R − V`` held constant, ``n = max(1, Σ m)``), and the three terms.
+
+    With ``p = π(·|s)``: ``∂L/∂logits = m_π / n_π · (A (p − onehot(a)) + c_H p ⊙ (log p + H))``
+    and ``∂L/∂V = −2 c_v (R − V) m / n``; then `mlp_backward` through each network."""
+    n = mask.sum(dim=1, keepdim=True).clamp_(min=1.0)
+    n_actor = actor_mask.sum(dim=1, keepdim=True).clamp_(min=1.0)
+    a_hidden = torch.relu(torch.baddbmm(actor.params[1], obs, actor.params[0]))
+    logits = torch.baddbmm(actor.params[3], a_hidden, actor.params[2])
+    c_hidden = torch.relu(torch.baddbmm(critic.params[1], obs, critic.params[0]))
+    values = torch.baddbmm(critic.params[3], c_hidden, critic.params[2]).squeeze(2)
+    log_p = torch.log_softmax(logits, dim=2)
+    p = log_p.exp()
+    entropy = -(p * log_p).sum(dim=2)
+    error = returns - values
+    weight = actor_mask / n_actor
+    d_logits = p * error.unsqueeze(2)
+    d_logits.scatter_add_(2, actions.unsqueeze(2), -error.unsqueeze(2))
+    d_logits.add_(p * (log_p + entropy.unsqueeze(2)), alpha=entropy_coef).mul_(weight.unsqueeze(2))
+    d_values = (error * mask).mul_(-2.0 * value_coef) / n
+    terms = {
+        "policy_loss": -(error * log_p.gather(2, actions.unsqueeze(2)).squeeze(2) * weight).sum(dim=1),
+        "value_loss": (error * error * mask).sum(dim=1) / n.squeeze(1),
+        "entropy": (entropy * weight).sum(dim=1),
+    }
+    return (mlp_backward(actor, actor.flat, obs, a_hidden, d_logits),
+            mlp_backward(critic, critic.flat, obs, c_hidden, d_values.unsqueeze(2)), terms)  # fmt: skip

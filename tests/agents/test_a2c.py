@@ -97,3 +97,71 @@ def test_acting_gives_the_previous_forward_pass_bit_for_bit() -> None:
         assert np.array_equal(agent.values(obs), values)
         assert np.array_equal(agent.act(obs, np.repeat(np.arange(n_seeds), rows // n_seeds), False, 0.0),
                               logits.argmax(dim=1).numpy())  # fmt: skip
+
+
+def _autograd_update(agent: A2CGroup) -> dict[str, np.ndarray]:
+    """The A2C update as autograd computed it before issue 23 (the reference)."""
+    import torch.nn.functional as F
+
+    from gvdn.agents.stacked import clip_grad_norm, mlp_forward, trainable
+
+    c, s, steps = agent.config, agent.n_seeds, agent.rollout
+
+    def stacked(name: str, dtype: object = None) -> torch.Tensor:
+        x = np.stack([getattr(st, name) for st in steps])
+        x = x.reshape(len(steps), s, -1, *x.shape[2:]).swapaxes(0, 1)
+        return torch.from_numpy(np.ascontiguousarray(x.reshape(s, -1, *x.shape[3:]), dtype=dtype))  # type: ignore[call-overload]
+
+    returns = torch.from_numpy(agent.returns().reshape(len(steps), s, -1).swapaxes(0, 1).reshape(s, -1).copy()).float()
+    obs = stacked("obs")
+    actions = stacked("actions").clamp(max=agent.n_actions - 1)
+    mask = stacked("learn", np.float32) * (stacked("actions") < agent.n_actions).float()
+    actor_mask = mask if c.imitate_commands else mask * stacked("chosen", np.float32)
+    n, n_actor = mask.sum(dim=1).clamp(min=1.0), actor_mask.sum(dim=1).clamp(min=1.0)
+    actor_leaf, actor = trainable(agent.actor, None)
+    critic_leaf, critic = trainable(agent.critic, None)
+    log_probs = F.log_softmax(mlp_forward(actor, obs), dim=2)
+    values = mlp_forward(critic, obs).squeeze(2)
+    advantages = (returns - values).detach()
+    policy_loss = -(advantages * log_probs.gather(2, actions[:, :, None]).squeeze(2) * actor_mask).sum(dim=1) / n_actor
+    value_loss = (((returns - values) ** 2) * mask).sum(dim=1) / n
+    entropy = (-(log_probs.exp() * log_probs).sum(dim=2) * actor_mask).sum(dim=1) / n_actor
+    (policy_loss + c.value_coef * value_loss - c.entropy_coef * entropy).sum().backward()
+    grads = [actor_leaf.grad, critic_leaf.grad]
+    clip_grad_norm(grads, c.max_grad_norm)  # type: ignore[arg-type]
+    agent.actor_optimizer.step(None, actor_leaf, grads[0])  # type: ignore[arg-type]
+    agent.critic_optimizer.step(None, critic_leaf, grads[1])  # type: ignore[arg-type]
+    return {"policy_loss": policy_loss.detach().double().numpy(), "value_loss": value_loss.detach().double().numpy(),
+            "entropy": entropy.detach().double().numpy()}  # fmt: skip
+
+
+@pytest.mark.parametrize("imitate", [False, True])
+def test_the_update_is_autograd_s_and_torch_rmsprop_s(imitate: bool) -> None:
+    """The written-out gradients (gvdn/agents/fused.py) against autograd, over three updates of
+    three seeds, with the gradient clip active and commands and triggered dialogs in the rollout."""
+    import copy
+
+    config = A2CConfig(hidden=7, entropy_coef=0.05, max_grad_norm=0.3, imitate_commands=imitate)
+    agent = A2CGroup(9, 5, config, [0, 1, 2])
+    reference = copy.deepcopy(agent)
+    rng = np.random.default_rng(0)
+    seeds = np.repeat(np.arange(3), 4)
+    start = agent.actor.flat.clone()
+    for _ in range(3):
+        for _ in range(config.n_steps):
+            n = len(seeds)
+            step = Transitions(seeds, rng.standard_normal((n, 9)).astype(np.float32), rng.integers(6, size=n),
+                               rng.standard_normal(n), rng.standard_normal((n, 9)).astype(np.float32),
+                               rng.random(n) < 0.2, rng.random(n) < 0.2, rng.random(n) < 0.8, rng.random(n) < 0.8)  # fmt: skip
+            agent.observe(step)
+            reference.observe(step)
+        expected = _autograd_update(reference)
+        reference.rollout = []
+        logs = agent.update()
+        for k, v in expected.items():
+            np.testing.assert_allclose(logs[k], v, rtol=1e-5, atol=1e-6)
+    for mine, theirs in ((agent.actor, reference.actor), (agent.critic, reference.critic)):
+        torch.testing.assert_close(mine.flat, theirs.flat, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(agent.actor_optimizer.square_avg, reference.actor_optimizer.square_avg, rtol=1e-4, atol=1e-10)
+    assert (agent.actor.flat - start).abs().max() > 1e-3  # it learned something
+    assert agent.actor_optimizer.steps.tolist() == reference.actor_optimizer.steps.tolist() == [3, 3, 3]
