@@ -7,7 +7,7 @@ Run it from each checkout with the same interpreter, alternating, e.g.::
 
 It uses only what both the old training core (``Trainer(config)``) and the new one
 (``GroupTrainer([config])``) offer, and prints one line per method. By default it trains in the
-old world (annotated perception, ``semantic`` features) so that a core from before SPEC §4a
+old world (annotated perception, ``semantic`` features) so that a core from before line-of-sight perception
 does the same work; ``--world default`` trains the current defaults (what the published grid
 trained), ``--seeds N`` N seeds as one seed group (frames summed over the seeds),
 ``--houses`` each method on each house (the grid's cells), and ``--json`` prints

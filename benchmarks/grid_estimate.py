@@ -66,13 +66,13 @@ def main() -> None:
         out.append(cell)
     if not out:
         raise SystemExit("error: no cell measured by both cores")
-    total = {k: round(sum(c[k] for c in out if k in c) / 3600, 2)
-             for k in out[0] if k.startswith(("published_s", "estimated_s"))}  # fmt: skip
+    keys = [k for k in out[0] if k.startswith(("published_s", "estimated_s")) and all(k in c for c in out)]
+    total = {k: round(sum(c[k] for c in out) / 3600, 2) for k in keys}  # only columns every cell has
     summary = {"old": old, "cells": out, "hours": total}
     if args.json:
         print(json.dumps(summary, indent=1))
         return
-    others = [k for k in out[0] if k.startswith("estimated_s_")]
+    others = [k for k in total if k.startswith("estimated_s_")]
     print("| method | house | old frames/s | new frames/s | ratio | published wall | estimated wall |"
           + "".join(f" {k.removeprefix('estimated_s_').replace('_', ' ')} |" for k in others))
     print("|---|---|---:|---:|---:|---:|---:|" + "---:|" * len(others))

@@ -20,14 +20,19 @@ follows, in CleanRL's order (sample, target, Q of the actions, loss, gradient, R
    in the action's column; ``∇w2 = hᵀ δ``, ``∇b2 = Σ_b δ``, ``∂L/∂h = δ w2ᵀ ⊙ [h > 0]``,
    ``∇w1 = sᵀ ∂L/∂h``, ``∇b1 = Σ_b ∂L/∂h``, written into one flat gradient row per seed laid
    out like its parameters.
-5. **RMSProp** (torch's: no momentum, not centred) as five in-place operations on the flat
-   rows: ``v ← α v + (1 − α) g²``, ``θ ← θ − lr · g / (√v + ε)``.
+5. **RMSProp** (torch's: no momentum, not centred) as in-place operations on the flat rows:
+   ``v ← α v + (1 − α) g²``, ``θ ← θ − lr · g / (√v + ε)`` (`rmsprop`, on numpy views).
 
 Seeds that are not stepping are left out: the stepping seeds' parameters and RMSProp averages
 are gathered once per run of steps with the same seeds and written back after it (no gather at
 all when every seed steps, e.g. a single seed). The arithmetic is autograd's and
 ``torch.optim.RMSprop``'s up to float rounding (`tests/agents/test_fused.py`), and a seed's
 numbers do not depend on the other seeds of its group.
+
+A2C's update (`a2c_gradients`, `mlp_backward`) is written out the same way: the gradient of
+its loss with respect to the actor's logits and the critic's values in closed form, then the
+same backward products through each network (`tests/agents/test_a2c.py` checks it against
+autograd).
 """
 
 from __future__ import annotations
