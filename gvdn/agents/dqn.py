@@ -26,6 +26,7 @@ from gvdn.agents.base import Arithmetic, Logs, Transitions, nan_logs, seed_rows
 from gvdn.agents.fused import FusedTD
 from gvdn.agents.replay import GroupReplay
 from gvdn.agents.stacked import StackedMLP, StackedRMSprop, seed_generators
+from gvdn.errors import check_ranges
 
 LOG_KEYS = ("td_loss", "mean_q")
 """what an update logs, per seed: mean TD loss and mean Q of the minibatches' actions"""
@@ -77,12 +78,41 @@ class DQNConfig:
     """gradient-norm clip, 0 = none (our choice: the paper clips nothing, and clipping costs
     as much as the rest of a minibatch step on these tiny networks)"""
 
+    def __post_init__(self) -> None:
+        check_ranges(self, hidden=">= 1", gamma="[0, 1]", buffer_size=">= 1", lr="> 0",
+                     rmsprop_alpha="[0, 1)", rmsprop_eps="> 0", batch_size=">= 1",
+                     gradient_steps=">= 0", steps_per_frame=">= 0", max_gradient_steps=">= 0",
+                     update_every_episodes=">= 1", target_every_episodes=">= 1",
+                     learning_starts=">= 0", eps_start="[0, 1]", eps_end="[0, 1]",
+                     eps_decay_fraction=">= 0", max_grad_norm=">= 0")  # fmt: skip
+
     def epsilon(self, progress: float) -> float:
         """ε after a fraction ``progress`` of the budget (linear decay, then constant)."""
         if self.eps_decay_fraction <= 0:
             return self.eps_end
         t = min(1.0, progress / self.eps_decay_fraction)
         return self.eps_start + t * (self.eps_end - self.eps_start)
+
+
+@dataclass(frozen=True)
+class ActionMask:
+    """Actions a state allows: action ``first_action + i`` only where the state's entry
+    ``first_column + i`` is set, every action before ``first_action`` always (the dialog agent's
+    ``inform`` of the objects it sees: `gvdn.agents.dialog_dqn.DialogDQNConfig.inform_seen_only`).
+    Masked actions are left out of the greedy choice, the ε-greedy draw and the TD target's max."""
+
+    first_action: int
+    first_column: int
+    size: int
+
+    def allowed(self, obs: Any) -> Any:
+        """``(..., first_action + size)`` booleans for states ``(..., dim)`` (numpy or torch)."""
+        seen = obs[..., self.first_column : self.first_column + self.size] > 0
+        if isinstance(obs, torch.Tensor):
+            always = torch.ones((*obs.shape[:-1], self.first_action), dtype=torch.bool)
+            return torch.cat([always, seen], dim=-1)
+        always = np.ones((*obs.shape[:-1], self.first_action), dtype=bool)
+        return np.concatenate([always, seen], axis=-1)
 
 
 class DQNGroup:
@@ -97,8 +127,11 @@ class DQNGroup:
         *,
         sync_on: Literal["navigation", "dialogs"] = "navigation",
         log_prefix: str = "",
+        action_mask: ActionMask | None = None,
     ) -> None:
         self.config = config
+        self.action_mask = action_mask
+        """actions the states allow (None: every action in every state)"""
         self.n_actions = n_actions
         self.n_seeds = len(seeds)
         self.sync_on = sync_on
@@ -109,7 +142,7 @@ class DQNGroup:
         self.optimizer = StackedRMSprop(self.q, config.lr, config.rmsprop_alpha, config.rmsprop_eps)
         self.buffer = GroupReplay(self.n_seeds, config.buffer_size, obs_dim)
         self.td = FusedTD(self.q, self.target, self.optimizer, self.buffer, config.batch_size,
-                          config.gamma, config.max_grad_norm)  # fmt: skip
+                          config.gamma, config.max_grad_norm, action_mask)  # fmt: skip
         self.rngs = [np.random.default_rng(s) for s in seeds]
         s = self.n_seeds
         self.collected = np.zeros(s, dtype=np.int64)
@@ -149,6 +182,9 @@ class DQNGroup:
     ) -> NDArray[np.int64]:
         """ε-greedy actions by the schedule when exploring, else greedy. The exploration draws
         come first (they do not depend on Q), and Q is not computed when every row explores."""
+        if self.action_mask is not None:
+            q = self._q_values(obs, seeds)
+            return self._act_masked(q, self.action_mask.allowed(obs), seeds, explore, progress)
         eps = self.config.epsilon(progress) if explore else 0.0
         if eps <= 0.0:
             return self._q_values(obs, seeds).argmax(axis=1)
@@ -176,17 +212,43 @@ class DQNGroup:
         random[order] = np.concatenate(randoms)
         return explore_rows, random
 
+    def _act_masked(self, q: NDArray[np.float32], allowed: NDArray[np.bool_], seeds: NDArray[np.int64],
+                    explore: bool, progress: float) -> NDArray[np.int64]:  # fmt: skip
+        """ε-greedy among the allowed actions: a row explores with one uniform draw for whether
+        and one for which allowed action, from its seed's generator (in row order per seed)."""
+        greedy = np.where(allowed, q, -np.inf).argmax(axis=1)
+        eps = self.config.epsilon(progress) if explore else 0.0
+        if eps <= 0.0:
+            return greedy
+        draws = np.empty((len(q), 2))
+        for s in np.unique(seeds).tolist():
+            rows = seeds == s
+            draws[rows] = self.rngs[s].random((int(rows.sum()), 2))
+        k = (draws[:, 1] * allowed.sum(axis=1)).astype(np.int64)
+        random = (allowed.cumsum(axis=1) > k[:, None]).argmax(axis=1)
+        return np.where(draws[:, 0] < eps, random, greedy)
+
     # -- experience and schedule ---------------------------------------------------------------
 
     def observe(self, step: Transitions) -> None:
         """Store the learnable rows in each seed's buffer; count every row as collected."""
+        self._add(step, count=True)
+
+    def store(self, step: Transitions) -> None:
+        """Store the learnable rows in each seed's buffer without counting them as collected
+        (a warm start's dialogs: they do not pace the updates)."""
+        self._add(step, count=False)
+
+    def _add(self, step: Transitions, count: bool) -> None:
         keep = step.learn & (step.actions < self.n_actions)
         if self.n_seeds == 1:
-            self.collected[0] += len(keep)
+            if count:
+                self.collected[0] += len(keep)
             self._store(0, step, slice(None) if keep.all() else keep)
             return
         counts, n, dense = seed_rows(step.seeds, self.n_seeds)
-        self.collected += counts
+        if count:
+            self.collected += counts
         for s in np.flatnonzero(counts).tolist():
             if dense:  # the robots: seed s's rows are one slice
                 rows = slice(s * n, (s + 1) * n)
@@ -240,10 +302,16 @@ class DQNGroup:
                 per_round = np.minimum(per_round, c.max_gradient_steps)
             steps += np.where((rounds > r) & ready, per_round, 0)
         self.updates += (rounds > 0) & ready
-        self.optimizer.steps += torch.from_numpy(steps)
+        return self.train_steps(steps)
+
+    def train_steps(self, steps: NDArray[np.int64]) -> Logs:
+        """``steps[s]`` minibatch steps for each seed ``s`` (all seeds' k-th steps batched);
+        the logs are each seed's means (NaN for a seed without a step)."""
+        steps = np.asarray(steps, dtype=np.int64)
         logs = nan_logs(self.n_seeds, *(self.log_prefix + k for k in LOG_KEYS))
         if not steps.any():
             return logs
+        self.optimizer.steps += torch.from_numpy(steps)
         sums = self.td.learn(steps, self.rngs)
         did = steps > 0
         for i, key in enumerate(LOG_KEYS):
@@ -259,6 +327,10 @@ class DQNGroup:
         steps = int(self.optimizer.steps.sum())
         formula = f"6·B·(D·H + H·A) = 6·{b}·({d}·{h} + {h}·{a}) = {per_step / 1e6:.3g} MFLOP per minibatch step"
         return Arithmetic(float(per_step) * steps, steps, (b, d, h), formula)
+
+    def clear_buffer(self, seed: int) -> None:
+        """Empty one seed's replay buffer (TC-Bot's replay refresh)."""
+        self.buffer.clear(seed)
 
     # -- checkpoints ---------------------------------------------------------------------------
 

@@ -37,6 +37,8 @@ autograd).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import torch
 from numpy.typing import NDArray
@@ -152,6 +154,7 @@ class FusedTD:
         batch_size: int,
         gamma: float,
         max_grad_norm: float = 0.0,
+        action_mask: Any = None,
     ) -> None:
         if optimizer.net is not online:
             raise ValueError("the optimizer must step the online network")
@@ -161,6 +164,9 @@ class FusedTD:
         self.batch_size = b = batch_size
         self.gamma = float(gamma)
         self.max_grad_norm = max_grad_norm
+        self.action_mask = action_mask
+        """`gvdn.agents.dqn.ActionMask` of the states (None: every action allowed): masked
+        actions are left out of the TD target's max"""
         self.n_seeds = s = online.n_seeds
         d, h, a = online.shape
         self.n_params = n = int(online.flat.shape[1])
@@ -236,6 +242,9 @@ class FusedTD:
         t = group.target
         torch.baddbmm(t.b1, chunk.next_obs, t.w1, out=chunk.next_hidden).relu_()
         torch.baddbmm(t.b2_t, t.w2_t, chunk.next_hidden_t, out=chunk.next_q_t)
+        if self.action_mask is not None:
+            allowed = self.action_mask.allowed(chunk.next_obs).transpose(1, 2)
+            chunk.next_q_t.masked_fill_(~allowed, -torch.inf)
         torch.amax(chunk.next_q_t, dim=1, out=chunk.y)
         torch.addcmul(chunk.reward, chunk.discount, chunk.y, out=chunk.y)
 

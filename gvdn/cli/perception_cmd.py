@@ -1,4 +1,4 @@
-"""``gvdn perception``: what the robot sees in a house, under each perception mode (SPEC §4a).
+"""``gvdn perception``: what the robot sees in a house, under each perception mode (docs/design.md §4a).
 
 * ``gvdn perception --house H`` prints both modes side by side: named objects seen,
   (viewpoint, object) pairs, pairs whose object lies in another room than the viewpoint,
@@ -6,8 +6,12 @@
   names a wrong room (over every pose × default target);
 * ``gvdn perception --house H [--perception P] --json`` prints every sighting of every pose:
   ``{"house", "scan", "perception", "range_m", "sightings": [{"viewpoint", "view", "object",
-  "category", "box", "distance_m", "source"}, ...]}`` (``range_m`` is null for ``annotated``,
-  which has no range; ``distance_m`` is rounded to the millimetre).
+  "category", "box", "distance_m", "source"}, ...], "ceiling": {...}}`` (``range_m`` is null
+  for ``annotated``, which has no range; ``distance_m`` is rounded to the millimetre).
+  ``"ceiling"`` counts the probe viewpoints (every viewpoint with neighbours, heading 0, level,
+  the house's first target): ``{"viewpoints", "success", "script_success", "script_misled"}``,
+  where the best dialog possible succeeds and where the RBD script succeeds and misleads
+  (`gvdn.dialog.ceiling`, docs/dialog.md §10).
 """
 
 from __future__ import annotations
@@ -55,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
 
 def sightings_document(house: Any, perception: Any) -> dict[str, Any]:
     """The ``--json`` document."""
+    from gvdn.dialog.ceiling import ceiling_summary
     from gvdn.world.perception import sightings
+    from gvdn.world.task import choose_targets
 
     seen = sightings(house, perception)
     return {
@@ -64,6 +70,7 @@ def sightings_document(house: Any, perception: Any) -> dict[str, Any]:
         "perception": perception.mode,
         "range_m": perception.range_m if perception.mode == "line-of-sight" else None,
         "sightings": seen.records(),
+        "ceiling": ceiling_summary(house, choose_targets(house)[0], perception),
     }
 
 
@@ -93,4 +100,19 @@ def comparison_table(house: Any) -> str:
     for label, key, fmt in ROWS:
         cells = "".join(f"{fmt.format(columns[m][key]):>15}" for m in MODES)
         lines.append(f"{label:<{width}}{cells}")
+    for label, key in PROBE_ROWS:
+        cells = "".join(f"{_probe(columns[m]['ceiling'], key):>15}" for m in MODES)
+        lines.append(f"{label:<{width}}{cells}")
     return "\n".join(lines)
+
+
+PROBE_ROWS = (
+    ("probe: script succeeds", "script_success"),
+    ("probe: script misleads", "script_misled"),
+    ("probe: best dialog possible succeeds", "success"),
+)
+"""the dialog probe of every viewpoint with neighbours (docs/dialog.md §10)"""
+
+
+def _probe(counts: dict[str, int] | None, key: str) -> str:
+    return "—" if counts is None else f"{counts[key]} of {counts['viewpoints']}"

@@ -1,4 +1,4 @@
-"""The simulated remote operator (paper A.2, SPEC §5): knows the map, not the robot's pose.
+"""The simulated remote operator (paper A.2, docs/design.md §5): knows the map, not the robot's pose.
 
 It keeps a list of candidate rooms, starting with every Matterport region. Each
 ``inform(object=c)`` deletes the rooms holding no object of category ``c`` (an object's room is
@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.dialog.acts import ROBOT_ACTS, DialogAct
+from gvdn.errors import check_ranges
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, pose_index, transitions
 from gvdn.world.paths import UNREACHABLE, optimal_actions
@@ -51,6 +52,22 @@ class OperatorConfig:
     """commands informed at most ("no more than 3", A.2)"""
     max_turns: int = MAX_TURNS
     """dialog turns at most ("the max dialog turns are set 20", A.2)"""
+    slot_error: float = 0.0
+    """probability that the object the operator hears in an ``inform`` is replaced by a random
+    category of the vocabulary (TC-Bot's ``--slot_err_prob``; 0: the paper's semantic level,
+    `gvdn.dialog.hearing`)"""
+    intent_error: float = 0.0
+    """probability that the act the operator hears is replaced by a random robot act (TC-Bot's
+    ``--intent_err_prob``; 0: the paper's semantic level)"""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, max_commands=">= 1", max_turns=">= 1", slot_error="[0, 1]",
+                     intent_error="[0, 1]")  # fmt: skip
+
+    @property
+    def mishears(self) -> bool:
+        """Whether the NLU error model is on."""
+        return self.slot_error > 0.0 or self.intent_error > 0.0
 
 
 def room_masks(house: House) -> dict[str, int]:

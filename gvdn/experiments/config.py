@@ -16,20 +16,24 @@ from pathlib import Path
 from typing import Any
 
 from gvdn.agents.a2c import A2CConfig
+from gvdn.agents.dialog_dqn import DialogDQNConfig
 from gvdn.agents.dqn import DQNConfig
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleDialogPolicy, TriggerConfig
 from gvdn.dialog.session import DialogRewards
 from gvdn.envs.rewards import NavigationRewards
-from gvdn.errors import ConfigError
+from gvdn.errors import ConfigError, FieldError, check_ranges
 from gvdn.experiments.methods import METHODS, MethodSpec
 from gvdn.world.features import DEFAULT_VISUAL
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, make_perception
 
+MAX_SEED = 2**63 - 1
+"""seeds are TOML integers (signed 64-bit); a negative one seeds nothing (numpy refuses it)"""
+
 
 @dataclass(frozen=True)
 class TaskConfig:
-    """The navigation task (paper §3, SPEC §3)."""
+    """The navigation task (paper §3, docs/design.md §3)."""
 
     noise: float = 0.1
     """probability that a locomotive action fails (paper §3)"""
@@ -38,21 +42,26 @@ class TaskConfig:
     max_start_distance: int = 15
     """start poses at most this many optimal actions away ("no more than 15 steps", §3)"""
     targets: tuple[str, ...] = ()
-    """target categories; empty = the SPEC §3 rule (4 per house)"""
+    """target categories; empty = the docs/design.md §3 rule (4 per house)"""
     visual: str = DEFAULT_VISUAL
     """visual features: scene (default: what a camera would show, from the perception and the
     house geometry, the same size in every house; docs/perception.md has the measurement that
     chose it), semantic (the default before, with a per-view random code), scene:no-appearance
     or resnet-tsv[:PATH]"""
     perception: Perception = DEFAULT_PERCEPTION
-    """what the robot sees, the same for features and dialogs (SPEC §4a): mode line-of-sight
-    (default) or annotated (REVERIE's boxes only, the behaviour before SPEC §4a), with the
+    """what the robot sees, the same for features and dialogs (docs/design.md §4a): mode line-of-sight
+    (default) or annotated (REVERIE's boxes only, the behaviour before docs/design.md §4a), with the
     line-of-sight range_m (8), min_box_px (8) and default_extent_m (0.5)"""
 
+    def __post_init__(self) -> None:
+        check_ranges(self, noise="[0, 1]", max_steps=">= 1", max_start_distance=">= 1")
+        if not all(isinstance(t, str) and t for t in self.targets):
+            raise FieldError("targets", f"must be category names, got {list(self.targets)!r}")
 
-def default_dialog_dqn() -> DQNConfig:
-    """The dialog DQN of paper A.2."""
-    return DQNConfig(
+
+def default_dialog_dqn() -> DialogDQNConfig:
+    """The dialog DQN of paper A.2 (TC-Bot's warm start and refresh off)."""
+    return DialogDQNConfig(
         hidden=60,
         gamma=0.9,
         buffer_size=8000,
@@ -69,7 +78,7 @@ def default_dialog_dqn() -> DQNConfig:
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """A run: one method × one house × one seed (paper §3.3, SPEC §7)."""
+    """A run: one method × one house × one seed (paper §3.3, docs/design.md §7)."""
 
     method: str = "gvdn-a"
     """nav-dqn, nav-a2c, nav-rbd-dqn, nav-rbd-a2c, gvdn-d or gvdn-a (paper §3.2)"""
@@ -77,6 +86,10 @@ class ExperimentConfig:
     """house-I, house-II, a scan id or procedural-<seed>"""
     seed: int = 0
     """seeds every random choice of the run"""
+    variant: str = ""
+    """the name of a configuration that departs from the paper's (a named file under
+    configs/, e.g. ``tcbot-dialog``); reports show its runs as a world of their own, labelled
+    as ours. Empty: the paper's settings (and our documented defaults where it is silent)"""
     frames: int = 1_750_000
     """navigation frames = central environment steps ("1,750,000 navigation frames", §3.3)"""
     eval_every: int = 5000
@@ -98,25 +111,27 @@ class ExperimentConfig:
     """the central DQN (paper A.2)"""
     a2c: A2CConfig = field(default_factory=A2CConfig)
     """the central A2C (paper A.2)"""
-    dialog_dqn: DQNConfig = field(default_factory=default_dialog_dqn)
+    dialog_dqn: DialogDQNConfig = field(default_factory=default_dialog_dqn)
     """the dialog DQN (paper A.2: 60 units, batch 16, lr 1e-4, target every 200 dialogs);
     it is updated on its own period, every ``update_every_episodes`` (20) navigation episodes
     (Algorithm 1 updates both agents at the end of navigation episodes), with
     ``steps_per_frame`` minibatch steps per dialog turn collected since (our choice: 0.5),
-    at most ``max_gradient_steps`` (20); it explores by its own ``eps_*`` schedule"""
+    at most ``max_gradient_steps`` (20); it explores by its own ``eps_*`` schedule. TC-Bot's
+    warm start and replay refresh are its options (``warm_start_dialogs``,
+    ``refresh_every_dialogs``: off by default; docs/dialog.md §10)"""
     dialog_rewards: DialogRewards = field(default_factory=DialogRewards)
     operator: OperatorConfig = field(default_factory=OperatorConfig)
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
-    """when the RBD baselines ask (SPEC §5)"""
+    """when the RBD baselines ask (docs/design.md §5)"""
     rule_dialog: RuleDialogPolicy = field(default_factory=RuleDialogPolicy)
-    """what the RBD baselines say (SPEC §5)"""
+    """what the RBD baselines say (docs/design.md §5)"""
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ConfigError(f"unknown method {self.method!r}: use {', '.join(METHODS)}")
-        for name in ("frames", "eval_every", "eval_episodes", "n_envs"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        seeds = f"[0, {MAX_SEED}]"
+        check_ranges(self, seed=seeds, eval_seed=seeds, frames=">= 1", eval_every=">= 1",
+                     eval_episodes=">= 1", n_envs=">= 1")  # fmt: skip
         if self.eval_every % self.n_envs:
             raise ConfigError(
                 f"eval_every ({self.eval_every}) must be a multiple of n_envs ({self.n_envs})"
@@ -162,6 +177,8 @@ def from_dict(cls: type, data: dict[str, Any], where: str = "") -> Any:
         kwargs[key] = _coerce(hints[key], value, name)
     try:
         return cls(**kwargs)
+    except FieldError as exc:  # the field's own check names it; the dotted path goes before
+        raise FieldError(f"{where}{exc.key}", exc.problem) from None
     except TypeError as exc:
         raise ConfigError(f"bad config for {where or cls.__name__}: {exc}") from None
 
@@ -288,9 +305,9 @@ __all__ = [
     "dumps_toml",
     "from_dict",
     "load_config",
-    "read_config",
     "method_config",
     "perception_override",
+    "read_config",
     "saved_config",
     "to_dict",
 ]

@@ -1,4 +1,4 @@
-"""The training loop of the paper's Algorithms 1–2 for a group of seeds (SPEC §11).
+"""The training loop of the paper's Algorithms 1–2 for a group of seeds (docs/design.md §11).
 
 `GroupTrainer` trains the seeds of one (method, house) config in one process: the robots of
 every seed are one `BatchedNavigation` (each seed its own streams), the agents hold every
@@ -36,10 +36,11 @@ from gvdn.envs.rules import World
 from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig
+from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs, dialog_streams
 from gvdn.experiments.evaluation import EvalResult, evaluation_set, run_episodes
 from gvdn.experiments.metrics import LEARNING_COLUMNS, total_cost
 from gvdn.world.features import feature_table
-from gvdn.world.house import House
+from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import Target, choose_targets
 
 
@@ -56,6 +57,9 @@ class Window:
     dialogs: int = 0
     successful_dialogs: int = 0
     misled_dialogs: int = 0
+    first_dialogs: int = 0
+    """dialogs at a viewpoint where the robot had not asked before in its episode"""
+    successful_first_dialogs: int = 0
     dialog_turns: int = 0
     episodes: int = 0
     successes: int = 0
@@ -129,7 +133,7 @@ class GroupTrainer:
         self.houses: list[House] = list(self.world.houses)
         self.house = self.houses[0]
         self.vocabulary = union_vocabulary(self.houses)
-        """the dialog vocabulary: the union of the houses' categories (SPEC §9)"""
+        """the dialog vocabulary: the union of the houses' categories (docs/design.md §9)"""
         self.targets: list[Target] = [t for ts in self.world.targets for t in ts]
         self.visual = self.world.visuals[0]
         streams = [seed_streams(c.seed) for c in configs]
@@ -151,13 +155,29 @@ class GroupTrainer:
             self.dialog_agent = RuleDialogAgent(self.houses, self.n_seeds, config.rule_dialog,
                                                 vocabulary=self.vocabulary,
                                                 perception=config.task.perception)  # fmt: skip
+        hearing_seeds, offline_seeds = zip(*(dialog_streams(c.seed) for c in configs), strict=True)
+        self.hearing: list[np.random.Generator] | None = (
+            [np.random.default_rng(h) for h in hearing_seeds] if config.operator.mishears else None
+        )
+        """per seed, what the operator mishears (`gvdn.dialog.hearing`; None: no NLU errors)"""
         self.coordinator = Coordinator(
             self.envs, self.central, self.dialog_agent,
             trigger=config.trigger if spec.dialog == "rule" else None,
             operator=config.operator, dialog_rewards=config.dialog_rewards,
-            vocabulary=self.vocabulary,
+            vocabulary=self.vocabulary, hearing=self.hearing,
         )  # fmt: skip
+        self.schedule: DialogSchedule | None = None
+        """TC-Bot's warm start and replay refresh of the dialog DQN, when configured"""
+        if self.learns_dialog and (config.dialog_dqn.warm_starts or config.dialog_dqn.refreshes):
+            script = RuleDialogAgent(self.houses, self.n_seeds, config.rule_dialog,
+                                     vocabulary=self.vocabulary, perception=config.task.perception)  # fmt: skip
+            offline = OfflineDialogs(self.envs.rules, config.operator, config.dialog_rewards,
+                                     self.vocabulary, config.task.perception)  # fmt: skip
+            self.schedule = DialogSchedule(config.dialog_dqn, self.dialog_agent, script, offline,
+                                           list(offline_seeds), self.hearing)  # fmt: skip
         self.agents = [a for a in (self.central, self.dialog_agent) if a is not None]
+        self.asked_at = np.zeros((self.envs.n_envs, self.world.n_viewpoints), dtype=bool)
+        """per robot, the viewpoints where it asked in its episode (for the first-dialog counts)"""
         self.frames = 0
         """frames of each seed (they train in lockstep)"""
         self._none = np.zeros(self.n_seeds, dtype=np.int64)
@@ -178,7 +198,10 @@ class GroupTrainer:
         """One batched step of every robot of every seed (Algorithm 1, lines 6–13), then the
         agents' due updates (lines 15–16)."""
         envs, coord, seeds = self.envs, self.coordinator, self.envs.stream
+        if self.schedule is not None and self.frames == 0:
+            self.schedule.warm_start()  # before the first frame; no frame is spent on it
         obs = envs.observations()
+        obs_poses = envs.poses.copy()
         decision = coord.decide(obs, explore=True, progress=self.progress)
         actions = decision.actions
         asked = actions == DIALOG
@@ -192,9 +215,10 @@ class GroupTrainer:
         done = terminated | truncated
         ended_any = bool(done.any())
         if ended_any or outcome is not None:
-            self._count(done, terminated, asked, outcome)
+            self._count(done, terminated, asked, outcome, obs_poses)
         if ended_any:
             ended = np.bincount(seeds[done], minlength=self.n_seeds)
+            self.asked_at[done] = False
             envs.reset(done)
             coord.episodes_ended(done)
         else:
@@ -207,9 +231,11 @@ class GroupTrainer:
             if logs:
                 for i, w in enumerate(self.windows):
                     w.add_logs(logs, i)
+        if self.schedule is not None and dialogs.any():
+            self.schedule.dialogs_ended(dialogs, self.dialog_agent.dialogs, self.progress)  # type: ignore[union-attr]
 
     def _count(self, done: NDArray[np.bool_], terminated: NDArray[np.bool_],
-               asked: NDArray[np.bool_], outcome: Any) -> None:  # fmt: skip
+               asked: NDArray[np.bool_], outcome: Any, poses: NDArray[np.int64]) -> None:  # fmt: skip
         seeds, s = self.envs.stream, self.n_seeds
         episodes = np.bincount(seeds[done], minlength=s)
         successes = np.bincount(seeds[terminated], minlength=s)
@@ -218,6 +244,12 @@ class GroupTrainer:
             good = np.bincount(seeds[asked & outcome.success], minlength=s)
             misled = np.bincount(seeds[asked & outcome.misled], minlength=s)
             turns = np.bincount(seeds[asked], weights=outcome.turns[asked], minlength=s)
+            robots, viewpoints = np.flatnonzero(asked), poses[asked] // N_VIEWS
+            first = np.zeros_like(asked)
+            first[robots] = ~self.asked_at[robots, viewpoints]
+            self.asked_at[robots, viewpoints] = True
+            firsts = np.bincount(seeds[first], minlength=s)
+            good_firsts = np.bincount(seeds[first & outcome.success], minlength=s)
         for i, w in enumerate(self.windows):
             w.episodes += int(episodes[i])
             w.successes += int(successes[i])
@@ -226,6 +258,8 @@ class GroupTrainer:
                 w.successful_dialogs += int(good[i])
                 w.misled_dialogs += int(misled[i])
                 w.dialog_turns += int(turns[i])
+                w.first_dialogs += int(firsts[i])
+                w.successful_first_dialogs += int(good_firsts[i])
 
     # -- evaluation ----------------------------------------------------------------------------
 
@@ -243,7 +277,7 @@ class GroupTrainer:
                             vocabulary=self.vocabulary)  # fmt: skip
 
     def evaluate_on(self, houses: Sequence[str], n_episodes: int | None = None) -> EvalResult:
-        """The agents on other houses (SPEC §9: houses a run never saw), with the run's dialog
+        """The agents on other houses (docs/design.md §9: houses a run never saw), with the run's dialog
         vocabulary; the episodes are drawn as the run's are (its ``eval_seed``)."""
         world = build_world(self.config, list(houses))
         if world.visuals[0].shape[1] != self.visual.shape[1]:
@@ -287,6 +321,9 @@ class GroupTrainer:
                 "envs": self.envs.state_dict(i),
                 "coordinator": self.coordinator.state_dict(i),
                 "agents": [states[i] for states in agents],
+                "dialog_schedule": self.schedule.state_dict(i) if self.schedule else {},
+                "asked_at": self.asked_at[self.envs.stream == i].copy(),
+                "hearing": self.hearing[i].bit_generator.state if self.hearing else None,
             }
             for i, c in enumerate(self.configs)
         ]
@@ -303,6 +340,12 @@ class GroupTrainer:
             self.rows[i] = [dict(row) for row in state["rows"]]
             self.envs.load_state_dict(i, state["envs"])
             self.coordinator.load_state_dict(i, state["coordinator"])
+            if self.schedule is not None:
+                self.schedule.load_state_dict(i, state.get("dialog_schedule") or {})
+            if state.get("asked_at") is not None:
+                self.asked_at[self.envs.stream == i] = np.asarray(state["asked_at"])
+            if self.hearing is not None and state.get("hearing") is not None:
+                self.hearing[i].bit_generator.state = state["hearing"]
         for k, agent in enumerate(self.agents):
             agent.load_state_dict([s["agents"][k] for s in states])
 
@@ -322,6 +365,8 @@ def metric_row(frames: int, ev: EvalResult, w: Window, wall_seconds: float) -> d
         "dialogs_per_episode": round(w.dialogs / w.episodes, 6) if w.episodes else 0.0,
         "train_success_rate": round(w.successes / w.episodes, 6) if w.episodes else 0.0,
         "eval_dialogs_per_episode": round(float(ev.dialogs.mean()), 6),
+        "first_dialogs_in_window": w.first_dialogs,
+        "successful_first_dialogs_in_window": w.successful_first_dialogs,
     }
     row.update(w.log_means())
     row["wall_seconds"] = round(wall_seconds, 3)

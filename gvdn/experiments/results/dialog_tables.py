@@ -28,6 +28,11 @@ def _pct(e: Estimate) -> str:
     return e.format(percent=True)
 
 
+def _ceiling(e: Estimate | None) -> str:
+    """The ceiling's share (the same for every seed of a house, so its mean alone)."""
+    return "—" if e is None else f"{e.mean * 100:.0f} %"
+
+
 def _method_houses(
     records: Sequence[RunRecord], methods: Sequence[str]
 ) -> list[tuple[str, str, list[RunRecord]]]:
@@ -39,9 +44,9 @@ def wrong_room_table(records: Sequence[RunRecord]) -> str:
     """Markdown: the share of dialogs that misled, in training and in the final greedy dialog."""
     lines = [
         "| method | house | training dialogs that misled: early (first 10 %) | late (last 10 %) "
-        "| final dialog from every viewpoint: misled | succeeded | the RBD script there: misled "
-        "| succeeded |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| final dialog from every viewpoint: misled | succeeded | named an object it does not see "
+        "| the RBD script there: misled | succeeded | the best dialog possible there: succeeded |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for m, h, recs in _method_houses(records, DIALOG_METHODS):
         early, late = misled_rates(recs)
@@ -50,11 +55,13 @@ def wrong_room_table(records: Sequence[RunRecord]) -> str:
             [
                 _pct(g.policy_misled),
                 _pct(g.policy_success),
+                "—" if g.policy_unseen is None else _pct(g.policy_unseen),
                 _pct(g.script_misled),
                 _pct(g.script_success),
+                _ceiling(g.ceiling_success),
             ]
             if g
-            else ["—"] * 4
+            else ["—"] * 6
         )
         lines.append(
             f"| {label(m)} | {h} | {_pct(early)} | {_pct(late)} | " + " | ".join(greedy) + " |"
@@ -63,7 +70,7 @@ def wrong_room_table(records: Sequence[RunRecord]) -> str:
 
 
 def pitfall_table(records: Sequence[RunRecord]) -> str:
-    """Markdown: dialogs per episode over training (the dialog-loop pitfall, SPEC §3)."""
+    """Markdown: dialogs per episode over training (the dialog-loop pitfall, docs/design.md §3)."""
     lines = [
         "| method | house | peak dialogs / episode (training) | at frames | near 25k frames "
         "| final (training) | final (greedy evaluation) | final turns / dialog |",
@@ -158,8 +165,9 @@ def learned_vs_script(records: Sequence[RunRecord]) -> str:
             f"**{house}**",
             "",
             "| method | dialogs (viewpoints × seeds) | first inform differs from the script's "
-            "| policy succeeded | policy misled | script succeeded | script misled |",
-            "|---|---:|---:|---:|---:|---:|---:|",
+            "| policy succeeded | policy misled | script succeeded | script misled "
+            "| best possible: succeeded |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for m in by_method:
             g = greedy_rates(runs[m], house)
@@ -171,7 +179,8 @@ def learned_vs_script(records: Sequence[RunRecord]) -> str:
                     g.script_success,
                     g.script_misled,
                 )
-                parts.append(f"| {label(m)} | {g.dialogs} | " + " | ".join(map(_pct, rates)) + " |")
+                parts.append(f"| {label(m)} | {g.dialogs} | " + " | ".join(map(_pct, rates))
+                             + f" | {_ceiling(g.ceiling_success)} |")  # fmt: skip
         for m, found in by_method.items():
             if found.get(house):
                 parts += [
@@ -191,12 +200,16 @@ SECTIONS: tuple[tuple[str, str, Table], ...] = (
         "Training: misled / dialogs summed over the rows of the first and the last 10 % of "
         "training (metrics.csv's `misled_dialogs_in_window`, `dialogs_in_window`), one value per "
         "seed; final: the share of viewpoints whose final greedy dialog misled or succeeded "
-        "(dialogs.json), beside the RBD script's from the same viewpoints. Each cell: mean over "
-        "seeds [95 % t-interval]; — where the runs did not record it.",
+        "(dialogs.json), beside the RBD script's from the same viewpoints and the best dialog "
+        "possible there (inform only objects the robot sees that the operator's map places in "
+        "its room, docs/dialog.md §10), and how often the final dialog named an object the robot "
+        "does not see there (the operator cannot check; a policy can infer an object of its room "
+        "from what it sees). Each cell: mean over seeds [95 % t-interval]; — where the runs did "
+        "not record it.",
         wrong_room_table,
     ),
     (
-        "Dialogs per episode over training (the dialog-loop pitfall, SPEC §3)",
+        "Dialogs per episode over training (the dialog-loop pitfall, docs/design.md §3)",
         "Dialogs per episode: in training (per evaluation window, ε-greedy acting, rule trigger "
         "for the RBD methods) and in the greedy evaluation episodes; mean over seeds. A failed "
         "dialog leaves the central state unchanged, so a policy can loop on `dialog`.",

@@ -65,7 +65,7 @@ def success_table(records: Sequence[RunRecord]) -> str:
     ref = [
         f"{RANDOM_SUCCESS[h] * 100:.1f} % | —" if h in RANDOM_SUCCESS else "— | —" for h in houses
     ]
-    lines.append("| uniformly random policy (SPEC §7) | " + " | ".join(ref) + " | |")
+    lines.append("| uniformly random policy (docs/design.md §7) | " + " | ".join(ref) + " | |")
     return "\n".join(lines)
 
 
@@ -77,13 +77,25 @@ def worlds_table(run_set: RunSet) -> str:
     ]
     for world in run_set.worlds:
         recs = run_set.of(world)
+        borrowed = run_set.borrowed(world)
         seeds = sorted({r.seed for r in recs})
         frames = ", ".join(f"{f:,}" for f in sorted({int(r.frames[-1]) for r in recs}))
+        runs = f"{len(recs) - len(borrowed)} (+ {len(borrowed)} of `{world.base.name}`)" if borrowed else len(recs)
         lines.append(
-            f"| {world.title} | `{world.name}` | {len(recs)} | {len(methods_of(recs))} × "
+            f"| {world.title} | `{world.name}` | {runs} | {len(methods_of(recs))} × "
             f"{len(houses_of(recs))} × {len(seeds)} | {frames} |"
         )
     return "\n".join(lines)
+
+
+def borrowed_line(run_set: RunSet, world: Any) -> list[str]:
+    """The setup line of a variant world that takes methods from its base world."""
+    borrowed = run_set.borrowed(world)
+    if not borrowed:
+        return []
+    names = ", ".join(label(m) for m in methods_of(borrowed))
+    return [f"- {names}: the runs of `{world.base.name}` (not rerun: the variant changes only "
+            "what these methods do not use)"]  # fmt: skip
 
 
 def setup_section(records: Sequence[RunRecord], invocations: Sequence[dict[str, Any]]) -> str:
@@ -212,8 +224,11 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
         "",
         "## Worlds",
         "",
-        "A world is what the robot saw: its perception (SPEC §4a) and visual features, read "
-        "from each run's config.toml (a config without perception is `annotated`).",
+        "A world is what the robot saw: its perception (docs/design.md §4a) and visual features, read "
+        "from each run's config.toml (a config without perception is `annotated`), and for a "
+        "variant a configuration of ours that departs from the paper's (its config's `variant`, "
+        "a file under configs/), whose world takes the methods it did not rerun from its base "
+        "world.",
         "",
         worlds_table(run_set),
         "",
@@ -223,7 +238,7 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
     parts += [
         "- reference: a uniformly random policy succeeds "
         + ", ".join(f"{v * 100:.1f} % in {h}" for h, v in RANDOM_SUCCESS.items())
-        + " (SPEC §7; MatterSim transitions, noise on, 1000 fixed episodes); "
+        + " (docs/design.md §7; MatterSim transitions, noise on, 1000 fixed episodes); "
         "the optimal policy 100 %"
     ]
     parts += [invocation_line(inv) for inv in run_set.invocations.get("", [])]
@@ -232,7 +247,8 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
             "",
             f"### {w.title}",
             "",
-            setup_section(run_set.of(w), run_set.invocations.get(w.name, [])),
+            setup_section([r for r in run_set.of(w) if r.world == w], run_set.invocations.get(w.name, [])),
+            *borrowed_line(run_set, w),
         ]
     parts += [
         "",
