@@ -24,18 +24,11 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from numpy.typing import NDArray
 
-from gvdn.agents.base import Logs, Transitions, nan_logs
-from gvdn.agents.stacked import (
-    StackedMLP,
-    StackedRMSprop,
-    clip_grad_norm,
-    mlp_forward,
-    seed_generators,
-    trainable,
-)
+from gvdn.agents.base import Arithmetic, Logs, Transitions, nan_logs
+from gvdn.agents.fused import a2c_gradients, rmsprop
+from gvdn.agents.stacked import StackedMLP, StackedRMSprop, clip_grad_norm, seed_generators
 from gvdn.errors import check_ranges
 
 LOG_KEYS = ("policy_loss", "value_loss", "entropy")
@@ -95,14 +88,12 @@ class A2CGroup:
         self.rngs = [np.random.default_rng(s) for s in seeds]
         self.rollout: list[Transitions] = []
         self.updates = np.zeros(self.n_seeds, dtype=np.int64)
-
-    def _by_seed(self, x: NDArray[np.float32]) -> torch.Tensor:
-        """Rows laid out seed-major with equal counts (the central agent's layout) as (S, N, d)."""
-        return torch.from_numpy(np.ascontiguousarray(x)).view(self.n_seeds, -1, x.shape[-1])
+        self.rows_per_update = 0
+        """rows of a seed's rollout at the last update (n_steps × its robots)"""
 
     def probabilities(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
         """π(· | s) of every row (rows seed-major, the same number per seed)."""
-        logits = self.actor.forward(self._by_seed(obs)).reshape(len(obs), -1)
+        logits = torch.from_numpy(self.actor.forward_rows(obs))
         return torch.softmax(logits.double(), dim=1).numpy()
 
     def act(
@@ -123,7 +114,7 @@ class A2CGroup:
 
     def values(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
         """V(s) of every row (seed-major, equal counts)."""
-        return self.critic.forward(self._by_seed(obs)).reshape(-1).double().numpy()
+        return self.critic.forward_rows(obs).reshape(-1).astype(np.float64)
 
     def observe(self, step: Transitions) -> None:
         """Add one step of every robot to the rollout."""
@@ -177,32 +168,36 @@ class A2CGroup:
             self.returns().reshape(len(steps), s, -1).swapaxes(0, 1).reshape(s, -1).copy()
         ).float()
         obs = stacked("obs")
+        self.rows_per_update = int(obs.shape[1])
         actions = stacked("actions").clamp(max=self.n_actions - 1)
         mask = stacked("learn", np.float32) * (stacked("actions") < self.n_actions).float()
         actor_mask = mask if c.imitate_commands else mask * stacked("chosen", np.float32)
         n = mask.sum(dim=1).clamp(min=1.0)
         n_actor = actor_mask.sum(dim=1).clamp(min=1.0)
-        actor_leaf, actor = trainable(self.actor, None)
-        critic_leaf, critic = trainable(self.critic, None)
-        logits = mlp_forward(actor, obs)
-        values = mlp_forward(critic, obs).squeeze(2)
-        log_probs = F.log_softmax(logits, dim=2)
-        chosen = log_probs.gather(2, actions[:, :, None]).squeeze(2)
-        advantages = (returns - values).detach()
-        policy_loss = -(advantages * chosen * actor_mask).sum(dim=1) / n_actor
-        value_loss = (((returns - values) ** 2) * mask).sum(dim=1) / n
-        entropy = (-(log_probs.exp() * log_probs).sum(dim=2) * actor_mask).sum(dim=1) / n_actor
-        loss = policy_loss + c.value_coef * value_loss - c.entropy_coef * entropy
-        loss.sum().backward()
-        grads = [actor_leaf.grad, critic_leaf.grad]
-        clip_grad_norm(grads, c.max_grad_norm)  # type: ignore[arg-type]
-        self.actor_optimizer.step(None, actor_leaf, grads[0])  # type: ignore[arg-type]
-        self.critic_optimizer.step(None, critic_leaf, grads[1])  # type: ignore[arg-type]
-        return {
-            "policy_loss": policy_loss.detach().double().numpy(),
-            "value_loss": value_loss.detach().double().numpy(),
-            "entropy": entropy.detach().double().numpy(),
-        }
+        actor_grad, critic_grad, terms = a2c_gradients(self.actor, self.critic, obs, actions, returns, mask,
+                                                       actor_mask, c.value_coef, c.entropy_coef)  # fmt: skip
+        clip_grad_norm([actor_grad, critic_grad], c.max_grad_norm)
+        for net, opt, grad in ((self.actor, self.actor_optimizer, actor_grad),
+                               (self.critic, self.critic_optimizer, critic_grad)):  # fmt: skip
+            g = grad.numpy()
+            rmsprop(opt, net.flat.numpy(), opt.square_avg.numpy(), g, np.empty_like(g), np.empty_like(g))
+            opt.steps += 1
+        return {k: v.double().numpy() for k, v in terms.items()}
+
+    def update_arithmetic(self) -> Arithmetic:
+        """The updates so far: over a rollout's N = n_steps·n rows (n robots per seed), the
+        actor's and the critic's forward passes and weight gradients, 4·N·(D·H + H·A) +
+        4·N·(D·H + H), and the critic's bootstrap forward on the last observations,
+        2·n·(D·H + H)."""
+        d, h, a = self.actor.shape
+        hc = self.critic.shape[1]
+        n = self.rows_per_update
+        n_envs = n // self.config.n_steps
+        per_step = 4 * n * (d * h + h * a) + 4 * n * (d * hc + hc) + 2 * n_envs * (d * hc + hc)
+        steps = int(self.updates.sum())
+        formula = (f"4·N·(D·H + H·A) + 4·N·(D·H + H) + 2·n·(D·H + H) = 4·{n}·({d}·{h} + {h}·{a}) + "
+                   f"4·{n}·({d}·{hc} + {hc}) + 2·{n_envs}·({d}·{hc} + {hc}) = {per_step / 1e6:.3g} MFLOP per update")  # fmt: skip
+        return Arithmetic(float(per_step) * steps, steps, (n, d, h), formula)
 
     # -- checkpoints ---------------------------------------------------------------------------
 

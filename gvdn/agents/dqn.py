@@ -22,16 +22,10 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from gvdn.agents.base import Logs, Transitions, nan_logs, seed_rows
+from gvdn.agents.base import Arithmetic, Logs, Transitions, nan_logs, seed_rows
+from gvdn.agents.fused import FusedTD
 from gvdn.agents.replay import GroupReplay
-from gvdn.agents.stacked import (
-    StackedMLP,
-    StackedRMSprop,
-    clip_grad_norm,
-    mlp_forward,
-    seed_generators,
-    trainable,
-)
+from gvdn.agents.stacked import StackedMLP, StackedRMSprop, seed_generators
 from gvdn.errors import check_ranges
 
 LOG_KEYS = ("td_loss", "mean_q")
@@ -146,6 +140,8 @@ class DQNGroup:
         self.target.copy_from(self.q)
         self.optimizer = StackedRMSprop(self.q, config.lr, config.rmsprop_alpha, config.rmsprop_eps)
         self.buffer = GroupReplay(self.n_seeds, config.buffer_size, obs_dim)
+        self.td = FusedTD(self.q, self.target, self.optimizer, self.buffer, config.batch_size,
+                          config.gamma, config.max_grad_norm, action_mask)  # fmt: skip
         self.rngs = [np.random.default_rng(s) for s in seeds]
         s = self.n_seeds
         self.collected = np.zeros(s, dtype=np.int64)
@@ -157,16 +153,21 @@ class DQNGroup:
         self.synced_at = np.zeros(s, dtype=np.int64)
         """episodes (or dialogs) at the seed's previous target sync"""
         self.updates = np.zeros(s, dtype=np.int64)
+        self._counted = True
+        """whether episodes or dialogs were counted since `update` last looked"""
 
     # -- acting --------------------------------------------------------------------------------
 
     def q_values(self, obs: NDArray[np.float32], seeds: NDArray[np.int64]) -> NDArray[np.float32]:
         """Q(s, ·) of each row under its seed's network: one batched pass for rows laid out
         seed-major (the robots), else each row with its own seed's gathered weights (dialogs)."""
+        return self._q_values(obs, seeds).copy()
+
+    def _q_values(self, obs: NDArray[np.float32], seeds: NDArray[np.int64]) -> NDArray[np.float32]:
+        """`q_values`, possibly a view of a buffer that the next call overwrites."""
         dense = self.n_seeds == 1 or seed_rows(seeds, self.n_seeds)[2]
         if dense:
-            x = torch.from_numpy(obs).view(self.n_seeds, -1, obs.shape[1])
-            return self.q.forward(x).reshape(len(obs), -1).numpy()
+            return self.q.forward_rows(obs)
         x = torch.from_numpy(obs)[:, None, :]
         return self.q.forward(x, torch.from_numpy(seeds)).reshape(len(obs), -1).numpy()
 
@@ -178,18 +179,25 @@ class DQNGroup:
         progress: float,
         context: Any = None,
     ) -> NDArray[np.int64]:
-        """ε-greedy actions by the schedule when exploring, else greedy."""
-        q = self.q_values(obs, seeds)
+        """ε-greedy actions by the schedule when exploring, else greedy. The exploration draws
+        come first (they do not depend on Q), and Q is not computed when every row explores."""
         if self.action_mask is not None:
+            q = self._q_values(obs, seeds)
             return self._act_masked(q, self.action_mask.allowed(obs), seeds, explore, progress)
-        greedy = q.argmax(axis=1)
         eps = self.config.epsilon(progress) if explore else 0.0
         if eps <= 0.0:
-            return greedy
+            return self._q_values(obs, seeds).argmax(axis=1)
+        explore_rows, random = self._exploration(seeds, eps)
+        if explore_rows.all():
+            return random
+        return np.where(explore_rows, random, self._q_values(obs, seeds).argmax(axis=1))
+
+    def _exploration(self, seeds: NDArray[np.int64], eps: float) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
+        """Which rows explore and their random actions: each seed draws its rows' uniforms, then
+        their actions, from its own generator."""
         if self.n_seeds == 1:
             rng = self.rngs[0]
-            explore_rows = rng.random(len(obs)) < eps
-            return np.where(explore_rows, rng.integers(self.n_actions, size=len(obs)), greedy)
+            return rng.random(len(seeds)) < eps, rng.integers(self.n_actions, size=len(seeds))
         counts = np.bincount(seeds, minlength=self.n_seeds)
         order = np.argsort(seeds, kind="stable")
         draws, randoms = [], []
@@ -201,7 +209,7 @@ class DQNGroup:
         explore_rows[order] = np.concatenate(draws) < eps
         random = np.empty(len(seeds), dtype=np.int64)
         random[order] = np.concatenate(randoms)
-        return np.where(explore_rows, random, greedy)
+        return explore_rows, random
 
     def _act_masked(self, q: NDArray[np.float32], allowed: NDArray[np.bool_], seeds: NDArray[np.int64],
                     explore: bool, progress: float) -> NDArray[np.int64]:  # fmt: skip
@@ -223,26 +231,47 @@ class DQNGroup:
 
     def observe(self, step: Transitions) -> None:
         """Store the learnable rows in each seed's buffer; count every row as collected."""
-        self.collected += np.bincount(step.seeds, minlength=self.n_seeds)
-        self.store(step)
+        self._add(step, count=True)
 
     def store(self, step: Transitions) -> None:
         """Store the learnable rows in each seed's buffer without counting them as collected
         (a warm start's dialogs: they do not pace the updates)."""
+        self._add(step, count=False)
+
+    def _add(self, step: Transitions, count: bool) -> None:
         keep = step.learn & (step.actions < self.n_actions)
-        for s in range(self.n_seeds):
-            rows = keep & (step.seeds == s)
-            if rows.any():
-                self.buffer.add(s, step.obs[rows], step.actions[rows], step.rewards[rows],
-                                step.next_obs[rows], step.terminated[rows])  # fmt: skip
+        if self.n_seeds == 1:
+            if count:
+                self.collected[0] += len(keep)
+            self._store(0, step, slice(None) if keep.all() else keep)
+            return
+        counts, n, dense = seed_rows(step.seeds, self.n_seeds)
+        if count:
+            self.collected += counts
+        for s in np.flatnonzero(counts).tolist():
+            if dense:  # the robots: seed s's rows are one slice
+                rows = slice(s * n, (s + 1) * n)
+                self._store(s, step, rows if keep[rows].all() else np.flatnonzero(keep[rows]) + s * n)
+            else:
+                self._store(s, step, np.flatnonzero(keep & (step.seeds == s)))
+
+    def _store(self, s: int, step: Transitions, rows: slice | NDArray[np.bool_] | NDArray[np.int64]) -> None:
+        """Append ``step``'s rows ``rows`` to seed ``s``'s buffer (`GroupReplay.add` ignores none)."""
+        self.buffer.add(s, step.obs[rows], step.actions[rows], step.rewards[rows],
+                        step.next_obs[rows], step.terminated[rows])  # fmt: skip
 
     def end_episodes(self, navigation: NDArray[np.int64], dialogs: NDArray[np.int64]) -> None:
         """Count ended navigation episodes and dialogs per seed."""
-        self.episodes += navigation
-        self.dialogs += dialogs
+        if navigation.any() or dialogs.any():
+            self.episodes += navigation
+            self.dialogs += dialogs
+            self._counted = True
 
     def update(self) -> Logs:
         """Minibatch steps for the seeds whose update is due, then due target syncs."""
+        if not self._counted:  # nothing ended since the last check: nothing can be due
+            return {}
+        self._counted = False
         c = self.config
         period = c.update_every_episodes
         rounds = self.episodes // period - self.updated_at // period
@@ -277,41 +306,26 @@ class DQNGroup:
     def train_steps(self, steps: NDArray[np.int64]) -> Logs:
         """``steps[s]`` minibatch steps for each seed ``s`` (all seeds' k-th steps batched);
         the logs are each seed's means (NaN for a seed without a step)."""
+        steps = np.asarray(steps, dtype=np.int64)
         logs = nan_logs(self.n_seeds, *(self.log_prefix + k for k in LOG_KEYS))
         if not steps.any():
             return logs
-        sums = np.zeros((2, self.n_seeds))
-        for k in range(int(steps.max())):
-            active = np.flatnonzero(steps > k)
-            loss, q_mean = self._minibatch_step(active)
-            sums[0, active] += loss
-            sums[1, active] += q_mean
+        self.optimizer.steps += torch.from_numpy(steps)
+        sums = self.td.learn(steps, self.rngs)
         did = steps > 0
         for i, key in enumerate(LOG_KEYS):
             logs[self.log_prefix + key][did] = sums[i, did] / steps[did]
         return logs
 
-    def _minibatch_step(self, seeds: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """One TD step for each of ``seeds``: ``y = r + γ (1 − terminated) max_a Q⁻(s', a)``."""
-        c = self.config
-        idx = None if len(seeds) == self.n_seeds else torch.from_numpy(seeds)
-        b = self.buffer.sample(seeds, c.batch_size, self.rngs)
-        with torch.no_grad():
-            next_all = mlp_forward(self.target.views(self.target.rows(idx)), b.next_obs)
-            if self.action_mask is not None:
-                next_all = next_all.masked_fill(~self.action_mask.allowed(b.next_obs), -torch.inf)
-            next_q = next_all.max(dim=2).values
-            td_target = b.reward + c.gamma * next_q * (1.0 - b.terminated)
-        leaf, params = trainable(self.q, idx)
-        q = mlp_forward(params, b.obs).gather(2, b.action[:, :, None]).squeeze(2)
-        loss = ((q - td_target) ** 2).mean(dim=1)
-        loss.sum().backward()
-        grad = leaf.grad
-        assert grad is not None
-        if c.max_grad_norm > 0:
-            clip_grad_norm([grad], c.max_grad_norm)
-        self.optimizer.step(idx, leaf, grad)
-        return loss.detach().double().numpy(), q.detach().mean(dim=1).double().numpy()
+    def update_arithmetic(self) -> Arithmetic:
+        """The minibatch steps so far: 6·B·(D·H + H·A) FLOP each (online forward, target
+        forward, weight gradients; the ReLU, TD error and RMSProp are O(B·H + n) beside it)."""
+        d, h, a = self.q.shape
+        b = self.config.batch_size
+        per_step = 6 * b * (d * h + h * a)
+        steps = int(self.optimizer.steps.sum())
+        formula = f"6·B·(D·H + H·A) = 6·{b}·({d}·{h} + {h}·{a}) = {per_step / 1e6:.3g} MFLOP per minibatch step"
+        return Arithmetic(float(per_step) * steps, steps, (b, d, h), formula)
 
     def clear_buffer(self, seed: int) -> None:
         """Empty one seed's replay buffer (TC-Bot's replay refresh)."""
@@ -345,3 +359,4 @@ class DQNGroup:
             self.rngs[i].bit_generator.state = state["rng"]
             for k in self._COUNTERS:
                 getattr(self, k)[i] = int(state[k])
+        self._counted = True

@@ -175,6 +175,8 @@ class GroupTrainer:
         """per robot, the viewpoints where it asked in its episode (for the first-dialog counts)"""
         self.frames = 0
         """frames of each seed (they train in lockstep)"""
+        self._none = np.zeros(self.n_seeds, dtype=np.int64)
+        """no episodes or dialogs ended, per seed (read only)"""
         self.windows = [Window() for _ in configs]
         self.rows: list[list[dict[str, Any]]] = [[] for _ in configs]
         self.wall_seconds = 0.0
@@ -206,13 +208,17 @@ class GroupTrainer:
         self.central.observe(Transitions(seeds, obs, actions, rewards, next_obs, terminated,
                                          truncated, decision.learn, ~decision.commanded))  # fmt: skip
         done = terminated | truncated
-        per_seed = self.n_seeds
-        ended = np.bincount(seeds[done], minlength=per_seed)
-        dialogs = outcome.per_seed if outcome is not None else np.zeros(per_seed, dtype=np.int64)
-        self._count(done, terminated, asked, outcome, obs_poses)
-        self.asked_at[done] = False
-        envs.reset(done)
-        coord.episodes_ended(done)
+        ended_any = bool(done.any())
+        if ended_any or outcome is not None:
+            self._count(done, terminated, asked, outcome, obs_poses)
+        if ended_any:
+            ended = np.bincount(seeds[done], minlength=self.n_seeds)
+            self.asked_at[done] = False
+            envs.reset(done)
+            coord.episodes_ended(done)
+        else:
+            ended = self._none
+        dialogs = outcome.per_seed if outcome is not None else self._none
         self.frames += self.config.n_envs
         for agent in self.agents:
             agent.end_episodes(ended, dialogs)
