@@ -31,6 +31,7 @@ from pathlib import Path
 
 from gvdn.errors import ConfigError
 from gvdn.experiments.cross_house import EXPERIMENT_FILE, UNSEEN_FILE
+from gvdn.experiments.policies import POLICY_FILE
 from gvdn.experiments.report import draw
 from gvdn.experiments.results.runs import (
     CONFIG_FILE,
@@ -44,7 +45,7 @@ from gvdn.experiments.results.runs import (
 from gvdn.experiments.storage import atomic_write_text
 
 FIGURES_DIR = "figures"
-EVIDENCE_FILES = (METRICS_FILE, CONFIG_FILE, DIALOGS_FILE, UNSEEN_FILE)
+EVIDENCE_FILES = (METRICS_FILE, CONFIG_FILE, DIALOGS_FILE, UNSEEN_FILE, POLICY_FILE)
 """what `publish` copies of each run when present (checkpoints are large and not evidence)"""
 REQUIRED_FILES = (METRICS_FILE, CONFIG_FILE)
 """what every committed run must have (dialogs.json exists for methods that talk)"""

@@ -3,7 +3,8 @@
 A run directory holds ``config.toml`` (the resolved config), ``metrics.csv`` (one row per
 evaluation, rewritten atomically), ``checkpoint.pt`` (everything needed to continue: networks,
 optimizers, replay buffers, RNG states, robots' episodes, counters and the metrics so far) and
-``done`` once the run is complete, and ``vocabulary.json`` (its houses and the dialog
+``done`` once the run is complete, with ``policy.pt`` (the final networks alone,
+`gvdn.experiments.policies`), and ``vocabulary.json`` (its houses and the dialog
 vocabulary, the union of their categories; docs/design.md §9) and, for methods that talk,
 ``dialogs.json`` (the final greedy dialog from every viewpoint, `dialog_record`). Running the same command again resumes from the
 checkpoint and produces the same numbers as an uninterrupted run: every random draw comes from
@@ -35,6 +36,7 @@ import torch
 from gvdn.errors import CheckpointError, ConfigError, GvdnError, first_line
 from gvdn.experiments.config import ExperimentConfig, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
+from gvdn.experiments.policies import POLICY_FILE, load_policies, read_policy, write_policy
 from gvdn.experiments.metrics import METRIC_COLUMNS
 from gvdn.experiments.storage import (
     atomic_write_text,
@@ -58,7 +60,7 @@ VOCABULARY_FILE = "vocabulary.json"
 """the run's houses and its dialog vocabulary (the union of their categories)"""
 
 RUN_FILES = (CONFIG_FILE, METRICS_FILE, PENDING_FILE, CHECKPOINT_FILE, DONE_FILE, VOCABULARY_FILE,
-             DIALOGS_FILE)  # fmt: skip
+             DIALOGS_FILE, POLICY_FILE)  # fmt: skip
 """the files a run writes atomically (their temporaries: ``.<name>.<random>.tmp``)"""
 
 ProgressCallback = Callable[[int, dict[str, Any] | None], None]
@@ -117,6 +119,10 @@ def train_group(
     for config, out in zip(configs, dirs, strict=True):
         prepare_run_dir(config, out)
     todo = [(c, d) for c, d in zip(configs, dirs, strict=True) if not (d / DONE_FILE).exists()]
+    for _, d in todo:
+        if (d / POLICY_FILE).exists() and not (d / CHECKPOINT_FILE).exists():
+            raise ConfigError(f"{d} holds a published policy, not a checkpoint: training cannot "
+                              "resume from it (train into another --out)")  # fmt: skip
     if not todo:
         return dirs
     for _, d in todo:  # a run killed while writing a file left its temporary copy
@@ -167,6 +173,7 @@ def _train_part(
         record = dialog_record(trainer, i)
         if record is not None:
             atomic_write_text(d / DIALOGS_FILE, json.dumps(record, indent=1) + "\n")
+        write_policy(d, trainer.seed_states()[i])
         atomic_write_text(d / DONE_FILE, f"{trainer.frames}\n")
 
 
@@ -293,16 +300,30 @@ def _arrays(state: Any) -> Any:
 
 
 def load_run(run_dir: str | Path) -> GroupTrainer:
-    """A one-seed trainer restored from a run directory's config and checkpoint."""
-    run_dir = Path(run_dir)
-    if not (run_dir / CONFIG_FILE).exists():
-        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG_FILE})")
-    config = read_config(run_dir / CONFIG_FILE)
-    state = _load_state(run_dir)
-    if state is None:
-        raise ConfigError(f"{run_dir}: no checkpoint yet")
-    trainer = GroupTrainer([config])
-    restore(trainer, [state], [run_dir])
+    """A one-seed trainer restored from a run directory's config and checkpoint, or, without a
+    checkpoint, its published policy (`gvdn.experiments.policies`: the networks alone, for
+    evaluating and playing, not for training on)."""
+    return load_runs_together([run_dir])
+
+
+def load_runs_together(run_dirs: Sequence[str | Path]) -> GroupTrainer:
+    """The runs of one seed group (configs equal but for the seed) as one trainer, each from
+    its checkpoint, or each from its published policy when none has a checkpoint."""
+    dirs = [Path(d) for d in run_dirs]
+    for d in dirs:
+        if not (d / CONFIG_FILE).exists():
+            raise ConfigError(f"{d}: not a run directory (no {CONFIG_FILE})")
+    configs = [read_config(d / CONFIG_FILE) for d in dirs]
+    states = [_load_state(d) for d in dirs]
+    if all(s is not None for s in states):
+        trainer = GroupTrainer(configs)
+        restore(trainer, states, dirs)  # type: ignore[arg-type]
+        return trainer
+    if not all((d / POLICY_FILE).exists() for d in dirs):
+        missing = next(d for d, s in zip(dirs, states, strict=True) if s is None)
+        raise ConfigError(f"{missing}: no checkpoint yet (and no published {POLICY_FILE})")
+    trainer = GroupTrainer(configs)
+    load_policies(trainer, [read_policy(d / POLICY_FILE) for d in dirs], dirs)
     return trainer
 
 

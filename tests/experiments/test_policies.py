@@ -1,0 +1,85 @@
+"""Published policies: a finished run writes its networks alone, and a directory with only
+them (no checkpoint) evaluates, demos and serves exactly as the run's last evaluation."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from gvdn.cli import main
+from gvdn.errors import CheckpointError, ConfigError
+from gvdn.experiments.config import build_config
+from gvdn.experiments.policies import POLICY_FILE, read_policy
+from gvdn.experiments.runner import (
+    CHECKPOINT_FILE,
+    CONFIG_FILE,
+    METRICS_FILE,
+    load_run,
+    read_metrics,
+    train,
+    train_group,
+)
+
+from ..conftest import DATA_DIR, requires_data
+
+EVIDENCE = (CONFIG_FILE, METRICS_FILE, POLICY_FILE)
+
+
+def _published(run: Path, to: Path) -> Path:
+    """What a results tree holds of a run: its evidence and policy, no checkpoint."""
+    to.mkdir(parents=True)
+    for name in EVIDENCE:
+        shutil.copyfile(run / name, to / name)
+    return to
+
+
+@requires_data
+@pytest.mark.parametrize("method", ["gvdn-d", "nav-rbd-a2c"])
+def test_a_published_policy_evaluates_to_its_runs_last_row(method: str, tmp_path: Path) -> None:
+    config = build_config(method=method, house="house-I", frames=2000, eval_every=1000,
+                          eval_episodes=30, data_dir=str(DATA_DIR))  # fmt: skip
+    run = train(config, tmp_path / "run", tensorboard=False)
+    policy = read_policy(run / POLICY_FILE)
+    assert policy["frames"] == 2000
+    names = {k for agent in policy["agents"] for k in agent}
+    assert names <= {"q", "actor", "critic"}  # networks only: no buffer, optimizer or generator
+    assert (run / POLICY_FILE).stat().st_size < 160_000  # docs/results/README.md's budget per run
+    assert (run / POLICY_FILE).stat().st_size < (run / CHECKPOINT_FILE).stat().st_size
+    published = _published(run, tmp_path / "published")
+    last = float(read_metrics(run)[-1]["success_rate"])
+    assert round(load_run(published).evaluate().success_rate, 6) == last
+    assert main(["evaluate", str(published)]) == 0
+    assert main(["demo", "--run", str(published), "--out", str(tmp_path / "demo"), "--seed", "0"]) == 0
+
+
+@requires_data
+def test_a_seed_groups_policies_evaluate_in_their_group(tmp_path: Path) -> None:
+    configs = [build_config(method="gvdn-d", house="house-I", seed=s, frames=1000, eval_every=1000,
+                            eval_episodes=20, data_dir=str(DATA_DIR)) for s in (0, 1)]  # fmt: skip
+    runs = train_group(configs, [tmp_path / str(s) for s in (0, 1)], tensorboard=False)
+    published = [_published(r, tmp_path / "pub" / r.name) for r in runs]
+    from gvdn.experiments.runner import load_runs_together
+
+    result = load_runs_together(published).evaluate()
+    for i, run in enumerate(runs):
+        assert round(result.seed(i, 2).success_rate, 6) == float(read_metrics(run)[-1]["success_rate"])
+
+
+@requires_data
+def test_a_policy_is_checked_and_never_trained_on(tmp_path: Path) -> None:
+    config = build_config(method="nav-dqn", house="house-I", frames=1000, eval_every=1000,
+                          eval_episodes=10, data_dir=str(DATA_DIR))  # fmt: skip
+    run = train(config, tmp_path / "run", tensorboard=False)
+    published = _published(run, tmp_path / "published")
+    with pytest.raises(ConfigError, match="published policy, not a checkpoint"):
+        train(config, published, tensorboard=False)
+    data = bytearray((published / POLICY_FILE).read_bytes())
+    data[len(data) // 2 : len(data) // 2 + 200] = b"\xff" * 200
+    (published / POLICY_FILE).write_bytes(bytes(data))
+    with pytest.raises(CheckpointError):
+        load_run(published)
+    (published / POLICY_FILE).unlink()
+    with pytest.raises(ConfigError, match="no checkpoint yet"):
+        load_run(published)
