@@ -24,6 +24,7 @@ COMMANDS = (
     "operator",
     "train",
     "evaluate",
+    "episodes",
     "reproduce",
     "plot",
     "demo",

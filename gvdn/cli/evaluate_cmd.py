@@ -16,12 +16,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "evaluate",
         help="re-evaluate a saved checkpoint",
-        description="Load DIR/checkpoint.pt and evaluate the greedy policy (noise on) on the "
-        "run's fixed evaluation episodes, or on --episodes freshly seeded ones; print the "
-        "success rate with a 95 %% Wilson confidence interval.",
+        description="Load DIR/checkpoint.pt (or a published DIR/policy.pt) and evaluate the "
+        "greedy policy (noise on) on the run's fixed evaluation episodes, on N freshly seeded "
+        "ones, or on the episodes of a benchmark file (gvdn episodes; gvdn/benchmark/episodes/); "
+        "print success with a 95 %% Wilson interval and SPL, navigation error and oracle success "
+        "(docs/navigation.md §9); --json prints {\"episodes\": [...], \"summary\": {...}}.",
     )
     p.add_argument("run_dir", metavar="DIR", help="a run directory written by gvdn train")
-    p.add_argument("--episodes", type=positive_int, help="number of episodes (default: the run's)")
+    p.add_argument("--episodes", type=_episodes, metavar="N|FILE",
+                   help="N fresh episodes, or an episode file (default: the run's own episodes)")
     p.add_argument("--house", metavar="H[,H...]",
                    help="evaluate on these houses instead of the run's (houses it never saw: "
                    "the run's features must have a fixed size)")  # fmt: skip
@@ -43,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
 
     trainer = load_run(args.run_dir)
     replay = _replay(args, trainer)
+    if isinstance(args.episodes, str):
+        return _benchmark(args, trainer, replay)
     if args.house:
         from gvdn.errors import ConfigError
         from gvdn.experiments.training import house_names
@@ -69,17 +74,20 @@ def run(args: argparse.Namespace) -> int:
         "mean_reward": float(result.reward.mean()),
         "mean_cost": float(total_cost(result.nav_steps, result.dialog_turns).mean()),
         "dialogs_per_episode": float(result.dialogs.mean()),
+        **{k: result.mean(k) for k in ("spl", "navigation_error_m", "oracle_success")},
     }
     if replay is not None:
         summary["operator_log"] = str(args.operator_log)
         summary["replay"] = replay.stats.as_dict()
     if args.json:
-        print_json(summary)
+        print_json({"episodes": _records(result), "summary": summary})
     else:
         print(
             f"{trainer.config.method} (trained on {trainer.config.house}) on {','.join(houses)} "
             f"at {trainer.frames} frames: "
             f"success rate {k / n:.3f} (95 % CI {low:.3f}–{high:.3f}, {n} episodes), "
+            f"SPL {summary['spl']:.3f}, navigation error {summary['navigation_error_m']:.2f} m, "
+            f"oracle success {summary['oracle_success']:.3f}, "
             f"mean reward {summary['mean_reward']:.2f}, mean cost {summary['mean_cost']:.1f}, "
             f"dialogs per episode {summary['dialogs_per_episode']:.2f}"
         )
@@ -112,3 +120,53 @@ def _replay(args: argparse.Namespace, trainer: object) -> ReplayOperators | None
             f"(scan {house.scan})"
         )
     return replay
+
+
+def _episodes(text: str) -> int | str:
+    """``--episodes``: a whole number of fresh episodes, or an episode file's path."""
+    if text.strip().isdigit():
+        return positive_int(text)
+    return text
+
+
+def _records(result: object) -> list[dict[str, object]]:
+    """One record per episode of an `EvalResult` (the fields of `gvdn.benchmark.EpisodeRecord`
+    but the noise seed: these episodes share the evaluation's noise stream)."""
+    from gvdn.experiments.metrics import total_cost
+
+    r = result  # type: ignore[assignment]
+    cost = total_cost(r.nav_steps, r.dialog_turns)  # type: ignore[attr-defined]
+    nav = r.navigation  # type: ignore[attr-defined]
+    return [
+        {"target": r.targets[i], "start_pose": list(r.starts[i]), "success": bool(r.success[i]),  # type: ignore[attr-defined]
+         "spl": float(nav["spl"][i]), "navigation_error_m": float(nav["navigation_error_m"][i]),
+         "oracle_success": bool(nav["oracle_success"][i]), "path_length_m": float(nav["path_length_m"][i]),
+         "shortest_path_m": float(nav["shortest_path_m"][i]), "nav_steps": int(r.nav_steps[i]),  # type: ignore[attr-defined]
+         "dialog_turns": int(r.dialog_turns[i]), "cost": int(cost[i]), "path": r.paths[i]}  # type: ignore[attr-defined]
+        for i in range(len(r.success))  # type: ignore[attr-defined]
+    ]  # fmt: skip
+
+
+def _benchmark(args: argparse.Namespace, trainer: object, replay: object) -> int:
+    """``--episodes FILE``: the run's agents on a benchmark file (`gvdn.benchmark.runs`)."""
+    from gvdn.benchmark import read_episodes
+    from gvdn.benchmark.runs import evaluate_run
+    from gvdn.errors import ConfigError
+
+    if replay is not None or args.house:
+        raise ConfigError("--episodes FILE fixes the house and the operator: drop --house and --operator-log")
+    episodes = read_episodes(args.episodes)
+    out = evaluate_run(trainer, episodes)
+    config = trainer.config  # type: ignore[attr-defined]
+    out["summary"] = {"run": str(args.run_dir), "method": config.method, "house": episodes.house,
+                      "split": episodes.split, "episodes_file": str(args.episodes),
+                      "frames": trainer.frames, **out["summary"]}  # type: ignore[attr-defined]  # fmt: skip
+    if args.json:
+        print_json(out)
+        return 0
+    s = out["summary"]
+    print(f"{config.method} on {episodes.house} ({episodes.split}, {s['episodes']} episodes of "
+          f"{args.episodes}): success {s['success']['mean']:.3f} (95 % CI {s['success']['ci95'][0]:.3f}–"
+          f"{s['success']['ci95'][1]:.3f}), SPL {s['spl']['mean']:.3f}, navigation error "
+          f"{s['navigation_error_m']['mean']:.2f} m, oracle success {s['oracle_success']['mean']:.3f}")  # fmt: skip
+    return 0

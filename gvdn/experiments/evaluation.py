@@ -9,7 +9,8 @@ recorder can watch every step (the demo narrates one episode with it).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,7 +21,9 @@ from gvdn.dialog.session import OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.rules import World
 from gvdn.experiments.config import ExperimentConfig
+from gvdn.experiments.metrics import NAVIGATION_METRICS, batch_navigation_metrics
 from gvdn.experiments.streams import dialog_streams
+from gvdn.world.house import N_VIEWS
 from gvdn.world.navigation import N_MOVES
 
 
@@ -35,12 +38,26 @@ class EvalResult:
     dialogs: NDArray[np.int64]
     house: NDArray[np.int64] | None = None
     """each episode's house (index in the world's houses)"""
+    navigation: dict[str, NDArray[Any]] = field(default_factory=dict)
+    """the field's metrics per episode (`gvdn.experiments.metrics.NAVIGATION_METRICS`: SPL,
+    navigation error, oracle success, path and shortest-path length in metres)"""
+    paths: list[list[str]] = field(default_factory=list)
+    """each episode's visited viewpoint ids, in order, the start included"""
+    targets: list[str] = field(default_factory=list)
+    """each episode's target category"""
+    starts: list[tuple[str, int, int]] = field(default_factory=list)
+    """each episode's start pose (viewpoint id, heading index, elevation index)"""
 
     @classmethod
     def zeros(cls, n: int) -> EvalResult:
         """An empty result for ``n`` episodes."""
         counts = [np.zeros(n, dtype=np.int64) for _ in range(3)]
         return cls(np.zeros(n, dtype=bool), np.zeros(n), *counts)
+
+    def mean(self, metric: str) -> float:
+        """The mean of one navigation metric over the episodes (NaN if not measured)."""
+        values = self.navigation.get(metric)
+        return float(np.mean(values)) if values is not None and len(values) else float("nan")
 
     @property
     def success_rate(self) -> float:
@@ -53,7 +70,9 @@ class EvalResult:
         rows = slice(i * n, (i + 1) * n)
         house = None if self.house is None else self.house[rows]
         return EvalResult(self.success[rows], self.reward[rows], self.nav_steps[rows],
-                          self.dialog_turns[rows], self.dialogs[rows], house)  # fmt: skip
+                          self.dialog_turns[rows], self.dialogs[rows], house,
+                          {k: v[rows] for k, v in self.navigation.items()}, self.paths[rows],
+                          self.targets[rows], self.starts[rows])  # fmt: skip
 
     def per_house(self, names: list[str]) -> dict[str, float | None]:
         """Success rate in each house (None for a house without an episode)."""
@@ -147,6 +166,11 @@ def run_episodes(
     done = np.zeros(envs.n_envs, dtype=bool)
     result = EvalResult.zeros(envs.n_envs)
     result.house = envs.house_index.copy()
+    paths = np.full((envs.n_envs, config.task.max_steps + 1), -1, dtype=np.int64)
+    paths[:, 0] = envs.poses // N_VIEWS  # global viewpoints
+    result.targets = [envs.targets[t].category for t in envs.target_index.tolist()]
+    result.starts = _pose_names(envs, envs.poses)
+    lengths = np.ones(envs.n_envs, dtype=np.int64)
     for number in range(1, config.task.max_steps + 1):
         decision = coord.decide(envs.observations(), explore=False, progress=progress)
         actions = np.where(done, 0, decision.actions)
@@ -161,10 +185,45 @@ def run_episodes(
             result.dialog_turns += np.where(live, outcome.turns, 0)
             result.dialogs += live & asked
         result.success |= live & terminated
+        viewpoint = envs.poses // N_VIEWS
+        moved = live & (viewpoint != paths[np.arange(envs.n_envs), lengths - 1])
+        paths[moved, lengths[moved]] = viewpoint[moved]
+        lengths += moved
         if recorder is not None:
             recorder(StepRecord(number, decision, actions, before, envs.poses.copy(), outcome,
                                 terminated, truncated, live))  # fmt: skip
         done |= terminated | truncated
         if done.all():
             break
+    _navigation_metrics(result, envs, paths, lengths)
     return result
+
+
+def _pose_names(envs: BatchedNavigation, poses: NDArray[np.int64]) -> list[tuple[str, int, int]]:
+    """Global poses as (viewpoint id, heading index, elevation index)."""
+    from gvdn.world.navigation import pose_parts
+
+    ids = [vp.id for house in envs.houses for vp in house.viewpoints]
+    out = []
+    for p in poses.tolist():
+        _, h, e = pose_parts(p % N_VIEWS)
+        out.append((ids[p // N_VIEWS], h, e))
+    return out
+
+
+def _navigation_metrics(result: EvalResult, envs: BatchedNavigation, paths: NDArray[np.int64],
+                        lengths: NDArray[np.int64]) -> None:  # fmt: skip
+    """Fill ``result.navigation`` and ``result.paths`` from each robot's visited viewpoints."""
+    n = len(lengths)
+    out = {k: np.zeros(n, dtype=bool if k == "oracle_success" else np.float64) for k in NAVIGATION_METRICS}
+    offsets = envs.rules.viewpoint_offset()
+    for h, house in enumerate(envs.houses):
+        for t in np.unique(envs.target_index[envs.house_index == h]).tolist():
+            rows = np.flatnonzero((envs.house_index == h) & (envs.target_index == t))
+            local = np.where(paths[rows] >= 0, paths[rows] - offsets[h], -1)
+            part = batch_navigation_metrics(house, envs.targets[t], local, lengths[rows], result.success[rows])
+            for k, v in part.items():
+                out[k][rows] = v
+    result.navigation = out
+    ids = [vp.id for house in envs.houses for vp in house.viewpoints]
+    result.paths = [[ids[v] for v in paths[r, : lengths[r]].tolist()] for r in range(n)]

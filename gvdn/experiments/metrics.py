@@ -24,6 +24,9 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "eval_dialogs_per_episode",
     "first_dialogs_in_window",
     "successful_first_dialogs_in_window",
+    "spl",
+    "navigation_error_m",
+    "oracle_success",
     "td_loss",
     "mean_q",
     "policy_loss",
@@ -40,6 +43,10 @@ told apart from a central policy that asks again and again where dialogs fail.
 The learning columns (``td_loss`` … ``dialog_mean_q``) are means over the updates of the
 evaluation window, empty where the method has no such learner or it did not update."""
 LEARNING_COLUMNS: tuple[str, ...] = METRIC_COLUMNS[METRIC_COLUMNS.index("td_loss") : -1]
+NAVIGATION_METRICS: tuple[str, ...] = (
+    "spl", "navigation_error_m", "oracle_success", "path_length_m", "shortest_path_m")
+"""the field's metrics of an episode (`navigation_metrics`); metrics.csv keeps the means of the
+first three per evaluation (oracle_success as a rate)"""
 NAV_STEP_COST = 2
 """a navigation step costs 2 units (A.2, "Total Cost")"""
 DIALOG_TURN_COST = 1
@@ -91,6 +98,37 @@ def navigation_metrics(
         "spl": spl,
         "navigation_error_m": float(distance[visited[-1], goals].min()),
         "oracle_success": bool(np.isin(visited, goals).any()),
+        "path_length_m": moved,
+        "shortest_path_m": shortest,
+    }
+
+
+def batch_navigation_metrics(
+    house: Any, target: Any, paths: NDArray[np.int64], lengths: NDArray[np.int64],
+    success: NDArray[np.bool_],
+) -> dict[str, NDArray[Any]]:
+    """`navigation_metrics` for many episodes of one house and target at once: ``paths`` holds
+    each episode's visited viewpoints (this house's indices) in its first ``lengths`` columns."""
+    from gvdn.world.geodesic import geodesic_m
+    from gvdn.world.house import N_VIEWS
+
+    distance = geodesic_m(house)
+    goals = np.unique(np.asarray(target.poses) // N_VIEWS)
+    n, width = paths.shape
+    rows = np.arange(n)
+    start, final = paths[:, 0], paths[rows, lengths - 1]
+    shortest = distance[start][:, goals].min(axis=1)
+    steps = np.arange(width - 1)[None, :] < (lengths - 1)[:, None]
+    hops = distance[np.maximum(paths[:, :-1], 0), np.maximum(paths[:, 1:], 0)]
+    moved = np.where(steps, hops, 0.0).sum(axis=1)
+    visited = np.arange(width)[None, :] < lengths[:, None]
+    on_goal = np.isin(np.maximum(paths, 0), goals) & visited
+    s = success.astype(np.float64)
+    spl = np.where(shortest == 0.0, s, s * shortest / np.maximum(np.maximum(moved, shortest), 1e-12))
+    return {
+        "spl": spl,
+        "navigation_error_m": distance[final][:, goals].min(axis=1),
+        "oracle_success": on_goal.any(axis=1),
         "path_length_m": moved,
         "shortest_path_m": shortest,
     }

@@ -78,3 +78,20 @@ def load_policies(trainer: Any, policies: Sequence[dict[str, Any]], dirs: Sequen
         files = ", ".join(str(Path(d) / POLICY_FILE) for d in dirs)
         raise CheckpointError(f"{files}: the policy does not fit the run's config ({exc})") from None
     trainer.frames = frames.pop()
+
+
+def export(run_dir: Path) -> Path:
+    """Write a finished run's ``policy.pt`` from its checkpoint (for runs trained before runs
+    wrote their policies)."""
+    from gvdn.experiments.runner import CHECKPOINT_FILE
+    from gvdn.experiments.storage import load_torch
+
+    state = load_torch(Path(run_dir) / CHECKPOINT_FILE)
+    return write_policy(Path(run_dir), state)
+
+
+if __name__ == "__main__":  # python -m gvdn.experiments.policies RUN_DIR...: export policies
+    import sys
+
+    for name in sys.argv[1:]:
+        print(export(Path(name)))

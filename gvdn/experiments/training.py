@@ -362,6 +362,7 @@ def metric_row(frames: int, ev: EvalResult, w: Window, wall_seconds: float) -> d
         "eval_dialogs_per_episode": round(float(ev.dialogs.mean()), 6),
         "first_dialogs_in_window": w.first_dialogs,
         "successful_first_dialogs_in_window": w.successful_first_dialogs,
+        **{k: round(ev.mean(k), 6) for k in ("spl", "navigation_error_m", "oracle_success")},
     }
     row.update(w.log_means())
     row["wall_seconds"] = round(wall_seconds, 3)

@@ -55,7 +55,7 @@ def test_evaluation_on_a_house_never_seen(tmp_path: Path, capsys: pytest.Capture
     result = load_run(run).evaluate_on([UNSEEN], 30)
     assert len(result.success) == 30
     assert main(["evaluate", str(run), "--house", UNSEEN, "--episodes", "12", "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
+    out = json.loads(capsys.readouterr().out)["summary"]
     assert out["house"] == UNSEEN and out["trained_on"] == A and out["episodes"] == 12
 
 

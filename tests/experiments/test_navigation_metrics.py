@@ -54,3 +54,42 @@ def test_a_start_at_a_target_viewpoint_needs_no_metres(door_house: House, clock:
     assert navigation_metrics(door_house, clock, [2], True)["spl"] == 1.0
     assert navigation_metrics(door_house, clock, [2], False)["spl"] == 0.0
     assert navigation_metrics(door_house, clock, [2], True)["shortest_path_m"] == 0.0
+
+
+def test_the_batched_metrics_are_the_single_episode_ones(door_house: House, clock: object) -> None:
+    import numpy as np
+
+    from gvdn.experiments.metrics import batch_navigation_metrics
+
+    rng = np.random.default_rng(0)
+    graph = {v: [door_house.viewpoint_index[u] for u in vp.neighbors] for v, vp in enumerate(door_house.viewpoints)}
+    paths, lengths, success = np.full((200, 12), -1), np.zeros(200, dtype=int), rng.random(200) < 0.5
+    for i in range(200):
+        walk = [int(rng.integers(door_house.n_viewpoints))]
+        for _ in range(int(rng.integers(0, 11))):
+            walk.append(int(rng.choice(graph[walk[-1]])))
+        walk = [v for j, v in enumerate(walk) if j == 0 or v != walk[j - 1]]
+        paths[i, : len(walk)], lengths[i] = walk, len(walk)
+    batch = batch_navigation_metrics(door_house, clock, paths, lengths, success)
+    for i in range(200):
+        one = navigation_metrics(door_house, clock, paths[i, : lengths[i]].tolist(), bool(success[i]))
+        for k, v in one.items():
+            assert batch[k][i] == pytest.approx(v), (i, k)
+
+
+def test_an_evaluation_reports_the_metrics_of_every_episode(data_dir: object) -> None:
+    from gvdn.experiments.config import build_config
+    from gvdn.experiments.training import GroupTrainer
+
+    trainer = GroupTrainer([build_config(method="nav-rbd-dqn", house="house-I", eval_episodes=40,
+                                         data_dir=str(data_dir))])  # fmt: skip
+    result = trainer.evaluate()
+    nav = result.navigation
+    assert len(result.paths) == 40 and all(len(p) >= 1 for p in result.paths)
+    assert (nav["spl"] <= result.success).all() and (nav["spl"] >= 0).all()
+    assert (nav["navigation_error_m"][result.success] == 0).all()  # arrived: at a target viewpoint
+    assert nav["oracle_success"][result.success].all()
+    assert (nav["shortest_path_m"] >= 0).all() and (nav["path_length_m"] >= 0).all()
+    row = trainer.record_evaluation()[0]
+    assert row["spl"] == round(float(nav["spl"].mean()), 6)
+    assert row["oracle_success"] == round(float(nav["oracle_success"].mean()), 6)

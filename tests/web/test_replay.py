@@ -110,7 +110,8 @@ def test_gvdn_evaluate_replays_an_operator_log(live: LiveServer, rbd_run: Path, 
     args = ["evaluate", str(rbd_run), "--operator-log", str(live.log), "--episodes", "10", "--json"]
     assert main(args) == 0
     first = json.loads(capsys.readouterr().out)
-    replay = first["replay"]
+    replay = first["summary"]["replay"]
+    assert len(first["episodes"]) == 10 and {"spl", "path", "navigation_error_m"} <= set(first["episodes"][0])
     assert replay["dialogs"] > 0 and replay["replayed_turns"] > 0
     assert main(args) == 0
     assert json.loads(capsys.readouterr().out) == first  # seeded: the same numbers again
