@@ -176,6 +176,25 @@ def plot_success(records: Sequence[RunRecord], houses: Sequence[str] | None = No
     return fig
 
 
+def plot_spl(records: Sequence[RunRecord], houses: Sequence[str] | None = None) -> Figure:
+    """SPL learning curves (success weighted by path length, docs/navigation.md §9), one panel
+    per house, for the runs that record it."""
+    houses = list(houses or houses_of(records))
+    records = [r for r in records if r.has("spl")]
+    methods = methods_of(records)
+    fig, axes = _figure(1, len(houses))
+    window = 1
+    for ax, house in zip(axes[0], houses, strict=True):
+        window = draw_curves(ax, records, methods, house, "spl")
+        ax.set_title(house_title(house))
+        ax.set_ylabel("SPL")
+        ax.set_ylim(0, 1)
+        _frames_axis(ax)
+    _suptitle(fig, "SPL during training (greedy evaluation on fixed episodes, noise on)")
+    _legend(fig, axes, records, methods, window, _eval_every(records), [])
+    return fig
+
+
 def plot_successful_dialogs(records: Sequence[RunRecord], houses: Sequence[str] | None = None,
                             methods: Sequence[str] = ("nav-rbd-a2c", "gvdn-a")) -> Figure:  # fmt: skip
     """Fig. 4: successful dialogs during training, per evaluation window, one panel per house."""
@@ -339,6 +358,8 @@ def world_figures(records: Sequence[RunRecord]) -> list[tuple[str, Figure]]:
     """(file stem, figure) of every figure of one world's runs."""
     houses = houses_of(records)
     figures: list[tuple[str, Figure]] = [("fig2_success_rate", plot_success(records, houses))]
+    if any(r.has("spl") and np.isfinite(r.column("spl")).any() for r in records):
+        figures.append(("spl", plot_spl(records, houses)))
     if any(r.method in ("nav-rbd-a2c", "gvdn-a") for r in records):
         figures.append(("fig4_successful_dialogs", plot_successful_dialogs(records, houses)))
     for house in houses:

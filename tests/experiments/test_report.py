@@ -252,3 +252,24 @@ def test_report_without_runs_is_a_config_error(tmp_path: Path) -> None:
         render_report(load_run_set(tmp_path))
     with pytest.raises(ConfigError, match="no such directory"):
         load_runs(tmp_path / "missing")
+
+
+def test_runs_that_record_spl_get_it_beside_success_and_a_figure(tmp_path: Path) -> None:
+    from gvdn.cli import main
+
+    from .synthetic_runs import paper_like, write_grid
+
+    def with_spl(method: str, house: str, seed: int, f: np.ndarray) -> dict[str, np.ndarray]:
+        cols = paper_like(method, house, seed, f)
+        cols["spl"] = 0.8 * cols["success_rate"]  # a path a quarter longer than the shortest
+        return cols
+
+    grid = write_grid(tmp_path / "grid", with_spl, methods=("nav-dqn", "gvdn-a"),
+                      houses=("house-I",), seeds=(0, 1))  # fmt: skip
+    assert main(["plot", str(grid)]) == 0
+    report = (grid / "RESULTS.md").read_text()
+    assert "| method | house-I final | house-I SPL | house-I AUC | seeds |" in report
+    row = next(line for line in report.splitlines() if line.startswith("| Nav-DQN |"))
+    final, spl = row.split(" | ")[1:3]
+    assert float(spl.split()[0]) == pytest.approx(0.8 * float(final.split()[0]) / 100, abs=0.011)
+    assert (grid / "figures" / "spl.png").is_file()

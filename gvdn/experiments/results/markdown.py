@@ -43,28 +43,31 @@ RULE = (
 
 
 def success_table(records: Sequence[RunRecord]) -> str:
-    """Markdown: final success and AUC per method (rows) and house (columns), with 95 % CIs."""
+    """Markdown: final success and AUC per method (rows) and house (columns), with 95 % CIs,
+    and the final SPL beside success when the runs record it."""
     runs = group(records)
     houses = houses_of(records)
-    head = "| method | " + " | ".join(f"{h} final | {h} AUC" for h in houses) + " | seeds |"
-    lines = [head, "|---|" + "---:|---:|" * len(houses) + "---:|"]
+    spl = any(r.has("spl") and np.isfinite(r.column("spl")).any() for r in records)
+    per_house = ("final", "SPL", "AUC") if spl else ("final", "AUC")
+    head = "| method | " + " | ".join(f"{h} {c}" for h in houses for c in per_house) + " | seeds |"
+    lines = [head, "|---|" + "---:|" * len(per_house) * len(houses) + "---:|"]
     for method in methods_of(records):
         cells, seeds = [], set()
         for h in houses:
             recs = runs.get((method, h), [])
             seeds.add(len(recs))
-            cells += [
-                estimate(recs).format(percent=True),
-                estimate(recs, "auc").format(percent=True),
-            ]
+            cells.append(estimate(recs).format(percent=True))
+            if spl:
+                with_spl = [r for r in recs if r.has("spl")]
+                cells.append(estimate(with_spl, column="spl").format(2) if with_spl else "—")
+            cells.append(estimate(recs, "auc").format(percent=True))
         lines.append(
             f"| {label(method)} | "
             + " | ".join(cells)
             + f" | {'/'.join(map(str, sorted(seeds)))} |"
         )
-    ref = [
-        f"{RANDOM_SUCCESS[h] * 100:.1f} % | —" if h in RANDOM_SUCCESS else "— | —" for h in houses
-    ]
+    blank = " | —" * (len(per_house) - 1)
+    ref = [f"{RANDOM_SUCCESS[h] * 100:.1f} %{blank}" if h in RANDOM_SUCCESS else "—" + blank for h in houses]
     lines.append("| uniformly random policy (docs/design.md §7) | " + " | ".join(ref) + " | |")
     return "\n".join(lines)
 
