@@ -108,8 +108,13 @@ def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> 
     result = trainer.evaluate_on(list(eval_houses), episodes)
     per_house = {h: None if v is None else round(v, 6)
                  for h, v in result.per_house(list(eval_houses)).items()}  # fmt: skip
+    house = result.house if result.house is not None else np.zeros(len(result.success), dtype=np.int64)
+    spl = result.navigation["spl"]
     record = {"houses": list(eval_houses), "episodes": episodes,
               "success_rate": round(result.success_rate, 6), "per_house": per_house,
+              **{k: round(result.mean(k), 6) for k in ("spl", "navigation_error_m", "oracle_success")},
+              "spl_per_house": {h: round(float(spl[house == i].mean()), 6) if (house == i).any() else None
+                                for i, h in enumerate(eval_houses)},
               "frames": trainer.frames}  # fmt: skip
     atomic_write_text(run_dir / UNSEEN_FILE, json.dumps(record, indent=1) + "\n")
     return record
@@ -118,31 +123,37 @@ def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> 
 # -- the report -----------------------------------------------------------------------------
 
 
-def _interval(values: list[float]) -> str:
-    """``52 % [44, 60]``: the mean over seeds with a 95 % Student-t interval."""
+def _interval(values: list[float], digits: int | None = None) -> str:
+    """``52 % [44, 60]`` (or with ``digits``, ``0.52 [0.44, 0.60]``): the mean over seeds with
+    a 95 % Student-t interval; — without values."""
     from scipy import stats
 
     if not values:
         return "—"
     mean = float(np.mean(values))
+
+    def show(x: float) -> str:
+        return f"{x * 100:.0f}" if digits is None else f"{x:.{digits}f}"
+
+    unit = " %" if digits is None else ""
     if len(values) < 2:
-        return f"{mean * 100:.0f} %"
+        return f"{show(mean)}{unit}"
     half = float(stats.t.ppf(0.975, len(values) - 1)) * float(np.std(values, ddof=1)) / math.sqrt(len(values))
-    return f"{mean * 100:.0f} % [{max(0.0, mean - half) * 100:.0f}, {min(1.0, mean + half) * 100:.0f}]"
+    return f"{show(mean)}{unit} [{show(max(0.0, mean - half))}, {show(min(1.0, mean + half))}]"
 
 
 def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any]]) -> str:
-    """RESULTS.md of a cross-house grid: seen and unseen success per method, with intervals."""
-    from gvdn.experiments.results.curves import FINAL_EVALS, final_value
+    """RESULTS.md of a cross-house grid or tree: success (SR) and SPL on the seen and the unseen
+    houses per method, with intervals, for each world (features) its runs were trained in."""
+    from gvdn.experiments.results.curves import FINAL_EVALS
     from gvdn.experiments.results.markdown import invocation_line, training_seconds
-    from gvdn.experiments.results.runs import label, load_runs
+    from gvdn.experiments.results.runs import load_run_set
+    from gvdn.experiments.results.worlds import World
 
-    records = load_runs(runs_dir)
-    if not records:
+    run_set = load_run_set(runs_dir)
+    if not run_set.runs:
         raise ConfigError(f"{runs_dir}: no runs with a metrics.csv to report on")
-    by_method: dict[str, list[Any]] = {}
-    for r in sorted(records, key=lambda r: r.seed):
-        by_method.setdefault(r.method, []).append(r)
+    worlds = sorted({r.world for r in run_set.runs}, key=World.sort_key)
     lines = [
         "# Results: learning across houses",
         "",
@@ -155,38 +166,61 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
         + ", ".join(f"`{h}`" for h in spec["train_houses"]),
         f"- tested on {len(spec['eval_houses'])} val-split scans the runs never saw: "
         + ", ".join(f"`{h}`" for h in spec["eval_houses"]),
-        f"- {spec['frames']:,} frames per run; seen = mean success of the last {FINAL_EVALS} "
+        f"- {spec['frames']:,} frames per run; seen = mean of the last {FINAL_EVALS} "
         f"evaluations on the training houses ({spec['eval_episodes']} episodes each); unseen = "
-        f"success over {spec['unseen_episodes']} episodes on the unseen houses, greedy, noise on",
+        f"over {spec['unseen_episodes']} episodes on the unseen houses, greedy, noise on; SR = "
+        "success rate, SPL = success weighted by path length (docs/navigation.md §9; — for runs "
+        "trained before it was recorded)",
+        f"- worlds (features): {', '.join(f'`{w.name}`' for w in worlds)}",
     ]
-    train_s, processes = training_seconds(records)
+    train_s, processes = training_seconds(run_set.runs)
     lines.append(f"- training wall time: {train_s / 3600:.2f} h summed over {processes} training "
                  "processes (metrics' wall_seconds; the runs of a seed group share one clock)")  # fmt: skip
     lines += [invocation_line(inv) for inv in invocations]
-    lines += [
+    for world in worlds:
+        lines += _world_section(world, [r for r in run_set.runs if r.world == world], spec,
+                                len(worlds) > 1)  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled: bool) -> list[str]:
+    """The tables of one world: SR and SPL seen and unseen per method, then per unseen house."""
+    from gvdn.experiments.results.curves import final_value
+    from gvdn.experiments.results.runs import label
+
+    by_method: dict[str, list[Any]] = {}
+    for r in sorted(records, key=lambda r: r.seed):
+        by_method.setdefault(r.method, []).append(r)
+    head = f" ({world.title})" if titled else ""
+    lines = [
         "",
-        "## Success on seen and unseen houses",
+        f"## Success on seen and unseen houses{head}",
         "",
         "Each cell: mean over seeds [95 % Student-t interval over seeds].",
         "",
-        "| method | seeds | seen (train houses) | unseen (val houses) | drop |",
-        "|---|---:|---:|---:|---:|",
+        "| method | seeds | seen SR | seen SPL | unseen SR | unseen SPL | SR drop |",
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
     per_house_rows = []
     for method in [m for m in METHODS if m in by_method]:
         recs = by_method[method]
         seen = [final_value(r) for r in recs]
-        unseen_records = [_read_unseen(r.path) for r in recs]
-        unseen = [u["success_rate"] for u in unseen_records if u is not None]
+        seen_spl = [final_value(r, "spl") for r in recs if r.has("spl")]
+        seen_spl = [v for v in seen_spl if v == v]
+        unseen_records = [u for u in (_read_unseen(r.path) for r in recs) if u is not None]
+        unseen = [u["success_rate"] for u in unseen_records]
+        unseen_spl = [u["spl"] for u in unseen_records if "spl" in u]
         drop = f"{(np.mean(seen) - np.mean(unseen)) * 100:+.0f} pts" if unseen else "—"
-        lines.append(f"| {label(method)} | {len(recs)} | {_interval(seen)} | {_interval(unseen)} | {drop} |")
+        lines.append(f"| {label(method)} | {len(recs)} | {_interval(seen)} | {_interval(seen_spl, 2)} | "
+                     f"{_interval(unseen)} | {_interval(unseen_spl, 2)} | {drop} |")  # fmt: skip
         for h in spec["eval_houses"]:
-            values = [u["per_house"].get(h) for u in unseen_records if u is not None]
-            values = [v for v in values if v is not None]
-            per_house_rows.append((method, h, values))
-    lines += ["", "## Unseen success per house", "", "| method | house | success |", "|---|---|---:|"]
-    lines += [f"| {label(m)} | `{h}` | {_interval(v)} |" for m, h, v in per_house_rows]
-    return "\n".join(lines) + "\n"
+            values = [v for u in unseen_records if (v := u["per_house"].get(h)) is not None]
+            spls = [v for u in unseen_records if (v := u.get("spl_per_house", {}).get(h)) is not None]
+            per_house_rows.append((method, h, values, spls))
+    lines += ["", f"## Unseen success per house{head}", "", "| method | house | SR | SPL |",
+              "|---|---|---:|---:|"]  # fmt: skip
+    lines += [f"| {label(m)} | `{h}` | {_interval(v)} | {_interval(s, 2)} |" for m, h, v, s in per_house_rows]
+    return lines
 
 
 def _read_unseen(run_dir: Path) -> dict[str, Any] | None:

@@ -86,8 +86,11 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
     if not grids:
         raise ConfigError("no grid to publish")
     experiments = [g / EXPERIMENT_FILE for g in grids if (g / EXPERIMENT_FILE).is_file()]
-    if experiments and len(grids) > 1:
-        raise ConfigError(f"{experiments[0].parent} is a cross-house grid: publish it on its own")
+    if experiments and len(experiments) != len(grids):
+        raise ConfigError(f"{experiments[0].parent} is a cross-house grid: publish it with cross-house grids only")
+    if len({_same_experiment(e) for e in experiments}) > 1:
+        raise ConfigError("the cross-house grids differ in more than their runs' config (features): "
+                          "publish each on its own")  # fmt: skip
     plan: dict[tuple[str, str], Path] = {}
     invocations: dict[str, list[dict]] = {}
     for grid in grids:
@@ -132,6 +135,14 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
     if experiments:
         shutil.copyfile(experiments[0], tree / EXPERIMENT_FILE)
     return draw([tree])
+
+
+def _same_experiment(path: Path) -> str:
+    """A cross-house grid's spec without its runs' config (several grids of one experiment may
+    differ in their features only, each a world of the published tree)."""
+    spec = json.loads(path.read_text(encoding="utf-8"))
+    spec.pop("config", None)
+    return json.dumps(spec, sort_keys=True)
 
 
 @dataclass(frozen=True)

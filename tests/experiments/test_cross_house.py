@@ -60,7 +60,8 @@ def test_quick_cross_house_reports_seen_and_unseen_success(tmp_path: Path) -> No
         assert unseen["per_house"] == {"8194nk5LbLH": rate}  # one unseen house: its rate
     report = (out / "RESULTS.md").read_text()
     assert "| Nav-A2C | 2 |" in report and "| GVDN-D | 2 |" in report
-    assert "seen (train houses)" in report and "unseen (val houses)" in report
+    assert "| method | seeds | seen SR | seen SPL | unseen SR | unseen SPL | SR drop |" in report
+    assert all(0.0 <= json.loads((r / UNSEEN_FILE).read_text())["spl"] <= 1.0 for r in runs)
     tree = tmp_path / "tree"
     assert main(["plot", str(out), "--publish", str(tree)]) == 0
     assert (tree / "experiment.json").is_file()
