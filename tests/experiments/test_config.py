@@ -147,3 +147,19 @@ def test_a_config_subclass_keeps_its_parents_checks() -> None:
         Warm(hidden=0)
     with pytest.raises(ConfigError, match="warm_start must be >= 0"):
         Warm(warm_start=-1)
+
+
+def test_every_shipped_config_loads_and_every_dialog_study_result_has_its_config() -> None:
+    """A config under configs/ that no longer loads (a renamed option) would fail only when a
+    researcher runs it; the dialog study's published JSON must name a row whose config is there."""
+    repo = Path(__file__).resolve().parents[2]
+    configs = sorted((repo / "configs").rglob("*.toml"))
+    assert len(configs) >= 10
+    for path in configs:
+        if path.name.startswith("cross-house"):
+            continue  # a grid spec, read by gvdn.experiments.cross_house
+        load_config(path)
+    study = {p.stem for p in (repo / "configs" / "dialog-study").glob("*.toml")}
+    for result in (repo / "docs" / "results" / "dialog-study").glob("*.json"):
+        row = result.name.split("__")[0]
+        assert row in study | {"O_tcbot_dialog", "SB3", "SB3warm"}, result.name

@@ -97,8 +97,8 @@ def successful_dialogs_table(records: Sequence[RunRecord]) -> str:
     lines = [
         "| method | house | successful dialogs / window: early (first 10 %) | around 750k "
         "| late (last 10 %) | peak of the seed mean (frames) | share of dialogs successful: early "
-        "| late |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| late | first dialogs at a viewpoint: early | late |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     column = "successful_dialogs_in_window"
     for m, h, recs in _method_houses(records, DIALOG_METHODS):
@@ -108,10 +108,11 @@ def successful_dialogs_table(records: Sequence[RunRecord]) -> str:
         train = frames > 0
         i = int(np.nanargmax(np.where(train, curve, -np.inf))) if train.any() else 0
         share_early, share_late = successful_shares(recs)
+        first_early, first_late = successful_shares(recs, first=True)
         lines.append(
             f"| {label(m)} | {h} | {early.format(1)} | {finite(mid).format(1)} | "
             f"{finite(late).format(1)} | {curve[i]:.1f} ({frames[i]:,.0f}) | "
-            f"{_pct(share_early)} | {_pct(share_late)} |"
+            f"{_pct(share_early)} | {_pct(share_late)} | {_pct(first_early)} | {_pct(first_late)} |"
         )
     return "\n".join(lines)
 
@@ -220,7 +221,10 @@ SECTIONS: tuple[tuple[str, str, Table], ...] = (
         "Successful dialogs in the training window before each evaluation, averaged over the "
         "first 10 % of training, around the paper's 750k frames (650k–850k, scaled for shorter "
         "runs) and the last 10 %; mean over seeds [95 % t-interval]; the peak of the smoothed "
-        "seed-mean curve; and the share of training dialogs that succeeded.",
+        "seed-mean curve; the share of training dialogs that succeeded, and the same share of "
+        "the dialogs a robot started at a viewpoint where it had not asked before in its episode "
+        "(the RBD trigger asks only there; a learned central policy can ask again and again where "
+        "dialogs fail; — for runs that did not record it).",
         successful_dialogs_table,
     ),
     (

@@ -40,10 +40,14 @@ def misled_rates(records: Sequence[RunRecord]) -> tuple[Estimate, Estimate]:
     )
 
 
-def successful_shares(records: Sequence[RunRecord]) -> tuple[Estimate, Estimate]:
-    """(early, late) share of training dialogs that succeeded."""
+def successful_shares(records: Sequence[RunRecord], first: bool = False) -> tuple[Estimate, Estimate]:
+    """(early, late) share of training dialogs that succeeded; with ``first``, of the dialogs
+    at a viewpoint not asked at before in the episode (the RBD trigger's rule: a central
+    policy's repeated asks where dialogs fail left out)."""
     early, late = early_span(records), late_span(records)
     column, total = "successful_dialogs_in_window", "dialogs_in_window"
+    if first:
+        column, total = "successful_first_dialogs_in_window", "first_dialogs_in_window"
     return (
         finite([window_ratio(r, column, total, *early) for r in records]),
         finite([window_ratio(r, column, total, *late) for r in records]),
