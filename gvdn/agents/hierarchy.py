@@ -26,9 +26,10 @@ from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.commands import CommandQueues
 from gvdn.errors import ConfigError
 from gvdn.world.house import N_VIEWS
-from gvdn.world.navigation import N_MOVES
+from gvdn.world.navigation import DIALOG_ACTION
 
-DIALOG = N_MOVES
+DIALOG = DIALOG_ACTION
+"""the central action that starts a dialog (`gvdn.world.navigation.DIALOG_ACTION`)"""
 
 
 @dataclass

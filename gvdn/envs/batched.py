@@ -1,7 +1,9 @@
 """Many navigation episodes stepped together with array operations.
 
-`BatchedNavigation` steps N robots by the rules of `EpisodeRules` (the same tables and the
-same judgement as `NavigationEnv`; a test checks the two step by step). Its robots may belong
+`BatchedNavigation` steps N robots by the rules of `EpisodeRules`; `NavigationEnv` is its
+one-robot case (the same tables, the same judgement, the same draws of start poses and action
+noise: `step_poses`; a test checks the two step by step, noise on), and
+`gvdn.envs.vector.NavigationVectorEnv` is it in Gymnasium's vector API. Its robots may belong
 to several *streams* (the seeds of a seed group, docs/design.md §11): robots ``[s·n, (s+1)·n)`` draw their
 action noise and new episodes from stream ``s``'s own generator, in the same order as a batch
 with that stream alone, so a seed's episodes do not depend on the group it is trained in.
@@ -19,9 +21,9 @@ from numpy.typing import NDArray
 from gvdn.envs.rewards import NavigationRewards
 from gvdn.envs.rules import DIALOG_UNJUDGED, EpisodeRules, World
 from gvdn.world.house import House
-from gvdn.world.navigation import ACTION_NOISE, N_MOVES
+from gvdn.world.navigation import ACTION_NOISE, N_MOVES, draw_noise, step_poses
 from gvdn.world.perception import Perception, make_perception
-from gvdn.world.task import Target
+from gvdn.world.task import MAX_STEPS, Target
 
 
 class BatchedNavigation:
@@ -40,7 +42,7 @@ class BatchedNavigation:
         *,
         noise: float = ACTION_NOISE,
         rewards: NavigationRewards | None = None,
-        max_steps: int = 50,
+        max_steps: int = MAX_STEPS,
         seed: int | Sequence[int] = 0,
         perception: str | Perception | None = None,
     ) -> None:
@@ -99,20 +101,26 @@ class BatchedNavigation:
         """Start new episodes where ``mask`` is set: a uniform target, a uniform start pose."""
         n = self.per_stream
         for s, part in self._streams(mask):
-            rng = self.rngs[s]
-            k = int(part.sum())
+            rows = s * n + np.flatnonzero(part)
+            self.target_index[rows], self.poses[rows] = self.draw_episodes(self.rngs[s], rows.size)
+        self.steps[mask] = 0
+        self.nav_steps[mask] = 0
+
+    def draw_episodes(
+        self, rng: np.random.Generator, k: int, targets: NDArray[np.int64] | None = None
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The one draw of training episodes (docs/design.md §3): ``k`` (target, start pose)
+        pairs from ``rng``, a uniform target (a house first when there are several) and a
+        uniform start pose among its 1..15-action poses; ``targets`` fixes the targets."""
+        if targets is None:
             if len(self.houses) == 1:
                 targets = rng.integers(len(self.targets), size=k)
             else:  # a house per episode, then one of its targets
                 houses = rng.integers(len(self.houses), size=k)
                 local = (rng.random(k) * self._n_house_targets[houses]).astype(np.int64)
                 targets = self._house_targets[houses, local]
-            picks = (rng.random(k) * self.n_starts[targets]).astype(np.int64)
-            rows = s * n + np.flatnonzero(part)
-            self.target_index[rows] = targets
-            self.poses[rows] = self.starts[targets, picks]
-        self.steps[mask] = 0
-        self.nav_steps[mask] = 0
+        picks = (rng.random(k) * self.n_starts[targets]).astype(np.int64)
+        return targets, self.starts[targets, picks]
 
     def set_episodes(self, targets: NDArray[np.integer], poses: NDArray[np.integer]) -> None:
         """Fix every robot's episode (evaluation on a seeded set of (target, start) pairs)."""
@@ -122,13 +130,9 @@ class BatchedNavigation:
         self.nav_steps[:] = 0
 
     def noise_ok(self) -> NDArray[np.bool_] | None:
-        """Which robots' actions succeed this step: one uniform per robot from its stream."""
-        if self.noise <= 0.0:
-            return None
-        if len(self.rngs) == 1:
-            return self.rngs[0].random(self.n_envs, dtype=np.float32) >= self.noise
-        draws = [rng.random(self.per_stream, dtype=np.float32) for rng in self.rngs]
-        return np.concatenate(draws) >= self.noise
+        """Which robots' actions succeed this step: one uniform per robot from its stream
+        (`gvdn.world.navigation.draw_noise`)."""
+        return draw_noise(self.rngs, self.per_stream, self.noise)
 
     def step(
         self,
@@ -142,15 +146,7 @@ class BatchedNavigation:
             dialog_success: per robot, whether its dialog succeeded (read where it asked).
         """
         moving = actions < N_MOVES
-        locomotive = np.minimum(actions, N_MOVES - 1)
-        moved = self.next_flat[self.poses * N_MOVES + locomotive]
-        if self.noise > 0.0:
-            ok = (self.rngs[0].random(self.n_envs, dtype=np.float32) >= self.noise
-                  if len(self.rngs) == 1 else self.noise_ok())  # fmt: skip
-            moving_ok = moving & ok
-        else:
-            moving_ok = moving
-        self.poses = np.where(moving_ok, moved, self.poses)
+        self.poses = step_poses(self.next_flat, self.poses, actions, self.rngs, self.noise, moving)
         self.steps += 1
         self.nav_steps += moving
         asked = (~moving).view(np.uint8)

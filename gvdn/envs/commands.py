@@ -13,9 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.world.navigation import MOVE_NAMES
-
-MOVE_INDEX = {name: i for i, name in enumerate(MOVE_NAMES)}
+from gvdn.world.navigation import MOVE_INDEX
 
 
 class CommandQueues:

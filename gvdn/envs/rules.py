@@ -28,7 +28,7 @@ from gvdn.errors import ConfigError
 from gvdn.world.glove import embed
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import transitions
-from gvdn.world.task import Target
+from gvdn.world.task import MAX_STEPS, Target
 
 MOVED, DIALOG_OK, DIALOG_FAILED, DIALOG_UNJUDGED = range(4)
 """step kinds: a locomotive step, a dialog that succeeded / failed / whose outcome is not given"""
@@ -98,7 +98,7 @@ class EpisodeRules:
         targets: Sequence[Target] = (),
         visual: NDArray[np.float32] | None = None,
         rewards: NavigationRewards | None = None,
-        max_steps: int = 50,
+        max_steps: int = MAX_STEPS,
     ) -> None:
         if isinstance(world, House):
             if visual is None:

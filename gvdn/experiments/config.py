@@ -25,18 +25,20 @@ from gvdn.envs.rewards import NavigationRewards
 from gvdn.errors import ConfigError
 from gvdn.experiments.methods import METHODS, MethodSpec
 from gvdn.world.features import DEFAULT_VISUAL
+from gvdn.world.navigation import ACTION_NOISE
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, make_perception
+from gvdn.world.task import MAX_START_DISTANCE, MAX_STEPS
 
 
 @dataclass(frozen=True)
 class TaskConfig:
     """The navigation task (paper §3, docs/design.md §3)."""
 
-    noise: float = 0.1
+    noise: float = ACTION_NOISE
     """probability that a locomotive action fails (paper §3)"""
-    max_steps: int = 50
+    max_steps: int = MAX_STEPS
     """central steps per episode ("in < 50 steps", §3)"""
-    max_start_distance: int = 15
+    max_start_distance: int = MAX_START_DISTANCE
     """start poses at most this many optimal actions away ("no more than 15 steps", §3)"""
     targets: tuple[str, ...] = ()
     """target categories; empty = the docs/design.md §3 rule (4 per house)"""

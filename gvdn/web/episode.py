@@ -40,7 +40,6 @@ log = logging.getLogger(__name__)
 WAITING = "waiting_for_operator"
 MOVING = "robot_moving"
 FINISHED = "finished"
-_MOVE_INDEX = {name: i for i, name in enumerate(MOVE_NAMES)}
 
 
 class OutOfTurn(GvdnError):
@@ -264,7 +263,7 @@ class Episode:
             self.steps = step
             if self._commands:
                 command = self._commands.pop(0)
-                action, source = _MOVE_INDEX[command], "command"
+                action, source = MOVE_INDEX[command], "command"
                 self.player.hear({"event": "command", "command": command})
             else:
                 action = await self._robot(self.player.decide(self.pose))

@@ -27,13 +27,12 @@ from gvdn.dialog.rule_policy import RuleDialogPolicy, RuleTrigger
 from gvdn.dialog.session import DialogSession
 from gvdn.errors import GvdnError
 from gvdn.world.house import N_VIEWS, House
-from gvdn.world.navigation import ACTION_NOISE, N_MOVES
+from gvdn.world.navigation import ACTION_NOISE, DIALOG_ACTION, N_MOVES
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception
-from gvdn.world.task import Target
+from gvdn.world.task import MAX_STEPS, Target
 
-DIALOG = N_MOVES
-"""the central action that starts a dialog (the same number as the environments')"""
-MAX_STEPS = 50
+DIALOG = DIALOG_ACTION
+"""the central action that starts a dialog (`gvdn.world.navigation.DIALOG_ACTION`)"""
 
 
 class Busy(GvdnError):

@@ -18,6 +18,7 @@ Because all of this is a pure function of the house, it is computed once into
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import cached_property
@@ -52,7 +53,11 @@ class Move(IntEnum):
 
 
 MOVE_NAMES: tuple[str, ...] = tuple(m.name.lower() for m in Move)
+MOVE_INDEX: dict[str, int] = {name: i for i, name in enumerate(MOVE_NAMES)}
+"""move name → action index (the operator's commands are names)"""
 N_MOVES = len(Move)
+DIALOG_ACTION = N_MOVES
+"""the central action that starts a dialog (action 5, after the five moves)"""
 
 
 def pose_index(viewpoint_index: int, heading_index: int, elevation_index: int) -> int:
@@ -200,8 +205,24 @@ def transitions(house: House) -> TransitionTable:
     return house.cache["transitions"]
 
 
+def draw_noise(
+    rngs: Sequence[np.random.Generator], per_stream: int, noise: float = ACTION_NOISE
+) -> NDArray[np.bool_] | None:
+    """Which robots' actions succeed this step (None: all, noise off).
+
+    The one draw of the action noise (docs/design.md §2, §14): robots ``[s·n, (s+1)·n)`` draw
+    one float32 uniform each from stream ``s``'s generator, moving or not, so a stream does not
+    depend on who moved or on the other streams. One robot of one stream is the single env.
+    """
+    if noise <= 0.0:
+        return None
+    if len(rngs) == 1:
+        return rngs[0].random(per_stream, dtype=np.float32) >= noise
+    return np.concatenate([rng.random(per_stream, dtype=np.float32) for rng in rngs]) >= noise
+
+
 def move_poses(
-    table: TransitionTable,
+    table: TransitionTable | NDArray[np.integer],
     poses: NDArray[np.integer],
     actions: NDArray[np.integer],
     ok: NDArray[np.bool_] | None,
@@ -209,10 +230,12 @@ def move_poses(
 ) -> NDArray[np.integer]:
     """Step a batch of robots whose actions succeed where ``ok`` (None: all succeed).
 
+    ``table`` is a `TransitionTable` or its flat ``next_pose[5 * pose + action]`` array.
     Robots whose ``moving`` entry is False stay where they are (a dialog step); their
-    ``actions`` entry must still be a valid locomotive action.
+    ``actions`` entry may be anything (the dialog action reads the table at ``forward``).
     """
-    moved = table.flat[poses * N_MOVES + actions]
+    flat = table.flat if isinstance(table, TransitionTable) else table
+    moved = flat[poses * N_MOVES + np.minimum(actions, N_MOVES - 1)]
     go = moving
     if ok is not None:
         go = ok if go is None else go & ok
@@ -220,17 +243,17 @@ def move_poses(
 
 
 def step_poses(
-    table: TransitionTable,
+    table: TransitionTable | NDArray[np.integer],
     poses: NDArray[np.integer],
     actions: NDArray[np.integer],
-    rng: np.random.Generator,
+    rngs: np.random.Generator | Sequence[np.random.Generator],
     noise: float = ACTION_NOISE,
     moving: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.integer]:
-    """Step a batch of robots: each action fails (robot stays) with probability ``noise``.
-
-    One uniform is drawn per robot whenever ``noise > 0``, moving or not, so the random stream
-    does not depend on who moved.
-    """
-    ok = rng.random(poses.shape[0], dtype=np.float32) >= noise if noise > 0.0 else None
+    """One step of a batch of robots, noise and move: each action fails (the robot stays) with
+    probability ``noise``, drawn by `draw_noise` (``rngs``: one generator, or one per stream
+    of equally many robots); the move is `move_poses`. The batched simulator, the single env
+    and the web episode all step through this function."""
+    rngs = [rngs] if isinstance(rngs, np.random.Generator) else list(rngs)
+    ok = draw_noise(rngs, poses.shape[0] // len(rngs), noise)
     return move_poses(table, poses, actions, ok, moving)

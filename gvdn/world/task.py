@@ -25,6 +25,9 @@ from gvdn.world.paths import distances_to
 
 IMAGE_CENTRE_PX = (IMAGE_WIDTH_PX // 2, IMAGE_HEIGHT_PX // 2)
 MAX_START_DISTANCE = 15
+"""start poses at most this many optimal actions from the target ("no more than 15 steps", §3)"""
+MAX_STEPS = 50
+"""central steps per episode before truncation ("in < 50 steps", paper §3)"""
 MIN_REACHABLE_FRACTION = 0.10
 N_TARGETS = 4
 
