@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from gvdn.envs.rewards import NavigationRewards
 from gvdn.envs.rules import DIALOG_UNJUDGED, EpisodeRules, World
+from gvdn.errors import ConfigError
 from gvdn.world.house import House
 from gvdn.world.navigation import ACTION_NOISE, N_MOVES, draw_noise, step_poses
 from gvdn.world.perception import Perception, make_perception
@@ -55,11 +56,6 @@ class BatchedNavigation:
         self.house = self.houses[0]
         self.rules = EpisodeRules(world, rewards=rewards, max_steps=max_steps)
         self.targets = self.rules.targets
-        n_targets = [len(ts) for ts in self.rules.house_targets]
-        self._house_targets = np.zeros((len(self.houses), max(n_targets)), dtype=np.int64)
-        for h, ts in enumerate(self.rules.house_targets):
-            self._house_targets[h, : len(ts)] = ts
-        self._n_house_targets = np.array(n_targets, dtype=np.int64)
         seeds = [seed] if isinstance(seed, int | np.integer) else list(seed)
         self.rngs = [np.random.default_rng(s) for s in seeds]
         self.per_stream = n_envs
@@ -78,6 +74,15 @@ class BatchedNavigation:
         self.stream = np.repeat(np.arange(len(seeds)), n_envs)
         """the stream (seed) of each robot"""
         self.reset(np.ones(self.n_envs, dtype=bool))
+
+    def reseed(self, seeds: Sequence[int | None]) -> None:
+        """New generators, one per stream (``n_envs`` must split evenly among them); the
+        episodes are not redrawn (call `reset`)."""
+        if self.n_envs % len(seeds):
+            raise ConfigError(f"{self.n_envs} robots do not split into {len(seeds)} streams")
+        self.rngs = [np.random.default_rng(s) for s in seeds]
+        self.per_stream = self.n_envs // len(seeds)
+        self.stream = np.repeat(np.arange(len(seeds)), self.per_stream)
 
     @property
     def rewards(self) -> NavigationRewards:
@@ -102,25 +107,9 @@ class BatchedNavigation:
         n = self.per_stream
         for s, part in self._streams(mask):
             rows = s * n + np.flatnonzero(part)
-            self.target_index[rows], self.poses[rows] = self.draw_episodes(self.rngs[s], rows.size)
+            self.target_index[rows], self.poses[rows] = self.rules.draw_episodes(self.rngs[s], rows.size)
         self.steps[mask] = 0
         self.nav_steps[mask] = 0
-
-    def draw_episodes(
-        self, rng: np.random.Generator, k: int, targets: NDArray[np.int64] | None = None
-    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        """The one draw of training episodes (docs/design.md §3): ``k`` (target, start pose)
-        pairs from ``rng``, a uniform target (a house first when there are several) and a
-        uniform start pose among its 1..15-action poses; ``targets`` fixes the targets."""
-        if targets is None:
-            if len(self.houses) == 1:
-                targets = rng.integers(len(self.targets), size=k)
-            else:  # a house per episode, then one of its targets
-                houses = rng.integers(len(self.houses), size=k)
-                local = (rng.random(k) * self._n_house_targets[houses]).astype(np.int64)
-                targets = self._house_targets[houses, local]
-        picks = (rng.random(k) * self.n_starts[targets]).astype(np.int64)
-        return targets, self.starts[targets, picks]
 
     def set_episodes(self, targets: NDArray[np.integer], poses: NDArray[np.integer]) -> None:
         """Fix every robot's episode (evaluation on a seeded set of (target, start) pairs)."""

@@ -21,17 +21,36 @@ from gvdn.envs.setup import resolve_house, resolve_start_pose
 from gvdn.errors import ConfigError
 from gvdn.world.features import feature_table
 from gvdn.world.house import House
-from gvdn.world.navigation import ACTION_NOISE, MOVE_NAMES, N_MOVES, pose_parts
+from gvdn.world.navigation import (
+    ACTION_NOISE,
+    DIALOG_ACTION,
+    MOVE_NAMES,
+    N_MOVES,
+    pose_parts,
+    step_poses,
+)
 from gvdn.world.perception import Perception, make_perception
-from gvdn.world.task import MAX_START_DISTANCE, Target, choose_targets, make_target
+from gvdn.world.task import MAX_START_DISTANCE, MAX_STEPS, Target, choose_targets, make_target
 
-MAX_STEPS = 50
-DIALOG_ACTION = N_MOVES
 DIALOG_MODES = ("none", "rule", "learned")
-_NOISE_BLOCK = 256
 OBS_WORD_BOUND = 10.0
 """bound of the observation space where the visual features stay below it (GloVe's
 components lie within ±6.3, the scene and semantic features within ±3)"""
+
+
+def play_dialog(
+    env: NavigationEnv, target: int, pose: int, policy: DialogPolicy | None, rng: np.random.Generator
+) -> DialogResult:
+    """A dialog step of a robot of ``env`` (the single env, or a robot of the vector env with
+    its generator ``rng``): the whole dialog with ``policy`` (None: uniformly random acts drawn
+    from ``rng``), the operator mishearing from ``rng`` when its NLU errors are on."""
+
+    def uniform(state: NDArray[np.float32], info: dict[str, Any]) -> int:
+        return int(rng.integers(len(info["action_names"])))
+
+    return run_dialog(env.house, env.targets[target], pose, policy or uniform,
+                      config=env.operator_config, rewards=env.dialog_rewards,
+                      perception=env.perception, rng=rng)  # fmt: skip
 
 
 class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
@@ -55,7 +74,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
 
     ## Starting State
     A target drawn uniformly from the house's targets, then a pose drawn uniformly among those
-    1..15 optimal actions away (``reset(options={"target": ..., "start_pose": ...})`` fixes
+    1..15 optimal actions away (`EpisodeRules.draw_episodes`, the batched simulator's draw) (``reset(options={"target": ..., "start_pose": ...})`` fixes
     either; any pose is a valid start pose).
 
     ## Rewards
@@ -84,7 +103,10 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
     ``rewards``, ``max_steps`` (50), ``max_start_distance`` (15), ``data_dir``, ``seed``.
 
     ## Version History
-    v0: initial release.
+    v0: initial release. The env is the one-robot case of `BatchedNavigation`: its episodes and
+    action noise are drawn as a batch of one robot draws them (one float32 uniform per step,
+    dialogs included), so the same seed gives the same episode as ``gvdn.envs.vector``'s robot
+    seeded alike (docs/navigation.md); before that change the same seed drew other episodes.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi"], "render_fps": 4}
@@ -133,6 +155,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         self.rules = EpisodeRules(self.house, self.targets, self._visual, self._rewards, max_steps)
         self.targets = self.rules.targets
         self._pose_tuples = [self._pose_tuple(p) for p in range(self.house.n_poses)]
+        self._next_flat = self.rules.next_pose_array.reshape(-1).tolist()
         self.action_names: tuple[str, ...] = MOVE_NAMES + (("dialog",) if dialog != "none" else ())
         self.action_space = spaces.Discrete(len(self.action_names))
         dim = self.rules.obs_dim
@@ -146,7 +169,6 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         self._dialog_turns = 0
         self._success = False
         self._episode_policy: DialogPolicy | None = None
-        self._uniforms: list[float] = []
 
     # -- set-up -----------------------------------------------------------------------------
 
@@ -170,23 +192,23 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
             seed, self._initial_seed = self._initial_seed, None
         super().reset(seed=seed)
         options = options or {}
+        fixed = None
         if "target" in options:
-            self._target_index = self._target_named(str(options["target"]))
+            fixed = np.array([self._target_named(str(options["target"]))])
+        start = options.get("start_pose")
+        if start is None and fixed is not None and self.targets[int(fixed[0])].start_poses.size == 0:
+            category = self.targets[int(fixed[0])].category
+            raise ConfigError(f"target {category!r} has no start pose in {self.house.name}")
+        if start is None:  # the batched simulator's draw for one robot
+            targets, poses = self.rules.draw_episodes(self.np_random, 1, fixed)
+            self._target_index, self._pose = int(targets[0]), int(poses[0])
         else:
-            self._target_index = int(self.np_random.integers(len(self.targets)))
-        target = self.targets[self._target_index]
-        if options.get("start_pose") is not None:
-            self._pose = resolve_start_pose(self.house, options["start_pose"])
-        else:
-            if target.start_poses.size == 0:
-                raise ConfigError(
-                    f"target {target.category!r} has no start pose in {self.house.name}"
-                )
-            self._pose = int(target.start_poses[self.np_random.integers(target.start_poses.size)])
+            self._pose = resolve_start_pose(self.house, start)
+            drawn = self.rules.draw_targets(self.np_random, 1) if fixed is None else fixed
+            self._target_index = int(drawn[0])
         self._episode_policy = options.get("dialog_policy", self.dialog_policy)
         self._steps = self._nav_steps = self._dialogs = self._dialog_turns = 0
         self._success = False
-        self._uniforms = []
         return self.rules.obs[self._target_index][self._pose].copy(), self._info()
 
     def step(
@@ -196,13 +218,15 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         a = int(action)
         result: DialogResult | None = None
         if 0 <= a < N_MOVES:
-            self._move(a)
             kind = MOVED
+            self._nav_steps += 1
         elif a == DIALOG_ACTION and self.dialog_mode != "none":
             result = self._dialog()
             kind = DIALOG_OK if result.success else DIALOG_FAILED
         else:
             raise ValueError(f"expected an action in [0, {self.action_space.n}), got {action!r}")
+        # the batched simulator's step of one robot: one noise draw per step, dialogs included
+        self._pose = step_poses(self._next_flat, self._pose, a, self.np_random, self.noise, kind == MOVED)
         self._steps += 1
         reward, terminated, truncated = self.rules.outcome(
             kind, self._target_index, self._pose, self._steps
@@ -214,31 +238,11 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         obs = self.rules.obs[self._target_index][self._pose].copy()
         return obs, reward, terminated, truncated, info
 
-    def _move(self, action: int) -> None:
-        if not self._uniforms:
-            self._uniforms = self.np_random.random(_NOISE_BLOCK).tolist()
-        if self._uniforms.pop() >= self.noise:
-            self._pose = self.rules.next_pose[self._pose][action]
-        self._nav_steps += 1
-
     def _dialog(self) -> DialogResult:
-        policy = self._episode_policy or self._random_dialog_policy
-        result = run_dialog(
-            self.house,
-            self.targets[self._target_index],
-            self._pose,
-            policy,
-            config=self.operator_config,
-            rewards=self.dialog_rewards,
-            perception=self.perception,
-            rng=self.np_random,
-        )
+        result = play_dialog(self, self._target_index, self._pose, self._episode_policy, self.np_random)
         self._dialogs += 1
         self._dialog_turns += result.turns
         return result
-
-    def _random_dialog_policy(self, state: NDArray[np.float32], info: dict[str, Any]) -> int:
-        return int(self.np_random.integers(len(info["action_names"])))
 
     def _info(self) -> dict[str, Any]:
         return {

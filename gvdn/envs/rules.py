@@ -198,6 +198,11 @@ class EpisodeRules:
             obs_table = np.concatenate(self.obs).astype(np.float32)
             self._arrays = (is_target, distance, starts, n_starts, obs_table, row_base)
             self._is_target = is_target
+            n_targets = [len(ts) for ts in self.house_targets]
+            self._house_targets = np.zeros((len(self.houses), max(n_targets)), dtype=np.int64)
+            for h, ts in enumerate(self.house_targets):
+                self._house_targets[h, : len(ts)] = ts
+            self._n_house_targets = np.array(n_targets, dtype=np.int64)
         return self._arrays
 
     def rows(self, targets: NDArray[np.int64], poses: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -224,6 +229,30 @@ class EpisodeRules:
         truncated = ~terminated & (steps >= self.max_steps)
         end = terminated.view(np.uint8) + truncated.view(np.uint8) * np.uint8(2)
         return self.rewards_table().take(kind + end * np.uint8(4)), terminated, truncated
+
+    def draw_episodes(
+        self, rng: np.random.Generator, k: int, targets: NDArray[np.int64] | None = None
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The one draw of training episodes (docs/design.md §3): ``k`` (target, global start
+        pose) pairs from ``rng``, a uniform target (a uniform house first when there are
+        several) and a uniform start pose among its poses 1..15 actions away; ``targets`` fixes
+        the targets. `BatchedNavigation` draws every robot's episodes with it, and so the single
+        env (its one-robot case)."""
+        if targets is None:
+            targets = self.draw_targets(rng, k)
+        _, _, starts, n_starts, _, _ = self.arrays()
+        picks = (rng.random(k) * n_starts[targets]).astype(np.int64)
+        return targets, starts[targets, picks]
+
+    def draw_targets(self, rng: np.random.Generator, k: int) -> NDArray[np.int64]:
+        """The targets of `draw_episodes` alone (a start pose given, the single env draws no
+        start)."""
+        if len(self.houses) == 1:
+            return rng.integers(len(self.targets), size=k)
+        self.arrays()
+        houses = rng.integers(len(self.houses), size=k)  # a house per episode, then a target
+        local = (rng.random(k) * self._n_house_targets[houses]).astype(np.int64)
+        return self._house_targets[houses, local]
 
     def viewpoint_offset(self) -> NDArray[np.int64]:
         """Global viewpoint of each house's viewpoint 0."""

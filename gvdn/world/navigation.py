@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -244,16 +245,29 @@ def move_poses(
 
 def step_poses(
     table: TransitionTable | NDArray[np.integer],
-    poses: NDArray[np.integer],
-    actions: NDArray[np.integer],
+    poses: NDArray[np.integer] | int,
+    actions: NDArray[np.integer] | int,
     rngs: np.random.Generator | Sequence[np.random.Generator],
     noise: float = ACTION_NOISE,
-    moving: NDArray[np.bool_] | None = None,
-) -> NDArray[np.integer]:
-    """One step of a batch of robots, noise and move: each action fails (the robot stays) with
+    moving: NDArray[np.bool_] | bool | None = None,
+) -> Any:
+    """One step of robots, noise and move: each action fails (the robot stays) with
     probability ``noise``, drawn by `draw_noise` (``rngs``: one generator, or one per stream
     of equally many robots); the move is `move_poses`. The batched simulator, the single env
-    and the web episode all step through this function."""
+    and the web episode all step through this function.
+
+    ``poses`` and ``actions`` may be plain ints (one robot, one generator): the same draw
+    (a float32 uniform is one of `draw_noise`'s) and the same move in Python numbers, ten
+    times cheaper than arrays of one, for the single env."""
+    if isinstance(poses, int):
+        assert isinstance(rngs, np.random.Generator)
+        go = moving is None or bool(moving)
+        if noise > 0.0 and rngs.random(dtype=np.float32) < noise:
+            go = False
+        if not go:
+            return poses
+        flat = table.flat if isinstance(table, TransitionTable) else table
+        return int(flat[poses * N_MOVES + min(int(actions), N_MOVES - 1)])
     rngs = [rngs] if isinstance(rngs, np.random.Generator) else list(rngs)
     ok = draw_noise(rngs, poses.shape[0] // len(rngs), noise)
     return move_poses(table, poses, actions, ok, moving)

@@ -362,11 +362,18 @@ def fixed_episodes(house: House, n: int, rng: np.random.Generator) -> tuple[np.n
     return t, poses
 
 
-@pytest.mark.parametrize("dialog", ["none", "learned"])
+@pytest.mark.parametrize("dialog", ["none", "rule", "learned"])
 def test_batched_equals_env_step_by_step(house: House, dialog: str) -> None:
+    """Noise on: env ``i`` (seed ``i``) is robot ``i`` of a batch with a stream per robot, seeded
+    ``i`` (the single env is the batch's one-robot case). A learned-mode dialog draws its random
+    acts from the env's generator, which the bare batch does not play, so that mode runs without
+    noise here (`test_vector_env` compares the vector env, which plays them, with noise on)."""
     n, rng = 24, np.random.default_rng(4)
-    envs = [NavigationEnv(house, noise=0.0, dialog=dialog) for _ in range(n)]
-    batch = BatchedNavigation(house, envs[0].targets, feature_table(house), n, noise=0.0, seed=1)
+    noise = 0.0 if dialog == "learned" else 0.1
+    envs = [NavigationEnv(house, noise=noise, dialog=dialog) for _ in range(n)]
+    batch = BatchedNavigation(house, envs[0].targets, feature_table(house), 1, noise=noise,
+                              seed=list(range(n)))  # fmt: skip
+    batch.reseed(list(range(n)))  # fresh generators: the constructor drew episodes from them
     target_index, poses = fixed_episodes(house, n, rng)
     batch.set_episodes(target_index, poses)
     for i, env in enumerate(envs):
