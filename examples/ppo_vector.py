@@ -33,7 +33,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--house", default="house-I")
     p.add_argument("--data-dir", default=None, help="house data (default: $GVDN_DATA_DIR or the cache)")
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--total-timesteps", type=int, default=3_000_000)
+    p.add_argument("--total-timesteps", type=int, default=1_000_000)
     p.add_argument("--num-envs", type=int, default=64)
     p.add_argument("--num-steps", type=int, default=64, help="steps per robot per rollout")
     p.add_argument("--learning-rate", type=float, default=1e-3)

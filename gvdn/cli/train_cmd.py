@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         configs = [config(args.seed)]
         c = configs[0]
-        outs = [Path(args.out or f"runs/{c.method}__{c.house}__{c.seed}")]  # type: ignore[attr-defined]
+        outs = [Path(args.out) if args.out else Path("runs") / run_name(c)]  # type: ignore[arg-type]
     for c, out in zip(configs, outs, strict=True):
         prepare_run_dir(c, out)  # type: ignore[arg-type]  # a mismatching directory fails first
     with RunProgress(configs[0], enabled=not args.no_progress, seeds=len(configs)) as bar:  # type: ignore[arg-type]

@@ -328,6 +328,7 @@ def train_demo_run(house: str, out: str | Path, *, method: str = DEMO_METHOD, fr
     """Train (or reuse) a small run for the demo into ``out/<method>__<house>__0``
     (``__annotated`` appended under annotated perception, so the two never share a directory)."""
     from gvdn.experiments.config import build_config, perception_override
+    from gvdn.experiments.layout import run_name
     from gvdn.experiments.runner import train
 
     if METHODS.get(method) is None:
@@ -336,7 +337,7 @@ def train_demo_run(house: str, out: str | Path, *, method: str = DEMO_METHOD, fr
                           task=perception_override(perception))  # fmt: skip
     mode = config.task.perception.mode
     suffix = "" if mode == "line-of-sight" else f"__{mode}"
-    return train(config, Path(out) / f"{method}__{house}__0{suffix}")
+    return train(config, Path(out) / (run_name(method, house, 0) + suffix))
 
 
 def demo_name(episode: DemoEpisode, seed: int) -> str:

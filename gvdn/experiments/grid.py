@@ -30,13 +30,17 @@ from typing import TYPE_CHECKING, Any
 
 from gvdn.errors import ConfigError, DependencyNotInstalled, GvdnError
 from gvdn.experiments.methods import METHODS
+from gvdn.experiments import layout
+from gvdn.experiments.layout import CONFIG_FILE, DONE_FILE, METRICS_FILE
+from gvdn.world.loaders import HOUSE_SCANS
 
 if TYPE_CHECKING:
     from gvdn.experiments.config import ExperimentConfig
 
 log = logging.getLogger(__name__)
 
-PAPER_HOUSES: tuple[str, ...] = ("house-I", "house-II")
+PAPER_HOUSES: tuple[str, ...] = tuple(HOUSE_SCANS)
+"""house-I, house-II (`gvdn.world.loaders.HOUSE_SCANS`)"""
 PAPER_SEEDS: tuple[int, ...] = (0, 1, 2)
 PAPER_FRAMES = 1_750_000
 """navigation frames per run (paper §3.3)"""
@@ -54,7 +58,7 @@ MAX_CRASHES = 2
 ERROR_FILE = "error.txt"
 RUNNING_FILE = "running"
 """written by a worker when it starts a run, removed when the run returns or raises"""
-COLLECTED_FILES = ("config.toml", "metrics.csv", "done")
+COLLECTED_FILES = (CONFIG_FILE, METRICS_FILE, DONE_FILE)
 """what a Ray task sends back, so that results reach the driver without a shared filesystem"""
 
 
@@ -136,8 +140,8 @@ def _check_names(given: Sequence[str], what: str, known: list[str]) -> None:
 
 
 def run_name(config: ExperimentConfig) -> str:
-    """The run directory's name: ``<method>__<house>__<seed>``."""
-    return f"{config.method}__{config.house}__{config.seed}"
+    """The run directory's name: ``<method>__<house>__<seed>`` (`gvdn.experiments.layout`)."""
+    return layout.run_name(config.method, config.house, config.seed)
 
 
 def check_houses(houses: Sequence[str], data_dir: str | None) -> None:

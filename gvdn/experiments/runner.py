@@ -37,17 +37,19 @@ from gvdn.experiments.config import ExperimentConfig, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
 from gvdn.experiments.metrics import METRIC_COLUMNS
 from gvdn.experiments.storage import atomic_write_text, load_torch, read_csv, save_torch, write_csv
+from gvdn.experiments.layout import (  # the run directory's names, once
+    CHECKPOINT_FILE,
+    CONFIG_FILE,
+    DONE_FILE,
+    METRICS_FILE,
+    PENDING_FILE,
+    VOCABULARY_FILE,
+)
 from gvdn.experiments.tensorboard import TensorBoardLog
 from gvdn.experiments.training import GroupTrainer
 
 log = logging.getLogger(__name__)
 
-CONFIG_FILE = "config.toml"
-METRICS_FILE = "metrics.csv"
-CHECKPOINT_FILE = "checkpoint.pt"
-PENDING_FILE = "checkpoint.pt.pending"
-DONE_FILE = "done"
-VOCABULARY_FILE = "vocabulary.json"
 """the run's houses and its dialog vocabulary (the union of their categories)"""
 
 ProgressCallback = Callable[[int, dict[str, Any] | None], None]

@@ -29,20 +29,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.errors import ConfigError
+from gvdn.experiments.layout import CONFIG_FILE, DIALOGS_FILE, METRICS_FILE
 from gvdn.experiments.methods import METHODS
 from gvdn.experiments.results.worlds import UNRECORDED_WORLD, World, world_of_config
 from gvdn.experiments.storage import read_csv
+from gvdn.world.loaders import HOUSE_SCANS
 
 log = logging.getLogger(__name__)
 
-METRICS_FILE = "metrics.csv"
-CONFIG_FILE = "config.toml"
-DIALOGS_FILE = "dialogs.json"
-"""written by `gvdn.experiments.dialog_record` at the end of a run of a method that talks"""
 REPORT_FILE = "RESULTS.md"
 REPRODUCE_FILE = "reproduce.json"
 RUNS_DIR = "runs"
-PAPER_HOUSES = ("house-I", "house-II")
+PAPER_HOUSES = tuple(HOUSE_SCANS)
+"""house-I, house-II (`gvdn.world.loaders.HOUSE_SCANS`)"""
 RANDOM_SUCCESS = {"house-I": 0.067, "house-II": 0.042}
 """a uniformly random policy's success rate (docs/design.md §7: MatterSim transitions, noise on,
 1000 episodes)"""
