@@ -23,7 +23,7 @@ from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
 from gvdn.dialog.session import DialogResult, DialogRewards, DialogSession, OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
-from gvdn.envs.commands import CommandQueues
+from gvdn.envs.commands import CommandQueues, decide
 from gvdn.errors import ConfigError
 from gvdn.world.house import N_VIEWS
 from gvdn.world.navigation import DIALOG_ACTION
@@ -61,6 +61,22 @@ class DialogOutcome:
     """per robot: the operator settled on a room that is not the robot's (its commands mislead)"""
     results: dict[int, DialogResult] = field(default_factory=dict)
     """robot → its dialog, with the transcript (only when the coordinator records)"""
+
+
+@dataclass
+class HierarchyStep:
+    """What one `Coordinator.step` did."""
+
+    decision: StepDecision
+    actions: NDArray[np.int64]
+    """the actions stepped"""
+    asked: NDArray[np.bool_]
+    outcome: DialogOutcome | None
+    """the dialogs, None when nobody asked"""
+    poses_before: NDArray[np.int64]
+    rewards: NDArray[np.float64]
+    terminated: NDArray[np.bool_]
+    truncated: NDArray[np.bool_]
 
 
 class Coordinator:
@@ -112,16 +128,32 @@ class Coordinator:
             batch.hearing.rngs = list(hearing or [])
 
     def decide(self, obs: NDArray[np.float32], explore: bool, progress: float) -> StepDecision:
-        """Eq. 3 plus the trigger: commands first, then the rule trigger, then the policy."""
-        actions = self.central.act(obs, self.seeds, explore, progress).copy()
-        pending = self.queues.pending
-        if pending.any():
-            actions[pending] = self.queues.pop(pending)
-        triggered = np.zeros(len(actions), dtype=bool)
-        if self.trigger is not None:
-            triggered = self.trigger.fire(self.envs.poses // N_VIEWS, pending)
-            actions[triggered] = DIALOG
+        """Eq. 3 plus the trigger: commands first, then the rule trigger, then the policy
+        (`gvdn.envs.commands.decide`, the wrappers' and the web episode's rule too)."""
+        policy = self.central.act(obs, self.seeds, explore, progress)
+        actions, pending, triggered = decide(policy, self.queues, self.trigger, self.envs.poses // N_VIEWS)
         return StepDecision(actions, ~triggered, pending, triggered)
+
+    def step(
+        self,
+        obs: NDArray[np.float32],
+        explore: bool,
+        progress: float,
+        learn: bool,
+        live: NDArray[np.bool_] | None = None,
+    ) -> HierarchyStep:
+        """The one hierarchy step (docs/design.md §14) of every robot: pending commands →
+        trigger → policy (`decide`) → dialogs (`talk`, with ``learn`` the dialog agent observes
+        their turns) → move (`BatchedNavigation.step`: noise, success, truncation, rewards).
+        Robots outside ``live`` (an evaluation's finished episodes) step ``left`` and talk not.
+        Training and evaluation call it; it does not reset ended episodes."""
+        decision = self.decide(obs, explore=explore, progress=progress)
+        actions = decision.actions if live is None else np.where(live, decision.actions, 0)
+        asked = actions == DIALOG
+        outcome = self.talk(actions, explore, progress, learn=learn) if asked.any() else None
+        before = self.envs.poses.copy()
+        rewards, terminated, truncated = self.envs.step(actions, outcome.success if outcome else None)
+        return HierarchyStep(decision, actions, asked, outcome, before, rewards, terminated, truncated)
 
     def talk(self, actions: NDArray[np.int64], explore: bool, progress: float, learn: bool) -> DialogOutcome:
         """Algorithm 2 for every robot that asked: the dialogs run in lockstep, one batched

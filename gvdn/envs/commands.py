@@ -1,19 +1,50 @@
 """The operator's advised commands, queued per robot until executed (paper Eq. 3).
 
-One class for N robots: the training loop's coordinator and the one-robot `FollowCommands`
-wrapper (N = 1) both use it, so the rule "a pending command is executed before the policy
-decides again" lives once.
+One class for N robots: the training loop's coordinator, the one-robot `FollowCommands`
+wrapper (N = 1) and the web episode all use it, and `decide` is the hierarchy's precedence
+(docs/design.md §14: pending commands → trigger → policy) for all of them, so the rule "a
+pending command is executed before the policy decides again" lives once.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.world.navigation import MOVE_INDEX
+from gvdn.world.navigation import DIALOG_ACTION, MOVE_INDEX
+
+if TYPE_CHECKING:
+    from gvdn.dialog.rule_policy import RuleTrigger
+
+
+def decide(
+    policy_actions: NDArray[np.int64],
+    queues: CommandQueues | None,
+    trigger: RuleTrigger | None = None,
+    viewpoints: NDArray[np.int64] | None = None,
+    pending: NDArray[np.bool_] | None = None,
+) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.bool_]]:
+    """The hierarchy's choice of each robot's central action: its next pending command
+    (Eq. 3; popped from ``queues``), else a dialog where the RBD ``trigger`` fires at the
+    robot's viewpoint, else the policy's action. Returns ``(actions, commanded, triggered)``.
+
+    ``pending`` says who has a command when the queues live elsewhere (`AskByRule` reads it
+    from the wrapped `FollowCommands`); by default it is ``queues.pending``.
+    """
+    actions = policy_actions.copy()
+    if pending is None:
+        pending = queues.pending if queues is not None else np.zeros(len(actions), dtype=bool)
+    if queues is not None and pending.any():
+        actions[pending] = queues.pop(pending)
+    triggered = np.zeros(len(actions), dtype=bool)
+    if trigger is not None:
+        assert viewpoints is not None
+        triggered = trigger.fire(viewpoints, pending)
+        actions[triggered] = DIALOG_ACTION
+    return actions, pending, triggered
 
 
 class CommandQueues:

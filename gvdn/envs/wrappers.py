@@ -3,7 +3,8 @@
 Both substitute the action the policy chose, so any Gymnasium agent gets the paper's
 behaviour, and both report what really happened in ``info["executed_action"]``. They are the
 one-robot case of the classes the training loop uses for all its robots (`CommandQueues`,
-`RuleTrigger`), so the rules are the same code.
+`RuleTrigger`), and both choose through the hierarchy's one precedence rule
+(`gvdn.envs.commands.decide`, docs/design.md §14), so the rules are the same code.
 """
 
 from __future__ import annotations
@@ -14,11 +15,9 @@ import gymnasium as gym
 import numpy as np
 
 from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
-from gvdn.envs.commands import CommandQueues
-from gvdn.envs.navigation import DIALOG_ACTION
+from gvdn.envs.commands import CommandQueues, decide
 from gvdn.errors import ConfigError
-
-_ONE = np.ones(1, dtype=bool)
+from gvdn.world.navigation import DIALOG_ACTION
 
 
 class FollowCommands(gym.Wrapper):
@@ -42,8 +41,8 @@ class FollowCommands(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """Step the next pending command, or the policy's action when none is pending."""
-        followed = bool(self.queue.pending[0])
-        executed = int(self.queue.pop(_ONE)[0]) if followed else int(action)
+        chosen, commanded, _ = decide(np.array([int(np.asarray(action))]), self.queue)
+        executed, followed = int(chosen[0]), bool(commanded[0])
         obs, reward, terminated, truncated, info = self.env.step(executed)
         if executed == DIALOG_ACTION and info.get("commands"):
             self.queue.push(0, info["commands"])
@@ -90,9 +89,9 @@ class AskByRule(gym.Wrapper):
             raise ValueError(
                 f"expected a locomotive action in [0, {DIALOG_ACTION}), got {action!r}"
             )
-        asked = bool(self.trigger.fire(np.array([self._viewpoint]), np.array([self._pending]))[0])
-        if asked:
-            a = DIALOG_ACTION
+        chosen, _, triggered = decide(np.array([a]), None, self.trigger, np.array([self._viewpoint]),
+                                      pending=np.array([self._pending]))  # fmt: skip
+        a, asked = int(chosen[0]), bool(triggered[0])
         obs, reward, terminated, truncated, info = self.env.step(a)
         info.setdefault("executed_action", a)
         info["asked_by_rule"] = asked

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent
-from gvdn.agents.hierarchy import DIALOG, Coordinator, DialogOutcome, StepDecision
+from gvdn.agents.hierarchy import Coordinator, DialogOutcome, StepDecision
 from gvdn.dialog.session import OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.rules import World
@@ -148,13 +148,10 @@ def run_episodes(
     result = EvalResult.zeros(envs.n_envs)
     result.house = envs.house_index.copy()
     for number in range(1, config.task.max_steps + 1):
-        decision = coord.decide(envs.observations(), explore=False, progress=progress)
-        actions = np.where(done, 0, decision.actions)
-        asked = actions == DIALOG
-        outcome = coord.talk(actions, False, progress, learn=False) if asked.any() else None
-        before = envs.poses.copy()
-        rewards, terminated, truncated = envs.step(actions, outcome.success if outcome else None)
         live = ~done
+        step = coord.step(envs.observations(), explore=False, progress=progress, learn=False, live=live)
+        decision, actions, asked, outcome = step.decision, step.actions, step.asked, step.outcome
+        rewards, terminated, truncated, before = step.rewards, step.terminated, step.truncated, step.poses_before
         result.reward += np.where(live, rewards, 0.0)
         result.nav_steps += live & (actions < N_MOVES)
         if outcome is not None:

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent, Logs, Transitions
-from gvdn.agents.hierarchy import DIALOG, Coordinator
+from gvdn.agents.hierarchy import Coordinator
 from gvdn.agents.networks import set_torch_determinism
 from gvdn.agents.registry import build_central, build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
@@ -199,14 +199,10 @@ class GroupTrainer:
         if self.schedule is not None and self.frames == 0:
             self.schedule.warm_start()  # before the first frame; no frame is spent on it
         obs = envs.observations()
-        obs_poses = envs.poses.copy()
-        decision = coord.decide(obs, explore=True, progress=self.progress)
-        actions = decision.actions
-        asked = actions == DIALOG
-        outcome = (
-            coord.talk(actions, True, self.progress, learn=self.learns_dialog) if asked.any() else None
-        )
-        rewards, terminated, truncated = envs.step(actions, outcome.success if outcome else None)
+        step = coord.step(obs, explore=True, progress=self.progress, learn=self.learns_dialog)
+        decision, actions, asked, outcome = step.decision, step.actions, step.asked, step.outcome
+        rewards, terminated, truncated = step.rewards, step.terminated, step.truncated
+        obs_poses = step.poses_before
         next_obs = envs.observations()
         self.central.observe(Transitions(seeds, obs, actions, rewards, next_obs, terminated,
                                          truncated, decision.learn, ~decision.commanded))  # fmt: skip

@@ -32,10 +32,13 @@ from gvdn.errors import GvdnError
 from gvdn.web.robots import DIALOG, Robot, RobotGone, RobotPlayer
 from gvdn.world.house import N_VIEWS, House
 from gvdn.envs.rules import MOVED, EpisodeRules
-from gvdn.world.navigation import MOVE_NAMES, N_MOVES, move_poses, pose_parts, transitions
+from gvdn.envs.commands import CommandQueues, decide
+from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts, step_poses, transitions
 from gvdn.world.task import Target
 
 log = logging.getLogger(__name__)
+_NO_CHOICE = np.zeros(1, dtype=np.int64)
+"""the policy's action where a pending command decides (the robot is not asked then)"""
 
 WAITING = "waiting_for_operator"
 MOVING = "robot_moving"
@@ -158,7 +161,8 @@ class Episode:
         self._change = asyncio.Event()
         self._answer: asyncio.Future[Answer] | None = None
         self._dialog: DialogRecord | None = None
-        self._commands: list[str] = []
+        self._commands = CommandQueues(1, self.operator_config.max_commands)
+        """the operator's commands still to execute (the training loop's queues, one robot)"""
         # the rules of an episode (success, the step limit) are the environments' own
         no_features = np.zeros((self.house.n_poses, 0), dtype=np.float32)
         self._rules = EpisodeRules(self.house, [spec.target], no_features, max_steps=robot.max_steps)
@@ -261,10 +265,9 @@ class Episode:
         table = transitions(self.house)
         for step in range(1, self.robot.max_steps + 1):
             self.steps = step
-            if self._commands:
-                command = self._commands.pop(0)
-                action, source = MOVE_INDEX[command], "command"
-                self.player.hear({"event": "command", "command": command})
+            if self._commands.pending[0]:  # the hierarchy's precedence: a command first
+                action, source = int(decide(_NO_CHOICE, self._commands)[0][0]), "command"
+                self.player.hear({"event": "command", "command": MOVE_NAMES[action]})
             else:
                 action = await self._robot(self.player.decide(self.pose))
                 if not 0 <= action <= DIALOG:
@@ -287,12 +290,9 @@ class Episode:
         self.end_reason = f"{self.robot.max_steps} steps without reaching the target"
 
     def _move(self, table: Any, action: int) -> int:
-        """The pose after one central step, with action noise (a dialog stays still)."""
-        moving = action < N_MOVES
-        ok = self._noise_rng.random(1, dtype=np.float32) >= self.robot.noise
-        after = move_poses(table, np.array([self.pose]), np.array([min(action, N_MOVES - 1)]),
-                           ok if self.robot.noise > 0 else None, np.array([moving]))  # fmt: skip
-        return int(after[0])
+        """The pose after one central step, with action noise (a dialog stays still): the
+        simulator's one noise draw and move, `step_poses`, for one robot."""
+        return step_poses(table, self.pose, action, self._noise_rng, self.robot.noise, action < N_MOVES)
 
     def _step_record(
         self, table: Any, step: int, action: int, source: str, before: int
@@ -354,7 +354,7 @@ class Episode:
             ended = "operator_closing"
         else:
             ended = "max_turns"
-        self._commands = list(result.commands)
+        self._commands.push(0, result.commands)
         self._end_dialog(ended)
 
     async def _wait_for_operator(self) -> Answer:
