@@ -32,12 +32,14 @@ from gvdn.dialog.operator import (
     YOU_JUST_SAID,
     OperatorConfig,
     commands_table,
+    dialog_over,
+    dialog_success,
     operator_act,
     reply_code,
     representative_pose,
     room_masks,
 )
-from gvdn.dialog.session import DialogResult, DialogRewards
+from gvdn.dialog.session import DialogResult, DialogRewards, turn_reward
 from gvdn.dialog.state import StateLayout, visible_categories
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES
@@ -229,13 +231,9 @@ class DialogBatch:
         code = reply_code(heard_kind, n_left)
         self._reply(rows, code)
         self.turn[rows] += 1
-        reward = np.full(len(rows), self.rewards.per_turn)
-        over = self.ended_by_operator[rows] | (self.turn[rows] >= self.config.max_turns)
-        if over.any():
-            ended = rows[over]
-            self.done[ended] = True
-            success = self.success[ended]
-            reward[over] += np.where(success, self.rewards.success, self.rewards.failure)
+        over = dialog_over(self.ended_by_operator[rows], self.turn[rows], self.config.max_turns)
+        self.done[rows[over]] = True
+        reward = turn_reward(self.rewards, over, self.success[rows])
         self.total_reward[rows] += reward
         self._encode(rows, kind, category)
         if self.record:
@@ -245,7 +243,7 @@ class DialogBatch:
     @property
     def success(self) -> NDArray[np.bool_]:
         """Per row: the operator found the robot's true room and gave commands."""
-        return (self.believed == self.true_room) & (self.n_commands > 0)
+        return dialog_success(self.believed, self.true_room, self.n_commands)
 
     # -- the operator's reply ----------------------------------------------------------------
 

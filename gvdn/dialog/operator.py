@@ -151,6 +151,18 @@ def operator_act(name: str, last: DialogAct | None) -> DialogAct:
     return DialogAct(name)
 
 
+def dialog_success(believed: Any, true_room: Any, n_commands: Any) -> Any:
+    """A dialog succeeded: the operator settled on the robot's true room and gave commands
+    (docs/design.md §5). Ints or numpy arrays alike: `Operator` and `DialogBatch` apply it."""
+    return (believed == true_room) & (n_commands > 0)
+
+
+def dialog_over(ended_by_operator: Any, turn: Any, max_turns: int) -> Any:
+    """A dialog is over when the operator ended it (commands or closing) or after
+    ``max_turns`` turns (ints or numpy arrays alike: `DialogSession` and `DialogBatch`)."""
+    return ended_by_operator | (turn >= max_turns)
+
+
 def commands_table(
     house: House, target: Target, limit: int = MAX_COMMANDS
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -218,7 +230,7 @@ class Operator:
     @property
     def success(self) -> bool:
         """The dialog succeeded: the operator found the robot's true room and gave commands."""
-        return self.believed_room == self.true_room and bool(self.commands)
+        return bool(dialog_success(self.believed_room, self.true_room, len(self.commands)))
 
     def reply(self, act: DialogAct) -> DialogAct:
         """The operator's answer to one robot act (the dialog may end: see `done`)."""

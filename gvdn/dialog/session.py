@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from gvdn.dialog.acts import DialogAct, house_actions
 from gvdn.dialog.hearing import hear_act
-from gvdn.dialog.operator import Operator, OperatorConfig
+from gvdn.dialog.operator import Operator, OperatorConfig, dialog_over
 from gvdn.dialog.state import DialogState
 from gvdn.world.house import House
 from gvdn.world.perception import Perception, make_perception
@@ -44,6 +44,12 @@ class DialogRewards:
     """−max_turn otherwise"""
     per_turn: float = -1.0
     """every turn, "to encourage shorter dialogs\""""
+
+
+def turn_reward(rewards: DialogRewards, over: Any, success: Any) -> Any:
+    """A turn's reward: ``per_turn``, plus the success or failure bonus on a dialog's last turn
+    (bools or numpy arrays alike: `DialogSession` and `DialogBatch` both score with it)."""
+    return rewards.per_turn + np.where(over, np.where(success, rewards.success, rewards.failure), 0.0)
 
 
 @dataclass(frozen=True)
@@ -120,10 +126,8 @@ class DialogSession:
         self.state.update(robot_act, answer)
         self.transcript += [("robot", robot_act), ("operator", answer)]
         self.history.append(robot_act.name)
-        reward = self.rewards.per_turn
-        if self.operator.done or self.state.turn >= self.config.max_turns:
-            self.done = True
-            reward += self.rewards.success if self.operator.success else self.rewards.failure
+        self.done = bool(dialog_over(self.operator.done, self.state.turn, self.config.max_turns))
+        reward = float(turn_reward(self.rewards, self.done, self.done and self.operator.success))
         self.total_reward += reward
         return reward
 
