@@ -193,9 +193,9 @@ def _target(house: House, category: str | None, rng: np.random.Generator) -> Tar
 
 
 def _random_start(house: House, target: Target, rng: np.random.Generator) -> int:
-    if target.start_poses.size == 0:
-        raise ConfigError(f"target {target.category!r} has no start pose in {house.name}")
-    return int(target.start_poses[int(rng.integers(target.start_poses.size))])
+    from gvdn.world.task import draw_start
+
+    return draw_start(target, rng, house.name)
 
 
 # -- printing -------------------------------------------------------------------------------

@@ -40,7 +40,7 @@ from gvdn.dialog.operator import (
     room_masks,
 )
 from gvdn.dialog.session import DialogResult, DialogRewards, turn_reward
-from gvdn.dialog.state import StateLayout, visible_categories
+from gvdn.dialog.state import StateLayout, encode_turns, visible_categories
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES
 from gvdn.world.perception import Perception, make_perception
@@ -286,19 +286,10 @@ class DialogBatch:
     # -- the state vector (gvdn.dialog.state's layout) ---------------------------------------
 
     def _encode(self, rows: NDArray[np.int64], kind: NDArray[np.int64], category: NDArray[np.int64]) -> None:
-        lay, vec = self.layout, self.vectors
-        vec[rows, : lay.robot_act] = 0.0  # operator act and slots
-        vec[rows, lay.robot_act : lay.informed] = 0.0
-        vec[rows, lay.turn : lay.turn + lay.max_turns] = 0.0
-        vec[rows, self.op_act[rows]] = 1.0
-        for bit in range(len(SLOTS)):
-            has = (self.op_slots[rows] >> bit & 1).astype(bool)
-            vec[rows[has], len(OPERATOR_ACTS) + bit] = 1.0
-        vec[rows, lay.robot_act + kind] = 1.0
-        vec[rows, lay.turn + np.minimum(self.turn[rows], lay.max_turns - 1)] = 1.0
+        encode_turns(self.vectors, rows, self.layout, self.op_act[rows], self.op_slots[rows], kind,
+                     self.turn[rows], category)  # fmt: skip
         informs = category >= 0
         self.informed[rows[informs], category[informs]] = True
-        vec[rows[informs], lay.informed + category[informs]] = 1.0
 
     # -- records -------------------------------------------------------------------------------
 

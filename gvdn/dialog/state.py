@@ -65,6 +65,46 @@ class StateLayout:
         return self.turn + self.max_turns
 
 
+def encode_turns(
+    vectors: NDArray[np.float32],
+    rows: NDArray[np.int64],
+    layout: StateLayout,
+    op_act: NDArray[np.int64],
+    op_slots: NDArray[np.int64],
+    kind: NDArray[np.int64],
+    turn: NDArray[np.int64],
+    category: NDArray[np.int64],
+) -> None:
+    """Write a turn into the state vectors ``vectors[rows]``, the one encoding of a dialog
+    state (`DialogState`'s one dialog, `gvdn.dialog.batch.DialogBatch`'s rows): the operator's
+    act (index in OPERATOR_ACTS) and slots (bits over SLOTS), the robot's act (index in
+    ROBOT_ACTS), the turn one-hot (the last entry from ``max_turns - 1`` on) and the category the
+    robot informed (-1: none; informed entries are never cleared). Objs stay as they were."""
+    lay, vec = layout, vectors
+    vec[rows, : lay.robot_act] = 0.0  # operator act and slots
+    vec[rows, lay.robot_act : lay.informed] = 0.0
+    vec[rows, lay.turn : lay.turn + lay.max_turns] = 0.0
+    vec[rows, op_act] = 1.0
+    for bit in range(len(SLOTS)):
+        has = (op_slots >> bit & 1).astype(bool)
+        vec[rows[has], len(OPERATOR_ACTS) + bit] = 1.0
+    vec[rows, lay.robot_act + kind] = 1.0
+    vec[rows, lay.turn + np.minimum(turn, lay.max_turns - 1)] = 1.0
+    informs = category >= 0
+    vec[rows[informs], lay.informed + category[informs]] = 1.0
+
+
+def slot_bits(act: DialogAct) -> int:
+    """An act's slots (informed or requested) as bits over SLOTS."""
+    bits = 0
+    for slot in (*act.inform_slots, *act.request_slots):
+        bits |= 1 << SLOTS.index(slot)
+    return bits
+
+
+_ROW = np.zeros(1, dtype=np.int64)
+
+
 def visible_categories(
     house: House, viewpoint_index: int, perception: str | Perception | None
 ) -> list[str]:
@@ -91,37 +131,25 @@ class DialogState:
         self.informed: list[str] = []
         self.robot_act: DialogAct | None = None
         self.operator_act: DialogAct | None = None
-        layout = StateLayout(len(self.vocabulary), max_turns)
-        self._robot_base = layout.robot_act
-        self._informed_base = layout.informed
-        self._turn_base = layout.turn
-        self._vec = np.zeros(layout.dim, dtype=np.float32)
-        self._vec[[layout.objs + self.index[c] for c in self.visible]] = 1.0
-        self._vec[self._turn_base] = 1.0
-        self._set: list[int] = [self._turn_base]  # entries to clear at the next turn
+        self.layout = StateLayout(len(self.vocabulary), max_turns)
+        self._vec = np.zeros(self.layout.dim, dtype=np.float32)
+        self._vec[[self.layout.objs + self.index[c] for c in self.visible]] = 1.0
+        self._vec[self.layout.turn] = 1.0
 
     def update(self, robot_act: DialogAct, operator_act: DialogAct) -> None:
-        """Record one turn."""
+        """Record one turn (`encode_turns` of this one dialog)."""
         self.turn += 1
         self.robot_act, self.operator_act = robot_act, operator_act
-        vec = self._vec
-        vec[self._set] = 0.0  # the previous turn's acts, slots and turn
-        on = [
-            OPERATOR_ACTS.index(operator_act.act),
-            self._robot_base + ROBOT_ACTS.index(robot_act.act),
-        ]
-        on += [
-            len(OPERATOR_ACTS) + SLOTS.index(slot)
-            for slot in (*operator_act.inform_slots, *operator_act.request_slots)
-        ]
-        on.append(self._turn_base + min(self.turn, self.max_turns - 1))
-        vec[on] = 1.0
-        self._set = on
+        category = -1
         if robot_act.act == "inform":
-            category = str(robot_act.inform_slots.get("object"))
-            if category not in self.informed:
-                self.informed.append(category)
-                vec[self._informed_base + self.index[category]] = 1.0
+            name = str(robot_act.inform_slots.get("object"))
+            if name not in self.informed:
+                self.informed.append(name)
+            category = self.index[name]
+        encode_turns(self._vec[None], _ROW, self.layout,
+                     np.array([OPERATOR_ACTS.index(operator_act.act)]), np.array([slot_bits(operator_act)]),
+                     np.array([ROBOT_ACTS.index(robot_act.act)]), np.array([self.turn]),
+                     np.array([category]))  # fmt: skip
 
     def vector(self) -> NDArray[np.float32]:
         """The state vector (see the module docstring for its layout)."""

@@ -6,8 +6,8 @@ from gymnasium.envs.registration import register, registry
 
 from gvdn.envs.dialog import DialogEnv
 from gvdn.envs.navigation import DIALOG_ACTION, NavigationEnv
-from gvdn.envs.vector import NavigationVectorEnv
 from gvdn.envs.rewards import NavigationRewards
+from gvdn.envs.vector import NavigationVectorEnv
 from gvdn.envs.wrappers import AskByRule, FollowCommands
 
 ENV_IDS = ("gvdn/Navigation-v0", "gvdn/Dialog-v0")

@@ -16,10 +16,9 @@ from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.session import DialogRewards, DialogSession
 from gvdn.dialog.state import state_dim
 from gvdn.envs.setup import resolve_house, resolve_start_pose
-from gvdn.errors import ConfigError
 from gvdn.world.house import House
 from gvdn.world.perception import Perception, make_perception
-from gvdn.world.task import MAX_START_DISTANCE, choose_targets, make_target
+from gvdn.world.task import MAX_START_DISTANCE, choose_targets, draw_start, make_target
 
 
 class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
@@ -110,10 +109,8 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
             target = self.targets[int(self.np_random.integers(len(self.targets)))]
         if options.get("start_pose") is not None:
             pose = resolve_start_pose(self.house, options["start_pose"])
-        elif target.start_poses.size == 0:
-            raise ConfigError(f"target {target.category!r} has no start pose in {self.house.name}")
         else:
-            pose = int(target.start_poses[self.np_random.integers(target.start_poses.size)])
+            pose = draw_start(target, self.np_random, self.house.name)
         self._session = DialogSession(
             self.house, target, pose, self.operator_config, self.rewards, perception=self.perception,
             rng=self.np_random,

@@ -24,11 +24,10 @@ from gvdn.dialog.ceiling import ceiling_dialogs, probe_pose, probe_viewpoints
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.session import DialogRewards
 from gvdn.dialog.state import visible_categories
+from gvdn.experiments.layout import DIALOGS_FILE  # noqa: F401  (re-exported: its file name)
 from gvdn.world.house import House
 from gvdn.world.perception import Perception
 from gvdn.world.task import Target
-
-DIALOGS_FILE = "dialogs.json"
 
 
 def dialog_record(trainer: Any, seed_index: int) -> dict[str, Any] | None:

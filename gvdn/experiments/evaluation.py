@@ -22,6 +22,7 @@ from gvdn.envs.rules import World
 from gvdn.experiments.config import ExperimentConfig
 from gvdn.experiments.dialog_schedule import dialog_streams
 from gvdn.world.navigation import N_MOVES
+from gvdn.world.task import draw_start
 
 
 @dataclass
@@ -96,11 +97,8 @@ def evaluation_set(world: World, seed: int, n: int) -> tuple[NDArray[np.int64], 
             picked.append((h, int(rng.integers(len(world.targets[h])))))
     first = np.concatenate([[0], np.cumsum([len(ts) for ts in world.targets])[:-1]])
     targets = np.array([first[h] + t for h, t in picked], dtype=np.int64)
-    poses = np.array(
-        [offsets[h] + world.targets[h][t].start_poses[rng.integers(world.targets[h][t].start_poses.size)]
-         for h, t in picked],
-        dtype=np.int64,
-    )  # fmt: skip
+    poses = np.array([offsets[h] + draw_start(world.targets[h][t], rng, world.houses[h].name)
+                      for h, t in picked], dtype=np.int64)  # fmt: skip
     return targets, poses
 
 

@@ -29,9 +29,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gvdn.errors import ConfigError, DependencyNotInstalled, GvdnError
-from gvdn.experiments.methods import METHODS
 from gvdn.experiments import layout
 from gvdn.experiments.layout import CONFIG_FILE, DONE_FILE, METRICS_FILE
+from gvdn.experiments.methods import METHODS
 from gvdn.world.loaders import HOUSE_SCANS
 
 if TYPE_CHECKING:

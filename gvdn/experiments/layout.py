@@ -12,6 +12,7 @@ CHECKPOINT_FILE = "checkpoint.pt"
 PENDING_FILE = "checkpoint.pt.pending"
 DONE_FILE = "done"
 VOCABULARY_FILE = "vocabulary.json"
+"""the run's houses and its dialog vocabulary (the union of their categories)"""
 DIALOGS_FILE = "dialogs.json"
 """written by `gvdn.experiments.dialog_record` at the end of a run of a method that talks"""
 

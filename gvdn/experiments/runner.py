@@ -35,8 +35,6 @@ import torch
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
-from gvdn.experiments.metrics import METRIC_COLUMNS
-from gvdn.experiments.storage import atomic_write_text, load_torch, read_csv, save_torch, write_csv
 from gvdn.experiments.layout import (  # the run directory's names, once
     CHECKPOINT_FILE,
     CONFIG_FILE,
@@ -45,12 +43,12 @@ from gvdn.experiments.layout import (  # the run directory's names, once
     PENDING_FILE,
     VOCABULARY_FILE,
 )
+from gvdn.experiments.metrics import METRIC_COLUMNS
+from gvdn.experiments.storage import atomic_write_text, load_torch, read_csv, save_torch, write_csv
 from gvdn.experiments.tensorboard import TensorBoardLog
 from gvdn.experiments.training import GroupTrainer
 
 log = logging.getLogger(__name__)
-
-"""the run's houses and its dialog vocabulary (the union of their categories)"""
 
 ProgressCallback = Callable[[int, dict[str, Any] | None], None]
 """``progress(frames, row_or_None)``: frames of each seed so far; the first seed's new row"""

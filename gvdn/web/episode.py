@@ -28,13 +28,13 @@ from gvdn.dialog.nlg import render
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.operator_log import LOG_VERSION, LogWriter
 from gvdn.dialog.session import DialogSession
+from gvdn.envs.commands import CommandQueues, decide
+from gvdn.envs.rules import MOVED, EpisodeRules
 from gvdn.errors import GvdnError
 from gvdn.web.robots import DIALOG, Robot, RobotGone, RobotPlayer
 from gvdn.world.house import N_VIEWS, House
-from gvdn.envs.rules import MOVED, EpisodeRules
-from gvdn.envs.commands import CommandQueues, decide
 from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts, step_poses, transitions
-from gvdn.world.task import Target
+from gvdn.world.task import Target, draw_start
 
 log = logging.getLogger(__name__)
 _NO_CHOICE = np.zeros(1, dtype=np.int64)
@@ -72,10 +72,7 @@ def draw_episode(house: House, targets: list[Target], target: str | None, seed: 
             names = ", ".join(t.category for t in targets)
             raise ConfigError(f"unknown target {target!r} in {house.name}: use one of {names}")
         chosen = matches[0]
-    if chosen.start_poses.size == 0:
-        raise ConfigError(f"target {chosen.category!r} has no start pose in {house.name}")
-    start = int(chosen.start_poses[int(rng.integers(chosen.start_poses.size))])
-    return EpisodeSpec(house, chosen, start, seed)
+    return EpisodeSpec(house, chosen, draw_start(chosen, rng, house.name), seed)
 
 
 def act_label(act: DialogAct) -> str:

@@ -19,8 +19,8 @@ import numpy as np
 
 from gvdn.dialog.rule_policy import RuleTrigger
 from gvdn.dialog.session import DialogSession
+from gvdn.envs.commands import decide
 from gvdn.errors import ConfigError
-from gvdn.web.robots import DIALOG
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import Target
 
@@ -101,15 +101,16 @@ class RunPlayer:
         self.trigger = trigger
 
     async def decide(self, pose: int) -> int:
-        """The RBD trigger (nav-rbd runs), else the central policy's greedy action."""
+        """The RBD trigger (nav-rbd runs), else the central policy's greedy action: the
+        hierarchy's choice (`gvdn.envs.commands.decide`; the episode has executed any pending
+        command before asking)."""
         t = self.robot.trainer
-        if self.trigger is not None and self.trigger.fire(
-            np.array([pose // N_VIEWS]), np.zeros(1, dtype=bool)
-        )[0]:
-            return DIALOG
         envs = self.robot._envs
         envs.set_episodes(np.array([self.target_index]), np.array([pose]))
-        return int(t.central.act(envs.observations(), _SEED_0, False, t.progress)[0])
+        policy = t.central.act(envs.observations(), _SEED_0, False, t.progress)
+        actions, _, _ = decide(policy, None, self.trigger, np.array([pose // N_VIEWS]),
+                               pending=np.zeros(1, dtype=bool))  # fmt: skip
+        return int(actions[0])
 
     async def say(self, session: DialogSession) -> int:
         """The run's dialog agent, greedy."""

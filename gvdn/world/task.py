@@ -59,6 +59,16 @@ class Target:
         return float(self.distance[self.start_poses].mean())
 
 
+def draw_start(target: Target, rng: np.random.Generator, house: str) -> int:
+    """A start pose drawn uniformly among ``target``'s (docs/design.md §3) with one
+    ``rng.integers`` call: the draw of fixed episodes (the evaluation set, the web episode,
+    `gvdn/Dialog-v0`, ``gvdn dialog``). Training episodes, the single env's and the vector
+    env's are drawn by `gvdn.envs.rules.EpisodeRules.draw_episodes`."""
+    if target.start_poses.size == 0:
+        raise ConfigError(f"target {target.category!r} has no start pose in {house}")
+    return int(target.start_poses[int(rng.integers(target.start_poses.size))])
+
+
 def box_contains_centre(box: Sequence[int]) -> bool:
     """Whether a box ``(x, y, w, h)`` contains the image centre (edges inclusive)."""
     x, y, w, h = box
