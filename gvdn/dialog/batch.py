@@ -2,10 +2,12 @@
 
 `DialogSession` plays one dialog with objects (acts as `DialogAct` frames, a transcript); the
 training loop plays hundreds per step, where that costs more than learning. `DialogBatch`
-plays them with array operations and the *same* rules: the operator's choice of reply is
-`gvdn.dialog.operator.reply_code` (one function for both), the candidate rooms shrink by
-`room_masks`, commands come from the operator's plan table, and the state vector has
-`gvdn.dialog.state`'s layout. A test plays every script of a hand-written operator (docs/design.md §5)
+plays them with array operations and the *same* rules, each one function that both call: the
+operator's choice of reply is `gvdn.dialog.operator.reply_code` and its act `REPLY_ACTS`, the
+candidate rooms shrink by `room_masks`, commands come from the operator's plan table
+(`commands_table`), a dialog ends by `dialog_over`, succeeds by `dialog_success` and is
+scored by `gvdn.dialog.session.turn_reward`, the state vector is written by
+`gvdn.dialog.state.encode_turns`, and mishearing is `gvdn.dialog.hearing.hear`. A test plays every script of a hand-written operator (docs/design.md §5)
 through both and compares replies, states, rewards and outcomes.
 
 Rows are dialogs; `start` adds dialogs from robot poses, `step` plays one robot act in each
@@ -26,9 +28,8 @@ from gvdn.dialog.hearing import BatchHearing
 from gvdn.dialog.operator import (
     CLOSING,
     COMMANDS,
-    GREETING,
     REPEAT,
-    REQUEST,
+    REPLY_ACTS,
     YOU_JUST_SAID,
     OperatorConfig,
     commands_table,
@@ -40,7 +41,7 @@ from gvdn.dialog.operator import (
     room_masks,
 )
 from gvdn.dialog.session import DialogResult, DialogRewards, turn_reward
-from gvdn.dialog.state import StateLayout, encode_turns, visible_categories
+from gvdn.dialog.state import StateLayout, encode_turns, slot_bits, visible_categories
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES
 from gvdn.world.perception import Perception, make_perception
@@ -104,13 +105,15 @@ def dialog_tables(
 
 
 _KIND = {name: i for i, name in enumerate(ROBOT_ACTS)}
-_CODE_ACT = np.array([_OP_INDEX[name] for name in (
-    "greeting", "request", "inform", "not_clear", "welcome", "closing", "request", "you_just_said"
-)])  # fmt: skip
-"""reply code → operator act (REPEAT's entry is replaced by the act it repeats)"""
-_CODE_SLOTS = np.zeros(8, dtype=np.int64)
-_CODE_SLOTS[[GREETING, REQUEST]] = _SLOT_BIT["object"]
-_CODE_SLOTS[COMMANDS] = _SLOT_BIT["room"] | _SLOT_BIT["commands"]
+_CODE_ACT = np.array([_OP_INDEX[name] for name in REPLY_ACTS])
+"""reply code → operator act (`REPLY_ACTS`; REPEAT's entry is replaced by the act it repeats)"""
+_CODE_SLOTS = np.array(
+    [slot_bits(DialogAct("inform", {"room": "", "commands": ()}) if code == COMMANDS
+               else operator_act(name, None)) for code, name in enumerate(REPLY_ACTS)],
+    dtype=np.int64,
+)  # fmt: skip
+"""reply code → the slot bits of its act (`operator_act`'s frames; REPEAT's and YOU_JUST_SAID's
+are replaced by those of the act they repeat)"""
 
 
 class DialogBatch:

@@ -104,6 +104,12 @@ def representative_pose(house: House, room: int) -> int | None:
 
 GREETING, REQUEST, COMMANDS, NOT_CLEAR, WELCOME, CLOSING, REPEAT, YOU_JUST_SAID = range(8)
 """what the operator answers: the codes of `reply_code`"""
+REPLY_ACTS: tuple[str, ...] = (
+    "greeting", "request", "inform", "not_clear", "welcome", "closing", "request", "you_just_said"
+)  # fmt: skip
+"""reply code → the operator act it answers with (COMMANDS: an inform of the room and commands;
+REPEAT: the last act again, a request before any), for `Operator` and `DialogBatch` alike"""
+
 def _reply_rule(kind: str, n_left: int) -> int:
     """The operator's reply to a robot act of ``kind`` with ``n_left`` (0, 1 or 2 = several)
     candidate rooms left after the act (an inform has already narrowed them):
@@ -253,9 +259,7 @@ class Operator:
             self.done = True
         if code == REPEAT:
             return self.last_act or ASK_FOR_OBJECTS
-        names = {GREETING: "greeting", REQUEST: "request", NOT_CLEAR: "not_clear",
-                 WELCOME: "welcome", CLOSING: "closing", YOU_JUST_SAID: "you_just_said"}  # fmt: skip
-        return operator_act(names[code], self.last_act)
+        return operator_act(REPLY_ACTS[code], self.last_act)
 
     def _give_commands(self, room: int) -> DialogAct:
         self.believed_room = room
