@@ -26,6 +26,7 @@ from gvdn.world.navigation import (
     DIALOG_ACTION,
     MOVE_NAMES,
     N_MOVES,
+    Float32Uniforms,
     pose_parts,
     step_poses,
 )
@@ -169,6 +170,8 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         self._dialog_turns = 0
         self._success = False
         self._episode_policy: DialogPolicy | None = None
+        self._uniforms: Float32Uniforms | None = None
+        """the noise's uniforms, drawn from ``np_random`` in blocks (`Float32Uniforms`)"""
 
     # -- set-up -----------------------------------------------------------------------------
 
@@ -226,7 +229,9 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         else:
             raise ValueError(f"expected an action in [0, {self.action_space.n}), got {action!r}")
         # the batched simulator's step of one robot: one noise draw per step, dialogs included
-        self._pose = step_poses(self._next_flat, self._pose, a, self.np_random, self.noise, kind == MOVED)
+        if self._uniforms is None or self._uniforms.rng is not self._np_random:
+            self._uniforms = Float32Uniforms(self.np_random)
+        self._pose = step_poses(self._next_flat, self._pose, a, self._uniforms, self.noise, kind == MOVED)
         self._steps += 1
         reward, terminated, truncated = self.rules.outcome(
             kind, self._target_index, self._pose, self._steps
@@ -237,6 +242,23 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
             self._dialog_info(info, result)
         obs = self.rules.obs[self._target_index][self._pose].copy()
         return obs, reward, terminated, truncated, info
+
+    def _sync(self) -> None:
+        """Before another draw from ``np_random``: the generator as single noise draws leave it."""
+        if self._uniforms is not None:
+            self._uniforms.sync()
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The env's generator (Gymnasium's), left where the single draws of the noise would
+        leave it, so that whatever draws from it next draws what the batched robot would."""
+        self._sync()
+        return super().np_random
+
+    @np_random.setter
+    def np_random(self, value: np.random.Generator) -> None:
+        self._uniforms = None
+        gym.Env.np_random.fset(self, value)  # type: ignore[attr-defined]
 
     def _dialog(self) -> DialogResult:
         result = play_dialog(self, self._target_index, self._pose, self._episode_policy, self.np_random)

@@ -21,7 +21,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -222,6 +222,42 @@ def draw_noise(
     return np.concatenate([rng.random(per_stream, dtype=np.float32) for rng in rngs]) >= noise
 
 
+class Float32Uniforms:
+    """A generator's float32 uniforms for one robot, drawn in blocks but handed out, and left
+    in the generator, exactly as one ``rng.random(dtype=np.float32)`` call each would.
+
+    One call per step costs a microsecond, a block's element a tenth of it. Before anything else
+    draws from ``rng``, `sync` puts the generator where the single draws would have left it
+    (it replays the used part of the block), so the stream is the batched simulator's.
+    """
+
+    BLOCK = 256
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self._block: list[float] = []
+        self._used = 0
+        self._state: dict[str, Any] | None = None
+
+    def next(self) -> float:
+        """The next uniform (an exact float32 value, as a Python float)."""
+        if self._used == len(self._block):
+            self._state = self.rng.bit_generator.state
+            self._block = self.rng.random(self.BLOCK, dtype=np.float32).tolist()
+            self._used = 0
+        u = self._block[self._used]
+        self._used += 1
+        return u
+
+    def sync(self) -> None:
+        """Leave the generator as if only the uniforms handed out had been drawn."""
+        if self._state is not None and self._used < len(self._block):
+            self.rng.bit_generator.state = self._state
+            if self._used:
+                self.rng.random(self._used, dtype=np.float32)
+        self._block, self._used, self._state = [], 0, None
+
+
 def move_poses(
     table: TransitionTable | NDArray[np.integer],
     poses: NDArray[np.integer],
@@ -243,11 +279,17 @@ def move_poses(
     return moved if go is None else np.where(go, moved, poses)
 
 
+@lru_cache(maxsize=16)
+def _float32(x: float) -> float:
+    """``x`` rounded to float32 (numpy compares a float32 array with a Python float so)."""
+    return float(np.float32(x))
+
+
 def step_poses(
     table: TransitionTable | NDArray[np.integer],
     poses: NDArray[np.integer] | int,
     actions: NDArray[np.integer] | int,
-    rngs: np.random.Generator | Sequence[np.random.Generator],
+    rngs: np.random.Generator | Float32Uniforms | Sequence[np.random.Generator],
     noise: float = ACTION_NOISE,
     moving: NDArray[np.bool_] | bool | None = None,
 ) -> Any:
@@ -256,14 +298,20 @@ def step_poses(
     of equally many robots); the move is `move_poses`. The batched simulator, the single env
     and the web episode all step through this function.
 
-    ``poses`` and ``actions`` may be plain ints (one robot, one generator): the same draw
-    (a float32 uniform is one of `draw_noise`'s) and the same move in Python numbers, ten
-    times cheaper than arrays of one, for the single env."""
+    ``poses`` and ``actions`` may be plain ints (one robot, one generator or its
+    `Float32Uniforms`): the same draw (a float32 uniform is one of `draw_noise`'s, compared
+    with ``noise`` in float32 as numpy compares them) and the same move in Python numbers, for
+    the single env."""
     if isinstance(poses, int):
-        assert isinstance(rngs, np.random.Generator)
         go = moving is None or bool(moving)
-        if noise > 0.0 and rngs.random(dtype=np.float32) < noise:
-            go = False
+        if noise > 0.0:
+            if isinstance(rngs, Float32Uniforms):
+                u = rngs.next()
+            else:
+                assert isinstance(rngs, np.random.Generator)
+                u = float(rngs.random(dtype=np.float32))
+            if u < _float32(noise):
+                go = False
         if not go:
             return poses
         flat = table.flat if isinstance(table, TransitionTable) else table

@@ -480,3 +480,19 @@ def test_no_near_ties_that_float32_could_flip(name: str, request: pytest.Fixture
             for e in range(N_ELEVATIONS):
                 keys = sorted(in_view_keys(house, v, h, e).values())
                 assert len(keys) < 2 or keys[1] - keys[0] > 1e-5, (vp.id, h, e)
+
+
+def test_float32_uniforms_are_single_draws_in_blocks() -> None:
+    """`Float32Uniforms` hands out, and leaves the generator at, what one call per uniform
+    would (the single env's noise, docs/design.md §14), across blocks and other draws."""
+    from gvdn.world.navigation import Float32Uniforms
+
+    a, b = np.random.default_rng(9), np.random.default_rng(9)
+    blocks = Float32Uniforms(a)
+    for k in (3, 0, 300, 1, 256, 17):
+        ours = [blocks.next() for _ in range(k)]
+        theirs = [float(b.random(dtype=np.float32)) for _ in range(k)]
+        assert ours == theirs
+        blocks.sync()
+        assert a.integers(1000, size=3).tolist() == b.integers(1000, size=3).tolist()
+        assert a.random() == b.random()
