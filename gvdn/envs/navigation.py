@@ -170,7 +170,7 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         self._dialog_turns = 0
         self._success = False
         self._episode_policy: DialogPolicy | None = None
-        self._uniforms: Float32Uniforms | None = None
+        self._uniforms: Float32Uniforms = None  # type: ignore[assignment]  # set by reset
         """the noise's uniforms, drawn from ``np_random`` in blocks (`Float32Uniforms`)"""
 
     # -- set-up -----------------------------------------------------------------------------
@@ -194,6 +194,8 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         if seed is None and self._initial_seed is not None:
             seed, self._initial_seed = self._initial_seed, None
         super().reset(seed=seed)
+        if self._uniforms is None or self._uniforms.rng is not self._np_random:
+            self._uniforms = Float32Uniforms(self.np_random)
         options = options or {}
         fixed = None
         if "target" in options:
@@ -229,8 +231,6 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         else:
             raise ValueError(f"expected an action in [0, {self.action_space.n}), got {action!r}")
         # the batched simulator's step of one robot: one noise draw per step, dialogs included
-        if self._uniforms is None or self._uniforms.rng is not self._np_random:
-            self._uniforms = Float32Uniforms(self.np_random)
         self._pose = step_poses(self._next_flat, self._pose, a, self._uniforms, self.noise, kind == MOVED)
         self._steps += 1
         reward, terminated, truncated = self.rules.outcome(
@@ -257,8 +257,8 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
 
     @np_random.setter
     def np_random(self, value: np.random.Generator) -> None:
-        self._uniforms = None
         gym.Env.np_random.fset(self, value)  # type: ignore[attr-defined]
+        self._uniforms = Float32Uniforms(value)
 
     def _dialog(self) -> DialogResult:
         result = play_dialog(self, self._target_index, self._pose, self._episode_policy, self.np_random)

@@ -21,7 +21,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
-from functools import cached_property, lru_cache
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -238,6 +238,7 @@ class Float32Uniforms:
         self._block: list[float] = []
         self._used = 0
         self._state: dict[str, Any] | None = None
+        self._noise, self._threshold = 0.0, 0.0
 
     def next(self) -> float:
         """The next uniform (an exact float32 value, as a Python float)."""
@@ -248,6 +249,13 @@ class Float32Uniforms:
         u = self._block[self._used]
         self._used += 1
         return u
+
+    def fails(self, noise: float) -> bool:
+        """Whether the next uniform makes an action fail: below ``noise`` rounded to float32
+        (numpy compares a float32 array with a Python float in float32)."""
+        if noise != self._noise:
+            self._noise, self._threshold = noise, float(np.float32(noise))
+        return self.next() < self._threshold
 
     def sync(self) -> None:
         """Leave the generator as if only the uniforms handed out had been drawn."""
@@ -279,12 +287,6 @@ def move_poses(
     return moved if go is None else np.where(go, moved, poses)
 
 
-@lru_cache(maxsize=16)
-def _float32(x: float) -> float:
-    """``x`` rounded to float32 (numpy compares a float32 array with a Python float so)."""
-    return float(np.float32(x))
-
-
 def step_poses(
     table: TransitionTable | NDArray[np.integer],
     poses: NDArray[np.integer] | int,
@@ -303,19 +305,16 @@ def step_poses(
     with ``noise`` in float32 as numpy compares them) and the same move in Python numbers, for
     the single env."""
     if isinstance(poses, int):
-        go = moving is None or bool(moving)
-        if noise > 0.0:
-            if isinstance(rngs, Float32Uniforms):
-                u = rngs.next()
-            else:
-                assert isinstance(rngs, np.random.Generator)
-                u = float(rngs.random(dtype=np.float32))
-            if u < _float32(noise):
-                go = False
-        if not go:
+        if noise > 0.0:  # drawn first: a robot that does not move draws too
+            if type(rngs) is Float32Uniforms:
+                if rngs.fails(noise):
+                    return poses
+            elif float(rngs.random(dtype=np.float32)) < float(np.float32(noise)):  # type: ignore[union-attr]
+                return poses
+        if moving is not None and not moving:
             return poses
-        flat = table.flat if isinstance(table, TransitionTable) else table
-        return int(flat[poses * N_MOVES + min(int(actions), N_MOVES - 1)])
+        flat = table.flat if type(table) is TransitionTable else table
+        return int(flat[poses * N_MOVES + (actions if actions < N_MOVES else N_MOVES - 1)])
     rngs = [rngs] if isinstance(rngs, np.random.Generator) else list(rngs)
     ok = draw_noise(rngs, poses.shape[0] // len(rngs), noise)
     return move_poses(table, poses, actions, ok, moving)
