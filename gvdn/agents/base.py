@@ -19,10 +19,9 @@ has these methods, plus one entry in `gvdn.agents.registry`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
-import torch
 from numpy.typing import NDArray
 
 
@@ -45,6 +44,20 @@ class Transitions:
     """rows whose action the policy chose (not an executed operator command)"""
 
 
+class Arithmetic(NamedTuple):
+    """What an agent's updates have computed so far (for ``gvdn bench --train --limit``)."""
+
+    flop: float
+    """FLOP of the update steps so far, summed over the seeds (the products that every
+    implementation must do: forward passes and weight gradients)"""
+    steps: int
+    """update steps so far, summed over the seeds"""
+    shape: tuple[int, int, int]
+    """``(rows, in, hidden)`` of the products that dominate a step: ``(rows, in) @ (in, hidden)``"""
+    formula: str
+    """one step's FLOP as a formula, with its numbers"""
+
+
 Logs = dict[str, NDArray[np.float64]]
 """per-seed values of one update, NaN for seeds that did not update"""
 
@@ -55,9 +68,17 @@ class Agent(Protocol):
     n_seeds: int
 
     def act(
-        self, obs: NDArray[np.float32], seeds: NDArray[np.int64], explore: bool, progress: float
+        self,
+        obs: NDArray[np.float32],
+        seeds: NDArray[np.int64],
+        explore: bool,
+        progress: float,
+        context: dict[str, Any] | None = None,
     ) -> NDArray[np.int64]:
-        """One action per row; ``progress`` is the fraction of the frame budget used."""
+        """One action per row; ``progress`` is the fraction of the frame budget used.
+        ``context`` is what a rule-based agent reads besides the observation (a dialog
+        batch's ``{"viewpoints", "turns"}``, `gvdn.dialog.batch.DialogBatch.context`);
+        learned agents ignore it."""
         ...
 
     def observe(self, step: Transitions) -> None:
@@ -89,32 +110,6 @@ def seed_rows(seeds: NDArray[np.int64], n_seeds: int) -> tuple[NDArray[np.int64]
         n * n_seeds == len(seeds) and (counts == n).all() and (np.diff(seeds) >= 0).all()
     )
     return counts, n, dense
-
-
-def stack_by_seed(
-    x: NDArray[np.float32], seeds: NDArray[np.int64], n_seeds: int
-) -> tuple[torch.Tensor, NDArray[np.int64] | None]:
-    """Rows as ``(S, N, dim)`` for a batched forward: a reshape when dense, else zero-padded.
-
-    Returns the tensor and, when padded, each row's flat position in it (for `unstack`).
-    """
-    counts, n, dense = seed_rows(seeds, n_seeds)
-    if dense:
-        return torch.from_numpy(x).view(n_seeds, n, -1), None
-    order = np.argsort(seeds, kind="stable")
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    slot = np.empty(len(seeds), dtype=np.int64)
-    slot[order] = np.arange(len(seeds)) - np.repeat(starts, counts)
-    position = seeds * n + slot
-    padded = np.zeros((n_seeds * n, x.shape[1]), dtype=np.float32)
-    padded[position] = x
-    return torch.from_numpy(padded).view(n_seeds, n, -1), position
-
-
-def unstack(y: torch.Tensor, position: NDArray[np.int64] | None) -> torch.Tensor:
-    """``(S, N, k)`` outputs back to one row per input row."""
-    flat = y.reshape(-1, y.shape[-1])
-    return flat if position is None else flat[torch.from_numpy(position)]
 
 
 def nan_logs(n_seeds: int, *keys: str) -> Logs:

@@ -34,6 +34,7 @@ from gvdn.cli.common import (
     add_tcbot_options,
     positive_int,
     print_json,
+    seed,
     tcbot_overrides,
 )
 from gvdn.errors import ConfigError
@@ -72,7 +73,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--interactive", action="store_true", help="type the robot's dialog acts yourself"
     )
     p.add_argument(
-        "--seed", type=int, default=None,
+        "--seed", type=seed, default=None,
         help="seed of the random start in --interactive mode; with --train the run seed (default 0)",
     )
     train = p.add_argument_group("training the dialog agent alone (--train)")

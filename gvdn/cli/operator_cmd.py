@@ -9,13 +9,26 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import socket
 import sys
 from pathlib import Path
 
 from gvdn.cli.common import add_data_dir
 from gvdn.errors import ConfigError, DependencyNotInstalled
 
-DEFAULT_LOG = "operator_log.jsonl"
+LOG_NAME = "operator_log.jsonl"
+"""the log's file name in its default folder: the run directory of ``--robot RUN_DIR``, else
+the user data directory (never the current directory, where it would land in a checkout)"""
+
+
+def default_log(robot: str) -> Path:
+    """Where dialogs go without ``--log``: beside the run a trained robot comes from, else in
+    the user data directory (``~/.local/share/gvdn`` on Linux)."""
+    if robot not in ("rule", "terminal") and Path(robot).is_dir():
+        return Path(robot) / LOG_NAME
+    from platformdirs import user_data_dir
+
+    return Path(user_data_dir("gvdn")) / LOG_NAME
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -44,10 +57,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1)")
     p.add_argument(
+        "--allow-host",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="also answer requests that reach the server by this host name (repeatable); "
+        "besides it takes the --host address, and for a loopback or wildcard --host the "
+        "loopback names (and for a wildcard the machine's names and any IP address)",
+    )
+    p.add_argument(
         "--log",
-        default=DEFAULT_LOG,
         metavar="FILE",
-        help=f"JSONL file every dialog is appended to (default: ./{DEFAULT_LOG})",
+        help=f"JSONL file every dialog is appended to (default: RUN_DIR/{LOG_NAME} with "
+        f"--robot RUN_DIR, else {LOG_NAME} in the user data directory)",
     )
     p.add_argument(
         "--step-delay",
@@ -71,11 +93,12 @@ def run(args: argparse.Namespace) -> int:
     """Build the robots and the app, then serve until Ctrl-C."""
     try:
         from gvdn.web.app import ServerState, create_app
+        from gvdn.web.guard import WILDCARDS, HostPolicy, is_loopback
         from gvdn.web.server import bind, serve
     except ImportError as exc:
         raise DependencyNotInstalled(
             f"gvdn operator needs FastAPI, uvicorn and sse-starlette ({exc.name} is missing): "
-            "pip install -e ."
+            "pip install 'gvdn[web]'"
         ) from None
     from gvdn.dialog.operator_log import LogWriter
     from gvdn.envs.setup import resolve_house
@@ -98,7 +121,9 @@ def run(args: argparse.Namespace) -> int:
                 f"--target {args.target!r} is not a target in {house.name}: "
                 f"use one of {', '.join(names)}"
             )
-    log_path = Path(args.log).resolve()
+    log_path = (Path(args.log) if args.log else default_log(args.robot)).resolve()
+    if not args.log:  # the default folder may not exist yet; a --log FILE's is the user's
+        log_path.parent.mkdir(parents=True, exist_ok=True)
     log_writer = LogWriter(log_path)
     log_writer.check()
     state = ServerState(
@@ -109,6 +134,7 @@ def run(args: argparse.Namespace) -> int:
         args.target,
         step_delay=args.step_delay,
         idle_timeout=args.idle_timeout,
+        hosts=HostPolicy.for_bind(args.host, args.allow_host),
     )
     sock = bind(args.host, args.port)
 
@@ -118,9 +144,12 @@ def run(args: argparse.Namespace) -> int:
             f"dialogs are appended to {log_path}; Ctrl-C stops",
             flush=True,
         )
-        if args.host not in ("127.0.0.1", "localhost", "::1"):
+        if not is_loopback(args.host):
+            port = sock.getsockname()[1]
+            where = (f"every interface; other machines open http://{socket.getfqdn()}:{port}/"
+                     if args.host in WILDCARDS else args.host)  # fmt: skip
             print(
-                f"gvdn operator: warning: listening on {args.host}, not only this machine",
+                f"gvdn operator: warning: listening on {where}, not only this machine",
                 file=sys.stderr,
             )
 

@@ -3,7 +3,8 @@
 A run directory holds ``config.toml`` (the resolved config), ``metrics.csv`` (one row per
 evaluation, rewritten atomically), ``checkpoint.pt`` (everything needed to continue: networks,
 optimizers, replay buffers, RNG states, robots' episodes, counters and the metrics so far) and
-``done`` once the run is complete, and ``vocabulary.json`` (its houses and the dialog
+``done`` once the run is complete, with ``policy.pt`` (the final networks alone,
+`gvdn.experiments.policies`), and ``vocabulary.json`` (its houses and the dialog
 vocabulary, the union of their categories; docs/design.md §9) and, for methods that talk,
 ``dialogs.json`` (the final greedy dialog from every viewpoint, `dialog_record`). Running the same command again resumes from the
 checkpoint and produces the same numbers as an uninterrupted run: every random draw comes from
@@ -32,7 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from gvdn.errors import ConfigError
+from gvdn.errors import CheckpointError, ConfigError, GvdnError, first_line
 from gvdn.experiments.config import ExperimentConfig, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
 from gvdn.experiments.layout import (  # the run directory's names, once
@@ -43,12 +44,24 @@ from gvdn.experiments.layout import (  # the run directory's names, once
     PENDING_FILE,
     VOCABULARY_FILE,
 )
+from gvdn.experiments.policies import POLICY_FILE, load_policies, read_policy, write_policy
 from gvdn.experiments.metrics import METRIC_COLUMNS
-from gvdn.experiments.storage import atomic_write_text, load_torch, read_csv, save_torch, write_csv
+from gvdn.experiments.storage import (
+    atomic_write_text,
+    load_torch,
+    read_csv,
+    remove_stale_temporaries,
+    save_torch,
+    write_csv,
+)
 from gvdn.experiments.tensorboard import TensorBoardLog
 from gvdn.experiments.training import GroupTrainer
 
 log = logging.getLogger(__name__)
+
+RUN_FILES = (CONFIG_FILE, METRICS_FILE, PENDING_FILE, CHECKPOINT_FILE, DONE_FILE, VOCABULARY_FILE,
+             DIALOGS_FILE, POLICY_FILE)  # fmt: skip
+"""the files a run writes atomically (their temporaries: ``.<name>.<random>.tmp``)"""
 
 ProgressCallback = Callable[[int, dict[str, Any] | None], None]
 """``progress(frames, row_or_None)``: frames of each seed so far; the first seed's new row"""
@@ -106,8 +119,15 @@ def train_group(
     for config, out in zip(configs, dirs, strict=True):
         prepare_run_dir(config, out)
     todo = [(c, d) for c, d in zip(configs, dirs, strict=True) if not (d / DONE_FILE).exists()]
+    for _, d in todo:
+        if (d / POLICY_FILE).exists() and not (d / CHECKPOINT_FILE).exists():
+            raise ConfigError(f"{d} holds a published policy, not a checkpoint: training cannot "
+                              "resume from it (train into another --out)")  # fmt: skip
     if not todo:
         return dirs
+    for _, d in todo:  # a run killed while writing a file left its temporary copy
+        for tmp in remove_stale_temporaries(d, RUN_FILES):
+            log.info("removed %s (left by a killed run)", tmp)
     recover_pending([d for _, d in todo])
     states = [_load_state(d) for _, d in todo]
     by_frames: dict[int, list[int]] = {}
@@ -138,7 +158,7 @@ def _train_part(
     boards = [TensorBoardLog(d, enabled=tensorboard) for d in dirs]
     try:
         if states[0] is not None:
-            trainer.load_seed_states(states)  # type: ignore[arg-type]
+            restore(trainer, states, dirs)  # type: ignore[arg-type]
             for d, rows in zip(dirs, trainer.rows, strict=True):
                 write_csv(d / METRICS_FILE, METRIC_COLUMNS, rows)
             log.info("resumed %s at %d frames", ", ".join(map(str, dirs)), trainer.frames)
@@ -153,6 +173,7 @@ def _train_part(
         record = dialog_record(trainer, i)
         if record is not None:
             atomic_write_text(d / DIALOGS_FILE, json.dumps(record, indent=1) + "\n")
+        write_policy(d, trainer.seed_states()[i])
         atomic_write_text(d / DONE_FILE, f"{trainer.frames}\n")
 
 
@@ -234,6 +255,20 @@ def recover_pending(dirs: Sequence[Path]) -> None:
     log.info("%s %d pending checkpoints", "finished" if complete else "dropped", len(pending))
 
 
+def restore(trainer: GroupTrainer, states: Sequence[dict[str, Any]], dirs: Sequence[Path]) -> None:
+    """Load checkpoints into ``trainer``; one that does not fit it (other shapes, missing
+    keys: another method's or a doctored file) is a `CheckpointError` naming the files."""
+    try:
+        trainer.load_seed_states(states)
+    except GvdnError:
+        raise
+    except (KeyError, IndexError, TypeError, ValueError, RuntimeError, AttributeError) as exc:
+        files = ", ".join(str(d / CHECKPOINT_FILE) for d in dirs)
+        raise CheckpointError(
+            f"{files}: the checkpoint does not fit the run's config ({first_line(exc)})"
+        ) from None
+
+
 def _load_state(run_dir: Path) -> dict[str, Any] | None:
     path = run_dir / CHECKPOINT_FILE
     return _arrays(load_torch(path)) if path.exists() else None
@@ -265,16 +300,30 @@ def _arrays(state: Any) -> Any:
 
 
 def load_run(run_dir: str | Path) -> GroupTrainer:
-    """A one-seed trainer restored from a run directory's config and checkpoint."""
-    run_dir = Path(run_dir)
-    if not (run_dir / CONFIG_FILE).exists():
-        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG_FILE})")
-    config = read_config(run_dir / CONFIG_FILE)
-    state = _load_state(run_dir)
-    if state is None:
-        raise ConfigError(f"{run_dir}: no checkpoint yet")
-    trainer = GroupTrainer([config])
-    trainer.load_seed_states([state])
+    """A one-seed trainer restored from a run directory's config and checkpoint, or, without a
+    checkpoint, its published policy (`gvdn.experiments.policies`: the networks alone, for
+    evaluating and playing, not for training on)."""
+    return load_runs_together([run_dir])
+
+
+def load_runs_together(run_dirs: Sequence[str | Path]) -> GroupTrainer:
+    """The runs of one seed group (configs equal but for the seed) as one trainer, each from
+    its checkpoint, or each from its published policy when none has a checkpoint."""
+    dirs = [Path(d) for d in run_dirs]
+    for d in dirs:
+        if not (d / CONFIG_FILE).exists():
+            raise ConfigError(f"{d}: not a run directory (no {CONFIG_FILE})")
+    configs = [read_config(d / CONFIG_FILE) for d in dirs]
+    states = [_load_state(d) for d in dirs]
+    if all(s is not None for s in states):
+        trainer = GroupTrainer(configs)
+        restore(trainer, states, dirs)  # type: ignore[arg-type]
+        return trainer
+    if not all((d / POLICY_FILE).exists() for d in dirs):
+        missing = next(d for d, s in zip(dirs, states, strict=True) if s is None)
+        raise ConfigError(f"{missing}: no checkpoint yet (and no published {POLICY_FILE})")
+    trainer = GroupTrainer(configs)
+    load_policies(trainer, [read_policy(d / POLICY_FILE) for d in dirs], dirs)
     return trainer
 
 

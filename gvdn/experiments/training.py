@@ -36,18 +36,13 @@ from gvdn.envs.rules import World
 from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig
-from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs, dialog_streams
+from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs
+from gvdn.experiments.streams import dialog_streams, seed_streams
 from gvdn.experiments.evaluation import EvalResult, evaluation_set, run_episodes
 from gvdn.experiments.metrics import LEARNING_COLUMNS, total_cost
 from gvdn.world.features import feature_table
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import Target, choose_targets
-
-
-def seed_streams(seed: int) -> tuple[int, int, int]:
-    """(environment, central agent, dialog agent) generator seeds of a run seed."""
-    env, central, dialog, _ = (int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(4))
-    return env, central, dialog
 
 
 @dataclass
@@ -180,6 +175,8 @@ class GroupTrainer:
         """per robot, the viewpoints where it asked in its episode (for the first-dialog counts)"""
         self.frames = 0
         """frames of each seed (they train in lockstep)"""
+        self._none = np.zeros(self.n_seeds, dtype=np.int64)
+        """no episodes or dialogs ended, per seed (read only)"""
         self.windows = [Window() for _ in configs]
         self.rows: list[list[dict[str, Any]]] = [[] for _ in configs]
         self.wall_seconds = 0.0
@@ -207,13 +204,17 @@ class GroupTrainer:
         self.central.observe(Transitions(seeds, obs, actions, rewards, next_obs, terminated,
                                          truncated, decision.learn, ~decision.commanded))  # fmt: skip
         done = terminated | truncated
-        per_seed = self.n_seeds
-        ended = np.bincount(seeds[done], minlength=per_seed)
-        dialogs = outcome.per_seed if outcome is not None else np.zeros(per_seed, dtype=np.int64)
-        self._count(done, terminated, asked, outcome, obs_poses)
-        self.asked_at[done] = False
-        envs.reset(done)
-        coord.episodes_ended(done)
+        ended_any = bool(done.any())
+        if ended_any or outcome is not None:
+            self._count(done, terminated, asked, outcome, obs_poses)
+        if ended_any:
+            ended = np.bincount(seeds[done], minlength=self.n_seeds)
+            self.asked_at[done] = False
+            envs.reset(done)
+            coord.episodes_ended(done)
+        else:
+            ended = self._none
+        dialogs = outcome.per_seed if outcome is not None else self._none
         self.frames += self.config.n_envs
         for agent in self.agents:
             agent.end_episodes(ended, dialogs)
@@ -357,6 +358,7 @@ def metric_row(frames: int, ev: EvalResult, w: Window, wall_seconds: float) -> d
         "eval_dialogs_per_episode": round(float(ev.dialogs.mean()), 6),
         "first_dialogs_in_window": w.first_dialogs,
         "successful_first_dialogs_in_window": w.successful_first_dialogs,
+        **{k: round(ev.mean(k), 6) for k in ("spl", "navigation_error_m", "oracle_success")},
     }
     row.update(w.log_means())
     row["wall_seconds"] = round(wall_seconds, 3)

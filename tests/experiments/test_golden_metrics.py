@@ -2,8 +2,9 @@
 
 A refactor must not change what a run trains (docs/design.md §14 moved every rule to one place
 and the numbers stayed). The rows in ``golden/metrics_procedural-0.json`` were written by the
-code before that refactor (commit 3d3a271); every column but ``wall_seconds`` must match
-exactly. A change that is meant to change the numbers regenerates the file and says so:
+code before that refactor, the main it was merged with (commit 769b75d; before that merge
+the branch matched rows written by its branch point, 3d3a271, which had fewer columns);
+every column but ``wall_seconds`` must match exactly. A change that is meant to change the numbers regenerates the file and says so:
 
     PYTHONPATH=. python tests/experiments/test_golden_metrics.py --write
 """

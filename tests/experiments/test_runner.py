@@ -11,7 +11,7 @@ import pytest
 
 from gvdn.experiments.config import build_config
 from gvdn.experiments.methods import METHODS
-from gvdn.experiments.runner import CHECKPOINT_FILE, DONE_FILE, METRICS_FILE, train
+from gvdn.experiments.runner import CHECKPOINT_FILE, DONE_FILE, METRICS_FILE, load_run, train
 
 from ..conftest import DATA_DIR, requires_data
 
@@ -34,7 +34,9 @@ def test_every_method_trains_on_house_i(method: str, tmp_path: Path) -> None:
     run = train(_small(method), tmp_path / method)
     rows = _rows(run)
     assert [int(r["frames"]) for r in rows] == [0, 1000, 2000, 3000]
-    assert all(0.0 <= float(r["success_rate"]) <= 1.0 for r in rows)
+    # each row is an evaluation of 20 episodes, and the last one is the saved policy's
+    assert all(float(r["success_rate"]) * 20 == round(float(r["success_rate"]) * 20) for r in rows)
+    assert round(load_run(run).evaluate().success_rate, 6) == float(rows[-1]["success_rate"])
     asks = sum(int(r["dialogs_in_window"]) for r in rows)
     assert (asks > 0) == (METHODS[method].dialog != "none")
     assert (run / DONE_FILE).exists() and (run / CHECKPOINT_FILE).exists()
@@ -90,3 +92,20 @@ def test_changed_config_in_an_existing_run_dir_is_refused(tmp_path: Path) -> Non
     prepare_run_dir(build_config(method="nav-dqn", house="procedural-0"), tmp_path)
     with pytest.raises(ConfigError, match="different config"):
         prepare_run_dir(build_config(method="nav-dqn", house="procedural-0", seed=4), tmp_path)
+
+
+@requires_data
+def test_a_killed_writes_temporary_files_are_removed_when_the_run_goes_on(tmp_path: Path) -> None:
+    """kill -9 between an atomic write and its rename leaves ``.<name>.<random>.tmp``; the
+    next start of the run removes those of the run's own files (and nothing else)."""
+    config = _small("nav-dqn", frames=2000)
+    run = train(config, tmp_path / "run", stop_after_evals=1)
+    stale = [run / ".checkpoint.pt.pending.k9x2ab.tmp", run / ".metrics.csv.7yq1zz.tmp",
+             run / ".config.toml.p0o9i8.tmp"]  # fmt: skip
+    for path in stale:
+        path.write_bytes(b"half a file")
+    other = run / ".notes.txt.abc.tmp"  # not the run's: kept
+    other.write_text("mine")
+    train(config, run)
+    assert not any(p.exists() for p in stale) and other.exists()
+    assert (run / DONE_FILE).exists()
