@@ -83,7 +83,7 @@ def load_policies(trainer: Any, policies: Sequence[dict[str, Any]], dirs: Sequen
 def export(run_dir: Path) -> Path:
     """Write a finished run's ``policy.pt`` from its checkpoint (for runs trained before runs
     wrote their policies)."""
-    from gvdn.experiments.runner import CHECKPOINT_FILE
+    from gvdn.experiments.layout import CHECKPOINT_FILE
     from gvdn.experiments.storage import load_torch
 
     state = load_torch(Path(run_dir) / CHECKPOINT_FILE)
