@@ -2,10 +2,12 @@
 
 `DialogSession` plays one dialog with objects (acts as `DialogAct` frames, a transcript); the
 training loop plays hundreds per step, where that costs more than learning. `DialogBatch`
-plays them with array operations and the *same* rules: the operator's choice of reply is
-`gvdn.dialog.operator.reply_code` (one function for both), the candidate rooms shrink by
-`room_masks`, commands come from the operator's plan table, and the state vector has
-`gvdn.dialog.state`'s layout. A test plays every script of a hand-written operator (docs/design.md §5)
+plays them with array operations and the *same* rules, each one function that both call: the
+operator's choice of reply is `gvdn.dialog.operator.reply_code` and its act `REPLY_ACTS`, the
+candidate rooms shrink by `room_masks`, commands come from the operator's plan table
+(`commands_table`), a dialog ends by `dialog_over`, succeeds by `dialog_success` and is
+scored by `gvdn.dialog.session.turn_reward`, the state vector is written by
+`gvdn.dialog.state.encode_turns`, and mishearing is `gvdn.dialog.hearing.hear`. A test plays every script of a hand-written operator (docs/design.md §5)
 through both and compares replies, states, rewards and outcomes.
 
 Rows are dialogs; `start` adds dialogs from robot poses, `step` plays one robot act in each
@@ -26,19 +28,20 @@ from gvdn.dialog.hearing import BatchHearing
 from gvdn.dialog.operator import (
     CLOSING,
     COMMANDS,
-    GREETING,
     REPEAT,
-    REQUEST,
+    REPLY_ACTS,
     YOU_JUST_SAID,
     OperatorConfig,
     commands_table,
+    dialog_over,
+    dialog_success,
     operator_act,
     reply_code,
     representative_pose,
     room_masks,
 )
-from gvdn.dialog.session import DialogResult, DialogRewards
-from gvdn.dialog.state import StateLayout, visible_categories
+from gvdn.dialog.session import DialogResult, DialogRewards, turn_reward
+from gvdn.dialog.state import StateLayout, encode_turns, slot_bits, visible_categories
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES
 from gvdn.world.perception import Perception, make_perception
@@ -102,13 +105,15 @@ def dialog_tables(
 
 
 _KIND = {name: i for i, name in enumerate(ROBOT_ACTS)}
-_CODE_ACT = np.array([_OP_INDEX[name] for name in (
-    "greeting", "request", "inform", "not_clear", "welcome", "closing", "request", "you_just_said"
-)])  # fmt: skip
-"""reply code → operator act (REPEAT's entry is replaced by the act it repeats)"""
-_CODE_SLOTS = np.zeros(8, dtype=np.int64)
-_CODE_SLOTS[[GREETING, REQUEST]] = _SLOT_BIT["object"]
-_CODE_SLOTS[COMMANDS] = _SLOT_BIT["room"] | _SLOT_BIT["commands"]
+_CODE_ACT = np.array([_OP_INDEX[name] for name in REPLY_ACTS])
+"""reply code → operator act (`REPLY_ACTS`; REPEAT's entry is replaced by the act it repeats)"""
+_CODE_SLOTS = np.array(
+    [slot_bits(DialogAct("inform", {"room": "", "commands": ()}) if code == COMMANDS
+               else operator_act(name, None)) for code, name in enumerate(REPLY_ACTS)],
+    dtype=np.int64,
+)  # fmt: skip
+"""reply code → the slot bits of its act (`operator_act`'s frames; REPEAT's and YOU_JUST_SAID's
+are replaced by those of the act they repeat)"""
 
 
 class DialogBatch:
@@ -229,13 +234,9 @@ class DialogBatch:
         code = reply_code(heard_kind, n_left)
         self._reply(rows, code)
         self.turn[rows] += 1
-        reward = np.full(len(rows), self.rewards.per_turn)
-        over = self.ended_by_operator[rows] | (self.turn[rows] >= self.config.max_turns)
-        if over.any():
-            ended = rows[over]
-            self.done[ended] = True
-            success = self.success[ended]
-            reward[over] += np.where(success, self.rewards.success, self.rewards.failure)
+        over = dialog_over(self.ended_by_operator[rows], self.turn[rows], self.config.max_turns)
+        self.done[rows[over]] = True
+        reward = turn_reward(self.rewards, over, self.success[rows])
         self.total_reward[rows] += reward
         self._encode(rows, kind, category)
         if self.record:
@@ -245,7 +246,7 @@ class DialogBatch:
     @property
     def success(self) -> NDArray[np.bool_]:
         """Per row: the operator found the robot's true room and gave commands."""
-        return (self.believed == self.true_room) & (self.n_commands > 0)
+        return dialog_success(self.believed, self.true_room, self.n_commands)
 
     # -- the operator's reply ----------------------------------------------------------------
 
@@ -288,19 +289,10 @@ class DialogBatch:
     # -- the state vector (gvdn.dialog.state's layout) ---------------------------------------
 
     def _encode(self, rows: NDArray[np.int64], kind: NDArray[np.int64], category: NDArray[np.int64]) -> None:
-        lay, vec = self.layout, self.vectors
-        vec[rows, : lay.robot_act] = 0.0  # operator act and slots
-        vec[rows, lay.robot_act : lay.informed] = 0.0
-        vec[rows, lay.turn : lay.turn + lay.max_turns] = 0.0
-        vec[rows, self.op_act[rows]] = 1.0
-        for bit in range(len(SLOTS)):
-            has = (self.op_slots[rows] >> bit & 1).astype(bool)
-            vec[rows[has], len(OPERATOR_ACTS) + bit] = 1.0
-        vec[rows, lay.robot_act + kind] = 1.0
-        vec[rows, lay.turn + np.minimum(self.turn[rows], lay.max_turns - 1)] = 1.0
+        encode_turns(self.vectors, rows, self.layout, self.op_act[rows], self.op_slots[rows], kind,
+                     self.turn[rows], category)  # fmt: skip
         informs = category >= 0
         self.informed[rows[informs], category[informs]] = True
-        vec[rows[informs], lay.informed + category[informs]] = 1.0
 
     # -- records -------------------------------------------------------------------------------
 

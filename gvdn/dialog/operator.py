@@ -101,6 +101,12 @@ def representative_pose(house: House, room: int) -> int | None:
 
 GREETING, REQUEST, COMMANDS, NOT_CLEAR, WELCOME, CLOSING, REPEAT, YOU_JUST_SAID = range(8)
 """what the operator answers: the codes of `reply_code`"""
+REPLY_ACTS: tuple[str, ...] = (
+    "greeting", "request", "inform", "not_clear", "welcome", "closing", "request", "you_just_said"
+)  # fmt: skip
+"""reply code → the operator act it answers with (COMMANDS: an inform of the room and commands;
+REPEAT: the last act again, a request before any), for `Operator` and `DialogBatch` alike"""
+
 def _reply_rule(kind: str, n_left: int) -> int:
     """The operator's reply to a robot act of ``kind`` with ``n_left`` (0, 1 or 2 = several)
     candidate rooms left after the act (an inform has already narrowed them):
@@ -146,6 +152,18 @@ def operator_act(name: str, last: DialogAct | None) -> DialogAct:
         last = last or ASK_FOR_OBJECTS
         return DialogAct("you_just_said", last.inform_slots, last.request_slots)
     return DialogAct(name)
+
+
+def dialog_success(believed: Any, true_room: Any, n_commands: Any) -> Any:
+    """A dialog succeeded: the operator settled on the robot's true room and gave commands
+    (docs/design.md §5). Ints or numpy arrays alike: `Operator` and `DialogBatch` apply it."""
+    return (believed == true_room) & (n_commands > 0)
+
+
+def dialog_over(ended_by_operator: Any, turn: Any, max_turns: int) -> Any:
+    """A dialog is over when the operator ended it (commands or closing) or after
+    ``max_turns`` turns (ints or numpy arrays alike: `DialogSession` and `DialogBatch`)."""
+    return ended_by_operator | (turn >= max_turns)
 
 
 def commands_table(
@@ -215,7 +233,7 @@ class Operator:
     @property
     def success(self) -> bool:
         """The dialog succeeded: the operator found the robot's true room and gave commands."""
-        return self.believed_room == self.true_room and bool(self.commands)
+        return bool(dialog_success(self.believed_room, self.true_room, len(self.commands)))
 
     def reply(self, act: DialogAct) -> DialogAct:
         """The operator's answer to one robot act (the dialog may end: see `done`)."""
@@ -238,9 +256,7 @@ class Operator:
             self.done = True
         if code == REPEAT:
             return self.last_act or ASK_FOR_OBJECTS
-        names = {GREETING: "greeting", REQUEST: "request", NOT_CLEAR: "not_clear",
-                 WELCOME: "welcome", CLOSING: "closing", YOU_JUST_SAID: "you_just_said"}  # fmt: skip
-        return operator_act(names[code], self.last_act)
+        return operator_act(REPLY_ACTS[code], self.last_act)
 
     def _give_commands(self, room: int) -> DialogAct:
         self.believed_room = room

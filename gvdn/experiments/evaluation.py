@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent
-from gvdn.agents.hierarchy import DIALOG, Coordinator, DialogOutcome, StepDecision
+from gvdn.agents.hierarchy import Coordinator, DialogOutcome, StepDecision
 from gvdn.dialog.session import OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.rules import World
@@ -25,6 +25,7 @@ from gvdn.experiments.metrics import NAVIGATION_METRICS, batch_navigation_metric
 from gvdn.experiments.streams import dialog_streams
 from gvdn.world.house import N_VIEWS
 from gvdn.world.navigation import N_MOVES
+from gvdn.world.task import draw_start
 
 
 @dataclass
@@ -115,11 +116,8 @@ def evaluation_set(world: World, seed: int, n: int) -> tuple[NDArray[np.int64], 
             picked.append((h, int(rng.integers(len(world.targets[h])))))
     first = np.concatenate([[0], np.cumsum([len(ts) for ts in world.targets])[:-1]])
     targets = np.array([first[h] + t for h, t in picked], dtype=np.int64)
-    poses = np.array(
-        [offsets[h] + world.targets[h][t].start_poses[rng.integers(world.targets[h][t].start_poses.size)]
-         for h, t in picked],
-        dtype=np.int64,
-    )  # fmt: skip
+    poses = np.array([offsets[h] + draw_start(world.targets[h][t], rng, world.houses[h].name)
+                      for h, t in picked], dtype=np.int64)  # fmt: skip
     return targets, poses
 
 
@@ -172,13 +170,10 @@ def run_episodes(
     result.starts = _pose_names(envs, envs.poses)
     lengths = np.ones(envs.n_envs, dtype=np.int64)
     for number in range(1, config.task.max_steps + 1):
-        decision = coord.decide(envs.observations(), explore=False, progress=progress)
-        actions = np.where(done, 0, decision.actions)
-        asked = actions == DIALOG
-        outcome = coord.talk(actions, False, progress, learn=False) if asked.any() else None
-        before = envs.poses.copy()
-        rewards, terminated, truncated = envs.step(actions, outcome.success if outcome else None)
         live = ~done
+        step = coord.step(envs.observations(), explore=False, progress=progress, learn=False, live=live)
+        decision, actions, asked, outcome = step.decision, step.actions, step.asked, step.outcome
+        rewards, terminated, truncated, before = step.rewards, step.terminated, step.truncated, step.poses_before
         result.reward += np.where(live, rewards, 0.0)
         result.nav_steps += live & (actions < N_MOVES)
         if outcome is not None:

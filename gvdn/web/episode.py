@@ -34,19 +34,21 @@ from gvdn.dialog.nlg import render
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.operator_log import LOG_VERSION, LogWriter
 from gvdn.dialog.session import DialogSession
+from gvdn.envs.commands import CommandQueues, decide
+from gvdn.envs.rules import MOVED, EpisodeRules
 from gvdn.errors import GvdnError, first_line
 from gvdn.web.robots import DIALOG, Robot, RobotGone, RobotPlayer
 from gvdn.world.house import N_VIEWS, House
-from gvdn.envs.rules import MOVED, EpisodeRules
-from gvdn.world.navigation import MOVE_NAMES, N_MOVES, move_poses, pose_parts, transitions
-from gvdn.world.task import Target
+from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts, step_poses, transitions
+from gvdn.world.task import Target, draw_start
 
 log = logging.getLogger(__name__)
+_NO_CHOICE = np.zeros(1, dtype=np.int64)
+"""the policy's action where a pending command decides (the robot is not asked then)"""
 
 WAITING = "waiting_for_operator"
 MOVING = "robot_moving"
 FINISHED = "finished"
-_MOVE_INDEX = {name: i for i, name in enumerate(MOVE_NAMES)}
 
 
 class OutOfTurn(GvdnError):
@@ -77,10 +79,7 @@ def draw_episode(house: House, targets: list[Target], target: str | None, seed: 
             shown = repr(target if len(target) <= 80 else target[:79] + "…")
             raise ConfigError(f"unknown target {shown} in {house.name}: use one of {names}")
         chosen = matches[0]
-    if chosen.start_poses.size == 0:
-        raise ConfigError(f"target {chosen.category!r} has no start pose in {house.name}")
-    start = int(chosen.start_poses[int(rng.integers(chosen.start_poses.size))])
-    return EpisodeSpec(house, chosen, start, seed)
+    return EpisodeSpec(house, chosen, draw_start(chosen, rng, house.name), seed)
 
 
 def act_label(act: DialogAct) -> str:
@@ -169,7 +168,8 @@ class Episode:
         self._change = asyncio.Event()
         self._answer: asyncio.Future[Answer] | None = None
         self._dialog: DialogRecord | None = None
-        self._commands: list[str] = []
+        self._commands = CommandQueues(1, self.operator_config.max_commands)
+        """the operator's commands still to execute (the training loop's queues, one robot)"""
         # the rules of an episode (success, the step limit) are the environments' own
         no_features = np.zeros((self.house.n_poses, 0), dtype=np.float32)
         self._rules = EpisodeRules(self.house, [spec.target], no_features, max_steps=robot.max_steps)
@@ -280,10 +280,9 @@ class Episode:
         table = transitions(self.house)
         for step in range(1, self.robot.max_steps + 1):
             self.steps = step
-            if self._commands:
-                command = self._commands.pop(0)
-                action, source = _MOVE_INDEX[command], "command"
-                self.player.hear({"event": "command", "command": command})
+            if self._commands.pending[0]:  # the hierarchy's precedence: a command first
+                action, source = int(decide(_NO_CHOICE, self._commands)[0][0]), "command"
+                self.player.hear({"event": "command", "command": MOVE_NAMES[action]})
             else:
                 action = await self._robot(self.player.decide(self.pose))
                 if not 0 <= action <= DIALOG:
@@ -308,12 +307,9 @@ class Episode:
         self.end_reason = f"{self.robot.max_steps} steps without reaching the target"
 
     def _move(self, table: Any, action: int) -> int:
-        """The pose after one central step, with action noise (a dialog stays still)."""
-        moving = action < N_MOVES
-        ok = self._noise_rng.random(1, dtype=np.float32) >= self.robot.noise
-        after = move_poses(table, np.array([self.pose]), np.array([min(action, N_MOVES - 1)]),
-                           ok if self.robot.noise > 0 else None, np.array([moving]))  # fmt: skip
-        return int(after[0])
+        """The pose after one central step, with action noise (a dialog stays still): the
+        simulator's one noise draw and move, `step_poses`, for one robot."""
+        return step_poses(table, self.pose, action, self._noise_rng, self.robot.noise, action < N_MOVES)
 
     def _step_record(
         self, table: Any, step: int, action: int, source: str, before: int
@@ -375,7 +371,7 @@ class Episode:
             ended = "operator_closing"
         else:
             ended = "max_turns"
-        self._commands = list(result.commands)
+        self._commands.push(0, result.commands)
         self._end_dialog(ended)
 
     async def _wait_for_operator(self) -> Answer:

@@ -18,9 +18,11 @@ Because all of this is a pure function of the house, it is computed once into
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,7 +54,11 @@ class Move(IntEnum):
 
 
 MOVE_NAMES: tuple[str, ...] = tuple(m.name.lower() for m in Move)
+MOVE_INDEX: dict[str, int] = {name: i for i, name in enumerate(MOVE_NAMES)}
+"""move name → action index (the operator's commands are names)"""
 N_MOVES = len(Move)
+DIALOG_ACTION = N_MOVES
+"""the central action that starts a dialog (action 5, after the five moves)"""
 
 
 def pose_index(viewpoint_index: int, heading_index: int, elevation_index: int) -> int:
@@ -200,8 +206,68 @@ def transitions(house: House) -> TransitionTable:
     return house.cache["transitions"]
 
 
+def draw_noise(
+    rngs: Sequence[np.random.Generator], per_stream: int, noise: float = ACTION_NOISE
+) -> NDArray[np.bool_] | None:
+    """Which robots' actions succeed this step (None: all, noise off).
+
+    The one draw of the action noise (docs/design.md §2, §14): robots ``[s·n, (s+1)·n)`` draw
+    one float32 uniform each from stream ``s``'s generator, moving or not, so a stream does not
+    depend on who moved or on the other streams. One robot of one stream is the single env.
+    """
+    if noise <= 0.0:
+        return None
+    if len(rngs) == 1:
+        return rngs[0].random(per_stream, dtype=np.float32) >= noise
+    return np.concatenate([rng.random(per_stream, dtype=np.float32) for rng in rngs]) >= noise
+
+
+class Float32Uniforms:
+    """A generator's float32 uniforms for one robot, drawn in blocks but handed out, and left
+    in the generator, exactly as one ``rng.random(dtype=np.float32)`` call each would.
+
+    One call per step costs a microsecond, a block's element a tenth of it. Before anything else
+    draws from ``rng``, `sync` puts the generator where the single draws would have left it
+    (it replays the used part of the block), so the stream is the batched simulator's.
+    """
+
+    BLOCK = 256
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self._block: list[float] = []
+        self._used = 0
+        self._state: dict[str, Any] | None = None
+        self._noise, self._threshold = 0.0, 0.0
+
+    def next(self) -> float:
+        """The next uniform (an exact float32 value, as a Python float)."""
+        if self._used == len(self._block):
+            self._state = self.rng.bit_generator.state
+            self._block = self.rng.random(self.BLOCK, dtype=np.float32).tolist()
+            self._used = 0
+        u = self._block[self._used]
+        self._used += 1
+        return u
+
+    def fails(self, noise: float) -> bool:
+        """Whether the next uniform makes an action fail: below ``noise`` rounded to float32
+        (numpy compares a float32 array with a Python float in float32)."""
+        if noise != self._noise:
+            self._noise, self._threshold = noise, float(np.float32(noise))
+        return self.next() < self._threshold
+
+    def sync(self) -> None:
+        """Leave the generator as if only the uniforms handed out had been drawn."""
+        if self._state is not None and self._used < len(self._block):
+            self.rng.bit_generator.state = self._state
+            if self._used:
+                self.rng.random(self._used, dtype=np.float32)
+        self._block, self._used, self._state = [], 0, None
+
+
 def move_poses(
-    table: TransitionTable,
+    table: TransitionTable | NDArray[np.integer],
     poses: NDArray[np.integer],
     actions: NDArray[np.integer],
     ok: NDArray[np.bool_] | None,
@@ -209,10 +275,12 @@ def move_poses(
 ) -> NDArray[np.integer]:
     """Step a batch of robots whose actions succeed where ``ok`` (None: all succeed).
 
+    ``table`` is a `TransitionTable` or its flat ``next_pose[5 * pose + action]`` array.
     Robots whose ``moving`` entry is False stay where they are (a dialog step); their
-    ``actions`` entry must still be a valid locomotive action.
+    ``actions`` entry may be anything (the dialog action reads the table at ``forward``).
     """
-    moved = table.flat[poses * N_MOVES + actions]
+    flat = table.flat if isinstance(table, TransitionTable) else table
+    moved = flat[poses * N_MOVES + np.minimum(actions, N_MOVES - 1)]
     go = moving
     if ok is not None:
         go = ok if go is None else go & ok
@@ -220,17 +288,33 @@ def move_poses(
 
 
 def step_poses(
-    table: TransitionTable,
-    poses: NDArray[np.integer],
-    actions: NDArray[np.integer],
-    rng: np.random.Generator,
+    table: TransitionTable | NDArray[np.integer],
+    poses: NDArray[np.integer] | int,
+    actions: NDArray[np.integer] | int,
+    rngs: np.random.Generator | Float32Uniforms | Sequence[np.random.Generator],
     noise: float = ACTION_NOISE,
-    moving: NDArray[np.bool_] | None = None,
-) -> NDArray[np.integer]:
-    """Step a batch of robots: each action fails (robot stays) with probability ``noise``.
+    moving: NDArray[np.bool_] | bool | None = None,
+) -> Any:
+    """One step of robots, noise and move: each action fails (the robot stays) with
+    probability ``noise``, drawn by `draw_noise` (``rngs``: one generator, or one per stream
+    of equally many robots); the move is `move_poses`. The batched simulator, the single env
+    and the web episode all step through this function.
 
-    One uniform is drawn per robot whenever ``noise > 0``, moving or not, so the random stream
-    does not depend on who moved.
-    """
-    ok = rng.random(poses.shape[0], dtype=np.float32) >= noise if noise > 0.0 else None
+    ``poses`` and ``actions`` may be plain ints (one robot, one generator or its
+    `Float32Uniforms`): the same draw (a float32 uniform is one of `draw_noise`'s, compared
+    with ``noise`` in float32 as numpy compares them) and the same move in Python numbers, for
+    the single env."""
+    if isinstance(poses, int):
+        if noise > 0.0:  # drawn first: a robot that does not move draws too
+            if type(rngs) is Float32Uniforms:
+                if rngs.fails(noise):
+                    return poses
+            elif float(rngs.random(dtype=np.float32)) < float(np.float32(noise)):  # type: ignore[union-attr]
+                return poses
+        if moving is not None and not moving:
+            return poses
+        flat = table.flat if type(table) is TransitionTable else table
+        return int(flat[poses * N_MOVES + (actions if actions < N_MOVES else N_MOVES - 1)])
+    rngs = [rngs] if isinstance(rngs, np.random.Generator) else list(rngs)
+    ok = draw_noise(rngs, poses.shape[0] // len(rngs), noise)
     return move_poses(table, poses, actions, ok, moving)

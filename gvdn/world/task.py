@@ -25,6 +25,9 @@ from gvdn.world.paths import distances_to
 
 IMAGE_CENTRE_PX = (IMAGE_WIDTH_PX // 2, IMAGE_HEIGHT_PX // 2)
 MAX_START_DISTANCE = 15
+"""start poses at most this many optimal actions from the target ("no more than 15 steps", §3)"""
+MAX_STEPS = 50
+"""central steps per episode before truncation ("in < 50 steps", paper §3)"""
 MIN_REACHABLE_FRACTION = 0.10
 N_TARGETS = 4
 
@@ -54,6 +57,16 @@ class Target:
         if self.start_poses.size == 0:
             return float("nan")
         return float(self.distance[self.start_poses].mean())
+
+
+def draw_start(target: Target, rng: np.random.Generator, house: str) -> int:
+    """A start pose drawn uniformly among ``target``'s (docs/design.md §3) with one
+    ``rng.integers`` call: the draw of fixed episodes (the evaluation set, the web episode,
+    `gvdn/Dialog-v0`, ``gvdn dialog``). Training episodes, the single env's and the vector
+    env's are drawn by `gvdn.envs.rules.EpisodeRules.draw_episodes`."""
+    if target.start_poses.size == 0:
+        raise ConfigError(f"target {target.category!r} has no start pose in {house}")
+    return int(target.start_poses[int(rng.integers(target.start_poses.size))])
 
 
 def box_contains_centre(box: Sequence[int]) -> bool:
