@@ -172,8 +172,6 @@ class A2CGroup:
         actions = stacked("actions").clamp(max=self.n_actions - 1)
         mask = stacked("learn", np.float32) * (stacked("actions") < self.n_actions).float()
         actor_mask = mask if c.imitate_commands else mask * stacked("chosen", np.float32)
-        n = mask.sum(dim=1).clamp(min=1.0)
-        n_actor = actor_mask.sum(dim=1).clamp(min=1.0)
         actor_grad, critic_grad, terms = a2c_gradients(self.actor, self.critic, obs, actions, returns, mask,
                                                        actor_mask, c.value_coef, c.entropy_coef)  # fmt: skip
         clip_grad_norm([actor_grad, critic_grad], c.max_grad_norm)

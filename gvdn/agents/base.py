@@ -25,9 +25,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Transitions:
-    """One step of experience, one row per robot (or per dialog turn)."""
+    """One step of experience, one row per robot (or per dialog turn). Built with keywords only:
+    nine arrays of the same length are too easy to pass in the wrong order."""
 
     seeds: NDArray[np.int64]
     """the seed (group index) each row belongs to"""

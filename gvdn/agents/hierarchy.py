@@ -196,8 +196,11 @@ class Coordinator:
         if turns:  # every turn of the step at once, in turn order (as they were played)
             rows, states, acts, rewards, after, done = (np.concatenate(x) for x in zip(*turns))
             ones = np.ones(len(rows), dtype=bool)
-            self.dialog.observe(Transitions(self.seeds[rows], states, acts, rewards, after, done,  # type: ignore[union-attr]
-                                            ~ones, ones, ones))  # fmt: skip
+            turn_steps = Transitions(
+                seeds=self.seeds[rows], obs=states, actions=acts, rewards=rewards, next_obs=after,
+                terminated=done, truncated=~ones, learn=ones, chosen=ones,
+            )
+            self.dialog.observe(turn_steps)  # type: ignore[union-attr]
         outcome.success[robots] = batch.success[robots]
         outcome.turns[robots] = batch.turn[robots]
         believed = batch.believed[robots]

@@ -73,7 +73,7 @@ class PlayedDialogs:
             seeds=np.full(n, seed_index, dtype=np.int64), obs=self.states[rows],
             actions=self.actions[rows], rewards=self.rewards[rows], next_obs=self.next_states[rows],
             terminated=self.done[rows], truncated=~ones, learn=ones, chosen=ones,
-        )  # fmt: skip
+        )
 
 
 class OfflineDialogs:

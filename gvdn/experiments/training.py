@@ -201,8 +201,11 @@ class GroupTrainer:
         rewards, terminated, truncated = step.rewards, step.terminated, step.truncated
         obs_poses = step.poses_before
         next_obs = envs.observations()
-        self.central.observe(Transitions(seeds, obs, actions, rewards, next_obs, terminated,
-                                         truncated, decision.learn, ~decision.commanded))  # fmt: skip
+        self.central.observe(Transitions(
+            seeds=seeds, obs=obs, actions=actions, rewards=rewards, next_obs=next_obs,
+            terminated=terminated, truncated=truncated, learn=decision.learn,
+            chosen=~decision.commanded,
+        ))
         done = terminated | truncated
         ended_any = bool(done.any())
         if ended_any or outcome is not None:

@@ -13,9 +13,11 @@ from gvdn.agents.base import Transitions
 def _step(obs: np.ndarray, reward: float, next_obs: np.ndarray, *, terminated: bool = False,
           truncated: bool = False, learn: bool = True, chosen: bool = True, action: int = 0) -> Transitions:  # fmt: skip
     n = len(obs)
-    return Transitions(np.zeros(n, dtype=np.int64), obs, np.full(n, action), np.full(n, reward),
-                       next_obs, np.full(n, terminated), np.full(n, truncated), np.full(n, learn),
-                       np.full(n, chosen))  # fmt: skip
+    return Transitions(
+        seeds=np.zeros(n, dtype=np.int64), obs=obs, actions=np.full(n, action),
+        rewards=np.full(n, reward), next_obs=next_obs, terminated=np.full(n, terminated),
+        truncated=np.full(n, truncated), learn=np.full(n, learn), chosen=np.full(n, chosen),
+    )
 
 
 def _states(k: int) -> np.ndarray:
@@ -71,8 +73,11 @@ def test_commands_train_the_actor_when_imitating() -> None:
 def test_update_waits_for_n_steps_and_logs_per_seed() -> None:
     agent = A2CGroup(4, 2, A2CConfig(n_steps=3), [0, 1])
     obs = np.concatenate([_states(0), _states(2)])
-    step = Transitions(np.array([0, 1]), obs, np.zeros(2, dtype=np.int64), np.ones(2), obs,
-                       np.zeros(2, bool), np.zeros(2, bool), np.ones(2, bool), np.ones(2, bool))  # fmt: skip
+    step = Transitions(
+        seeds=np.array([0, 1]), obs=obs, actions=np.zeros(2, dtype=np.int64), rewards=np.ones(2),
+        next_obs=obs, terminated=np.zeros(2, bool), truncated=np.zeros(2, bool),
+        learn=np.ones(2, bool), chosen=np.ones(2, bool),
+    )
     for k in range(3):
         agent.observe(step)
         logs = agent.update()
@@ -150,9 +155,13 @@ def test_the_update_is_autograd_s_and_torch_rmsprop_s(imitate: bool) -> None:
     for _ in range(3):
         for _ in range(config.n_steps):
             n = len(seeds)
-            step = Transitions(seeds, rng.standard_normal((n, 9)).astype(np.float32), rng.integers(6, size=n),
-                               rng.standard_normal(n), rng.standard_normal((n, 9)).astype(np.float32),
-                               rng.random(n) < 0.2, rng.random(n) < 0.2, rng.random(n) < 0.8, rng.random(n) < 0.8)  # fmt: skip
+            step = Transitions(
+                seeds=seeds, obs=rng.standard_normal((n, 9)).astype(np.float32),
+                actions=rng.integers(6, size=n), rewards=rng.standard_normal(n),
+                next_obs=rng.standard_normal((n, 9)).astype(np.float32),
+                terminated=rng.random(n) < 0.2, truncated=rng.random(n) < 0.2,
+                learn=rng.random(n) < 0.8, chosen=rng.random(n) < 0.8,
+            )
             agent.observe(step)
             reference.observe(step)
         expected = _autograd_update(reference)

@@ -66,8 +66,11 @@ def test_update_schedule_every_20_episodes_and_target_every_200() -> None:
     for s in (0, 1):
         _fill(agent, s, obs, 0, 1.0, obs, False)
     seeds = np.repeat([0, 1], 20)
-    step = Transitions(seeds, obs, np.zeros(40, dtype=np.int64), np.zeros(40), obs,
-                       np.zeros(40, bool), np.zeros(40, bool), np.zeros(40, bool), np.ones(40, bool))  # fmt: skip
+    step = Transitions(
+        seeds=seeds, obs=obs, actions=np.zeros(40, dtype=np.int64), rewards=np.zeros(40),
+        next_obs=obs, terminated=np.zeros(40, bool), truncated=np.zeros(40, bool),
+        learn=np.zeros(40, bool), chosen=np.ones(40, bool),
+    )
     updates, syncs, targets = [], [], []
     for k in range(1, 31):  # seed 0 ends 10 episodes a step, seed 1 ends 7
         agent.observe(step)  # 20 frames of each seed, nothing stored

@@ -19,7 +19,7 @@ from gvdn.envs.batched import BatchedNavigation
 from gvdn.experiments.config import build_config
 from gvdn.experiments.training import GroupTrainer
 from gvdn.world.features import feature_table
-from gvdn.world.house import N_VIEWS, House
+from gvdn.world.house import House
 from gvdn.world.task import make_target
 
 SMALL_HOUSE = "procedural-1-1x2x2"
