@@ -86,24 +86,23 @@ class _Handler(http.server.SimpleHTTPRequestHandler):
         else:
             super().do_GET()
 
-    def _stall_midway(self, path: Path) -> None:
-        """Send half the file, then nothing (the client is killed meanwhile)."""
+    def _send_half(self, path: Path) -> None:
+        """Promise the whole file (Content-Length) and send its first half."""
         body = path.read_bytes()
         self.send_response(200)
         self.send_header("Content-Length", str(len(body)))
         self.end_headers()
         self.wfile.write(body[: len(body) // 2])
         self.wfile.flush()
+
+    def _stall_midway(self, path: Path) -> None:
+        """Send half the file, then nothing (the client is killed meanwhile)."""
+        self._send_half(path)
         time.sleep(30)
 
     def _die_midway(self, path: Path) -> None:
-        """Promise the whole file (Content-Length), send half, close the connection."""
-        body = path.read_bytes()
-        self.send_response(200)
-        self.send_header("Content-Length", str(len(body)))
-        self.end_headers()
-        self.wfile.write(body[: len(body) // 2])
-        self.wfile.flush()
+        """Send half the file, then close the connection."""
+        self._send_half(path)
         self.close_connection = True
         self.connection.shutdown(socket.SHUT_RDWR)
 
