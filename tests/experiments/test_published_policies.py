@@ -1,0 +1,49 @@
+"""Every published policy (docs/results/**/policy.pt) evaluates, on a fresh clone, to the success
+rate of the last row of the metrics.csv committed beside it: each seed group's policies
+evaluated together, as they were during training."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+from gvdn.experiments.policies import POLICY_FILE
+from gvdn.experiments.runner import load_runs_together, read_metrics
+
+from ..conftest import REPO, requires_data
+
+POLICIES = sorted((REPO / "docs" / "results").rglob(POLICY_FILE))
+
+
+def _groups() -> dict[tuple[str, str], list[Path]]:
+    """Runs by (world folder, method and house): the seeds that trained as one group."""
+    groups: dict[tuple[str, str], list[Path]] = defaultdict(list)
+    for path in POLICIES:
+        run = path.parent
+        method_house = run.name.rsplit("__", 1)[0]
+        groups[(str(run.parent.relative_to(REPO)), method_house)].append(run)
+    return {k: sorted(v, key=lambda r: int(r.name.rsplit("__", 1)[1])) for k, v in groups.items()}
+
+
+def test_policies_are_published() -> None:
+    """Every run of the TC-Bot rerun has its policy (docs/results/README.md: the paper grid's
+    checkpoints were not kept), within the size budget."""
+    rerun = REPO / "docs" / "results" / "runs" / "line-of-sight_scene_tcbot-dialog"
+    runs = [p for p in rerun.iterdir() if p.is_dir()]
+    assert len(runs) == 40 and all((run / POLICY_FILE).is_file() for run in runs)
+    total = sum(p.stat().st_size for p in POLICIES)
+    assert total < 12_000_000  # docs/results/README.md: the size budget
+
+
+@requires_data
+@pytest.mark.parametrize("group", sorted(_groups()), ids=lambda g: f"{g[0]}/{g[1]}")
+def test_a_published_policy_evaluates_to_its_last_row(group: tuple[str, str]) -> None:
+    runs = _groups()[group]
+    trainer = load_runs_together(runs)
+    result = trainer.evaluate()
+    for i, run in enumerate(runs):
+        last = read_metrics(run)[-1]
+        assert trainer.frames == int(last["frames"])
+        assert round(result.seed(i, len(runs)).success_rate, 6) == float(last["success_rate"]), run.name
