@@ -31,6 +31,7 @@ from pathlib import Path
 
 from gvdn.errors import ConfigError
 from gvdn.experiments.cross_house import EXPERIMENT_FILE, UNSEEN_FILE
+from gvdn.experiments.methods import METHODS
 from gvdn.experiments.policies import POLICY_FILE
 from gvdn.experiments.report import draw
 from gvdn.experiments.results.runs import (
@@ -89,7 +90,7 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
     if experiments and len(experiments) != len(grids):
         raise ConfigError(f"{experiments[0].parent} is a cross-house grid: publish it with cross-house grids only")
     if len({_same_experiment(e) for e in experiments}) > 1:
-        raise ConfigError("the cross-house grids differ in more than their runs' config (features): "
+        raise ConfigError("the cross-house grids differ in more than their runs' config and methods: "
                           "publish each on its own")  # fmt: skip
     plan: dict[tuple[str, str], Path] = {}
     invocations: dict[str, list[dict]] = {}
@@ -133,16 +134,26 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
             text = json.dumps({"invocations": recorded}, indent=2) + "\n"
             atomic_write_text(target / world / REPRODUCE_FILE, text)
     if experiments:
-        shutil.copyfile(experiments[0], tree / EXPERIMENT_FILE)
+        atomic_write_text(tree / EXPERIMENT_FILE, _tree_experiment(experiments))
     return draw([tree])
 
 
 def _same_experiment(path: Path) -> str:
-    """A cross-house grid's spec without its runs' config (several grids of one experiment may
-    differ in their features only, each a world of the published tree)."""
+    """A cross-house grid's spec without its runs' config and methods (several grids of one
+    experiment may differ in their features, each a world of the published tree, and a world
+    may hold some of the methods only)."""
     spec = json.loads(path.read_text(encoding="utf-8"))
     spec.pop("config", None)
+    spec.pop("methods", None)
     return json.dumps(spec, sort_keys=True)
+
+
+def _tree_experiment(experiments: Sequence[Path]) -> str:
+    """The published tree's experiment.json: the first grid's, with every grid's methods."""
+    specs = [json.loads(p.read_text(encoding="utf-8")) for p in experiments]
+    given = {m for spec in specs for m in spec.get("methods", [])}
+    merged = dict(specs[0], methods=[m for m in METHODS if m in given])
+    return json.dumps(merged, indent=1) + "\n"
 
 
 @dataclass(frozen=True)

@@ -407,3 +407,30 @@ def test_a_variant_world_is_added_to_a_published_tree_and_borrows_its_baselines(
     claims = next(line for line in report.splitlines() if line.startswith("| claim |"))
     assert title in claims  # the claims are decided for the variant world too
     assert not check_tree(tree, tmp_path / "scratch")
+
+
+def test_cross_house_grids_of_two_feature_sets_and_some_methods_publish_as_one_tree(
+    tmp_path: Path, quick_figures: None
+) -> None:
+    """A second feature set may be trained for some of the methods only: the tree's spec lists
+    every grid's methods, and a features option whose folder name is lossy
+    (``scene:no-appearance`` → ``scene-no-appearance``) reads back as its own world."""
+    spec = {"experiment": "cross-house", "train_houses": ["a", "b"], "eval_houses": ["c"],
+            "frames": 50_000, "eval_episodes": 10, "unseen_episodes": 20}  # fmt: skip
+    grids = []
+    for name, world, methods in (("scene", LINE_OF_SIGHT, ("nav-dqn", "gvdn-a")),
+                                 ("plain", ("line-of-sight", "scene:no-appearance"), ("nav-dqn",))):  # fmt: skip
+        grid = write_grid(tmp_path / name, paper_like, methods=methods, houses=("a,b",), seeds=(0, 1),
+                          frames=np.arange(0, 50_001, 10_000), world=world)  # fmt: skip
+        (grid / "experiment.json").write_text(json.dumps(dict(spec, methods=list(methods))))
+        for run in grid.iterdir():
+            if run.is_dir():
+                (run / "unseen.json").write_text(json.dumps({"success_rate": 0.1, "per_house": {"c": 0.1}}))
+        grids.append(str(grid))
+    tree = tmp_path / "tree"
+    assert main(["plot", *grids, "--publish", str(tree)]) == 0
+    assert json.loads((tree / "experiment.json").read_text())["methods"] == ["nav-dqn", "gvdn-a"]
+    assert sorted(p.name for p in (tree / "runs").iterdir()) == ["line-of-sight_scene", "line-of-sight_scene-no-appearance"]
+    report = (tree / "RESULTS.md").read_text()
+    assert "(line-of-sight perception, scene:no-appearance features)" in report
+    assert check_tree(tree, tmp_path / "fresh") == []

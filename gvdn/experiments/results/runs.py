@@ -160,12 +160,13 @@ def load_run_set(path: str | Path) -> RunSet:
             world = World.from_name(folder.name)
             found = [r for r in map(_load_run, _run_dirs(folder)) if r is not None]
             for r in found:
-                if (r.path / CONFIG_FILE).is_file() and r.world != world:
-                    raise ConfigError(
+                if not (r.path / CONFIG_FILE).is_file():
+                    r.world = world
+                elif r.world.name != world.name:  # by name: a folder name is lossy
+                    raise ConfigError(  # (features scene:no-appearance → scene-no-appearance)
                         f"{r.path}: its config.toml is world {r.world.name}, but it is "
                         f"filed under {folder.name}"
                     )
-                r.world = world
             runs += found
             invocations[world.name] = read_invocations(folder)
         general = read_invocations(path)
