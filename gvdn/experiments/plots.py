@@ -176,20 +176,30 @@ def plot_success(records: Sequence[RunRecord], houses: Sequence[str] | None = No
     return fig
 
 
+def _curves_by_house(
+    records: Sequence[RunRecord], methods: Sequence[str], houses: Sequence[str], column: str,
+    ylabel: str, **ylim: float,
+) -> tuple[Figure, Any, int]:
+    """One panel per house of ``column``'s learning curves; returns the figure, its axes and
+    the smoothing window (for the legend)."""
+    fig, axes = _figure(1, len(houses))
+    window = 1
+    for ax, house in zip(axes[0], houses, strict=True):
+        window = draw_curves(ax, records, methods, house, column)
+        ax.set_title(house_title(house))
+        ax.set_ylabel(ylabel)
+        ax.set_ylim(**ylim)
+        _frames_axis(ax)
+    return fig, axes, window
+
+
 def plot_spl(records: Sequence[RunRecord], houses: Sequence[str] | None = None) -> Figure:
     """SPL learning curves (success weighted by path length, docs/navigation.md §9), one panel
     per house, for the runs that record it."""
     houses = list(houses or houses_of(records))
     records = [r for r in records if r.has("spl")]
     methods = methods_of(records)
-    fig, axes = _figure(1, len(houses))
-    window = 1
-    for ax, house in zip(axes[0], houses, strict=True):
-        window = draw_curves(ax, records, methods, house, "spl")
-        ax.set_title(house_title(house))
-        ax.set_ylabel("SPL")
-        ax.set_ylim(0, 1)
-        _frames_axis(ax)
+    fig, axes, window = _curves_by_house(records, methods, houses, "spl", "SPL", bottom=0, top=1)
     _suptitle(fig, "SPL during training (greedy evaluation on fixed episodes, noise on)")
     _legend(fig, axes, records, methods, window, _eval_every(records), [])
     return fig
@@ -262,14 +272,9 @@ def plot_dialog_turns(records: Sequence[RunRecord], houses: Sequence[str] | None
     """Ours: mean turns per dialog during training, per house."""
     houses = list(houses or houses_of(records))
     methods = [m for m in DIALOG_METHODS if m in methods_of(records)]
-    fig, axes = _figure(1, len(houses))
-    window = 1
-    for ax, house in zip(axes[0], houses, strict=True):
-        window = draw_curves(ax, records, methods, house, "mean_dialog_turns")
-        ax.set_title(house_title(house))
-        ax.set_ylabel("turns per dialog (training)")
-        ax.set_ylim(bottom=0)
-        _frames_axis(ax)
+    fig, axes, window = _curves_by_house(
+        records, methods, houses, "mean_dialog_turns", "turns per dialog (training)", bottom=0
+    )
     _suptitle(fig, "Mean dialog turns during training (at most 20 per dialog)")
     _legend(fig, axes, records, methods, window, _eval_every(records))
     return fig
