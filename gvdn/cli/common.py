@@ -94,7 +94,11 @@ def seed_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(
             f"expected N (seeds 0..N-1), A-B or A,B,C, got {text!r}"
         ) from None
-    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+    if not seeds:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} names no seed: N counts seeds (--seeds 1 is seed 0); A-B or A,B,C name them"
+        )
+    if len(set(seeds)) != len(seeds) or min(seeds) < 0:
         raise argparse.ArgumentTypeError(f"expected distinct seeds >= 0, got {text!r}")
     return seeds
 

@@ -140,6 +140,16 @@ def test_reproduce_bad_options_are_one_line_errors(argv: list[str], message: str
     assert code == 2 and message in err and "Traceback" not in err and err.count("\n") == 1
 
 
+@pytest.mark.parametrize(("seeds", "message"), [("0", "names no seed"), ("1,1", "distinct seeds")])
+def test_seed_lists_that_name_no_run_are_refused(seeds: str, message: str, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    with pytest.raises(SystemExit) as exit_:
+        main(["reproduce", "--quick", "--out", str(tmp_path), "--seeds", seeds])
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert exit_.value.code == 2 and message in last and "--seeds" in last
+    assert not any(tmp_path.iterdir())  # nothing trained, nothing written
+
+
 def test_ray_missing_is_a_one_line_error(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "ray", None)
     with pytest.raises(DependencyNotInstalled, match=r"pip install 'gvdn\[ray\]'"):
