@@ -22,6 +22,7 @@ from gvdn.experiments.results.stats import (
     combine,
     compare,
     paired,
+    prediction_interval,
     t_quantile,
     welch_interval,
 )
@@ -69,6 +70,24 @@ def test_welch_interval_and_verdict_match_ttest_ind_on_random_data() -> None:
             assert got == _scipy_verdict(test.pvalue, a.mean() - b.mean(), greater)
             seen.add(got)
     assert seen == {REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE}
+
+
+def test_prediction_interval_is_the_pooled_t_test_of_one_new_seed() -> None:
+    """One new value lies inside exactly when scipy's pooled two-sample t-test of it against the
+    n seeds does not reject at 5 % (the single value adds no variance, so df = n − 1); and new
+    draws from the same distribution fall inside 95 % of the time."""
+    rng = np.random.default_rng(SEED)
+    inside = []
+    for _ in range(2000):
+        n = int(rng.integers(2, 11))
+        seeds, new = rng.normal(0.5, 0.1, n), float(rng.normal(0.5, 0.1))
+        low, high = prediction_interval(Estimate(tuple(seeds)))  # type: ignore[misc]
+        p = stats.ttest_ind(seeds, [new], equal_var=True).pvalue
+        if abs(p - 0.05) > 1e-9:
+            assert (low <= new <= high) == (p >= 0.05)
+        inside.append(low <= new <= high)
+    assert 0.94 < np.mean(inside) < 0.96
+    assert prediction_interval(Estimate((0.3,))) is None
 
 
 def test_paired_change_matches_ttest_1samp() -> None:

@@ -6,6 +6,8 @@ Seeds are the units: each run contributes one number (its final success, its AUC
   with one seed).
 * A difference of two means gets the Welch interval: standard errors ``s² / n`` per side,
   Welch–Satterthwaite degrees of freedom (not rounded), ``t(0.975, df)``.
+* One new seed against n published ones gets the prediction interval
+  ``mean ± t(0.975, n − 1) · s · √(1 + 1/n)``.
 * A paired change (the same seed measured twice) gets the one-sample t-interval of the
   per-seed changes.
 * With no spread at all (every seed of both sides equal) the interval is the difference itself.
@@ -110,6 +112,18 @@ def welch_interval(a: Estimate, b: Estimate) -> tuple[float, float] | None:
     df = (va + vb) ** 2 / (va**2 / (a.n - 1) + vb**2 / (b.n - 1))
     half = t_quantile(df) * se
     return (diff - half, diff + half)
+
+
+def prediction_interval(a: Estimate) -> tuple[float, float] | None:
+    """95 % interval for *one more* seed drawn like ``a``'s:
+    ``mean ± t(0.975, n − 1) · s · √(1 + 1/n)`` (None with fewer than 2 seeds).
+
+    Whether a single new run (a retrain of one seed, say) looks like one more seed of a
+    published group: about 1 in 20 such runs falls outside by chance."""
+    if a.n < 2:
+        return None
+    half = t_quantile(a.n - 1) * a.sd * math.sqrt(1.0 + 1.0 / a.n)
+    return (a.mean - half, a.mean + half)
 
 
 def verdict(interval: tuple[float, float] | None, greater: bool = True) -> str:
