@@ -4,8 +4,8 @@ For each run directory holding a ``policy.pt`` under ``ROOT``: its agents (centr
 the operator's commands followed, the rule trigger or its dialog DQN) on
 ``gvdn/benchmark/episodes/<house>_<split>.json``, 500 episodes, exactly as
 ``gvdn evaluate RUN --episodes FILE --json`` plays them. Writes the summaries as JSON (atomically)
-and prints a Markdown table: success with its 95 % Wilson interval, SPL, navigation error,
-dialog turns and cost per episode.
+(every metric of the summary) and prints a Markdown table: success with its 95 % Wilson
+interval, SPL and cost per episode.
 
     python benchmarks/policy_benchmark.py docs/results/policies --split test \\
         --out docs/results/policies/benchmark_test.json
