@@ -210,3 +210,56 @@ def test_a_dead_worker_is_charged_to_the_groups_it_left_marked(tmp_path: Path) -
     again = _after_crash(groups, crashes, finished.append)  # the same group dies again: given up
     assert again == [groups[1]] and [o.status for o in finished] == ["failed"]
     assert "died" in finished[0].error
+
+
+_DRIVER = """
+import multiprocessing, os, sys, time
+from concurrent.futures import ProcessPoolExecutor
+from gvdn.experiments.grid.local_backend import _init_worker
+
+def work(path):
+    with open(path, "w") as f:
+        f.write(str(os.getpid()))
+    time.sleep(120)
+
+if __name__ == "__main__":
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(1, mp_context=ctx, initializer=_init_worker) as pool:
+        pool.submit(work, sys.argv[1]).result()
+"""
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie, exited but not yet reaped by its new parent, does not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state not in ("Z", "X")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_worker_stops_when_its_driver_is_killed(tmp_path: Path) -> None:
+    """SIGTERM to `gvdn reproduce` kills the driver alone; its pool worker must not train on
+    (a resumed invocation would train the same runs beside it, into the same directories)."""
+    import os
+    import signal
+
+    driver, pid_file = tmp_path / "driver.py", tmp_path / "worker.pid"
+    driver.write_text(_DRIVER)
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    proc = subprocess.Popen([sys.executable, str(driver), str(pid_file)], env=env)
+    try:
+        deadline = time.monotonic() + 60
+        while not (pid_file.exists() and pid_file.read_text()) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        worker = int(pid_file.read_text())
+        assert _alive(worker)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while _alive(worker) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _alive(worker)
+    finally:
+        proc.kill()

@@ -2,13 +2,18 @@
 
 A worker process that dies (killed, out of memory) breaks the pool; the pool is rebuilt and
 the groups it was training (their `RUNNING_FILE` markers are left) are resumed from their
-checkpoints, until a group's worker has died `MAX_CRASHES` times.
+checkpoints, until a group's worker has died `MAX_CRASHES` times. A worker whose driver is gone
+(`gvdn reproduce` killed by SIGTERM or SIGKILL, which runs no cleanup) stops within a second
+instead of training on unseen: a resumed invocation would otherwise train the same runs twice,
+into the same directories, at once.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -28,10 +33,29 @@ log = logging.getLogger("gvdn.experiments.grid")
 """the grid's logger, named as before the grid was split into modules"""
 
 
+PARENT_POLL_S = 1.0
+"""how often a worker checks that the driver that started it is alive"""
+
+
 def _init_worker() -> None:
-    """One thread per worker process: the pool already uses every core."""
+    """One thread per worker process (the pool already uses every core), and the worker's life
+    tied to its driver's."""
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = "1"
+    _exit_with_parent(os.getppid())
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Exit this process as soon as ``parent`` is no longer its parent (it died and the process
+    was re-parented). Checkpoints are written atomically, so what the worker was training
+    resumes from its last checkpoint, as after any kill."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="gvdn-exit-with-parent", daemon=True).start()
 
 
 def _run_local(
