@@ -103,6 +103,16 @@ def seed_list(text: str) -> list[int]:
     return seeds
 
 
+def seed_text(seeds: list[int]) -> str:
+    """The ``--seeds`` text that :func:`seed_list` reads back as ``seeds`` (a recorded command
+    must rerun the same seeds: seed 3 alone is ``3-3``, since ``3`` means seeds 0..2)."""
+    if seeds == list(range(len(seeds))):
+        return str(len(seeds))
+    if seeds == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ",".join(map(str, seeds))
+
+
 def add_tcbot_options(parser: Any) -> None:
     """TC-Bot's training of the dialog agent (docs/dialog.md §10): flags over the config's
     ``[dialog_dqn]`` and ``[operator]`` fields."""

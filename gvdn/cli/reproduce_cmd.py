@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from gvdn.cli.common import add_data_dir, add_perception, positive_int, seed_list
+from gvdn.cli.common import add_data_dir, add_perception, positive_int, seed_list, seed_text
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -218,7 +218,7 @@ def command_line(args: argparse.Namespace) -> str:
         if value is None or (flag == "backend" and value == "local"):
             continue
         if flag == "seeds":
-            value = ",".join(map(str, value))
+            value = seed_text(value)
         values = value if isinstance(value, list) else [value]
         parts += ["--" + flag.replace("_", "-"), *(shlex.quote(str(v)) for v in values)]
     if args.no_progress:

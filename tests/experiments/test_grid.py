@@ -10,6 +10,8 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from gvdn.cli import main
 from gvdn.experiments.config import build_config
@@ -210,6 +212,16 @@ def test_a_dead_worker_is_charged_to_the_groups_it_left_marked(tmp_path: Path) -
     again = _after_crash(groups, crashes, finished.append)  # the same group dies again: given up
     assert again == [groups[1]] and [o.status for o in finished] == ["failed"]
     assert "died" in finished[0].error
+
+
+@given(st.lists(st.integers(0, 30), min_size=1, max_size=8, unique=True))
+def test_a_recorded_seed_list_reads_back_as_the_same_seeds(seeds: list[int]) -> None:
+    """reproduce.json records --seeds as text; rerunning it must train the same seeds (seed 0
+    alone was once recorded as `0`, which names no seed, and seed 3 alone as `3`, seeds 0-2)."""
+    from gvdn.cli.common import seed_list, seed_text
+
+    assert seed_list(seed_text(seeds)) == seeds
+    assert seed_text([0]) == "1" and seed_text([3]) == "3-3" and seed_text([0, 1, 2]) == "3"
 
 
 _DRIVER = """
