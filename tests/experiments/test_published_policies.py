@@ -14,7 +14,9 @@ from gvdn.experiments.runner import load_runs_together, read_metrics
 
 from ..conftest import REPO, requires_data
 
-POLICIES = sorted((REPO / "docs" / "results").rglob(POLICY_FILE))
+RESULTS = REPO / "docs" / "results"
+POLICIES = sorted(RESULTS.rglob(POLICY_FILE))
+BUDGET = 12_000_000
 
 
 def _groups() -> dict[tuple[str, str], list[Path]]:
@@ -27,14 +29,26 @@ def _groups() -> dict[tuple[str, str], list[Path]]:
     return {k: sorted(v, key=lambda r: int(r.name.rsplit("__", 1)[1])) for k, v in groups.items()}
 
 
+def _cells(world: Path) -> set[tuple[str, str]]:
+    """The (method, house) cells of a published world folder."""
+    return {tuple(p.name.split("__")[:2]) for p in world.iterdir() if p.is_dir()}  # type: ignore[misc]
+
+
 def test_policies_are_published() -> None:
-    """Every run of the TC-Bot rerun has its policy (docs/results/README.md: the paper grid's
-    checkpoints were not kept), within the size budget."""
-    rerun = REPO / "docs" / "results" / "runs" / "line-of-sight_scene_tcbot-dialog"
+    """Every run of the TC-Bot rerun has its policy, and so does seed 0 of every cell of both
+    worlds of the paper's grid, retrained for it (docs/results/README.md: the published grid's
+    own checkpoints were not kept); all within the size budget."""
+    rerun = RESULTS / "runs" / "line-of-sight_scene_tcbot-dialog"
     runs = [p for p in rerun.iterdir() if p.is_dir()]
     assert len(runs) == 40 and all((run / POLICY_FILE).is_file() for run in runs)
+    for world in ("line-of-sight_scene", "annotated_semantic"):
+        grid = _cells(RESULTS / "runs" / world)
+        retrained = RESULTS / "policies" / "runs" / world
+        assert len(grid) == 12 and _cells(retrained) == grid, world
+        for method, house in grid:
+            assert (retrained / f"{method}__{house}__0" / POLICY_FILE).is_file()
     total = sum(p.stat().st_size for p in POLICIES)
-    assert total < 12_000_000  # docs/results/README.md: the size budget
+    assert total < BUDGET  # docs/results/README.md: the size budget
 
 
 @requires_data
