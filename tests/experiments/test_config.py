@@ -14,6 +14,7 @@ from gvdn.experiments.config import (
     load_config,
     method_config,
 )
+from gvdn.experiments.cross_house import load_spec
 from gvdn.experiments.methods import METHODS
 
 
@@ -156,9 +157,11 @@ def test_every_shipped_config_loads_and_every_dialog_study_result_has_its_config
     configs = sorted((repo / "configs").rglob("*.toml"))
     assert len(configs) >= 10
     for path in configs:
-        if path.name.startswith("cross-house"):
-            continue  # a grid spec, read by gvdn.experiments.cross_house
-        load_config(path)
+        if "[cross-house]" in path.read_text(encoding="utf-8"):
+            load_spec(path)  # an experiment's grid spec (gvdn reproduce --experiment)
+            load_spec(path, quick=True)
+        else:
+            load_config(path)
     study = {p.stem for p in (repo / "configs" / "dialog-study").glob("*.toml")}
     for result in (repo / "docs" / "results" / "dialog-study").glob("*.json"):
         row = result.name.split("__")[0]
