@@ -221,6 +221,11 @@ def test_a_recorded_seed_list_reads_back_as_the_same_seeds(seeds: list[int]) -> 
     from gvdn.cli.common import seed_list, seed_text
 
     assert seed_list(seed_text(seeds)) == seeds
+
+
+def test_a_recorded_seed_list_is_the_shortest_text() -> None:
+    from gvdn.cli.common import seed_text
+
     assert seed_text([0]) == "1" and seed_text([3]) == "3-3" and seed_text([0, 1, 2]) == "3"
 
 
@@ -242,7 +247,16 @@ if __name__ == "__main__":
 
 
 def _alive(pid: int) -> bool:
-    """Whether ``pid`` runs (a zombie, exited but not yet reaped by its new parent, does not)."""
+    """Whether ``pid`` runs. Where /proc exists a zombie (exited, not yet reaped by its new
+    parent) does not count; elsewhere (macOS) the new parent, launchd, reaps at once."""
+    import os
+
+    if not Path("/proc/self").exists():
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
     except FileNotFoundError:
@@ -250,7 +264,8 @@ def _alive(pid: int) -> bool:
     return state not in ("Z", "X")
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.skipif(sys.platform == "win32", reason="Windows does not re-parent an orphan: "
+                    "its getppid() keeps the dead driver's pid, so a worker cannot tell")
 def test_a_worker_stops_when_its_driver_is_killed(tmp_path: Path) -> None:
     """SIGTERM to `gvdn reproduce` kills the driver alone; its pool worker must not train on
     (a resumed invocation would train the same runs beside it, into the same directories)."""

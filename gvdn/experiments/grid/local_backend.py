@@ -5,7 +5,7 @@ the groups it was training (their `RUNNING_FILE` markers are left) are resumed f
 checkpoints, until a group's worker has died `MAX_CRASHES` times. A worker whose driver is gone
 (`gvdn reproduce` killed by SIGTERM or SIGKILL, which runs no cleanup) stops within a second
 instead of training on unseen: a resumed invocation would otherwise train the same runs twice,
-into the same directories, at once.
+into the same directories, at once. (Not on Windows, which does not re-parent an orphan.)
 """
 
 from __future__ import annotations
