@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent, Transitions
-from gvdn.dialog.batch import DialogBatch
+from gvdn.agents.memory import DialogMemory
+from gvdn.dialog.batch import DialogBatch, misled, play_lockstep
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
 from gvdn.dialog.session import DialogResult, DialogRewards, DialogSession, OperatorFactory
@@ -95,9 +96,12 @@ class Coordinator:
         operator_factory: OperatorFactory | None = None,
         vocabulary: tuple[str, ...] | None = None,
         hearing: list[np.random.Generator] | None = None,
+        memory: bool = False,
     ) -> None:
         """``hearing``: one generator per seed for what the operator mishears (needed when the
-        operator config's NLU errors are on, `gvdn.dialog.hearing`)."""
+        operator config's NLU errors are on, `gvdn.dialog.hearing`); ``memory``: keep each
+        robot's `DialogMemory` and append it to the central agent's observation
+        (`observation`; the ``+memory`` methods)."""
         self.envs = envs
         self.central = central
         self.dialog = dialog
@@ -124,8 +128,16 @@ class Coordinator:
         if self.operator.mishears and hearing is None:
             raise ConfigError("the operator mishears (slot_error/intent_error > 0): give one generator per seed")
         self.hearing = hearing
+        self.memory = DialogMemory(envs.n_envs, envs.world.n_viewpoints, envs.max_steps) if memory else None
         for batch in self.dialog_batches:
             batch.hearing.rngs = list(hearing or [])
+
+    def observation(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """What the central agent sees of the envs' observations ``obs``: as they are, or with
+        the dialog memory appended (``memory``)."""
+        if self.memory is None:
+            return obs
+        return self.memory.augment(obs, self.envs.poses // N_VIEWS)
 
     def decide(self, obs: NDArray[np.float32], explore: bool, progress: float) -> StepDecision:
         """Eq. 3 plus the trigger: commands first, then the rule trigger, then the policy
@@ -152,7 +164,12 @@ class Coordinator:
         asked = actions == DIALOG
         outcome = self.talk(actions, explore, progress, learn=learn) if asked.any() else None
         before = self.envs.poses.copy()
+        if outcome is not None and self.trigger is not None:
+            self.trigger.succeeded(asked & outcome.success, before // N_VIEWS)
         rewards, terminated, truncated = self.envs.step(actions, outcome.success if outcome else None)
+        if self.memory is not None:
+            success = outcome.success if outcome is not None else np.zeros(len(asked), dtype=bool)
+            self.memory.record(before // N_VIEWS, self.envs.poses // N_VIEWS, asked, success)
         return HierarchyStep(decision, actions, asked, outcome, before, rewards, terminated, truncated)
 
     def talk(self, actions: NDArray[np.int64], explore: bool, progress: float, learn: bool) -> DialogOutcome:
@@ -172,44 +189,43 @@ class Coordinator:
         if self.operator_factory is not None:
             self._talk_in_sessions(robots, outcome, explore, progress)
             return outcome
-        houses = self.envs.house_index[robots]
-        for h in np.unique(houses).tolist():
-            self._play(self.dialog_batches[h], robots[houses == h], int(self.pose_offset[h]),
-                       outcome, explore, progress, learn)  # fmt: skip
+        self._play(robots, outcome, explore, progress, learn)
         return outcome
 
-    def _play(self, batch: DialogBatch, robots: NDArray[np.int64], offset: int,
-              outcome: DialogOutcome, explore: bool, progress: float, learn: bool) -> None:  # fmt: skip
-        """The dialogs of ``robots`` (all in ``batch``'s house), turn by turn in lockstep."""
+    def _play(self, robots: NDArray[np.int64], outcome: DialogOutcome, explore: bool, progress: float,
+              learn: bool) -> None:  # fmt: skip
+        """The dialogs of ``robots``, every house's at once (`play_lockstep`: one decision of
+        the dialog agent per turn over all houses)."""
         envs = self.envs
-        batch.start(robots, envs.poses[robots] - offset, envs.target_index[robots], self.seeds[robots])
-        active = robots
-        turns: list[tuple[np.ndarray, ...]] = []
-        while active.size:
-            states = batch.vectors[active].copy()
-            acts = self.dialog.act(states, self.seeds[active], explore, progress, batch.context(active))  # type: ignore[union-attr]
-            rewards = batch.step(active, acts)
-            if learn:
-                turns.append((active, states, acts, rewards, batch.vectors[active].copy(),
-                               batch.done[active].copy()))  # fmt: skip
-            active = active[~batch.done[active]]
-        if turns:  # every turn of the step at once, in turn order (as they were played)
-            rows, states, acts, rewards, after, done = (np.concatenate(x) for x in zip(*turns))
+        houses = envs.house_index[robots]
+        parts = []
+        for h in np.unique(houses).tolist():
+            mine = robots[houses == h]
+            batch = self.dialog_batches[h]
+            batch.start(mine, envs.poses[mine] - int(self.pose_offset[h]), envs.target_index[mine], self.seeds[mine])
+            parts.append((batch, mine, self.seeds))
+        dialog = self.dialog
+        assert dialog is not None
+        played = play_lockstep(parts, lambda states, seeds, context: dialog.act(states, seeds, explore, progress, context))
+        if learn and played:  # every turn of the step at once, in the order played
+            rows = np.concatenate([t.rows for t in played])
             ones = np.ones(len(rows), dtype=bool)
-            turn_steps = Transitions(
-                seeds=self.seeds[rows], obs=states, actions=acts, rewards=rewards, next_obs=after,
-                terminated=done, truncated=~ones, learn=ones, chosen=ones,
-            )
-            self.dialog.observe(turn_steps)  # type: ignore[union-attr]
-        outcome.success[robots] = batch.success[robots]
-        outcome.turns[robots] = batch.turn[robots]
-        believed = batch.believed[robots]
-        outcome.misled[robots] = (believed >= 0) & (believed != batch.true_room[robots])
-        for r in robots.tolist():
-            if batch.n_commands[r]:
-                self.queues.push(r, batch.commands[r, : batch.n_commands[r]])
-            if batch.record:
-                outcome.results[r] = batch.result(r)
+            dialog.observe(Transitions(
+                seeds=self.seeds[rows], obs=np.concatenate([t.states for t in played]),
+                actions=np.concatenate([t.actions for t in played]),
+                rewards=np.concatenate([t.rewards for t in played]),
+                next_obs=np.concatenate([t.next_states for t in played]),
+                terminated=np.concatenate([t.done for t in played]), truncated=~ones, learn=ones, chosen=ones,
+            ))  # fmt: skip
+        for batch, mine, _ in parts:
+            outcome.success[mine] = batch.success[mine]
+            outcome.turns[mine] = batch.turn[mine]
+            outcome.misled[mine] = misled(batch.believed[mine], batch.true_room[mine])
+            for r in mine.tolist():
+                if batch.n_commands[r]:
+                    self.queues.push(r, batch.commands[r, : batch.n_commands[r]])
+                if batch.record:
+                    outcome.results[r] = batch.result(r)
 
     def _talk_in_sessions(self, robots: NDArray[np.int64], outcome: DialogOutcome,
                           explore: bool, progress: float) -> None:  # fmt: skip
@@ -236,7 +252,7 @@ class Coordinator:
         for r, session in sessions.items():
             result = session.result()
             outcome.success[r], outcome.turns[r] = result.success, result.turns
-            outcome.misled[r] = result.believed_room not in (None, result.true_room)
+            outcome.misled[r] = result.misled
             if result.commands:
                 self.queues.push(r, result.commands)
             outcome.results[r] = result
@@ -246,6 +262,8 @@ class Coordinator:
         self.queues.clear(done)
         if self.trigger is not None:
             self.trigger.reset(done)
+        if self.memory is not None:
+            self.memory.reset(done)
 
     def state_dict(self, stream: int) -> dict[str, object]:
         """One seed's queues and trigger memory."""
@@ -253,6 +271,8 @@ class Coordinator:
         state: dict[str, object] = {k: v[rows] for k, v in self.queues.state_dict().items()}
         if self.trigger is not None:
             state["trigger"] = {k: v[rows] for k, v in self.trigger.state_dict().items()}
+        if self.memory is not None:
+            state["memory"] = self.memory.state_dict(rows)
         return state
 
     def load_state_dict(self, stream: int, state: dict[str, object]) -> None:
@@ -263,3 +283,5 @@ class Coordinator:
         if self.trigger is not None:
             for name, value in state["trigger"].items():  # type: ignore[attr-defined]
                 getattr(self.trigger, name)[rows] = np.asarray(value)
+        if self.memory is not None:
+            self.memory.load_state_dict(rows, state["memory"])  # type: ignore[arg-type]

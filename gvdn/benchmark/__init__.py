@@ -114,13 +114,33 @@ def read_episodes(path: str | Path) -> EpisodeSet:
 
 
 def committed_episodes(house: str, split: str = "val") -> EpisodeSet:
-    """One of the committed episode files (house-I or house-II, ``val`` or ``test``)."""
+    """One of the committed episode files: house-I or house-II, ``val`` or ``test`` (500
+    episodes), or a scan of ``r2r-val-unseen`` (``val``) or ``r2r-test`` (``test``; 100
+    episodes, the file named by the scan id)."""
     name = f"{house}_{split}.json"
     source = resources.files("gvdn.benchmark") / "episodes" / name
     if not source.is_file():
-        raise ConfigError(f"no committed episode file {name}: houses house-I, house-II; splits val, test")
+        raise ConfigError(f"no committed episode file {name}: houses house-I, house-II, the scans of "
+                          f"{', '.join(SET_SPLITS)}; splits val, test")  # fmt: skip
     with resources.as_file(source) as path:
         return read_episodes(path)
+
+
+SET_SPLITS = {"r2r-val-unseen": "val", "r2r-test": "test"}
+"""the named house sets with committed episode files, and the split of their files"""
+SET_EPISODES = 100
+"""episodes per scan in a set's files (11 + 18 scans; the issue's script measurements used 100)"""
+
+
+def set_episodes(name: str) -> list[EpisodeSet]:
+    """The committed episode files of every scan of a named house set (``r2r-val-unseen``:
+    split ``val``, seed 20240; ``r2r-test``: split ``test``, seed 20241), in the set's order."""
+    from gvdn.world.house_sets import house_set
+
+    scans = house_set(name).scans
+    if name not in SET_SPLITS:
+        raise ConfigError(f"house set {name!r} has no committed episodes: {', '.join(SET_SPLITS)} have")
+    return [committed_episodes(scan, SET_SPLITS[name]) for scan in scans]
 
 
 @dataclass
@@ -226,3 +246,26 @@ def summarize(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
         half = float(stats.t.ppf(0.975, n - 1) * values.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
         out[key] = {"mean": mean, "ci95": [mean - half, mean + half]}
     return out
+
+
+def world_episodes(world: Any, sets: Sequence[EpisodeSet]) -> tuple[np.ndarray, np.ndarray]:
+    """The episodes of ``sets`` (one per house of ``world``, in its order) as the batched
+    evaluation's (global target indices, global start poses), for
+    `gvdn.experiments.evaluation.run_episodes`; the world's targets must hold each episode's."""
+    from gvdn.world.navigation import pose_index
+
+    if len(sets) != len(world.houses):
+        raise ConfigError(f"{len(sets)} episode files for {len(world.houses)} houses")
+    first = np.concatenate([[0], np.cumsum([len(ts) for ts in world.targets])[:-1]])
+    targets, poses = [], []
+    for h, (house, episode_set) in enumerate(zip(world.houses, sets, strict=True)):
+        if episode_set.scan != house.scan:
+            raise ConfigError(f"episode file of {episode_set.house} given for {house.name}")
+        index = {t.category: i for i, t in enumerate(world.targets[h])}
+        for e in episode_set.episodes:
+            if e.target not in index:
+                raise ConfigError(f"target {e.target!r} is not a target of {house.name}")
+            v, heading, elevation = e.start_pose
+            targets.append(int(first[h]) + index[e.target])
+            poses.append(int(world.pose_offset[h]) + pose_index(house.viewpoint_index[v], heading, elevation))
+    return np.array(targets, dtype=np.int64), np.array(poses, dtype=np.int64)

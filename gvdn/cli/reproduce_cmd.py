@@ -44,8 +44,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quick", action="store_true",
                    help=f"a first look in a few minutes: seeds 0 1, {QUICK_FRAMES:,} frames, evaluation "
                    f"every {QUICK_EVAL_EVERY:,} frames on {QUICK_EVAL_EPISODES} episodes")  # fmt: skip
-    p.add_argument("--methods", nargs="+", choices=list(METHODS), metavar="METHOD",
-                   help=f"methods (default all: {' '.join(METHODS)})")  # fmt: skip
+    p.add_argument("--methods", nargs="+", type=_method, metavar="METHOD",
+                   help=f"methods (default all: {' '.join(METHODS)}; ours: e.g. gvdn-a+memory)")  # fmt: skip
     p.add_argument("--houses", nargs="+", metavar="HOUSE",
                    help="houses: house-I, house-II, a scan id or procedural-<seed>[-FxRxV] (default house-I house-II)")  # fmt: skip
     p.add_argument("--seeds", type=seed_list, metavar="SEEDS",
@@ -305,3 +305,15 @@ def _run_line(o: Any, i: int, n: int) -> str:
     if o.status == "skipped":
         return f"{head} complete already (final success rate {success})"
     return f"{head} final success rate {success}, {o.wall_seconds:.0f} s"
+
+
+def _method(text: str) -> str:
+    """``--methods``: one of the paper's six, or one with our extensions (``gvdn-a+memory``)."""
+    from gvdn.errors import ConfigError
+    from gvdn.experiments.methods import method_spec
+
+    try:
+        method_spec(text)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text

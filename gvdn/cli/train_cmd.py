@@ -30,7 +30,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         f"evaluated on {D.eval_episodes} fixed episodes (noise on), a row is appended to "
         "metrics.csv and a checkpoint written; re-running the same command resumes.",
     )
-    p.add_argument("--method", choices=sorted(METHODS), help=f"method (default {D.method})")
+    p.add_argument("--method", metavar="METHOD", help=f"{', '.join(sorted(METHODS))}, or one with our "
+                   f"extensions, e.g. gvdn-a+memory (default {D.method})")  # fmt: skip
     p.add_argument(
         "--house", help=f"house-I, house-II, a scan id or procedural-<seed> (default {D.house})"
     )

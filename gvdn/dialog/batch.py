@@ -17,6 +17,7 @@ that evaluation and the demo can narrate what was said.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,7 +41,7 @@ from gvdn.dialog.operator import (
     representative_pose,
     room_masks,
 )
-from gvdn.dialog.session import DialogResult, DialogRewards, turn_reward
+from gvdn.dialog.session import DialogResult, DialogRewards, misled, turn_reward
 from gvdn.dialog.state import StateLayout, encode_turns, slot_bits, visible_categories
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES
@@ -333,3 +334,48 @@ class DialogBatch:
     def context(self, rows: NDArray[np.int64]) -> dict[str, Any]:
         """What a rule-based robot policy reads besides the vector, for ``rows``."""
         return {"viewpoints": self.viewpoints[rows] + self.viewpoint_offset, "turns": self.turn[rows]}
+
+
+@dataclass
+class PlayedTurn:
+    """One turn of the dialogs of one batch, as `play_lockstep` played it."""
+
+    part: int
+    """the index of the batch in the parts given"""
+    rows: NDArray[np.int64]
+    states: NDArray[np.float32]
+    actions: NDArray[np.int64]
+    rewards: NDArray[np.float64]
+    next_states: NDArray[np.float32]
+    done: NDArray[np.bool_]
+
+
+def play_lockstep(
+    parts: Sequence[tuple[DialogBatch, NDArray[np.int64], NDArray[np.int64]]],
+    act: Callable[[NDArray[np.float32], NDArray[np.int64], dict[str, Any]], NDArray[np.int64]],
+) -> list[PlayedTurn]:
+    """The one batched dialog loop: the started dialogs of every ``(batch, rows, seeds)`` part
+    (a house's batch, its rows, each batch row's seed), turn by turn, every batch's live
+    dialogs in one ``act(states, seeds, context)`` call per turn (one batch across houses, not
+    one call per house). Returns the turns in the order played: turn by turn, part by part.
+    Training, the TC-Bot schedule's offline dialogs and the dialog probes all play through it;
+    one dialog is a batch of one."""
+    active = [np.asarray(rows, dtype=np.int64) for _, rows, _ in parts]
+    played: list[PlayedTurn] = []
+    while True:
+        live = [i for i, a in enumerate(active) if a.size]
+        if not live:
+            return played
+        states = [parts[i][0].vectors[active[i]].copy() for i in live]
+        seeds = np.concatenate([parts[i][2][active[i]] for i in live])
+        contexts = [parts[i][0].context(active[i]) for i in live]
+        context = {k: np.concatenate([c[k] for c in contexts]) for k in contexts[0]}
+        acts = np.asarray(act(np.concatenate(states), seeds, context), dtype=np.int64)
+        start = 0
+        for i, s in zip(live, states, strict=True):
+            batch, rows = parts[i][0], active[i]
+            mine = acts[start : start + len(rows)]
+            start += len(rows)
+            rewards = batch.step(rows, mine)
+            played.append(PlayedTurn(i, rows, s, mine, rewards, batch.vectors[rows].copy(), batch.done[rows].copy()))
+            active[i] = rows[~batch.done[rows]]

@@ -69,6 +69,10 @@ class TriggerConfig:
     """ask at most once per viewpoint and episode (HANNA's already_asked)"""
     max_dialogs: int = 0
     """cap on dialogs per episode, 0 = none"""
+    again_after_success: bool = False
+    """with ``once_per_viewpoint``: a viewpoint where the dialog succeeded may be asked at again
+    (the ``ask-new-viewpoint`` script: ask wherever no dialog has failed yet); off for the RBD
+    baselines (HANNA's rule)"""
 
     def __post_init__(self) -> None:
         check_ranges(self, max_dialogs=">= 0")
@@ -101,6 +105,13 @@ class RuleTrigger:
         self.dialogs += ask
         self.first[:] = False
         return ask
+
+    def succeeded(self, mask: NDArray[np.bool_], viewpoints: NDArray[np.int64]) -> None:
+        """The dialogs of ``mask``'s robots at ``viewpoints`` succeeded: with
+        ``again_after_success`` those viewpoints may be asked at again."""
+        if self.config.again_after_success and mask.any():
+            rows = np.flatnonzero(mask)
+            self.asked[rows, viewpoints[rows]] = False
 
     def reset(self, mask: NDArray[np.bool_] | None = None) -> None:
         """New episodes where ``mask`` is set (all robots when None)."""

@@ -56,6 +56,13 @@ def turn_reward(rewards: DialogRewards, over: Any, success: Any) -> Any:
     return rewards.per_turn + np.where(over, np.where(success, rewards.success, rewards.failure), 0.0)
 
 
+def misled(believed: Any, true_room: Any) -> Any:
+    """The one rule for a misleading dialog: the operator settled on a room (a room index;
+    None or −1: on none) that is not the robot's. Scalars or arrays of rooms."""
+    settled = np.asarray(-1 if believed is None else believed)
+    return (settled >= 0) & (settled != np.asarray(true_room))
+
+
 @dataclass(frozen=True)
 class DialogResult:
     """How a dialog ended."""
@@ -71,6 +78,11 @@ class DialogResult:
     total_reward: float
     candidate_rooms: tuple[int, ...] = ()
     """the operator's candidate rooms at the end (empty: what the robot said fits no room)"""
+
+    @property
+    def misled(self) -> bool:
+        """The operator settled on another room than the robot's (`misled`)."""
+        return bool(misled(self.believed_room, self.true_room))
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from gvdn.dialog.rule_policy import RuleDialogPolicy, TriggerConfig
 from gvdn.dialog.session import DialogRewards
 from gvdn.envs.rewards import NavigationRewards
 from gvdn.errors import ConfigError, FieldError, check_ranges
-from gvdn.experiments.methods import METHODS, MethodSpec
+from gvdn.experiments.methods import MethodSpec, method_spec
 from gvdn.world.features import DEFAULT_VISUAL
 from gvdn.world.navigation import ACTION_NOISE
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, make_perception
@@ -83,9 +83,11 @@ class ExperimentConfig:
     """A run: one method × one house × one seed (paper §3.3, docs/design.md §7)."""
 
     method: str = "gvdn-a"
-    """nav-dqn, nav-a2c, nav-rbd-dqn, nav-rbd-a2c, gvdn-d or gvdn-a (paper §3.2)"""
+    """nav-dqn, nav-a2c, nav-rbd-dqn, nav-rbd-a2c, gvdn-d or gvdn-a (paper §3.2), or one of
+    them with our extensions (``gvdn-a+memory``: `gvdn.experiments.methods.method_spec`)"""
     house: str = "house-I"
-    """house-I, house-II, a scan id or procedural-<seed>"""
+    """house-I, house-II, a scan id, procedural-<seed>, a named set (r2r-train, r2r-val-unseen,
+    r2r-test: `gvdn.world.house_sets`), or several of these joined by commas"""
     seed: int = 0
     """seeds every random choice of the run"""
     variant: str = ""
@@ -128,8 +130,7 @@ class ExperimentConfig:
     """what the RBD baselines say (docs/design.md §5)"""
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise ConfigError(f"unknown method {self.method!r}: use {', '.join(METHODS)}")
+        method_spec(self.method)  # an unknown method names the methods
         seeds = f"[0, {MAX_SEED}]"
         check_ranges(self, seed=seeds, eval_seed=seeds, frames=">= 1", eval_every=">= 1",
                      eval_episodes=">= 1", n_envs=">= 1")  # fmt: skip
@@ -141,7 +142,7 @@ class ExperimentConfig:
     @property
     def spec(self) -> MethodSpec:
         """The method's central agent and dialog kind."""
-        return METHODS[self.method]
+        return method_spec(self.method)
 
 
 def method_config(method: str, **overrides: Any) -> ExperimentConfig:

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.methods import METHODS
+from gvdn.experiments.methods import METHODS, is_method, method_order
 
 EXPERIMENT = "cross-house"
 EXPERIMENT_FILE = "experiment.json"
@@ -61,7 +61,7 @@ class CrossHouseSpec:
         seen = set(self.train_houses) & set(self.eval_houses)
         if seen:
             raise ConfigError(f"cross-house: {sorted(seen)[0]} is both a train and an eval house")
-        unknown = [m for m in self.methods if m not in METHODS]
+        unknown = [m for m in self.methods if not is_method(m)]
         if unknown:
             raise ConfigError(f"cross-house: unknown method {unknown[0]!r}")
         if self.seeds < 1 or self.frames < 1 or self.unseen_episodes < 1:
@@ -202,7 +202,7 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
     per_house_rows = []
-    for method in [m for m in METHODS if m in by_method]:
+    for method in method_order(by_method):
         recs = by_method[method]
         seen = [final_value(r) for r in recs]
         seen_spl = [final_value(r, "spl") for r in recs if r.has("spl")]

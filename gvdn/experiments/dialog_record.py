@@ -19,7 +19,7 @@ import numpy as np
 
 from gvdn.agents.base import Agent
 from gvdn.agents.rule_dialog import RuleDialogAgent
-from gvdn.dialog.batch import DialogBatch
+from gvdn.dialog.batch import DialogBatch, play_lockstep
 from gvdn.dialog.ceiling import ceiling_dialogs, probe_pose, probe_viewpoints
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.session import DialogRewards
@@ -89,12 +89,7 @@ def probe(
                         perception=perception)  # fmt: skip
     rows = np.arange(len(viewpoints))
     batch.start(rows, np.array([probe_pose(v) for v in viewpoints]), np.full(len(rows), target))
-    seeds = np.full(len(rows), seed_index)
-    active = rows
-    while active.size:
-        acts = agent.act(batch.vectors[active].copy(), seeds[active], False, 1.0, batch.context(active))
-        batch.step(active, acts)
-        active = active[~batch.done[active]]
+    play_lockstep([(batch, rows, np.full(len(rows), seed_index))], lambda s, k, c: agent.act(s, k, False, 1.0, c))
     out = []
     for r, v in enumerate(viewpoints):
         result = batch.result(r)
@@ -103,7 +98,7 @@ def probe(
             "acts": list(batch.history[r]),
             "success": result.success,
             "believed_room": None if believed is None else house.rooms[believed].name,
-            "misled": believed is not None and believed != result.true_room,
+            "misled": result.misled,
             "unseen": unseen_informs(batch.history[r], set(visible_categories(house, v, perception))),
         })  # fmt: skip
     return out

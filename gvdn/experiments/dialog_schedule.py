@@ -32,9 +32,9 @@ from numpy.typing import NDArray
 from gvdn.agents.base import Agent, Transitions
 from gvdn.agents.dialog_dqn import DialogDQNConfig
 from gvdn.agents.rule_dialog import RuleDialogAgent
-from gvdn.dialog.batch import DialogBatch
+from gvdn.dialog.batch import DialogBatch, play_lockstep
 from gvdn.dialog.operator import OperatorConfig
-from gvdn.dialog.session import DialogRewards
+from gvdn.dialog.session import DialogRewards, misled
 from gvdn.envs.rules import EpisodeRules
 from gvdn.experiments.evaluation import evaluation_set
 from gvdn.world.perception import Perception
@@ -111,32 +111,31 @@ class OfflineDialogs:
         n = len(poses)
         houses = self.world.house_of_pose(poses)
         offsets = self.world.pose_offset
-        success, misled = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        success, misled_ = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
         turns: list[tuple[NDArray[Any], ...]] = []
-        for h in np.unique(houses).tolist():
-            batch = self.batches[h]
-            batch.hearing.rngs = [] if hearing is None else [hearing]
-            ids = np.flatnonzero(houses == h)
-            for start in range(0, len(ids), CHUNK):
+        ids_of = {h: np.flatnonzero(houses == h) for h in np.unique(houses).tolist()}
+        seeds = np.full(CHUNK, seed_index, dtype=np.int64)
+        for start in range(0, max(len(ids) for ids in ids_of.values()), CHUNK):
+            parts, chunks = [], []
+            for h, ids in ids_of.items():  # a chunk of every house's dialogs, all in lockstep
                 chunk = ids[start : start + CHUNK]
-                rows = np.arange(len(chunk))
-                batch.start(rows, poses[chunk] - offsets[h], targets[chunk])
-                active = rows
-                while active.size:
-                    states = batch.vectors[active].copy()
-                    acts = agent.act(states, np.full(active.size, seed_index), explore, progress,
-                                     batch.context(active))  # fmt: skip
-                    rewards = batch.step(active, acts)
-                    turns.append((chunk[active], states, acts, rewards, batch.vectors[active].copy(),
-                                  batch.done[active].copy()))  # fmt: skip
-                    active = active[~batch.done[active]]
+                if chunk.size:
+                    batch = self.batches[h]
+                    batch.hearing.rngs = [] if hearing is None else [hearing]
+                    rows = np.arange(len(chunk))
+                    batch.start(rows, poses[chunk] - offsets[h], targets[chunk])
+                    parts.append((batch, rows, seeds))
+                    chunks.append(chunk)
+            played = play_lockstep(parts, lambda s, k, c: agent.act(s, k, explore, progress, c))
+            turns += [(chunks[t.part][t.rows], t.states, t.actions, t.rewards, t.next_states, t.done)
+                      for t in played]  # fmt: skip
+            for (batch, rows, _), chunk in zip(parts, chunks, strict=True):
                 success[chunk] = batch.success[rows]
-                believed = batch.believed[rows]
-                misled[chunk] = (believed >= 0) & (believed != batch.true_room[rows])
+                misled_[chunk] = misled(batch.believed[rows], batch.true_room[rows])
         dialog, states, actions, rewards, after, done = (np.concatenate(x) for x in zip(*turns, strict=True))
         order = np.argsort(dialog, kind="stable")  # dialog by dialog, turns in order
         return PlayedDialogs(dialog[order], states[order], actions[order].astype(np.int64),
-                             rewards[order], after[order], done[order], success, misled)  # fmt: skip
+                             rewards[order], after[order], done[order], success, misled_)  # fmt: skip
 
 
 @dataclass

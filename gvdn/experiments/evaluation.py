@@ -48,12 +48,27 @@ class EvalResult:
     """each episode's target category"""
     starts: list[tuple[str, int, int]] = field(default_factory=list)
     """each episode's start pose (viewpoint id, heading index, elevation index)"""
+    dialog_successes: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """each episode's dialogs that succeeded (the operator settled on the robot's room)"""
+    misled_dialogs: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """each episode's dialogs that misled (the operator settled on another room)"""
 
     @classmethod
     def zeros(cls, n: int) -> EvalResult:
         """An empty result for ``n`` episodes."""
         counts = [np.zeros(n, dtype=np.int64) for _ in range(3)]
-        return cls(np.zeros(n, dtype=bool), np.zeros(n), *counts)
+        return cls(np.zeros(n, dtype=bool), np.zeros(n), *counts,
+                   dialog_successes=np.zeros(n, dtype=np.int64), misled_dialogs=np.zeros(n, dtype=np.int64))  # fmt: skip
+
+    def dialog_summary(self) -> dict[str, float]:
+        """Dialogs per episode, the share that succeeded and that misled, turns per dialog
+        (NaN shares when no dialog was held)."""
+        n = int(self.dialogs.sum())
+        nan = float("nan")
+        return {"dialogs_per_episode": float(self.dialogs.mean()) if len(self.dialogs) else nan,
+                "dialog_success": float(self.dialog_successes.sum()) / n if n else nan,
+                "misled_share": float(self.misled_dialogs.sum()) / n if n else nan,
+                "turns_per_dialog": float(self.dialog_turns.sum()) / n if n else nan}  # fmt: skip
 
     def mean(self, metric: str) -> float:
         """The mean of one navigation metric over the episodes (NaN if not measured)."""
@@ -73,7 +88,8 @@ class EvalResult:
         return EvalResult(self.success[rows], self.reward[rows], self.nav_steps[rows],
                           self.dialog_turns[rows], self.dialogs[rows], house,
                           {k: v[rows] for k, v in self.navigation.items()}, self.paths[rows],
-                          self.targets[rows], self.starts[rows])  # fmt: skip
+                          self.targets[rows], self.starts[rows], self.dialog_successes[rows],
+                          self.misled_dialogs[rows])  # fmt: skip
 
     def per_house(self, names: list[str]) -> dict[str, float | None]:
         """Success rate in each house (None for a house without an episode)."""
@@ -160,7 +176,7 @@ def run_episodes(
     coord = Coordinator(envs, central, dialog, trigger=config.trigger if config.spec.dialog == "rule" else None,
                         operator=config.operator, dialog_rewards=config.dialog_rewards,
                         record_dialogs=recorder is not None, operator_factory=operator,
-                        vocabulary=vocabulary, hearing=hearing)  # fmt: skip
+                        vocabulary=vocabulary, hearing=hearing, memory=config.spec.memory)  # fmt: skip
     done = np.zeros(envs.n_envs, dtype=bool)
     result = EvalResult.zeros(envs.n_envs)
     result.house = envs.house_index.copy()
@@ -171,7 +187,7 @@ def run_episodes(
     lengths = np.ones(envs.n_envs, dtype=np.int64)
     for number in range(1, config.task.max_steps + 1):
         live = ~done
-        step = coord.step(envs.observations(), explore=False, progress=progress, learn=False, live=live)
+        step = coord.step(coord.observation(envs.observations()), explore=False, progress=progress, learn=False, live=live)
         decision, actions, asked, outcome = step.decision, step.actions, step.asked, step.outcome
         rewards, terminated, truncated, before = step.rewards, step.terminated, step.truncated, step.poses_before
         result.reward += np.where(live, rewards, 0.0)
@@ -179,6 +195,8 @@ def run_episodes(
         if outcome is not None:
             result.dialog_turns += np.where(live, outcome.turns, 0)
             result.dialogs += live & asked
+            result.dialog_successes += live & asked & outcome.success
+            result.misled_dialogs += live & asked & outcome.misled
         result.success |= live & terminated
         viewpoint = envs.poses // N_VIEWS
         moved = live & (viewpoint != paths[np.arange(envs.n_envs), lengths - 1])

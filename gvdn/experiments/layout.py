@@ -6,6 +6,8 @@ the web robot read them; all take the names from here.
 
 from __future__ import annotations
 
+from gvdn.world.house_sets import houses_label
+
 CONFIG_FILE = "config.toml"
 METRICS_FILE = "metrics.csv"
 CHECKPOINT_FILE = "checkpoint.pt"
@@ -18,5 +20,6 @@ DIALOGS_FILE = "dialogs.json"
 
 
 def run_name(method: str, house: str, seed: int) -> str:
-    """A run directory's name: ``<method>__<house>__<seed>``."""
-    return f"{method}__{house}__{seed}"
+    """A run directory's name: ``<method>__<house>__<seed>``, a long house list shortened
+    (`gvdn.world.house_sets.houses_label`: 61 scan ids do not fit a file name)."""
+    return f"{method}__{houses_label(house)}__{seed}"

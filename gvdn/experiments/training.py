@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent, Logs, Transitions
 from gvdn.agents.hierarchy import Coordinator
+from gvdn.agents.memory import MEMORY_DIM
 from gvdn.agents.networks import set_torch_determinism
 from gvdn.agents.registry import build_central, build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
@@ -82,11 +83,11 @@ class Window:
 
 
 def house_names(house: str) -> list[str]:
-    """The houses of a config's ``house`` field: one name, or several joined by commas."""
-    names = [h.strip() for h in house.split(",")]
-    if not all(names) or len(set(names)) != len(names):
-        raise ConfigError(f"house must be a name or distinct names joined by commas, got {house!r}")
-    return names
+    """The houses of a config's ``house`` field: one name, or several joined by commas, each a
+    house or a named set (`gvdn.world.house_sets`: ``r2r-train`` …, expanded to its scans)."""
+    from gvdn.world.house_sets import expand_houses
+
+    return expand_houses(house)
 
 
 def build_world(config: ExperimentConfig, names: Sequence[str]) -> World:
@@ -137,9 +138,8 @@ class GroupTrainer:
             rewards=config.rewards, max_steps=config.task.max_steps, seed=[s[0] for s in streams],
             perception=config.task.perception,
         )  # fmt: skip
-        self.central: Agent = build_central(
-            spec.central, config, self.envs.obs_dim, spec.n_actions, [s[1] for s in streams]
-        )
+        obs_dim = self.envs.obs_dim + (MEMORY_DIM if spec.memory else 0)
+        self.central: Agent = build_central(spec.central, config, obs_dim, spec.n_actions, [s[1] for s in streams])
         self.dialog_agent: Agent | None = None
         self.learns_dialog = spec.dialog == "learned"
         if self.learns_dialog:
@@ -159,7 +159,7 @@ class GroupTrainer:
             self.envs, self.central, self.dialog_agent,
             trigger=config.trigger if spec.dialog == "rule" else None,
             operator=config.operator, dialog_rewards=config.dialog_rewards,
-            vocabulary=self.vocabulary, hearing=self.hearing,
+            vocabulary=self.vocabulary, hearing=self.hearing, memory=spec.memory,
         )  # fmt: skip
         self.schedule: DialogSchedule | None = None
         """TC-Bot's warm start and replay refresh of the dialog DQN, when configured"""
@@ -195,12 +195,12 @@ class GroupTrainer:
         envs, coord, seeds = self.envs, self.coordinator, self.envs.stream
         if self.schedule is not None and self.frames == 0:
             self.schedule.warm_start()  # before the first frame; no frame is spent on it
-        obs = envs.observations()
+        obs = coord.observation(envs.observations())
         step = coord.step(obs, explore=True, progress=self.progress, learn=self.learns_dialog)
         decision, actions, asked, outcome = step.decision, step.actions, step.asked, step.outcome
         rewards, terminated, truncated = step.rewards, step.terminated, step.truncated
         obs_poses = step.poses_before
-        next_obs = envs.observations()
+        next_obs = coord.observation(envs.observations())
         self.central.observe(Transitions(
             seeds=seeds, obs=obs, actions=actions, rewards=rewards, next_obs=next_obs,
             terminated=terminated, truncated=truncated, learn=decision.learn,

@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.methods import METHODS
+from gvdn.experiments.methods import METHODS, method_spec
 from gvdn.world.loaders import HOUSE_SCANS
 
 if TYPE_CHECKING:
@@ -47,7 +47,10 @@ class GridSpec:
         """One config per run, seed-major (every method and house of seed 0 comes first)."""
         from gvdn.experiments.config import build_config, perception_override
 
-        _check_names(self.methods, "method", list(METHODS))
+        if not self.methods:
+            raise ConfigError("the grid needs at least one method")
+        for method in self.methods:
+            method_spec(method)  # an unknown one names the methods
         if not self.houses or not self.seeds:
             raise ConfigError("the grid needs at least one house and one seed")
         return [
@@ -93,14 +96,6 @@ def _unique(items: Sequence[Any]) -> list[Any]:
     return list(dict.fromkeys(items))
 
 
-def _check_names(given: Sequence[str], what: str, known: list[str]) -> None:
-    if not given:
-        raise ConfigError(f"the grid needs at least one {what}")
-    for name in given:
-        if name not in known:
-            raise ConfigError(f"unknown {what} {name!r}: use {', '.join(known)}")
-
-
 def check_houses(houses: Sequence[str], data_dir: str | None) -> None:
     """Load every house once, so a bad name or missing data fails before any worker starts.
 
@@ -108,6 +103,8 @@ def check_houses(houses: Sequence[str], data_dir: str | None) -> None:
     """
     from gvdn.envs.setup import resolve_house
 
-    names = [name.strip() for house in houses for name in house.split(",")]
+    from gvdn.world.house_sets import expand_houses
+
+    names = [name for house in houses for name in expand_houses(house)]
     for name in _unique(names):
         resolve_house(name, data_dir or None)

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from gvdn.errors import ConfigError
 from gvdn.experiments.layout import CONFIG_FILE, DIALOGS_FILE, METRICS_FILE
-from gvdn.experiments.methods import METHODS
+from gvdn.experiments.methods import is_method, method_order, method_spec
 from gvdn.experiments.results.worlds import UNRECORDED_WORLD, World, world_of_config
 from gvdn.experiments.storage import read_csv
 from gvdn.world.loaders import HOUSE_SCANS
@@ -230,9 +230,9 @@ def _read_config(run_dir: Path) -> dict[str, Any] | None:
 def _identify(run_dir: Path, config: dict[str, Any] | None) -> tuple[str, str, int] | None:
     """(method, house, seed) from the directory name ``m__h__s``, else from config.toml."""
     parts = run_dir.name.split("__")
-    if len(parts) == 3 and parts[0] in METHODS and parts[2].lstrip("-").isdigit():
+    if len(parts) == 3 and is_method(parts[0]) and parts[2].lstrip("-").isdigit():
         return parts[0], parts[1], int(parts[2])
-    if config is not None and config.get("method") in METHODS:
+    if config is not None and is_method(str(config.get("method"))):
         return config["method"], str(config.get("house", "?")), int(config.get("seed", 0))
     return None
 
@@ -266,9 +266,9 @@ def houses_of(records: Sequence[RunRecord]) -> list[str]:
 def methods_of(records: Sequence[RunRecord]) -> list[str]:
     """The methods present, in the paper's order."""
     names = {r.method for r in records}
-    return [m for m in METHODS if m in names]
+    return method_order(names)
 
 
 def label(method: str) -> str:
     """The paper's name of a method."""
-    return METHODS[method].label if method in METHODS else method
+    return method_spec(method).label if is_method(method) else method

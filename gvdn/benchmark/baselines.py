@@ -1,0 +1,123 @@
+"""Scripted baselines of the benchmark (SPEC §16; docs/benchmark.md "Scripted baselines").
+
+* ``random``: a move drawn uniformly from the five, never asks.
+* ``ask-new-viewpoint``: asks at every viewpoint where no dialog has failed yet (the rule
+  dialog, `gvdn.dialog.rule_policy.RuleDialogPolicy`), follows the operator's commands, else a
+  move drawn from [left, right, forward, forward, forward].
+* ``oracle-dialog``: asks once per viewpoint with the best possible dialog there
+  (`gvdn.dialog.ceiling.best_informs`: what ``gvdn perception`` calls the ceiling), follows
+  the commands, else the same forward-biased moves: an upper reference for any dialog.
+
+They are scored by the evaluation path of trained runs (`run_episodes`: the batched hierarchy
+step, greedy, noise on) on the same episodes: a named set's committed files
+(`gvdn.benchmark.set_episodes`) or the draw of a run's evaluation set. Their dialog vocabulary
+is the union of the scored houses' categories (a script has nothing to learn the words from).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+from gvdn.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A scripted policy: its moves, whether and how it asks."""
+
+    name: str
+    moves: tuple[int, ...]
+    dialog: str
+    """``none``, ``script`` (the rule dialog) or ``ceiling`` (the best dialog there)"""
+    again_after_success: bool
+    """ask again where a dialog succeeded (only a failed dialog marks a viewpoint)"""
+    description: str
+
+
+def _baselines() -> dict[str, Baseline]:
+    from gvdn.agents.scripted import FORWARD_MOVES, UNIFORM_MOVES
+
+    return {b.name: b for b in (
+        Baseline("random", UNIFORM_MOVES, "none", False, "uniform moves, never asks"),
+        Baseline("ask-new-viewpoint", FORWARD_MOVES, "script", True,
+                 "asks wherever no dialog has failed yet (rule dialog), else a forward-biased random move"),
+        Baseline("oracle-dialog", FORWARD_MOVES, "ceiling", False,
+                 "asks once per viewpoint with the best possible dialog, else a forward-biased random move"),
+    )}  # fmt: skip
+
+
+BASELINES: tuple[str, ...] = ("random", "ask-new-viewpoint", "oracle-dialog")
+
+
+def baseline(name: str) -> Baseline:
+    """A baseline by name; an unknown one is an error listing them."""
+    table = _baselines()
+    if name not in table:
+        raise ConfigError(f"unknown baseline {name!r}: use {', '.join(BASELINES)}")
+    return table[name]
+
+
+def score_baseline(
+    name: str,
+    houses: str | Sequence[str],
+    *,
+    seeds: Sequence[int] = (0, 1, 2),
+    episodes: int | None = None,
+    config: Any = None,
+) -> Any:
+    """The `EvalResult` of a baseline on ``houses`` (a ``house`` field: names joined by commas,
+    set names allowed), every seed on the same episodes (rows seed-major).
+
+    Episodes: a named set with committed files (``r2r-val-unseen``, ``r2r-test``) alone plays
+    its files; otherwise ``episodes`` (default the config's ``eval_episodes``) are drawn as a
+    run's evaluation set is (`evaluation_set`, the config's ``eval_seed``), so a baseline
+    scored with a run's config plays that run's episodes. ``config``: an `ExperimentConfig`
+    whose task, rewards, operator and noise the baseline plays with (default: the defaults).
+    """
+    from gvdn.agents.rule_dialog import RuleDialogAgent
+    from gvdn.agents.scripted import RandomMoves
+    from gvdn.benchmark import SET_SPLITS, set_episodes, world_episodes
+    from gvdn.dialog.vocabulary import union_vocabulary
+    from gvdn.experiments.config import ExperimentConfig
+    from gvdn.experiments.evaluation import evaluation_set, run_episodes
+    from gvdn.experiments.training import build_world, house_names
+
+    spec = baseline(name)
+    field = houses if isinstance(houses, str) else ",".join(houses)
+    base = config or ExperimentConfig()
+    method = "nav-a2c" if spec.dialog == "none" else "nav-rbd-a2c"  # the vehicle of the dialog kind
+    config = replace(base, method=method, house=field,
+                     trigger=replace(base.trigger, again_after_success=spec.again_after_success))  # fmt: skip
+    names = house_names(field)
+    world = build_world(config, names)
+    if field in SET_SPLITS and episodes is None:
+        chosen = world_episodes(world, set_episodes(field))
+    else:
+        chosen = evaluation_set(world, config.eval_seed, episodes or config.eval_episodes)
+    vocabulary = union_vocabulary(world.houses)
+    dialog = None
+    if spec.dialog != "none":
+        visible = None
+        if spec.dialog == "ceiling":
+            from gvdn.dialog.ceiling import best_informs
+
+            def visible(house: Any, v: int) -> list[str]:
+                return best_informs(house, v, config.task.perception) or []
+
+        dialog = RuleDialogAgent(list(world.houses), len(seeds), config.rule_dialog, visible=visible,
+                                 vocabulary=vocabulary, perception=config.task.perception)  # fmt: skip
+    central = RandomMoves(list(seeds), spec.moves)
+    return run_episodes(world, config, central, dialog, chosen, n_seeds=len(seeds), vocabulary=vocabulary)
+
+
+def baseline_record(result: Any, n_seeds: int, houses: Sequence[str]) -> dict[str, Any]:
+    """Per seed: SR, SPL, the dialog counts; overall and per house (for reports and JSON)."""
+    out = []
+    for i in range(n_seeds):
+        r = result.seed(i, n_seeds)
+        out.append({"success_rate": round(r.success_rate, 6), "spl": round(r.mean("spl"), 6),
+                    "per_house": {h: None if v is None else round(v, 6) for h, v in r.per_house(list(houses)).items()},
+                    **{k: round(v, 6) for k, v in r.dialog_summary().items()}})  # fmt: skip
+    return {"episodes": len(result.success) // n_seeds, "seeds": out}
