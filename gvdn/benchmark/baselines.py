@@ -43,8 +43,8 @@ def _baselines() -> dict[str, Baseline]:
         Baseline("random", UNIFORM_MOVES, "none", False, "uniform moves, never asks"),
         Baseline("ask-new-viewpoint", FORWARD_MOVES, "script", True,
                  "asks wherever no dialog has failed yet (rule dialog), else a forward-biased random move"),
-        Baseline("oracle-dialog", FORWARD_MOVES, "ceiling", False,
-                 "asks once per viewpoint with the best possible dialog, else a forward-biased random move"),
+        Baseline("oracle-dialog", FORWARD_MOVES, "ceiling", True,
+                 "asks with the best possible dialog wherever no dialog has failed yet, else a forward-biased random move"),
     )}  # fmt: skip
 
 

@@ -154,10 +154,19 @@ def experiment_grid(experiment: Any, args: argparse.Namespace) -> Any:
 
 def _test_unseen(out: Path, experiment: Any, result: Any) -> None:
     """Write experiment.json and each complete run's unseen.json (the test on val houses)."""
-    from gvdn.experiments.cross_house import EXPERIMENT, EXPERIMENT_FILE, UNSEEN_FILE, write_unseen
+    from gvdn.experiments.cross_house import (
+        BASELINES_FILE,
+        EXPERIMENT,
+        EXPERIMENT_FILE,
+        UNSEEN_FILE,
+        write_baselines,
+        write_unseen,
+    )
     from gvdn.experiments.storage import atomic_write_text
 
     atomic_write_text(out / EXPERIMENT_FILE, json.dumps({"experiment": EXPERIMENT, **experiment.as_dict()}, indent=1) + "\n")
+    if not (out / BASELINES_FILE).exists():  # the scripted rows of the report, on the same episodes
+        write_baselines(out, experiment, seeds=experiment.seeds)
     for o in result.outcomes:
         run = Path(o.run_dir)
         if o.status != "failed" and not (run / UNSEEN_FILE).exists():

@@ -37,6 +37,8 @@ EXPERIMENT = "cross-house"
 EXPERIMENT_FILE = "experiment.json"
 """what a grid or tree of this experiment holds beside its runs (its spec)"""
 UNSEEN_FILE = "unseen.json"
+BASELINES_FILE = "baselines.json"
+"""the scripted baselines on the experiment's houses and episodes (`write_baselines`)"""
 DEFAULT_FILE = Path("configs") / "cross-house.toml"
 
 
@@ -91,21 +93,34 @@ def load_spec(path: str | Path, quick: bool = False) -> CrossHouseSpec:
     if unknown:
         raise ConfigError(f"{path}: unknown cross-house field {unknown[0]!r}")
     for key in ("train_houses", "eval_houses", "methods"):
-        if key in table:
-            table[key] = tuple(table[key])
+        if key in table:  # a house set's name stands for its list
+            table[key] = (table[key],) if isinstance(table[key], str) else tuple(table[key])
     spec = CrossHouseSpec(**table)
     if spec.config and not Path(spec.config).is_absolute():
         spec = replace(spec, config=str(path.parent / spec.config))
     return spec
 
 
+def eval_episodes(eval_houses: tuple[str, ...]) -> Any:
+    """The committed episode files of the unseen houses when they are one named set that has
+    them (``r2r-val-unseen``, ``r2r-test``), else None (episodes are drawn)."""
+    from gvdn.benchmark import SET_SPLITS, set_episodes
+
+    return set_episodes(eval_houses[0]) if len(eval_houses) == 1 and eval_houses[0] in SET_SPLITS else None
+
+
 def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> dict[str, Any]:
-    """Evaluate a finished run on the unseen houses and write ``unseen.json``."""
+    """Evaluate a finished run on the unseen houses and write ``unseen.json``: a named set with
+    committed files plays them (100 per scan), other houses ``episodes`` drawn episodes."""
     from gvdn.experiments.runner import load_run
     from gvdn.experiments.storage import atomic_write_text
+    from gvdn.experiments.training import house_names
 
     trainer = load_run(run_dir)
-    result = trainer.evaluate_on(list(eval_houses), episodes)
+    files = eval_episodes(eval_houses)
+    eval_houses = tuple(house_names(",".join(eval_houses)))
+    result = trainer.evaluate_on(list(eval_houses), episodes, episode_sets=files)
+    episodes = len(result.success) // trainer.n_seeds
     per_house = {h: None if v is None else round(v, 6)
                  for h, v in result.per_house(list(eval_houses)).items()}  # fmt: skip
     house = result.house if result.house is not None else np.zeros(len(result.success), dtype=np.int64)
@@ -115,17 +130,52 @@ def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> 
               **{k: round(result.mean(k), 6) for k in ("spl", "navigation_error_m", "oracle_success")},
               "spl_per_house": {h: round(float(spl[house == i].mean()), 6) if (house == i).any() else None
                                 for i, h in enumerate(eval_houses)},
-              "frames": trainer.frames}  # fmt: skip
+              **_rounded(result.dialog_summary()), "frames": trainer.frames}  # fmt: skip
     atomic_write_text(run_dir / UNSEEN_FILE, json.dumps(record, indent=1) + "\n")
+    return record
+
+
+def _rounded(values: dict[str, float]) -> dict[str, float | None]:
+    """Values rounded for JSON, NaN as None."""
+    return {k: round(v, 6) if v == v else None for k, v in values.items()}
+
+
+def write_baselines(out: Path, spec: CrossHouseSpec, seeds: int = 3) -> dict[str, Any]:
+    """Score the scripted baselines (`gvdn.benchmark.baselines`) on the experiment's houses and
+    episodes and write ``baselines.json``: seen = the train houses' evaluation set (what the
+    runs' final seen success is measured on), unseen = the unseen houses' episodes (a named
+    set's committed files, else the runs' drawn unseen episodes), with the runs' config."""
+    from gvdn.benchmark.baselines import BASELINES, score_baseline
+    from gvdn.experiments.config import build_config
+    from gvdn.experiments.storage import atomic_write_text
+    from gvdn.experiments.training import house_names
+
+    config = build_config(spec.config or None, eval_episodes=spec.eval_episodes)
+    record: dict[str, Any] = {"seeds": seeds, "baselines": {}}
+    for name in BASELINES:
+        entry = {}
+        for side, houses, n in (("seen", spec.train_houses, spec.eval_episodes),
+                                ("unseen", spec.eval_houses, spec.unseen_episodes)):  # fmt: skip
+            field = ",".join(houses)
+            files = side == "unseen" and eval_episodes(houses) is not None
+            result = score_baseline(name, field, seeds=range(seeds), episodes=None if files else n, config=config)
+            names = house_names(field)
+            entry[side] = [{"success_rate": round(r.success_rate, 6), "spl": round(r.mean("spl"), 6),
+                            "per_house": {h: None if v is None else round(v, 6)
+                                          for h, v in r.per_house(names).items()},
+                            **_rounded(r.dialog_summary())}
+                           for r in (result.seed(i, seeds) for i in range(seeds))]  # fmt: skip
+        record["baselines"][name] = entry
+    atomic_write_text(out / BASELINES_FILE, json.dumps(record, indent=1) + "\n")
     return record
 
 
 # -- the report -----------------------------------------------------------------------------
 
 
-def _interval(values: list[float], digits: int | None = None) -> str:
+def _interval(values: list[float], digits: int | None = None, rate: bool = True) -> str:
     """``52 % [44, 60]`` (or with ``digits``, ``0.52 [0.44, 0.60]``): the mean over seeds with
-    a 95 % Student-t interval; — without values."""
+    a 95 % Student-t interval, clipped to [0, 1] for a ``rate`` (else at 0); — without values."""
     from scipy import stats
 
     if not values:
@@ -139,7 +189,8 @@ def _interval(values: list[float], digits: int | None = None) -> str:
     if len(values) < 2:
         return f"{show(mean)}{unit}"
     half = float(stats.t.ppf(0.975, len(values) - 1)) * float(np.std(values, ddof=1)) / math.sqrt(len(values))
-    return f"{show(mean)}{unit} [{show(max(0.0, mean - half))}, {show(min(1.0, mean + half))}]"
+    high = min(1.0, mean + half) if rate else mean + half
+    return f"{show(mean)}{unit} [{show(max(0.0, mean - half))}, {show(high)}]"
 
 
 def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any]]) -> str:
@@ -177,14 +228,18 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
     lines.append(f"- training wall time: {train_s / 3600:.2f} h summed over {processes} training "
                  "processes (metrics' wall_seconds; the runs of a seed group share one clock)")  # fmt: skip
     lines += [invocation_line(inv) for inv in invocations]
+    baselines = _read_json(runs_dir / BASELINES_FILE)
     for world in worlds:
         lines += _world_section(world, [r for r in run_set.runs if r.world == world], spec,
-                                len(worlds) > 1)  # fmt: skip
+                                len(worlds) > 1, baselines)  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
-def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled: bool) -> list[str]:
-    """The tables of one world: SR and SPL seen and unseen per method, then per unseen house."""
+def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled: bool,
+                   baselines: dict[str, Any] | None = None) -> list[str]:  # fmt: skip
+    """The tables of one world: SR and SPL seen and unseen per method and scripted baseline
+    (``baselines.json``: the same houses and episodes), the dialogs on the unseen houses, then
+    SR and SPL per unseen house."""
     from gvdn.experiments.results.curves import final_value
     from gvdn.experiments.results.runs import label
 
@@ -202,6 +257,7 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
     per_house_rows = []
+    dialog_rows = []
     for method in method_order(by_method):
         recs = by_method[method]
         seen = [final_value(r) for r in recs]
@@ -213,18 +269,48 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
         drop = f"{(np.mean(seen) - np.mean(unseen)) * 100:+.0f} pts" if unseen else "—"
         lines.append(f"| {label(method)} | {len(recs)} | {_interval(seen)} | {_interval(seen_spl, 2)} | "
                      f"{_interval(unseen)} | {_interval(unseen_spl, 2)} | {drop} |")  # fmt: skip
-        for h in spec["eval_houses"]:
+        if any("dialog_success" in u for u in unseen_records) and by_method[method][0].method != "nav-dqn":
+            dialog_rows.append((label(method), unseen_records))
+        houses = unseen_records[0]["houses"] if unseen_records else spec["eval_houses"]
+        for h in houses:
             values = [v for u in unseen_records if (v := u["per_house"].get(h)) is not None]
             spls = [v for u in unseen_records if (v := u.get("spl_per_house", {}).get(h)) is not None]
             per_house_rows.append((method, h, values, spls))
+    for name, entry in (baselines or {}).get("baselines", {}).items():
+        seen, unseen = entry["seen"], entry["unseen"]
+        drop = (np.mean([s["success_rate"] for s in seen]) - np.mean([u["success_rate"] for u in unseen])) * 100
+        lines.append(f"| script: {name} | {len(seen)} | {_interval([s['success_rate'] for s in seen])} | "
+                     f"{_interval([s['spl'] for s in seen], 2)} | {_interval([u['success_rate'] for u in unseen])} | "
+                     f"{_interval([u['spl'] for u in unseen], 2)} | {drop:+.0f} pts |")  # fmt: skip
+        if entry["unseen"][0].get("dialogs_per_episode"):
+            dialog_rows.append((f"script: {name}", unseen))
+        for h in unseen[0]["per_house"]:
+            per_house_rows.append((f"script: {name}", h, [u["per_house"][h] for u in unseen if u["per_house"][h] is not None],
+                                   []))  # fmt: skip
+    if dialog_rows:
+        lines += ["", f"## Dialogs on the unseen houses{head}", "",
+                  "Dialog success: the share of dialogs after which the operator settled on the robot's room; "
+                  "misled: on another room (its commands lead astray).", "",
+                  "| method | dialogs / episode | dialog success | misled | turns / dialog |", "|---|---:|---:|---:|---:|"]  # fmt: skip
+        for name, recs in dialog_rows:
+            def values(key: str) -> list[float]:
+                return [v for u in recs if (v := u.get(key)) is not None]
+
+            lines.append(f"| {name} | {_interval(values('dialogs_per_episode'), 1, rate=False)} | "
+                         f"{_interval(values('dialog_success'))} | {_interval(values('misled_share'))} | "
+                         f"{_interval(values('turns_per_dialog'), 1, rate=False)} |")  # fmt: skip
     lines += ["", f"## Unseen success per house{head}", "", "| method | house | SR | SPL |",
               "|---|---|---:|---:|"]  # fmt: skip
-    lines += [f"| {label(m)} | `{h}` | {_interval(v)} | {_interval(s, 2)} |" for m, h, v, s in per_house_rows]
+    lines += [f"| {m if m.startswith('script: ') else label(m)} | `{h}` | {_interval(v)} | {_interval(s, 2)} |"
+              for m, h, v, s in per_house_rows]  # fmt: skip
     return lines
 
 
 def _read_unseen(run_dir: Path) -> dict[str, Any] | None:
-    path = run_dir / UNSEEN_FILE
+    return _read_json(run_dir / UNSEEN_FILE)
+
+
+def _read_json(path: Path) -> dict[str, Any] | None:
     return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
 
 

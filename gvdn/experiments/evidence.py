@@ -30,8 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.cross_house import EXPERIMENT_FILE, UNSEEN_FILE
-from gvdn.experiments.methods import METHODS
+from gvdn.experiments.cross_house import BASELINES_FILE, EXPERIMENT_FILE, UNSEEN_FILE
+from gvdn.experiments.methods import method_order
 from gvdn.experiments.policies import POLICY_FILE
 from gvdn.experiments.report import draw
 from gvdn.experiments.results.runs import (
@@ -135,6 +135,10 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
             atomic_write_text(target / world / REPRODUCE_FILE, text)
     if experiments:
         atomic_write_text(tree / EXPERIMENT_FILE, _tree_experiment(experiments))
+        scored = [g / BASELINES_FILE for g in grids if (g / BASELINES_FILE).is_file()]
+        published = tree / BASELINES_FILE  # the scripted rows: the grids share their houses
+        if scored and not (published.exists() and published.samefile(scored[0])):
+            shutil.copyfile(scored[0], published)
     return draw([tree])
 
 
@@ -152,7 +156,7 @@ def _tree_experiment(experiments: Sequence[Path]) -> str:
     """The published tree's experiment.json: the first grid's, with every grid's methods."""
     specs = [json.loads(p.read_text(encoding="utf-8")) for p in experiments]
     given = {m for spec in specs for m in spec.get("methods", [])}
-    merged = dict(specs[0], methods=[m for m in METHODS if m in given])
+    merged = dict(specs[0], methods=method_order(given))
     return json.dumps(merged, indent=1) + "\n"
 
 

@@ -270,9 +270,11 @@ class GroupTrainer:
                             n_seeds=self.n_seeds, progress=self.progress, operator=operator,
                             vocabulary=self.vocabulary)  # fmt: skip
 
-    def evaluate_on(self, houses: Sequence[str], n_episodes: int | None = None) -> EvalResult:
+    def evaluate_on(self, houses: Sequence[str], n_episodes: int | None = None,
+                    episode_sets: Sequence[Any] | None = None) -> EvalResult:  # fmt: skip
         """The agents on other houses (docs/design.md §9: houses a run never saw), with the run's dialog
-        vocabulary; the episodes are drawn as the run's are (its ``eval_seed``)."""
+        vocabulary; the episodes are drawn as the run's are (its ``eval_seed``), or are those of
+        ``episode_sets`` (`gvdn.benchmark.EpisodeSet`, one per house: a named set's files)."""
         world = build_world(self.config, list(houses))
         if world.visuals[0].shape[1] != self.visual.shape[1]:
             raise ConfigError(
@@ -284,7 +286,12 @@ class GroupTrainer:
             dialog = RuleDialogAgent(list(world.houses), self.n_seeds, self.config.rule_dialog,
                                      vocabulary=self.vocabulary,
                                      perception=self.config.task.perception)  # fmt: skip
-        episodes = evaluation_set(world, self.config.eval_seed, n_episodes or self.config.eval_episodes)
+        if episode_sets is not None:
+            from gvdn.benchmark import world_episodes
+
+            episodes = world_episodes(world, episode_sets)
+        else:
+            episodes = evaluation_set(world, self.config.eval_seed, n_episodes or self.config.eval_episodes)
         return run_episodes(world, self.config, self.central, dialog, episodes, n_seeds=self.n_seeds,
                             progress=self.progress, vocabulary=self.vocabulary)  # fmt: skip
 
