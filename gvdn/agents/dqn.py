@@ -114,6 +114,13 @@ class ActionMask:
         return np.concatenate([always, seen], axis=-1)
 
 
+PER_ROW_PARAMETERS = 50_000
+"""networks up to this many parameters per seed act on rows of mixed seeds with a copy of the
+network per row (the computation the published runs were trained with, kept bit for bit);
+larger ones (dialog networks over many houses' vocabulary) per seed on padded blocks, which
+is 10x faster there and equal up to float rounding"""
+
+
 class DQNGroup:
     """The Q-networks, target networks, optimizers and replay buffers of a group of seeds."""
 
@@ -168,8 +175,21 @@ class DQNGroup:
         dense = self.n_seeds == 1 or seed_rows(seeds, self.n_seeds)[2]
         if dense:
             return self.q.forward_rows(obs)
-        x = torch.from_numpy(obs)[:, None, :]
-        return self.q.forward(x, torch.from_numpy(seeds)).reshape(len(obs), -1).numpy()
+        if self.q.flat.shape[1] <= PER_ROW_PARAMETERS:  # bit for bit what published runs computed
+            x = torch.from_numpy(obs)[:, None, :]
+            return self.q.forward(x, torch.from_numpy(seeds)).reshape(len(obs), -1).numpy()
+        # rows of any seeds in any order (dialog turns) of a large network: each seed's rows
+        # padded into one block and every seed's network applied to its block, not a copy of
+        # a network per row (61 houses' vocabulary makes a dialog network of 2.4 x 10^5 parameters)
+        order = np.argsort(seeds, kind="stable")
+        by_seed = seeds[order]
+        place = np.arange(len(seeds)) - np.searchsorted(by_seed, by_seed)
+        x = np.zeros((self.n_seeds, int(place.max()) + 1, obs.shape[1]), dtype=np.float32)
+        x[by_seed, place] = obs[order]
+        q = self.q.forward(torch.from_numpy(x)).numpy()
+        out = np.empty((len(seeds), q.shape[2]), dtype=np.float32)
+        out[order] = q[by_seed, place]
+        return out
 
     def act(
         self,

@@ -203,3 +203,18 @@ def test_a_masked_dqn_never_chooses_and_never_bootstraps_from_a_masked_action() 
     agent.end_episodes(np.array([1, 1]), np.array([0, 0]))
     agent.update()
     assert abs(_q(agent, state[:1])[0, 0] - 1.0) < 0.05  # r + γ·0, not r + γ·100
+
+
+def test_a_large_network_acts_on_rows_of_mixed_seeds_as_each_seed_would() -> None:
+    """Above PER_ROW_PARAMETERS the rows are grouped by seed into padded blocks: the same Q
+    values as each seed's own network on its rows, up to float rounding."""
+    from gvdn.agents.dqn import PER_ROW_PARAMETERS
+
+    gen = torch.Generator().manual_seed(1)
+    agent = DQNGroup(1200, 11, DQNConfig(hidden=60), [0, 1, 2])
+    assert agent.q.flat.shape[1] > PER_ROW_PARAMETERS
+    agent.q.flat.copy_(torch.randn(agent.q.flat.shape, generator=gen) * 0.1)
+    obs = torch.randn(17, 1200, generator=gen).numpy()
+    seeds = np.random.default_rng(0).integers(3, size=17)
+    alone = mlp_forward(agent.q.views(agent.q.flat[torch.from_numpy(seeds)]), torch.from_numpy(obs)[:, None])
+    np.testing.assert_allclose(agent.q_values(obs, seeds), alone.reshape(17, -1).numpy(), rtol=1e-5, atol=1e-5)
