@@ -27,6 +27,24 @@ from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import MAX_STEPS, Target
 
 
+_RULES: list[tuple[World, NavigationRewards | None, int, EpisodeRules]] = []
+"""the rules of the worlds built last (`shared_rules`), newest last"""
+RULES_KEPT = 2
+
+
+def shared_rules(world: World, rewards: NavigationRewards | None, max_steps: int) -> EpisodeRules:
+    """The `EpisodeRules` of ``world``, built once for the batches that play it (training,
+    then every evaluation: over 61 houses the tables take ~10 s and 0.8 GB to build). They are
+    read only once built; the single env, which adds targets, builds its own."""
+    for w, r, m, rules in _RULES:
+        if w is world and r == rewards and m == max_steps:
+            return rules
+    rules = EpisodeRules(world, rewards=rewards, max_steps=max_steps)
+    _RULES.append((world, rewards, max_steps, rules))
+    del _RULES[:-RULES_KEPT]
+    return rules
+
+
 class BatchedNavigation:
     """``n_envs`` robots per stream, ``len(seeds)`` streams, stepped in lockstep.
 
@@ -54,7 +72,7 @@ class BatchedNavigation:
         """what the robots see (the dialogs read it; the visual tables were built with it)"""
         self.houses = list(world.houses)
         self.house = self.houses[0]
-        self.rules = EpisodeRules(world, rewards=rewards, max_steps=max_steps)
+        self.rules = shared_rules(world, rewards, max_steps)
         self.targets = self.rules.targets
         seeds = [seed] if isinstance(seed, int | np.integer) else list(seed)
         self.rngs = [np.random.default_rng(s) for s in seeds]
