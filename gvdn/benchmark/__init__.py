@@ -269,3 +269,18 @@ def world_episodes(world: Any, sets: Sequence[EpisodeSet]) -> tuple[np.ndarray, 
             targets.append(int(first[h]) + index[e.target])
             poses.append(int(world.pose_offset[h]) + pose_index(house.viewpoint_index[v], heading, elevation))
     return np.array(targets, dtype=np.int64), np.array(poses, dtype=np.int64)
+
+
+def evaluate_set(policy: Any, name: str, **env_kwargs: Any) -> dict[str, Any]:
+    """`evaluate` on every scan of a named house set (``r2r-val-unseen``, ``r2r-test``) with
+    its committed episodes (`set_episodes`): ``{"episodes": [...], "summary": ...,
+    "per_house": {scan: summary}}``, each episode record naming its house."""
+    records: list[dict[str, Any]] = []
+    per_house: dict[str, Any] = {}
+    for episode_set in set_episodes(name):
+        out = evaluate(policy, episode_set.scan, episode_set, **env_kwargs)
+        per_house[episode_set.scan] = out["summary"]
+        records += [{"house": episode_set.scan, **r} for r in out["episodes"]]
+    fields = {f for f in EpisodeRecord.__dataclass_fields__}
+    summary = summarize([EpisodeRecord(**{k: v for k, v in r.items() if k in fields}) for r in records])
+    return {"episodes": records, "summary": summary, "per_house": per_house}

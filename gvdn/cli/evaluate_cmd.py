@@ -22,7 +22,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "print success with a 95 %% Wilson interval and SPL, navigation error and oracle success "
         "(docs/navigation.md §9); --json prints {\"episodes\": [...], \"summary\": {...}}.",
     )
-    p.add_argument("run_dir", metavar="DIR", help="a run directory written by gvdn train")
+    p.add_argument("run_dir", metavar="DIR", nargs="?", help="a run directory written by gvdn train")
+    p.add_argument("--baseline", metavar="NAME", help="a scripted baseline instead of a run: random, "
+                   "ask-new-viewpoint or oracle-dialog (gvdn.benchmark.baselines), on --house "
+                   "(a named set such as r2r-val-unseen plays its committed episodes)")
+    p.add_argument("--seeds", type=positive_int, default=3, help="with --baseline: seeds 0..N-1 (default 3)")
     p.add_argument("--episodes", type=_episodes, metavar="N|FILE",
                    help="N fresh episodes, or an episode file (default: the run's own episodes)")
     p.add_argument("--house", metavar="H[,H...]",
@@ -44,6 +48,12 @@ def run(args: argparse.Namespace) -> int:
     from gvdn.experiments.metrics import total_cost, wilson_interval
     from gvdn.experiments.runner import load_run
 
+    from gvdn.errors import ConfigError
+
+    if (args.run_dir is None) == (args.baseline is None):
+        raise ConfigError("give a run directory or --baseline NAME")
+    if args.baseline is not None:
+        return _baseline(args)
     trainer = load_run(args.run_dir)
     replay = _replay(args, trainer)
     if isinstance(args.episodes, str):
@@ -75,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         "mean_cost": float(total_cost(result.nav_steps, result.dialog_turns).mean()),
         "dialogs_per_episode": float(result.dialogs.mean()),
         **{k: result.mean(k) for k in ("spl", "navigation_error_m", "oracle_success")},
+        **result.dialog_summary(),
     }
     if replay is not None:
         summary["operator_log"] = str(args.operator_log)
@@ -90,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
             f"oracle success {summary['oracle_success']:.3f}, "
             f"mean reward {summary['mean_reward']:.2f}, mean cost {summary['mean_cost']:.1f}, "
             f"dialogs per episode {summary['dialogs_per_episode']:.2f}"
+            + _dialog_words(summary)
         )
         if replay is not None:
             r = replay.stats
@@ -98,6 +110,42 @@ def run(args: argparse.Namespace) -> int:
                 f"{r.fallback_turns} answered by the simulated operator "
                 f"({r.dialogs_with_fallback} of {r.dialogs} dialogs needed it)"
             )
+    return 0
+
+
+def _dialog_words(summary: dict[str, float]) -> str:
+    """``, dialogs succeeded 0.76, misled 0.12, 4.2 turns each`` (empty without dialogs)."""
+    if summary["dialog_success"] != summary["dialog_success"]:
+        return ""
+    return (f", dialogs succeeded {summary['dialog_success']:.2f}, misled {summary['misled_share']:.2f}, "
+            f"{summary['turns_per_dialog']:.1f} turns each")  # fmt: skip
+
+
+def _baseline(args: argparse.Namespace) -> int:
+    """``--baseline NAME``: a scripted policy on ``--house`` by the evaluation path of runs."""
+    from gvdn.benchmark.baselines import baseline_record, score_baseline
+    from gvdn.errors import ConfigError
+    from gvdn.experiments.metrics import wilson_interval
+    from gvdn.experiments.training import house_names
+
+    if not args.house:
+        raise ConfigError("--baseline needs --house (a house, houses joined by commas, or a set: r2r-val-unseen)")
+    if args.operator_log or isinstance(args.episodes, str):
+        raise ConfigError("--baseline plays the simulated operator on --house's episodes: drop --operator-log and --episodes FILE")
+    result = score_baseline(args.baseline, args.house, seeds=range(args.seeds), episodes=args.episodes)
+    record = baseline_record(result, args.seeds, house_names(args.house))
+    k, n = int(result.success.sum()), len(result.success)
+    low, high = wilson_interval(k, n)
+    summary = {"baseline": args.baseline, "house": args.house, "seeds": args.seeds,
+               "episodes": record["episodes"], "success_rate": k / n, "ci95": [round(low, 4), round(high, 4)],
+               **{k: result.mean(k) for k in ("spl", "navigation_error_m", "oracle_success")},
+               **result.dialog_summary(), "per_seed": record["seeds"]}  # fmt: skip
+    if args.json:
+        print_json({"summary": summary})
+        return 0
+    print(f"{args.baseline} on {args.house} ({args.seeds} seeds x {record['episodes']} episodes): success rate "
+          f"{k / n:.3f} (95 % CI {low:.3f}–{high:.3f}), SPL {summary['spl']:.3f}, "
+          f"dialogs per episode {summary['dialogs_per_episode']:.2f}" + _dialog_words(summary))  # fmt: skip
     return 0
 
 
