@@ -25,6 +25,9 @@ def evaluate_run(trainer: Any, episodes: EpisodeSet) -> dict[str, Any]:
 
     config = trainer.config
     house = trainer.house
+    if config.spec.memory:
+        raise ConfigError(f"a {config.method} run keeps its dialog memory in the batched evaluation only: "
+                          "gvdn evaluate RUN [--house H] (no --episodes FILE yet)")  # fmt: skip
     if len(trainer.houses) > 1 or episodes.scan != house.scan:
         raise ConfigError(f"the episodes are of {episodes.house}; the run plays {config.house}")
     one = np.zeros(1, dtype=np.int64)

@@ -52,6 +52,9 @@ class RunRobot:
                 f"{run_dir} is a {config.method} run: its robot cannot ask for help "
                 "(no dialog); use a gvdn-* or nav-rbd-* run, or --robot rule"
             )
+        if config.spec.memory:
+            raise ConfigError(f"{run_dir} is a {config.method} run: the page's robot has no dialog memory "
+                              "yet; evaluate it with gvdn evaluate RUN")  # fmt: skip
         self.run_dir = run_dir
         self.trainer = load_run(run_dir)
         t = self.trainer
