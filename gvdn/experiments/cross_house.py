@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -123,16 +124,21 @@ def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> 
     episodes = len(result.success) // trainer.n_seeds
     per_house = {h: None if v is None else round(v, 6)
                  for h, v in result.per_house(list(eval_houses)).items()}  # fmt: skip
-    house = result.house if result.house is not None else np.zeros(len(result.success), dtype=np.int64)
-    spl = result.navigation["spl"]
     record = {"houses": list(eval_houses), "episodes": episodes,
               "success_rate": round(result.success_rate, 6), "per_house": per_house,
               **{k: round(result.mean(k), 6) for k in ("spl", "navigation_error_m", "oracle_success")},
-              "spl_per_house": {h: round(float(spl[house == i].mean()), 6) if (house == i).any() else None
-                                for i, h in enumerate(eval_houses)},
+              "spl_per_house": spl_per_house(result, eval_houses),
               **_rounded(result.dialog_summary()), "frames": trainer.frames}  # fmt: skip
     atomic_write_text(run_dir / UNSEEN_FILE, json.dumps(record, indent=1) + "\n")
     return record
+
+
+def spl_per_house(result: Any, names: Sequence[str]) -> dict[str, float | None]:
+    """The mean SPL of an `EvalResult`'s episodes in each house (None for one without)."""
+    house = result.house if result.house is not None else np.zeros(len(result.success), dtype=np.int64)
+    spl = result.navigation["spl"]
+    return {h: round(float(spl[house == i].mean()), 6) if (house == i).any() else None
+            for i, h in enumerate(names)}  # fmt: skip
 
 
 def _rounded(values: dict[str, float]) -> dict[str, float | None]:
@@ -163,7 +169,7 @@ def write_baselines(out: Path, spec: CrossHouseSpec, seeds: int = 3) -> dict[str
             entry[side] = [{"success_rate": round(r.success_rate, 6), "spl": round(r.mean("spl"), 6),
                             "per_house": {h: None if v is None else round(v, 6)
                                           for h, v in r.per_house(names).items()},
-                            **_rounded(r.dialog_summary())}
+                            "spl_per_house": spl_per_house(r, names), **_rounded(r.dialog_summary())}
                            for r in (result.seed(i, seeds) for i in range(seeds))]  # fmt: skip
         record["baselines"][name] = entry
     atomic_write_text(out / BASELINES_FILE, json.dumps(record, indent=1) + "\n")
@@ -228,7 +234,7 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
     lines.append(f"- training wall time: {train_s / 3600:.2f} h summed over {processes} training "
                  "processes (metrics' wall_seconds; the runs of a seed group share one clock)")  # fmt: skip
     lines += [invocation_line(inv) for inv in invocations]
-    baselines = _read_json(runs_dir / BASELINES_FILE)
+    baselines = _read_json(runs_dir / BASELINES_FILE) or _read_json(runs_dir.parent / BASELINES_FILE)  # grid | tree
     for world in worlds:
         lines += _world_section(world, [r for r in run_set.runs if r.world == world], spec,
                                 len(worlds) > 1, baselines)  # fmt: skip
@@ -285,8 +291,9 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
         if entry["unseen"][0].get("dialogs_per_episode"):
             dialog_rows.append((f"script: {name}", unseen))
         for h in unseen[0]["per_house"]:
-            per_house_rows.append((f"script: {name}", h, [u["per_house"][h] for u in unseen if u["per_house"][h] is not None],
-                                   []))  # fmt: skip
+            per_house_rows.append((f"script: {name}", h,
+                                   [v for u in unseen if (v := u["per_house"][h]) is not None],
+                                   [v for u in unseen if (v := u.get("spl_per_house", {}).get(h)) is not None]))  # fmt: skip
     if dialog_rows:
         lines += ["", f"## Dialogs on the unseen houses{head}", "",
                   "Dialog success: the share of dialogs after which the operator settled on the robot's room; "
