@@ -104,5 +104,5 @@ def ceiling_summary(
         "viewpoints": len(best),
         "success": sum(d.success for d in best),
         "script_success": sum(r.success for r in script),
-        "script_misled": sum(r.believed_room not in (None, r.true_room) for r in script),
+        "script_misled": sum(r.misled for r in script),
     }

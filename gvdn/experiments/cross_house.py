@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.methods import METHODS, is_method, method_order
+from gvdn.experiments.methods import METHODS, is_method, method_order, method_spec
 
 EXPERIMENT = "cross-house"
 EXPERIMENT_FILE = "experiment.json"
@@ -275,9 +275,9 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
         drop = f"{(np.mean(seen) - np.mean(unseen)) * 100:+.0f} pts" if unseen else "—"
         lines.append(f"| {label(method)} | {len(recs)} | {_interval(seen)} | {_interval(seen_spl, 2)} | "
                      f"{_interval(unseen)} | {_interval(unseen_spl, 2)} | {drop} |")  # fmt: skip
-        if any("dialog_success" in u for u in unseen_records) and by_method[method][0].method != "nav-dqn":
+        if any("dialog_success" in u for u in unseen_records) and method_spec(method).dialog != "none":
             dialog_rows.append((label(method), unseen_records))
-        houses = unseen_records[0]["houses"] if unseen_records else spec["eval_houses"]
+        houses = unseen_records[0].get("houses", spec["eval_houses"]) if unseen_records else spec["eval_houses"]
         for h in houses:
             values = [v for u in unseen_records if (v := u["per_house"].get(h)) is not None]
             spls = [v for u in unseen_records if (v := u.get("spl_per_house", {}).get(h)) is not None]

@@ -11,7 +11,7 @@ import pytest
 
 from gvdn.cli import main
 from gvdn.errors import ConfigError
-from gvdn.experiments.cross_house import UNSEEN_FILE, load_spec
+from gvdn.experiments.cross_house import BASELINES_FILE, UNSEEN_FILE, load_spec
 from gvdn.experiments.evidence import check_tree
 
 from ..conftest import DATA_DIR, REPO, requires_all_scans, requires_data
@@ -62,9 +62,14 @@ def test_quick_cross_house_reports_seen_and_unseen_success(tmp_path: Path) -> No
     assert "| Nav-A2C | 2 |" in report and "| GVDN-D | 2 |" in report
     assert "| method | seeds | seen SR | seen SPL | unseen SR | unseen SPL | SR drop |" in report
     assert all(0.0 <= json.loads((r / UNSEEN_FILE).read_text())["spl"] <= 1.0 for r in runs)
+    # the scripted baselines on the same houses and episodes, as rows of the report
+    baselines = json.loads((out / BASELINES_FILE).read_text())["baselines"]
+    assert list(baselines) == ["random", "ask-new-viewpoint", "oracle-dialog"]
+    assert all(len(b["seen"]) == len(b["unseen"]) == 2 for b in baselines.values())
+    assert "| script: ask-new-viewpoint | 2 |" in report and "## Dialogs on the unseen houses" in report
     tree = tmp_path / "tree"
     assert main(["plot", str(out), "--publish", str(tree)]) == 0
-    assert (tree / "experiment.json").is_file()
+    assert (tree / "experiment.json").is_file() and (tree / BASELINES_FILE).is_file()
     assert all(any(tree.glob(f"runs/*/{r.name}/{UNSEEN_FILE}")) for r in runs)  # runs/<world>/
     assert check_tree(tree, tmp_path / "fresh") == []
 
@@ -79,3 +84,16 @@ def test_the_full_specs_houses_pass_the_grids_house_check() -> None:
     check_houses([spec.house], str(DATA_DIR))
     with pytest.raises(GvdnError, match="unknown house 'nowhere'"):
         check_houses([spec.house + ",nowhere"], str(DATA_DIR))
+
+
+def test_a_spec_may_name_house_sets(tmp_path: Path) -> None:
+    spec_file = tmp_path / "r2r.toml"
+    spec_file.write_text('[cross-house]\ntrain_houses = "r2r-train"\neval_houses = "r2r-val-unseen"\n'
+                         'methods = ["gvdn-a+memory"]\n')  # fmt: skip
+    spec = load_spec(spec_file)
+    assert spec.train_houses == ("r2r-train",) and spec.house == "r2r-train"
+    assert spec.methods == ("gvdn-a+memory",)
+    spec_file.write_text('[cross-house]\ntrain_houses = "r2r-train"\neval_houses = "r2r-val-unseen"\n'
+                         'methods = ["gvdn-a+recall"]\n')  # fmt: skip
+    with pytest.raises(ConfigError, match="unknown method 'gvdn-a\\+recall'"):
+        load_spec(spec_file)
