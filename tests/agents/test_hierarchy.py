@@ -92,3 +92,45 @@ def test_command_queues_pop_in_order_and_clear() -> None:
     queues.push(2, ("up",))
     queues.clear(np.array([False, False, True]))
     assert not queues.pending.any()
+
+
+class CountingScript(RuleDialogAgent):
+    """The rule dialog, counting its act calls and the houses of each call's rows."""
+
+    calls: list[int]
+
+    def act(self, obs: np.ndarray, seeds: np.ndarray, explore: bool, progress: float,
+            context: Any = None) -> np.ndarray:  # fmt: skip
+        self.calls.append(len(obs))
+        return super().act(obs, seeds, explore, progress, context)
+
+
+def test_the_dialogs_of_every_house_go_to_the_dialog_agent_as_one_batch_per_turn() -> None:
+    """Robots of three houses ask in one step: each turn is one act call over all of them (not
+    one per house), and every dialog ends as the one-house batch plays it."""
+    from gvdn.dialog.vocabulary import union_vocabulary
+    from gvdn.envs.rules import World
+    from gvdn.world.procedural import generate_house
+
+    houses = [generate_house(s) for s in (11, 12, 14)]
+    targets = [tuple(choose_targets(h)) for h in houses]
+    world = World(tuple(houses), tuple(targets), tuple(feature_table(h) for h in houses))
+    vocabulary = union_vocabulary(houses)
+    envs = BatchedNavigation(world, None, None, 6, noise=0.0)
+    first = np.concatenate([[0], np.cumsum([len(t) for t in targets])[:-1]])
+    robots_house = np.array([0, 1, 2, 0, 1, 2])
+    envs.set_episodes(first[robots_house], world.pose_offset[robots_house] + N_VIEWS * np.arange(6) // 2)
+    script = CountingScript(houses, 1, vocabulary=vocabulary)
+    script.calls = []
+    coord = Coordinator(envs, Always(DIALOG), script, vocabulary=vocabulary)
+    outcome = coord.talk(np.full(6, DIALOG), explore=False, progress=0.0, learn=False)
+    assert script.calls[0] == 6 and len(script.calls) == int(outcome.turns.max())
+    for h in range(3):  # the same dialogs as each house's robots alone
+        alone = BatchedNavigation(World((houses[h],), (targets[h],), (feature_table(houses[h]),)), None, None, 2,
+                                  noise=0.0)  # fmt: skip
+        alone.set_episodes(np.zeros(2, dtype=np.int64), (envs.poses[robots_house == h] - world.pose_offset[h]))
+        single = Coordinator(alone, Always(DIALOG), RuleDialogAgent(houses[h], 1, vocabulary=vocabulary),
+                             vocabulary=vocabulary)  # fmt: skip
+        mine = single.talk(np.full(2, DIALOG), explore=False, progress=0.0, learn=False)
+        assert mine.turns.tolist() == outcome.turns[robots_house == h].tolist()
+        assert mine.success.tolist() == outcome.success[robots_house == h].tolist()
