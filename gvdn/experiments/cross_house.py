@@ -223,7 +223,7 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
         + ", ".join(f"`{h}`" for h in spec["train_houses"]),
         f"- tested on {len(spec['eval_houses'])} val-split scans the runs never saw: "
         + ", ".join(f"`{h}`" for h in spec["eval_houses"]),
-        f"- {spec['frames']:,} frames per run; seen = mean of the last {FINAL_EVALS} "
+        f"- {_frames_text(run_set.runs, worlds)} frames per run; seen = mean of the last {FINAL_EVALS} "
         f"evaluations on the training houses ({spec['eval_episodes']} episodes each); unseen = "
         f"over {spec['unseen_episodes']} episodes on the unseen houses, greedy, noise on; SR = "
         "success rate, SPL = success weighted by path length (docs/navigation.md §9; — for runs "
@@ -239,6 +239,15 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
         lines += _world_section(world, [r for r in run_set.runs if r.world == world], spec,
                                 len(worlds) > 1, baselines)  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def _frames_text(runs: list[Any], worlds: list[Any]) -> str:
+    """The frames the runs trained: one figure, or one per world (``1,000,000 (ask-again), …``)."""
+    per_world = {w: sorted({int(r.frames[-1]) for r in runs if r.world == w and len(r.frames)}) for w in worlds}
+    figures = {f for v in per_world.values() for f in v}
+    if len(figures) <= 1:
+        return f"{next(iter(figures), 0):,}"
+    return "; ".join(f"{'/'.join(f'{f:,}' for f in v)} (`{w.name}`)" for w, v in per_world.items())
 
 
 def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled: bool,

@@ -143,12 +143,12 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
 
 
 def _same_experiment(path: Path) -> str:
-    """A cross-house grid's spec without its runs' config and methods (several grids of one
-    experiment may differ in their features, each a world of the published tree, and a world
-    may hold some of the methods only)."""
+    """A cross-house grid's spec without its runs' config, methods and frames (several grids of
+    one experiment may differ in their features or variant, each a world of the published tree,
+    a world may hold some of the methods only, and train for its own budget)."""
     spec = json.loads(path.read_text(encoding="utf-8"))
-    spec.pop("config", None)
-    spec.pop("methods", None)
+    for key in ("config", "methods", "frames"):  # the report gives each world's frames
+        spec.pop(key, None)
     return json.dumps(spec, sort_keys=True)
 
 
