@@ -103,6 +103,20 @@ class Agent(Protocol):
         ...
 
 
+class LearnsNothing:
+    """The learning half of `Agent` for scripted agents (the RBD dialog, random moves)."""
+
+    def observe(self, step: Transitions) -> None:
+        """Nothing to learn."""
+
+    def end_episodes(self, navigation: NDArray[np.int64], dialogs: NDArray[np.int64]) -> None:
+        """Nothing to count."""
+
+    def update(self) -> Logs:
+        """Nothing to update."""
+        return {}
+
+
 def seed_rows(seeds: NDArray[np.int64], n_seeds: int) -> tuple[NDArray[np.int64], int, bool]:
     """(rows per seed, the largest count, whether rows are seed-major with equal counts)."""
     counts = np.bincount(seeds, minlength=n_seeds)

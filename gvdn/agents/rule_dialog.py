@@ -13,13 +13,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.agents.base import Logs, Transitions
+from gvdn.agents.base import LearnsNothing
 from gvdn.dialog.rule_policy import RuleDialogPolicy, rule_scripts
 from gvdn.world.house import House
 from gvdn.world.perception import Perception
 
 
-class RuleDialogAgent:
+class RuleDialogAgent(LearnsNothing):
     """The rule-based dialog for every seed of a group (seeds do not change a script)."""
 
     def __init__(
@@ -51,16 +51,6 @@ class RuleDialogAgent:
             raise ValueError("the rule-based dialog needs each dialog's viewpoint and turn")
         v, turn = context["viewpoints"], context["turns"]
         return self.table[v, np.minimum(turn, self.lengths[v] - 1)]
-
-    def observe(self, step: Transitions) -> None:
-        """Nothing to learn."""
-
-    def end_episodes(self, navigation: NDArray[np.int64], dialogs: NDArray[np.int64]) -> None:
-        """Nothing to count."""
-
-    def update(self) -> Logs:
-        """Nothing to update."""
-        return {}
 
     def state_dict(self) -> list[dict[str, Any]]:
         """No state."""

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.agents.base import Logs, Transitions
+from gvdn.agents.base import LearnsNothing
 
 UNIFORM_MOVES = (0, 1, 2, 3, 4)
 """left, right, up, down, forward, each equally likely"""
@@ -21,7 +21,7 @@ FORWARD_MOVES = (0, 1, 4, 4, 4)
 """left, right, forward, forward, forward: the ask-new-viewpoint script's moves (SPEC §16)"""
 
 
-class RandomMoves:
+class RandomMoves(LearnsNothing):
     """A move drawn uniformly from ``choices`` for every row; each seed draws from its own
     generator (seeded by its seed), so the same seeds give the same moves."""
 
@@ -44,16 +44,6 @@ class RandomMoves:
             rows = np.flatnonzero(seeds == i)
             out[rows] = self.choices[rng.integers(len(self.choices), size=rows.size)]
         return out
-
-    def observe(self, step: Transitions) -> None:
-        """Nothing to learn."""
-
-    def end_episodes(self, navigation: NDArray[np.int64], dialogs: NDArray[np.int64]) -> None:
-        """Nothing to count."""
-
-    def update(self) -> Logs:
-        """Nothing to update."""
-        return {}
 
     def state_dict(self) -> list[dict[str, Any]]:
         """The generators' states."""
