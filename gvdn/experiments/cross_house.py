@@ -241,6 +241,24 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
     return "\n".join(lines) + "\n"
 
 
+def _seen_dialogs(record: Any) -> dict[str, float]:
+    """A run's training dialogs over its last evaluation windows: the share that succeeded and
+    misled, turns per dialog (NaN when its metrics.csv lacks the columns or it never talked)."""
+    from gvdn.experiments.results.curves import FINAL_EVALS
+
+    def total(column: str) -> float:
+        return float(np.nansum(record.column(column)[-FINAL_EVALS:])) if record.has(column) else float("nan")
+
+    dialogs = total("dialogs_in_window")
+    if not dialogs or dialogs != dialogs:
+        return {}
+    turns = record.column("mean_dialog_turns")[-FINAL_EVALS:] if record.has("mean_dialog_turns") else None
+    weights = record.column("dialogs_in_window")[-FINAL_EVALS:]
+    return {"dialog_success": total("successful_dialogs_in_window") / dialogs,
+            "misled_share": total("misled_dialogs_in_window") / dialogs,
+            "turns_per_dialog": float(np.nansum(turns * weights) / dialogs) if turns is not None else float("nan")}  # fmt: skip
+
+
 def _frames_text(runs: list[Any], worlds: list[Any]) -> str:
     """The frames the runs trained: one figure, or one per world (``1,000,000 (ask-again), …``)."""
     per_world = {w: sorted({int(r.frames[-1]) for r in runs if r.world == w and len(r.frames)}) for w in worlds}
@@ -285,7 +303,7 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
         lines.append(f"| {label(method)} | {len(recs)} | {_interval(seen)} | {_interval(seen_spl, 2)} | "
                      f"{_interval(unseen)} | {_interval(unseen_spl, 2)} | {drop} |")  # fmt: skip
         if any("dialog_success" in u for u in unseen_records) and method_spec(method).dialog != "none":
-            dialog_rows.append((label(method), unseen_records))
+            dialog_rows.append((label(method), unseen_records, [_seen_dialogs(r) for r in recs]))
         houses = unseen_records[0].get("houses", spec["eval_houses"]) if unseen_records else spec["eval_houses"]
         for h in houses:
             values = [v for u in unseen_records if (v := u["per_house"].get(h)) is not None]
@@ -298,7 +316,7 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
                      f"{_interval([s['spl'] for s in seen], 2)} | {_interval([u['success_rate'] for u in unseen])} | "
                      f"{_interval([u['spl'] for u in unseen], 2)} | {drop:+.0f} pts |")  # fmt: skip
         if entry["unseen"][0].get("dialogs_per_episode"):
-            dialog_rows.append((f"script: {name}", unseen))
+            dialog_rows.append((f"script: {name}", unseen, seen))
         for h in unseen[0]["per_house"]:
             per_house_rows.append((f"script: {name}", h,
                                    [v for u in unseen if (v := u["per_house"][h]) is not None],
@@ -306,15 +324,20 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
     if dialog_rows:
         lines += ["", f"## Dialogs on the unseen houses{head}", "",
                   "Dialog success: the share of dialogs after which the operator settled on the robot's room; "
-                  "misled: on another room (its commands lead astray).", "",
-                  "| method | dialogs / episode | dialog success | misled | turns / dialog |", "|---|---:|---:|---:|---:|"]  # fmt: skip
-        for name, recs in dialog_rows:
-            def values(key: str) -> list[float]:
-                return [v for u in recs if (v := u.get(key)) is not None]
+                  "misled: on another room (its commands lead astray). Seen: a learned method's training "
+                  "dialogs over its last 5 evaluation windows (exploring), a script's greedy dialogs on the "
+                  "train houses' evaluation set.", "",
+                  "| method | dialogs / episode | dialog success | misled | turns / dialog | seen: dialog success "
+                  "| seen: misled | seen: turns / dialog |", "|---|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
+        for name, recs, seen_recs in dialog_rows:
+            def values(key: str, source: list[dict[str, Any]] = recs) -> list[float]:
+                return [v for u in source if (v := u.get(key)) is not None and v == v]
 
             lines.append(f"| {name} | {_interval(values('dialogs_per_episode'), 1, rate=False)} | "
                          f"{_interval(values('dialog_success'))} | {_interval(values('misled_share'))} | "
-                         f"{_interval(values('turns_per_dialog'), 1, rate=False)} |")  # fmt: skip
+                         f"{_interval(values('turns_per_dialog'), 1, rate=False)} | "
+                         f"{_interval(values('dialog_success', seen_recs))} | {_interval(values('misled_share', seen_recs))} | "
+                         f"{_interval(values('turns_per_dialog', seen_recs), 1, rate=False)} |")  # fmt: skip
     lines += ["", f"## Unseen success per house{head}", "", "| method | house | SR | SPL |",
               "|---|---|---:|---:|"]  # fmt: skip
     lines += [f"| {m if m.startswith('script: ') else label(m)} | `{h}` | {_interval(v)} | {_interval(s, 2)} |"
