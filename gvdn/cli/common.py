@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+from collections.abc import Callable
 from typing import Any
 
 from gvdn.world.loaders import HOUSE_SCANS
@@ -68,6 +70,34 @@ def positive_int(text: str) -> int:
     value = _whole_number(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
+    return value
+
+
+def seconds(upper: float, *, positive: bool = False) -> Callable[[str], float]:
+    """argparse type: a finite number of seconds, >= 0 (> 0 if ``positive``) and <= ``upper``
+    (NaN and inf would make every comparison with a deadline false)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+        low = value > 0 if positive else value >= 0
+        if not (math.isfinite(value) and low and value <= upper):
+            sign = ">" if positive else ">="
+            raise argparse.ArgumentTypeError(
+                f"expected a finite number of seconds {sign} 0 and <= {upper:g}, got {text!r}"
+            )
+        return value
+
+    return parse
+
+
+def port(text: str) -> int:
+    """argparse type: a TCP port 0 … 65535 (0: any free one)."""
+    value = _whole_number(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port between 0 and 65535, got {value}")
     return value
 
 

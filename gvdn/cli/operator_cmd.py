@@ -13,12 +13,17 @@ import socket
 import sys
 from pathlib import Path
 
-from gvdn.cli.common import add_data_dir
+from gvdn.cli.common import add_data_dir, port, seconds
 from gvdn.errors import ConfigError, DependencyNotInstalled
 
 LOG_NAME = "operator_log.jsonl"
 """the log's file name in its default folder: the run directory of ``--robot RUN_DIR``, else
 the user data directory (never the current directory, where it would land in a checkout)"""
+
+MAX_STEP_DELAY = 60.0
+"""--step-delay's upper bound (s): a longer pause between moves is a typo, not a choice"""
+MAX_IDLE_TIMEOUT = 7 * 24 * 3600.0
+"""--idle-timeout's upper bound (s): a week"""
 
 
 def default_log(robot: str) -> Path:
@@ -53,7 +58,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--target", metavar="CATEGORY", help="target of new episodes (default: drawn)")
     p.add_argument(
-        "--port", type=int, default=8765, help="TCP port, 0 = any free one (default: 8765)"
+        "--port", type=port, default=8765, help="TCP port, 0 = any free one (default: 8765)"
     )
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1)")
     p.add_argument(
@@ -73,14 +78,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--step-delay",
-        type=float,
+        type=seconds(MAX_STEP_DELAY),
         default=0.2,
         metavar="SECONDS",
         help="pause after each robot move, so a person sees it moving (default: 0.2)",
     )
     p.add_argument(
         "--idle-timeout",
-        type=float,
+        type=seconds(MAX_IDLE_TIMEOUT, positive=True),
         default=3600.0,
         metavar="SECONDS",
         help="abandon an episode whose operator stays silent this long (default: 3600)",
@@ -104,8 +109,6 @@ def run(args: argparse.Namespace) -> int:
     from gvdn.envs.setup import resolve_house
     from gvdn.web.robots import RuleRobot
 
-    if args.step_delay < 0 or args.idle_timeout <= 0:
-        raise ConfigError("--step-delay must be >= 0 and --idle-timeout > 0")
     robot = _robot(args.robot)
     house = robot.house
     if house is None:

@@ -60,7 +60,6 @@ def test_gvdn_operator_prints_its_url_serves_and_stops_cleanly(tmp_path: Path) -
     [(["--robot", "/no/such/run"], "not a run directory"),
      (["--target", "sofa"], "not a target in house-I"),
      (["--house", "house-X"], "house-X"),
-     (["--step-delay", "-1"], "--step-delay"),
      (["--log", "/proc/no/log.jsonl"], "cannot append to the operator log")],
 )  # fmt: skip
 def test_bad_options_are_one_line_errors(args: list[str], words: str, capsys) -> None:
@@ -182,3 +181,24 @@ def test_the_default_log_is_beside_the_run_or_in_the_user_data_folder(
     run = tmp_path / "runs" / "gvdn-d__house-I__0"
     run.mkdir(parents=True)
     assert default_log(str(run)) == run / LOG_NAME
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [(["--idle-timeout", "nan"], "--idle-timeout"),
+     (["--idle-timeout", "inf"], "--idle-timeout"),
+     (["--idle-timeout", "1e9"], "--idle-timeout"),
+     (["--step-delay", "nan"], "--step-delay"),
+     (["--step-delay", "inf"], "--step-delay"),
+     (["--step-delay", "1e6"], "--step-delay"),
+     (["--step-delay", "-1"], "--step-delay"),
+     (["--port", "-1"], "--port"),
+     (["--port", "70000"], "--port")],
+)  # fmt: skip
+def test_non_finite_or_out_of_range_numbers_are_refused(args: list[str], words: str,
+                                                        capsys) -> None:  # fmt: skip
+    with pytest.raises(SystemExit) as exc:
+        main(["operator", *args])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert words in err and ("finite" in err or "between" in err or "port" in err), err
