@@ -16,6 +16,7 @@ import io
 import logging
 import os
 import pickle
+import stat
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,7 +24,7 @@ from typing import Any
 
 import torch
 
-from gvdn.errors import CheckpointError, first_line
+from gvdn.errors import CheckpointError, DataError, first_line
 
 log = logging.getLogger(__name__)
 
@@ -33,7 +34,34 @@ CHECKPOINT_VERSION = 2
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, fsync, then rename over it."""
+    """Write ``data`` to a temporary file beside ``path``, fsync, then rename over it.
+
+    Only a regular file (or a new path) is replaced: a FIFO or a character device
+    (``/dev/null``, a terminal) is written to directly, as a shell's ``>`` would, since
+    replacing it would destroy what the user pointed us at; a directory or any other special
+    file is refused. Any `OSError` (a full disk, a read-only directory) is a `DataError`
+    naming the file, and the old file stays whole.
+
+    Raises:
+        DataError: ``path`` cannot be written.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise DataError(f"{path}: cannot write ({exc.strerror or exc})") from None
+    if mode is not None and not stat.S_ISREG(mode):
+        _write_special(path, mode, data)
+        return
+    try:
+        _replace(path, data)
+    except OSError as exc:
+        raise DataError(f"{path}: cannot write ({exc.strerror or exc})") from None
+
+
+def _replace(path: Path, data: bytes) -> None:
+    """The temporary file, fsynced, renamed over ``path`` (removed on any failure)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -44,6 +72,20 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         os.replace(tmp, path)
     finally:
         Path(tmp).unlink(missing_ok=True)
+
+
+def _write_special(path: Path, mode: int, data: bytes) -> None:
+    """Write straight into a FIFO or character device; refuse other non-regular files."""
+    if stat.S_ISDIR(mode):
+        raise DataError(f"{path}: cannot write a file there: it is a directory")
+    if not (stat.S_ISFIFO(mode) or stat.S_ISCHR(mode)):
+        raise DataError(f"{path}: refusing to replace a special file (not a regular file, "
+                        "a FIFO or a character device)")  # fmt: skip
+    try:
+        with open(path, "wb") as f:  # no O_CREAT race: it exists and is not ours to replace
+            f.write(data)
+    except OSError as exc:
+        raise DataError(f"{path}: cannot write ({exc.strerror or exc})") from None
 
 
 def remove_stale_temporaries(directory: Path, names: Sequence[str]) -> list[Path]:
