@@ -99,7 +99,9 @@ def read_episodes(path: str | Path) -> EpisodeSet:
 
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        from gvdn.world.files import EPISODES_LIMIT, read_text
+
+        data = json.loads(read_text(path, EPISODES_LIMIT, "episode file"))
         if data.get("format") != EPISODES_FORMAT:
             raise ValueError(f"not a {EPISODES_FORMAT} file")
         episodes = tuple(Episode(str(e["target"]), (str(e["start_pose"][0]), int(e["start_pose"][1]),

@@ -60,7 +60,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.run(args) or 0)
     except GvdnError as exc:
         message = " ".join(str(exc).split())  # one line, whatever the message held
-        print(f"gvdn {args.command}: error: {message}", file=sys.stderr)
+        # a path from non-UTF-8 argv holds surrogates: escape them rather than fail to print
+        line = f"gvdn {args.command}: error: {message}".encode("utf-8", "backslashreplace")
+        print(line.decode("utf-8"), file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115

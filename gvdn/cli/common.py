@@ -73,6 +73,19 @@ def positive_int(text: str) -> int:
     return value
 
 
+def int_in(low: int, high: int) -> Callable[[str], int]:
+    """argparse type: a whole number ``low`` … ``high``, checked before anything is allocated
+    for it (the bound is in the message)."""
+
+    def parse(text: str) -> int:
+        value = _whole_number(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected a number {low} … {high}, got {value}")
+        return value
+
+    return parse
+
+
 def seconds(upper: float, *, positive: bool = False) -> Callable[[str], float]:
     """argparse type: a finite number of seconds, >= 0 (> 0 if ``positive``) and <= ``upper``
     (NaN and inf would make every comparison with a deadline false)."""
@@ -109,16 +122,29 @@ def seed(text: str) -> int:
     return value
 
 
+MAX_SEEDS = 1000
+"""the most seeds one ``--seeds`` names (a seed group of 1000 runs is far past this machine's
+reach; the bound keeps ``--seeds 10**12`` from building a list of 10**12 seeds)"""
+
+
 def seed_list(text: str) -> list[int]:
-    """argparse type for ``--seeds``: ``N`` (seeds 0..N-1), ``A-B`` (A..B) or ``A,B,C``."""
+    """argparse type for ``--seeds``: ``N`` (seeds 0..N-1), ``A-B`` (A..B) or ``A,B,C``
+    (at most `MAX_SEEDS` of them, counted before the list is built)."""
     text = text.strip()
+    too_many = argparse.ArgumentTypeError(f"at most {MAX_SEEDS} seeds, got {text[:40]!r}")
     try:
         if "," in text:
+            if text.count(",") >= MAX_SEEDS:
+                raise too_many
             seeds = [int(s) for s in text.split(",") if s.strip()]
         elif "-" in text.lstrip("-"):
             first, _, last = text.partition("-")
+            if int(last) - int(first) + 1 > MAX_SEEDS:
+                raise too_many
             seeds = list(range(int(first), int(last) + 1))
         else:
+            if int(text) > MAX_SEEDS:
+                raise too_many
             seeds = list(range(int(text)))
     except ValueError:
         raise argparse.ArgumentTypeError(

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from gvdn.cli.common import add_data_dir, positive_int, seed
+from gvdn.cli.common import add_data_dir, int_in, seed
+
+MAX_EPISODES = 1_000_000
+"""the most episodes one file holds (the committed ones: 1000), checked before drawing"""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -21,7 +24,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         f"--n {DEFAULT_EPISODES} with --seed {SPLIT_SEEDS['val']} (val) and {SPLIT_SEEDS['test']} (test).",
     )
     p.add_argument("--house", required=True, help="house-I, house-II, a scan id or procedural-<seed>")
-    p.add_argument("--n", type=positive_int, default=DEFAULT_EPISODES,
+    p.add_argument("--n", type=int_in(1, MAX_EPISODES), default=DEFAULT_EPISODES,
                    help=f"episodes (default {DEFAULT_EPISODES})")
     p.add_argument("--seed", type=seed, default=SPLIT_SEEDS["val"],
                    help=f"seed of the draws (default {SPLIT_SEEDS['val']}: the evaluation seed)")

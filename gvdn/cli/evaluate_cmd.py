@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
-from gvdn.cli.common import positive_int, print_json, seed
+from gvdn.cli.common import int_in, print_json, seed
 
 if TYPE_CHECKING:
     from gvdn.dialog.replay import ReplayOperators
@@ -125,7 +125,9 @@ def _replay(args: argparse.Namespace, trainer: object) -> ReplayOperators | None
 def _episodes(text: str) -> int | str:
     """``--episodes``: a whole number of fresh episodes, or an episode file's path."""
     if text.strip().isdigit():
-        return positive_int(text)
+        from gvdn.experiments.config import MAX_EVAL_EPISODES
+
+        return int_in(1, MAX_EVAL_EPISODES)(text)
     return text
 
 

@@ -12,7 +12,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-from gvdn.cli.common import add_data_dir, add_perception, positive_int, seed_list, seed_text
+from gvdn.cli.common import (
+    add_data_dir,
+    add_perception,
+    int_in,
+    positive_int,
+    seed_list,
+    seed_text,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -24,6 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         QUICK_EVAL_EVERY,
         QUICK_FRAMES,
     )
+    from gvdn.experiments.config import MAX_EVAL_EPISODES, MAX_FRAMES
     from gvdn.experiments.methods import METHODS
 
     p = sub.add_parser(
@@ -51,9 +59,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", type=seed_list, metavar="SEEDS",
                    help="N (seeds 0..N-1), A-B or A,B,C (default 3; --quick 2); the seeds of each "
                    "method and house train together as one seed group")  # fmt: skip
-    p.add_argument("--frames", type=positive_int, help="frames per run (overrides --quick's too)")
-    p.add_argument("--eval-every", type=positive_int, help="frames between evaluations (default 5000)")
-    p.add_argument("--eval-episodes", type=positive_int, help="episodes per evaluation (default 100; --quick 50)")
+    p.add_argument("--frames", type=int_in(1, MAX_FRAMES), help="frames per run (overrides --quick's too)")
+    p.add_argument("--eval-every", type=int_in(1, MAX_FRAMES), help="frames between evaluations (default 5000)")
+    p.add_argument("--eval-episodes", type=int_in(1, MAX_EVAL_EPISODES), help="episodes per evaluation (default 100; --quick 50)")
     p.add_argument("--config", metavar="FILE", help="a TOML config applied to every run before the grid's settings")
     add_perception(p, "every run's features and dialogs; default: the config's, line-of-sight")
     p.add_argument("--backend", choices=BACKENDS, default="local",

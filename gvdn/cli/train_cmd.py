@@ -9,7 +9,7 @@ from gvdn.cli.common import (
     add_data_dir,
     add_perception,
     add_tcbot_options,
-    positive_int,
+    int_in,
     seed_list,
     tcbot_overrides,
 )
@@ -17,6 +17,7 @@ from gvdn.cli.common import (
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the command."""
+    from gvdn.experiments.config import MAX_EVAL_EPISODES, MAX_FRAMES, MAX_N_ENVS
     from gvdn.experiments.config import ExperimentConfig as D  # the defaults, so help cannot drift
     from gvdn.experiments.methods import METHODS
 
@@ -38,19 +39,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     seeds.add_argument("--seed", type=int, help=f"random seed (default {D.seed})")
     seeds.add_argument("--seeds", type=seed_list, metavar="SEEDS",
                        help="a seed group: N (seeds 0..N-1), A-B or A,B,C; needs --out")  # fmt: skip
-    p.add_argument("--frames", type=positive_int, help=f"navigation frames (default {D.frames})")
+    p.add_argument("--frames", type=int_in(1, MAX_FRAMES), help=f"navigation frames (default {D.frames})")
     p.add_argument(
         "--eval-every",
-        type=positive_int,
+        type=int_in(1, MAX_FRAMES),
         help=f"frames between evaluations (default {D.eval_every})",
     )
     p.add_argument(
         "--eval-episodes",
-        type=positive_int,
+        type=int_in(1, MAX_EVAL_EPISODES),
         help=f"episodes per evaluation (default {D.eval_episodes})",
     )
     p.add_argument(
-        "--n-envs", type=positive_int, help=f"robots per seed stepped together (default {D.n_envs})"
+        "--n-envs", type=int_in(1, MAX_N_ENVS), help=f"robots per seed stepped together (default {D.n_envs})"
     )
     add_perception(p, "features and dialogs; default: the config's, line-of-sight")
     add_tcbot_options(p.add_argument_group("TC-Bot's training of the dialog agent (gvdn-d, gvdn-a)"))
@@ -86,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         configs = [config(args.seed)]
         c = configs[0]
         outs = [Path(args.out) if args.out else Path("runs") / run_name(c)]  # type: ignore[arg-type]
+    _load_houses(configs[0])  # a bad house fails before a run directory or a bar appears
     for c, out in zip(configs, outs, strict=True):
         prepare_run_dir(c, out)  # type: ignore[arg-type]  # a mismatching directory fails first
     with RunProgress(configs[0], enabled=not args.no_progress, seeds=len(configs)) as bar:  # type: ignore[arg-type]
@@ -93,6 +95,16 @@ def run(args: argparse.Namespace) -> int:
     for out in outs:
         print(f"{out}: {_last_row(out)}")
     return 0
+
+
+def _load_houses(config: object) -> None:
+    """Load the config's houses (cached for the trainer): an unknown or broken one is a
+    one-line error before anything is written or drawn."""
+    from gvdn.envs.setup import resolve_house
+    from gvdn.experiments.training import house_names
+
+    for name in house_names(config.house):  # type: ignore[attr-defined]
+        resolve_house(name, config.data_dir or None)  # type: ignore[attr-defined]
 
 
 def _last_row(out: Path) -> str:

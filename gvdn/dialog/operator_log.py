@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from gvdn.errors import DataError
+from gvdn.world.files import LOG_LIMIT, read_text
 
 LOG_VERSION = 1
 REQUIRED_FIELDS = (
@@ -120,12 +121,9 @@ class LogWriter:
 def read_log(path: str | Path) -> list[LoggedDialog]:
     """Every dialog of a log file, in order; a malformed line is an error naming it."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such operator log") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"{path}: cannot read the operator log ({exc})") from None
+    if not path.exists():
+        raise DataError(f"{path}: no such operator log")
+    text = read_text(path, LOG_LIMIT, "operator log")
     out = []
     # "\n" only: str.splitlines() also splits at U+2028, U+0085..., which older logs hold raw
     for number, line in enumerate(text.split("\n"), start=1):

@@ -22,15 +22,23 @@ from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleDialogPolicy, TriggerConfig
 from gvdn.dialog.session import DialogRewards
 from gvdn.envs.rewards import NavigationRewards
-from gvdn.errors import ConfigError, FieldError, check_ranges
+from gvdn.errors import ConfigError, DataError, FieldError, check_ranges
 from gvdn.experiments.methods import METHODS, MethodSpec
 from gvdn.world.features import DEFAULT_VISUAL
+from gvdn.world.files import CONFIG_LIMIT, decode, read_limited
 from gvdn.world.navigation import ACTION_NOISE
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, make_perception
 from gvdn.world.task import MAX_START_DISTANCE, MAX_STEPS
 
 MAX_SEED = 2**63 - 1
 """seeds are TOML integers (signed 64-bit); a negative one seeds nothing (numpy refuses it)"""
+MAX_FRAMES = 10**12
+"""a bound on frames and eval_every, far above any run (the paper's: 1.75 M), so the saved
+config.toml stays a valid TOML integer and a typo fails at once"""
+MAX_EVAL_EPISODES = 100_000
+"""a bound on episodes per evaluation, checked before the episodes are drawn (the paper: 100)"""
+MAX_N_ENVS = 1024
+"""a bound on robots stepped together, checked before their environments are built (default 10)"""
 
 
 @dataclass(frozen=True)
@@ -131,8 +139,9 @@ class ExperimentConfig:
         if self.method not in METHODS:
             raise ConfigError(f"unknown method {self.method!r}: use {', '.join(METHODS)}")
         seeds = f"[0, {MAX_SEED}]"
-        check_ranges(self, seed=seeds, eval_seed=seeds, frames=">= 1", eval_every=">= 1",
-                     eval_episodes=">= 1", n_envs=">= 1")  # fmt: skip
+        check_ranges(self, seed=seeds, eval_seed=seeds, frames=f"[1, {MAX_FRAMES}]",
+                     eval_every=f"[1, {MAX_FRAMES}]", eval_episodes=f"[1, {MAX_EVAL_EPISODES}]",
+                     n_envs=f"[1, {MAX_N_ENVS}]")  # fmt: skip
         if self.eval_every % self.n_envs:
             raise ConfigError(
                 f"eval_every ({self.eval_every}) must be a multiple of n_envs ({self.n_envs})"
@@ -221,10 +230,13 @@ def read_toml(path: str | Path, missing: str = "") -> dict[str, Any]:
     """A TOML file's contents; a missing or malformed file is a one-line ConfigError naming it
     (``missing`` is added to the message of a missing one)."""
     path = Path(path)
+    if not path.exists() and not path.is_symlink():
+        raise ConfigError(f"{path}: file not found{missing}")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found{missing}") from None
+        text = decode(path, read_limited(path, CONFIG_LIMIT, "TOML config"), "TOML config")
+        return tomllib.loads(text)
+    except DataError as exc:
+        raise ConfigError(str(exc)) from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: malformed TOML ({exc})") from None
 
@@ -278,7 +290,11 @@ def dumps_toml(config: ExperimentConfig) -> str:
     """The config as TOML (tomli-w; None values are left out, as TOML has no null)."""
     import tomli_w
 
-    return tomli_w.dumps(_without_none(to_dict(config)))
+    data = _without_none(to_dict(config))
+    text = tomli_w.dumps(data)
+    if tomllib.loads(text) != data:  # never write a config.toml that does not read back
+        raise ConfigError("the config does not survive a TOML round trip (a non-finite number?)")
+    return text
 
 
 def _without_none(data: dict[str, Any]) -> dict[str, Any]:

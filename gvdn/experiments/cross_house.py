@@ -32,6 +32,7 @@ import numpy as np
 
 from gvdn.errors import ConfigError
 from gvdn.experiments.methods import METHODS
+from gvdn.world.files import SMALL_JSON_LIMIT, read_json
 
 EXPERIMENT = "cross-house"
 EXPERIMENT_FILE = "experiment.json"
@@ -225,7 +226,7 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
 
 def _read_unseen(run_dir: Path) -> dict[str, Any] | None:
     path = run_dir / UNSEEN_FILE
-    return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
+    return read_json(path, SMALL_JSON_LIMIT, "unseen-houses record") if path.is_file() else None
 
 
 def read_spec(path: Path) -> dict[str, Any] | None:
@@ -233,5 +234,5 @@ def read_spec(path: Path) -> dict[str, Any] | None:
     file = path / EXPERIMENT_FILE
     if not file.is_file():
         return None
-    data = json.loads(file.read_text(encoding="utf-8"))
-    return data if data.get("experiment") == EXPERIMENT else None
+    data = read_json(file, SMALL_JSON_LIMIT, "experiment record")
+    return data if isinstance(data, dict) and data.get("experiment") == EXPERIMENT else None

@@ -24,7 +24,12 @@ class RunProgress:
         self.success = float("nan")
 
     def __enter__(self) -> RunProgress:
-        if self.enabled:
+        return self
+
+    def _open(self) -> None:
+        """Draw the bar at the first step, not before: an error while the run is set up
+        (a bad house, a checkpoint that does not fit) must not follow a 0 % bar."""
+        if self.enabled and self.bar is None:
             self.bar = tqdm(
                 total=self.config.frames,
                 desc=f"{self.config.method} {self.config.house} "
@@ -35,10 +40,10 @@ class RunProgress:
                 file=sys.stderr,
                 dynamic_ncols=True,
             )
-        return self
 
     def update(self, frames: int, row: dict[str, Any] | None) -> None:
         """Advance to ``frames``; show the latest evaluation's success rate."""
+        self._open()
         if self.bar is None:
             return
         if frames < self.last_frames:  # resumed

@@ -55,6 +55,7 @@ from gvdn.experiments.storage import (
     write_csv,
 )
 from gvdn.experiments.tensorboard import TensorBoardLog
+from gvdn.world.files import SMALL_JSON_LIMIT, parse_json, read_limited
 from gvdn.experiments.training import GroupTrainer
 
 log = logging.getLogger(__name__)
@@ -69,7 +70,11 @@ ProgressCallback = Callable[[int, dict[str, Any] | None], None]
 
 def prepare_run_dir(config: ExperimentConfig, out: Path) -> None:
     """Create the run directory with its config, or check that an existing one matches."""
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file there, /proc, a read-only disk
+        reason = "a file is in the way" if isinstance(exc, FileExistsError) else exc.strerror
+        raise ConfigError(f"{out}: cannot create the run directory ({reason})") from None
     path = out / CONFIG_FILE
     if path.exists():
         saved = read_config(path)
@@ -218,7 +223,7 @@ def _check_vocabulary(run_dir: Path, record: str) -> None:
     path = run_dir / VOCABULARY_FILE
     if not path.exists():
         atomic_write_text(path, record)
-    elif json.loads(path.read_text(encoding="utf-8")) != json.loads(record):
+    elif parse_json(path, read_limited(path, SMALL_JSON_LIMIT, "vocabulary")) != json.loads(record):
         raise ConfigError(
             f"{path}: the run's houses or dialog vocabulary differ from the data's now "
             "(was the data directory changed?)"

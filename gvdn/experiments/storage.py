@@ -126,10 +126,12 @@ def load_torch(path: Path) -> dict[str, Any]:
             objects other than tensors, numbers, strings and containers, fails its sha256,
             or holds NaN or infinite values.
     """
+    from gvdn.world.files import CHECKPOINT_LIMIT, read_limited
+
     try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise CheckpointError(f"{path}: cannot read the checkpoint ({exc.strerror})") from None
+        raw = read_limited(path, CHECKPOINT_LIMIT, "checkpoint")
+    except DataError as exc:
+        raise CheckpointError(str(exc)) from None
     if not raw:
         raise CheckpointError(f"{path}: not a readable checkpoint (the file is empty)")
     if not raw.startswith((b"PK\x03\x04", b"\x80")):  # a torch zip, or torch's legacy pickle
@@ -206,6 +208,22 @@ def write_csv(path: Path, columns: Sequence[str], rows: Sequence[dict[str, Any]]
 
 
 def read_csv(path: Path) -> list[dict[str, str]]:
-    """All rows of a CSV as dicts of strings."""
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
+    """All rows of a CSV as dicts of strings; a row with fewer or more fields than the header
+    (a file cut short, say) is a `DataError` naming the file, the line and the column."""
+    from gvdn.world.files import METRICS_LIMIT, decode, read_limited
+
+    text = decode(path, read_limited(path, METRICS_LIMIT, "CSV file"), "CSV file")
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    rows = []
+    try:
+        for row in reader:
+            if None in row:
+                raise DataError(f"{path}: line {reader.line_num} has more fields than the header")
+            missing = [k for k, v in row.items() if v is None]
+            if missing:
+                raise DataError(f"{path}: line {reader.line_num} is cut short (no value for "
+                                f"{missing[0]}): a truncated file?")  # fmt: skip
+            rows.append(row)
+    except csv.Error as exc:
+        raise DataError(f"{path}: line {reader.line_num}: malformed CSV ({exc})") from None
+    return rows

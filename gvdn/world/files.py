@@ -12,29 +12,77 @@ from typing import Any
 from gvdn.errors import ChecksumError, DataError
 
 
-def read_text(path: Path) -> str:
-    """Read a text file; a missing or unreadable file is a `DataError` naming it."""
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DataError(f"{path}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"{path}: cannot read ({exc})") from None
+KIB = 1024
+MIB = 1024 * KIB
+GIB = 1024 * MIB
+CONFIG_LIMIT = 1 * MIB
+"""a TOML config (a run's config.toml is about 3 kB)"""
+SMALL_JSON_LIMIT = 16 * MIB
+"""vocabulary.json, dialogs.json, reproduce.json, unseen.json and the like"""
+DATA_LIMIT = 64 * MIB
+"""one house data file (the largest of the 90 scans', REVERIE's objpos.json, is 2.7 MB)"""
+EPISODES_LIMIT = 100 * MIB
+"""a benchmark episode file (the committed ones are about 100 kB)"""
+METRICS_LIMIT = 100 * MIB
+"""a run's metrics.csv (one row per evaluation: about 100 kB for the paper's runs)"""
+LOG_LIMIT = 1 * GIB
+"""an operator log read back (the server rotates its log long before this)"""
+CHECKPOINT_LIMIT = 8 * GIB
+"""a checkpoint (replay buffers included: about 130 MB for the cross-house runs)"""
 
 
-def read_bytes(path: Path) -> bytes:
-    """Read a file's bytes; a missing or unreadable file is a `DataError` naming it."""
+def read_limited(path: Path, limit: int, what: str = "file") -> bytes:
+    """At most ``limit`` bytes of ``path``, read in one go: a larger file (or one without a
+    size, like ``/dev/zero``) is a `DataError` after reading ``limit + 1`` bytes, never more.
+
+    Raises:
+        DataError: missing, a directory, unreadable, or larger than ``limit`` (named).
+    """
     try:
-        return path.read_bytes()
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
     except FileNotFoundError:
         raise DataError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise DataError(f"{path}: is a directory, not a {what}") from None
     except OSError as exc:
-        raise DataError(f"{path}: cannot read ({exc})") from None
+        raise DataError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    if len(data) > limit:
+        raise DataError(f"{path}: larger than {_size(limit)}, the limit for a {what}")
+    return data
 
 
-def read_json(path: Path) -> Any:
-    """Parse a JSON file; malformed JSON is a `DataError` naming the file and the position."""
-    return parse_json(path, read_text(path))
+def _size(n: int) -> str:
+    for unit, size in (("GiB", GIB), ("MiB", MIB), ("KiB", KIB)):
+        if n >= size and n % size == 0:
+            return f"{n // size} {unit}"
+    return f"{n} bytes"
+
+
+def decode(path: Path, data: bytes, what: str = "file") -> str:
+    """UTF-8 text of a file's bytes; invalid UTF-8 is a `DataError` naming the byte offset."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{path}: not UTF-8 text (byte {exc.start}), not a {what}") from None
+
+
+def read_text(path: Path, limit: int = DATA_LIMIT, what: str = "data file") -> str:
+    """Read a UTF-8 text file of at most ``limit`` bytes; a missing, unreadable, oversized or
+    non-UTF-8 file is a `DataError` naming it."""
+    return decode(path, read_limited(path, limit, what), what)
+
+
+def read_bytes(path: Path, limit: int = DATA_LIMIT, what: str = "data file") -> bytes:
+    """Read a file of at most ``limit`` bytes; a missing, unreadable or oversized file is a
+    `DataError` naming it."""
+    return read_limited(path, limit, what)
+
+
+def read_json(path: Path, limit: int = DATA_LIMIT, what: str = "data file") -> Any:
+    """Parse a JSON file of at most ``limit`` bytes; malformed JSON is a `DataError` naming
+    the file and the position."""
+    return parse_json(path, read_text(path, limit, what))
 
 
 def parse_json(path: Path, text: str | bytes) -> Any:

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from gvdn.errors import DataError
-from gvdn.world.files import read_json, read_text
+from gvdn.world.files import DATA_LIMIT, read_json, read_limited, read_text
 
 # Matterport's one-letter region codes (Matterport3D data_organization.md), labelled with the
 # strings mele's file uses for them.
@@ -157,12 +157,7 @@ class _NoGlobalsUnpickler(pickle.Unpickler):
 
 def safe_unpickle(path: Path) -> Any:
     """Unpickle a file that must contain only dicts, lists and strings; never run its code."""
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise DataError(f"{path}: file not found") from None
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    raw = read_limited(path, DATA_LIMIT, "house data file")
     try:
         return _NoGlobalsUnpickler(io.BytesIO(raw)).load()
     except RefusedGlobalError as exc:

@@ -141,7 +141,9 @@ def same_experiment(saved: Path, config: ExperimentConfig) -> bool:
     from gvdn.experiments.config import saved_config
 
     try:
-        other = saved_config(tomllib.loads(saved.read_text(encoding="utf-8")))
+        from gvdn.world.files import CONFIG_LIMIT, read_text
+
+        other = saved_config(tomllib.loads(read_text(saved, CONFIG_LIMIT, "TOML config")))
     except (tomllib.TOMLDecodeError, GvdnError):
         return False
     return replace(other, data_dir="") == replace(config, data_dir="")

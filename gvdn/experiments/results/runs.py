@@ -28,11 +28,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.errors import ConfigError
+from gvdn.errors import ConfigError, DataError
 from gvdn.experiments.layout import CONFIG_FILE, DIALOGS_FILE, METRICS_FILE
 from gvdn.experiments.methods import METHODS
 from gvdn.experiments.results.worlds import UNRECORDED_WORLD, World, world_of_config
 from gvdn.experiments.storage import read_csv
+from gvdn.world.files import CONFIG_LIMIT, SMALL_JSON_LIMIT, read_json, read_text
 from gvdn.world.loaders import HOUSE_SCANS
 
 log = logging.getLogger(__name__)
@@ -78,10 +79,7 @@ class RunRecord:
         path = self.path / DIALOGS_FILE
         if not path.is_file():
             return None
-        try:
-            return json.loads(path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as e:
-            raise ConfigError(f"{path}: not JSON ({e.msg}, line {e.lineno})") from None
+        return read_json(path, SMALL_JSON_LIMIT, "dialog record")
 
 
 @dataclass
@@ -222,7 +220,7 @@ def _read_config(run_dir: Path) -> dict[str, Any] | None:
     if not path.is_file():
         return None
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(read_text(path, CONFIG_LIMIT, "TOML config"))
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not TOML ({e})") from None
 
@@ -243,8 +241,8 @@ def read_invocations(folder: Path) -> list[dict[str, Any]]:
     if not path.is_file():
         return []
     try:
-        return list(json.loads(path.read_text(encoding="utf-8")).get("invocations", []))
-    except (json.JSONDecodeError, AttributeError):
+        return list(read_json(path, SMALL_JSON_LIMIT, "reproduce record").get("invocations", []))
+    except (DataError, AttributeError):
         log.warning("%s: not a reproduce record; ignored", path)
         return []
 

@@ -1,0 +1,145 @@
+"""Issue 30, rows 8, 9 and 13: bad arguments and files are one-line errors (exit 2), never
+tracebacks; limits are checked before anything is allocated; every read is bounded."""
+
+from __future__ import annotations
+
+import io
+import sys
+from pathlib import Path
+
+import pytest
+
+from gvdn.cli import main
+from gvdn.errors import DataError, GvdnError
+from gvdn.experiments.config import MAX_FRAMES, dumps_toml, method_config, read_toml
+from gvdn.world.files import read_limited
+
+
+def _one_line_exit_2(argv: list[str], capsys) -> str:
+    """Run the CLI; it must exit 2 with one error line (argparse's usage line aside)."""
+    try:
+        status = main(argv)
+    except SystemExit as exc:  # argparse
+        status = exc.code
+    assert status == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert err and "Traceback" not in "\n".join(err)
+    assert len([line for line in err if not line.startswith(("usage:", " "))]) == 1, err
+    return err[-1]
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [(["train", "--seeds", "1000000000000", "--out", "x"], "at most 1000 seeds"),
+     (["train", "--seeds", "0-1000000000000", "--out", "x"], "at most 1000 seeds"),
+     (["train", "--n-envs", "1000000000000"], "1 … 1024"),
+     (["train", "--eval-episodes", "1000000000000"], "1 … 100000"),
+     (["train", "--frames", str(10**30)], f"1 … {MAX_FRAMES}"),
+     (["evaluate", "no-run", "--episodes", "1000000000000"], "1 … 100000"),
+     (["episodes", "--house", "house-I", "--out", "x", "--n", "1000000000000"], "1 … 1000000"),
+     (["reproduce", "--seeds", "1000000000000"], "at most 1000 seeds")],
+)  # fmt: skip
+def test_huge_counts_are_refused_before_allocation(argv: list[str], words: str, capsys) -> None:
+    assert words in _one_line_exit_2(argv, capsys)
+
+
+def test_config_a_directory(tmp_path: Path, capsys) -> None:
+    line = _one_line_exit_2(["train", "--config", str(tmp_path)], capsys)
+    assert str(tmp_path) in line and "directory" in line
+
+
+def test_config_not_utf8(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "c.toml"
+    path.write_bytes(b'method = "nav-dqn"\n# \xff\xfe\n')
+    line = _one_line_exit_2(["train", "--config", str(path)], capsys)
+    assert "c.toml" in line and "UTF-8" in line
+
+
+def test_config_dev_zero_reads_at_most_the_limit(capsys) -> None:
+    line = _one_line_exit_2(["train", "--config", "/dev/zero"], capsys)
+    assert "/dev/zero" in line and "1 MiB" in line
+
+
+def test_a_200_mb_config_is_refused_before_reading_it(tmp_path: Path) -> None:
+    path = tmp_path / "big.toml"
+    with path.open("wb") as f:
+        f.truncate(200 * 1024 * 1024)  # sparse: no disk used
+    with pytest.raises(GvdnError, match=r"big\.toml: larger than 1 MiB"):
+        read_toml(path)
+
+
+def test_read_limited_reads_limit_plus_one(tmp_path: Path) -> None:
+    path = tmp_path / "f"
+    path.write_bytes(b"x" * 11)
+    assert read_limited(path, 11) == b"x" * 11
+    with pytest.raises(DataError, match="larger than 10 bytes"):
+        read_limited(path, 10)
+
+
+def test_non_utf8_arguments_are_one_line_errors(monkeypatch, capsys) -> None:
+    bad = b"\xff\xfe".decode("utf-8", "surrogateescape")  # what Python makes of such argv
+    strict = io.TextIOWrapper(io.BytesIO(), encoding="utf-8", errors="strict")
+    monkeypatch.setattr(sys, "stderr", strict)
+    assert main(["train", "--config", f"/no/such/{bad}.toml"]) == 2
+    strict.seek(0)
+    text = strict.buffer.getvalue().decode("utf-8")
+    assert "no/such" in text and "file not found" in text and len(text.splitlines()) == 1
+
+
+@pytest.mark.parametrize("where", ["file", "proc"])
+def test_out_a_file_or_under_proc(where: str, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "a-file" if where == "file" else Path("/proc/gvdn-run")
+    if where == "file":
+        out.write_text("x")
+    line = _one_line_exit_2(["train", "--out", str(out), "--frames", "10", "--eval-every", "10",
+                             "--no-progress"], capsys)  # fmt: skip
+    assert str(out) in line and "cannot" in line
+
+
+def test_the_saved_toml_always_reloads() -> None:
+    import tomllib
+
+    config = method_config("nav-dqn", frames=MAX_FRAMES, eval_every=MAX_FRAMES)
+    assert tomllib.loads(dumps_toml(config))["frames"] == MAX_FRAMES
+    with pytest.raises(GvdnError, match=r"frames must be in \[1, "):
+        method_config("nav-dqn", frames=10**30)
+
+
+def test_a_truncated_metrics_csv_of_a_finished_run(tmp_path: Path, capsys) -> None:
+    from gvdn.experiments.config import build_config
+    from gvdn.experiments.metrics import METRIC_COLUMNS
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.toml").write_text(dumps_toml(build_config(frames=10, eval_every=10)))
+    (run / "done").write_text("10\n")
+    row = ",".join("1" for _ in METRIC_COLUMNS)
+    (run / "metrics.csv").write_text(",".join(METRIC_COLUMNS) + "\n" + row + "\n" + row[:5])
+    line = _one_line_exit_2(["train", "--out", str(run), "--frames", "10", "--eval-every", "10",
+                             "--no-progress"], capsys)  # fmt: skip
+    assert "metrics.csv: line 3 is cut short" in line
+
+
+def test_a_truncated_vocabulary_json(tmp_path: Path) -> None:
+    from gvdn.experiments.runner import _check_vocabulary
+
+    (tmp_path / "vocabulary.json").write_text('{"houses": ["house-I"], "vocab')
+    with pytest.raises(DataError, match=r"vocabulary\.json: malformed JSON"):
+        _check_vocabulary(tmp_path, '{"houses": ["house-I"], "vocabulary": []}')
+
+
+def test_no_progress_bar_before_an_argument_error(tmp_path: Path, capsys) -> None:
+    line = _one_line_exit_2(["train", "--house", "no-such-house", "--out", str(tmp_path / "r"),
+                             "--frames", "10", "--eval-every", "10"], capsys)  # fmt: skip
+    assert "no-such-house" in line
+    assert not (tmp_path / "r" / "config.toml").exists()  # nothing written for a bad house
+
+
+def test_the_progress_bar_appears_with_the_first_step(capsys) -> None:
+    from gvdn.experiments.config import build_config
+    from gvdn.experiments.progress import RunProgress
+
+    with RunProgress(build_config(frames=10, eval_every=10)) as bar:
+        assert capsys.readouterr().err == ""
+        bar.update(10, {"success_rate": 0.5})
+    assert "100%" in capsys.readouterr().err
