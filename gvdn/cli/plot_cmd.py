@@ -47,9 +47,12 @@ def run(args: argparse.Namespace) -> int:
             "several grids make one report: say where it goes (--out DIR or --publish TREE)"
         )
     if args.publish:
+        from gvdn.experiments.locks import directory_lock
+
         out = Path(args.publish)
-        figures = publish(paths, out)
-        run_set = load([out])
+        with directory_lock(out, "publishing"):  # two publishers would mix their copies
+            figures = publish(paths, out)
+            run_set = load([out])
     else:
         out = Path(args.out) if args.out else paths[0]
         figures = draw(paths, out)

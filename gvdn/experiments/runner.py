@@ -36,6 +36,7 @@ import torch
 from gvdn.errors import CheckpointError, ConfigError, GvdnError, first_line
 from gvdn.experiments.config import ExperimentConfig, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
+from gvdn.experiments.locks import directory_locks
 from gvdn.experiments.layout import (  # the run directory's names, once
     CHECKPOINT_FILE,
     CONFIG_FILE,
@@ -70,11 +71,7 @@ ProgressCallback = Callable[[int, dict[str, Any] | None], None]
 
 def prepare_run_dir(config: ExperimentConfig, out: Path) -> None:
     """Create the run directory with its config, or check that an existing one matches."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:  # a file there, /proc, a read-only disk
-        reason = "a file is in the way" if isinstance(exc, FileExistsError) else exc.strerror
-        raise ConfigError(f"{out}: cannot create the run directory ({reason})") from None
+    _make_run_dir(out)
     path = out / CONFIG_FILE
     if path.exists():
         saved = read_config(path)
@@ -85,6 +82,15 @@ def prepare_run_dir(config: ExperimentConfig, out: Path) -> None:
             )
         return
     atomic_write_text(path, dumps_toml(config))
+
+
+def _make_run_dir(out: Path) -> None:
+    """mkdir -p, with a one-line error for a file in the way, /proc or a read-only disk."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        reason = "a file is in the way" if isinstance(exc, FileExistsError) else exc.strerror
+        raise ConfigError(f"{out}: cannot create the run directory ({reason})") from None
 
 
 def train(
@@ -121,6 +127,20 @@ def train_group(
     dirs = [Path(o) for o in outs]
     if len(dirs) != len(configs):
         raise ConfigError("a seed group needs one run directory per seed")
+    for d in dirs:  # the lock directory must exist; a file in the way is one line
+        _make_run_dir(d)
+    with directory_locks(dirs, "training"):  # held until every seed is trained or stopped
+        return _train_group(configs, dirs, progress, stop_after_evals, tensorboard)
+
+
+def _train_group(
+    configs: Sequence[ExperimentConfig],
+    dirs: list[Path],
+    progress: ProgressCallback | None,
+    stop_after_evals: int | None,
+    tensorboard: bool,
+) -> list[Path]:
+    """`train_group` once its directories are locked."""
     for config, out in zip(configs, dirs, strict=True):
         prepare_run_dir(config, out)
     todo = [(c, d) for c, d in zip(configs, dirs, strict=True) if not (d / DONE_FILE).exists()]

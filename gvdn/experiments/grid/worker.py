@@ -40,6 +40,7 @@ def run_group(
         run_dirs: their directories.
         collect: also return each run's small result files (`COLLECTED_FILES`) for the driver.
     """
+    from gvdn.experiments.locks import LockedError, directory_locks
     from gvdn.experiments.runner import train_group
 
     paths = [Path(d) for d in run_dirs]
@@ -47,16 +48,20 @@ def run_group(
     status, error, trace = "trained", "", ""
     markers = [path / RUNNING_FILE for path in paths]
     try:
-        for path, marker in zip(paths, markers, strict=True):
-            path.mkdir(parents=True, exist_ok=True)
-            marker.write_text(f"{os.getpid()}\n", encoding="utf-8")
-        train_group(configs, paths)
+        # locked before the markers: another process's runs are never marked or unmarked here
+        with directory_locks(paths, "training"):
+            try:
+                for path, marker in zip(paths, markers, strict=True):
+                    marker.write_text(f"{os.getpid()}\n", encoding="utf-8")
+                train_group(configs, paths)
+            finally:
+                for marker in markers:
+                    marker.unlink(missing_ok=True)
+    except LockedError as exc:  # not this worker's failure: no traceback file
+        status, error = "failed", f"{type(exc).__name__}: {exc}".splitlines()[0]
     except Exception as exc:
         status, error = "failed", f"{type(exc).__name__}: {exc}".splitlines()[0]
         trace = traceback.format_exc()
-    finally:
-        for marker in markers:
-            marker.unlink(missing_ok=True)
     results = []
     for path in paths:
         result: dict[str, Any] = {"name": path.name, "status": status, "error": error}

@@ -1,0 +1,78 @@
+"""Issue 30, row 4: one process at a time trains into a run directory or publishes a tree."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gvdn.cli import main
+from gvdn.experiments.grid.worker import run_group
+from gvdn.experiments.locks import directory_lock
+
+
+def _holding(directory: Path) -> subprocess.Popen:
+    """Another process that holds ``directory``'s lock until its stdin closes."""
+    code = ("import sys; from pathlib import Path; from gvdn.experiments.locks import directory_lock\n"
+            f"with directory_lock(Path({str(directory)!r})):\n"
+            "    print('locked', flush=True); sys.stdin.read()")  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})  # fmt: skip
+    assert proc.stdout.readline().strip() == "locked"
+    return proc
+
+
+@pytest.fixture
+def holder(tmp_path: Path):
+    run = tmp_path / "run"
+    proc = _holding(run)
+    yield run, proc.pid
+    proc.stdin.close()
+    proc.wait(timeout=30)
+
+
+def test_a_second_train_into_one_out_exits_2_naming_the_pid(holder, capsys) -> None:
+    run, pid = holder
+    status = main(["train", "--out", str(run), "--frames", "10", "--eval-every", "10",
+                   "--no-progress"])  # fmt: skip
+    assert status == 2
+    err = capsys.readouterr().err.strip()
+    assert f"process PID {pid} holds" in err and "\n" not in err
+    assert not (run / "metrics.csv").exists()
+
+
+def test_a_reproduce_worker_refuses_a_locked_run_and_leaves_its_marker_alone(holder) -> None:
+    from gvdn.experiments.config import build_config
+
+    run, pid = holder
+    (run / "running").write_text(f"{pid}\n")  # the holder's marker
+    [result] = run_group([build_config(frames=10, eval_every=10)], [str(run)])
+    assert result["status"] == "failed" and f"PID {pid}" in result["error"]
+    assert (run / "running").read_text() == f"{pid}\n" and not (run / "error.txt").exists()
+
+
+def test_plot_publish_is_locked(holder, tmp_path: Path, capsys) -> None:
+    tree, pid = holder
+    grid = tmp_path / "grid"
+    grid.mkdir()
+    assert main(["plot", str(grid), "--publish", str(tree)]) == 2
+    assert f"PID {pid}" in capsys.readouterr().err
+
+
+def test_the_lock_is_reentrant_and_released(tmp_path: Path) -> None:
+    with directory_lock(tmp_path), directory_lock(tmp_path):
+        pass
+    with directory_lock(tmp_path):  # released: it can be taken again
+        pass
+
+
+def test_a_dead_holder_leaves_no_lock(tmp_path: Path) -> None:
+    proc = _holding(tmp_path)
+    proc.kill()
+    proc.wait(timeout=30)
+    with directory_lock(tmp_path):  # the kernel dropped the flock with the process
+        pass
