@@ -14,8 +14,10 @@ break a line in two. `read_log` reads the file back as `LoggedDialog`s — the d
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
+import logging
 import os
 import threading
 from collections.abc import Mapping
@@ -25,6 +27,8 @@ from typing import Any
 
 from gvdn.errors import DataError
 from gvdn.world.files import LOG_LIMIT, read_text
+
+log = logging.getLogger(__name__)
 
 LOG_VERSION = 1
 REQUIRED_FIELDS = (
@@ -73,53 +77,165 @@ class LoggedDialog:
         return tuple(t for t in self.turns if t.answer is not None)
 
 
-class LogWriter:
-    """Appends records to a JSONL file, one atomic write per record."""
+MAX_LOG_BYTES = 64 * 1024 * 1024
+"""the log's size limit: an append that would pass it first rotates the file (``log.jsonl`` →
+``log.jsonl.1`` → ``log.jsonl.2`` …)"""
+LOG_BACKUPS = 9
+"""rotated files kept besides the current one (so at most 640 MiB of dialogs on disk)"""
+MAX_PENDING = 1000
+"""dialogs kept in memory while the log cannot be written (retried with every append); older
+ones beyond this are dropped, and counted"""
+LOG_MODE = 0o600
+"""dialogs are a person's words: the log is readable by its owner only"""
+MAX_CLIENT_TEXT = 512
 
-    def __init__(self, path: str | Path) -> None:
+
+def client_text(text: str | None, limit: int = MAX_CLIENT_TEXT) -> str | None:
+    """Text a client sent (a User-Agent) as the log keeps it: control characters (C0, DEL,
+    C1, U+2028/U+2029) written visibly as ``\\xNN`` / ``\\uNNNN``, at most ``limit``
+    characters (cut with "…"), so a client can neither forge terminal output nor fill the log."""
+    if text is None:
+        return None
+    out = []
+    for ch in text[: limit * 2]:
+        code = ord(ch)
+        if code < 0x20 or 0x7F <= code < 0xA0:
+            out.append(f"\\x{code:02x}")
+        elif code in (0x2028, 0x2029):
+            out.append(f"\\u{code:04x}")
+        else:
+            out.append(ch)
+    line = "".join(out)
+    return line if len(line) <= limit else line[: limit - 1] + "…"
+
+
+class LogWriter:
+    """Appends records to a JSONL file, one atomic write per record, rotated at a size limit.
+
+    A record that cannot be written (a full disk, no file descriptor left) is kept and retried
+    before the next one, so one transient failure loses nothing and does not stop the server.
+    """
+
+    def __init__(self, path: str | Path, max_bytes: int = MAX_LOG_BYTES,
+                 backups: int = LOG_BACKUPS) -> None:  # fmt: skip
         self.path = Path(path)
+        self.max_bytes = max_bytes
+        self.backups = backups
         self.error: str | None = None
-        """why the last append failed (None once one succeeds): the server takes no new
-        episodes meanwhile"""
+        """why the last write failed (None once one succeeds): the server takes no new
+        episodes meanwhile, unless a `retry` succeeds"""
+        self.dropped = 0
+        """records given up because more than `MAX_PENDING` were waiting"""
+        self._pending: list[bytes] = []
         self._lock = threading.Lock()
+
+    @property
+    def pending(self) -> int:
+        """Records not written yet (kept in memory, retried with the next append)."""
+        return len(self._pending)
 
     def check(self) -> None:
         """Create the file if needed, or say in one line why it cannot be appended to."""
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            os.close(os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644))
+            os.close(os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, LOG_MODE))
         except OSError as exc:
             raise DataError(
                 f"{self.path}: cannot append to the operator log ({exc.strerror})"
             ) from None
 
     def append(self, record: Mapping[str, Any]) -> None:
-        """Write ``record`` as one line: one ``os.write`` under the lock and ``flock``."""
+        """Write the records still pending, then ``record``, each as one line.
+
+        Raises:
+            OSError: a write failed; that record and the ones after it stay pending.
+        """
         # ASCII: U+2028, U+0085 and friends escaped, never raw line separators in the file
         line = (json.dumps(record, separators=(",", ":")) + "\n").encode("ascii")
         with self._lock:
+            self._pending.append(line)
+            if len(self._pending) > MAX_PENDING:
+                del self._pending[0]
+                self.dropped += 1
+            self._flush()
+
+    def retry(self) -> bool:
+        """Write the pending records now; True if none is left (the log works again)."""
+        with self._lock:
             try:
-                self._write(line)
-            except OSError as exc:
-                self.error = f"{self.path}: {exc.strerror or exc}"
-                raise
-            self.error = None
+                self._flush()
+            except OSError:
+                return False
+            return True
+
+    def _flush(self) -> None:
+        """Write the pending records in order (under the lock), recording the error."""
+        try:
+            while self._pending:
+                self._write(self._pending[0])
+                del self._pending[0]
+        except OSError as exc:
+            self.error = f"{self.path}: {exc.strerror or exc}"
+            raise
+        self.error = None
 
     def _write(self, line: bytes) -> None:
+        """One line, whole or not at all: under an exclusive ``flock``, rotate if the line
+        would pass the size limit, start a new line if the file ends in a torn one, write,
+        fsync; on any failure cut the file back to its size before."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        fd = self._open_locked()
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX)
-            view = memoryview(line)
-            while view:  # one write for a regular file; the loop only guards a short write
-                view = view[os.write(fd, view) :]
-            os.fsync(fd)
+            size = os.fstat(fd).st_size
+            if size and size + len(line) > self.max_bytes:
+                self._rotate()
+                os.close(fd)
+                fd = self._open_locked()
+                size = os.fstat(fd).st_size
+            if size and os.pread(fd, 1, size - 1) != b"\n":  # a torn line left by a crash
+                line = b"\n" + line
+            try:
+                view = memoryview(line)
+                while view:  # one write for a regular file; the loop only guards a short write
+                    view = view[os.write(fd, view) :]
+                os.fsync(fd)
+            except OSError:
+                with contextlib.suppress(OSError):
+                    os.ftruncate(fd, size)  # not half a record: the reader would choke
+                raise
         finally:
             os.close(fd)  # also releases the flock
 
+    def _open_locked(self) -> int:
+        """The log's file descriptor (O_APPEND), flocked, and still the file at ``path``
+        (another process may have rotated it while we waited for the lock)."""
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, LOG_MODE)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+                if os.fstat(fd).st_ino == os.stat(self.path).st_ino:
+                    return fd
+            except FileNotFoundError:
+                pass
+            except BaseException:
+                os.close(fd)
+                raise
+            os.close(fd)
+
+    def _rotate(self) -> None:
+        """``log`` → ``log.1`` → … → ``log.<backups>`` (the oldest dropped), under the flock."""
+        for n in range(self.backups, 0, -1):
+            older = self.path.with_name(f"{self.path.name}.{n}")
+            newer = self.path.with_name(f"{self.path.name}.{n - 1}") if n > 1 else self.path
+            if newer.exists():
+                os.replace(newer, older)
+        if self.backups == 0:
+            self.path.unlink()
+
 
 def read_log(path: str | Path) -> list[LoggedDialog]:
-    """Every dialog of a log file, in order; a malformed line is an error naming it."""
+    """Every dialog of a log file, in order; a malformed line is an error naming it, but a
+    torn line (a record cut short by a crash or a full disk) is skipped with a warning."""
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: no such operator log")
@@ -127,9 +243,26 @@ def read_log(path: str | Path) -> list[LoggedDialog]:
     out = []
     # "\n" only: str.splitlines() also splits at U+2028, U+0085..., which older logs hold raw
     for number, line in enumerate(text.split("\n"), start=1):
-        if line.strip():
-            out.append(_parse(line, f"{path}:{number}"))
+        if not line.strip():
+            continue
+        where = f"{path}:{number}"
+        if _torn(line):
+            log.warning("%s: a torn line (a record cut short, %d characters), skipped",
+                        where, len(line))  # fmt: skip
+            continue
+        out.append(_parse(line, where))
     return out
+
+
+def _torn(line: str) -> bool:
+    """Whether a line is the start of a JSON object cut short (its parse fails at its end)."""
+    if not line.startswith("{"):
+        return False
+    try:
+        json.loads(line)
+    except json.JSONDecodeError as exc:
+        return exc.pos >= len(line.rstrip()) - 1 or "Unterminated string" in exc.msg
+    return False
 
 
 def _parse(line: str, where: str) -> LoggedDialog:

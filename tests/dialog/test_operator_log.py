@@ -122,3 +122,103 @@ def test_an_older_log_with_raw_separators_reads_back(tmp_path: Path) -> None:
     path.write_text(json.dumps(record, ensure_ascii=False) + "\n", encoding="utf-8")
     (d,) = read_log(path)
     assert d.record["operator"]["name"] == "x\u2028y\x85z"
+
+
+# -- faults (issue 30) ----------------------------------------------------------------------------
+
+import errno  # noqa: E402
+import logging  # noqa: E402
+import os  # noqa: E402
+import stat  # noqa: E402
+
+from gvdn.dialog import operator_log  # noqa: E402
+
+
+def _full_after(monkeypatch, nbytes: int, times: int = 1) -> None:
+    """os.write in the log module fails with ENOSPC ``times`` times; with ``nbytes`` the
+    first call is a short write of that many bytes (the disk filled mid-line) instead."""
+    real = os.write
+    state = {"left": times, "short": nbytes}
+
+    def write(fd: int, data) -> int:
+        if state["short"]:
+            n, state["short"] = state["short"], 0
+            return real(fd, bytes(data[:n]))
+        if state["left"] <= 0:
+            return real(fd, data)
+        state["left"] -= 1
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(operator_log.os, "write", write)
+
+
+def test_a_full_disk_never_leaves_a_torn_line(tmp_path: Path, monkeypatch) -> None:
+    path = tmp_path / "log.jsonl"
+    writer = LogWriter(path)
+    writer.append(_record("a", 0, 10))
+    _full_after(monkeypatch, 100, times=1)  # 100 bytes, then no space left
+    with pytest.raises(OSError):
+        writer.append(_record("b", 1, 1000))
+    assert path.read_bytes().endswith(b"\n")  # the half-written record was cut off again
+    assert [d.record["operator"]["name"] for d in read_log(path)] == ["a-0"]
+
+
+def test_a_torn_last_line_is_skipped_with_a_warning_and_the_next_append_starts_a_line(
+    tmp_path: Path, caplog
+) -> None:
+    path = tmp_path / "log.jsonl"
+    whole = json.dumps(_record("a", 0, 10)) + "\n"
+    path.write_text(whole + json.dumps(_record("b", 1, 10))[:50])  # killed mid-line
+    with caplog.at_level(logging.WARNING):
+        assert [d.record["operator"]["name"] for d in read_log(path)] == ["a-0"]
+    assert "log.jsonl:2" in caplog.text and "torn" in caplog.text
+    LogWriter(path).append(_record("c", 2, 10))
+    with caplog.at_level(logging.WARNING):
+        names = [d.record["operator"]["name"] for d in read_log(path)]
+    assert names == ["a-0", "c-2"]  # not glued onto the torn line
+
+
+def test_a_failed_append_is_retried_with_the_next_one(tmp_path: Path, monkeypatch) -> None:
+    path = tmp_path / "log.jsonl"
+    writer = LogWriter(path)
+    _full_after(monkeypatch, 0, times=1)  # EMFILE or ENOSPC, once
+    with pytest.raises(OSError):
+        writer.append(_record("a", 0, 10))
+    assert writer.error is not None and writer.pending == 1
+    writer.append(_record("b", 1, 10))
+    assert writer.error is None and writer.pending == 0
+    assert [d.record["operator"]["name"] for d in read_log(path)] == ["a-0", "b-1"]
+
+
+def test_retry_clears_the_error_once_the_disk_has_room(tmp_path: Path, monkeypatch) -> None:
+    writer = LogWriter(tmp_path / "log.jsonl")
+    _full_after(monkeypatch, 0, times=2)
+    with pytest.raises(OSError):
+        writer.append(_record("a", 0, 10))
+    assert not writer.retry() and writer.error  # still full
+    assert writer.retry() and writer.error is None  # room again: the dialog is written
+    assert len(read_log(writer.path)) == 1
+
+
+def test_the_log_is_created_0600_and_rotated_at_its_size_limit(tmp_path: Path) -> None:
+    path = tmp_path / "log.jsonl"
+    writer = LogWriter(path, max_bytes=10_000, backups=2)
+    writer.check()
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o600
+    for i in range(12):
+        writer.append(_record("a", i, 2000))  # about 2.3 kB a line
+    assert os.path.getsize(path) <= 10_000
+    kept = [path, path.with_name("log.jsonl.1"), path.with_name("log.jsonl.2")]
+    assert all(p.exists() for p in kept) and not path.with_name("log.jsonl.3").exists()
+    assert all(stat.S_IMODE(os.stat(p).st_mode) == 0o600 for p in kept)
+    names = [d.record["operator"]["name"] for p in reversed(kept) for d in read_log(p)]
+    assert names == [f"a-{i}" for i in range(12 - len(names), 12)]  # whole lines, in order
+
+
+def test_client_text_is_escaped_and_length_limited() -> None:
+    from gvdn.dialog.operator_log import client_text
+
+    assert client_text("Mozilla\x85/5.0\x1b[31m\u2028") == "Mozilla\\x85/5.0\\x1b[31m\\u2028"
+    long = client_text("x" * 10_000)
+    assert len(long) <= 512 and long.endswith("…")
+    assert client_text(None) is None
