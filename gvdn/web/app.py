@@ -30,7 +30,7 @@ from sse_starlette.sse import EventSourceResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gvdn.dialog.human import ANSWER_ACTS, Answer
-from gvdn.dialog.operator_log import LogWriter
+from gvdn.dialog.operator_log import LogWriter, client_text
 from gvdn.errors import GvdnError
 from gvdn.web.episode import FINISHED, Episode, OutOfTurn, draw_episode
 from gvdn.web.guard import MAX_BODY, Guard, HostPolicy
@@ -154,7 +154,8 @@ def create_app(state: ServerState) -> FastAPI:
             raise _Http(
                 400, f"unknown robot {_short(name)}: this server offers {', '.join(state.robots)}"
             )
-        if state.log_writer is not None and state.log_writer.error is not None:
+        writer = state.log_writer
+        if writer is not None and writer.error is not None and not writer.retry():
             raise _Http(503, f"the operator log cannot be written ({state.log_writer.error}): "
                         "no new episodes until it can")  # fmt: skip
         live = sum(1 for e in state.episodes.values() if e.status != FINISHED)
@@ -168,8 +169,8 @@ def create_app(state: ServerState) -> FastAPI:
         client = "page" if request.headers.get("x-gvdn-client") == "page" else "api"
         operator = {
             "client": client,
-            "name": body.operator,
-            "user_agent": request.headers.get("user-agent"),
+            "name": client_text(body.operator),  # escaped and cut: the log is read in terminals
+            "user_agent": client_text(request.headers.get("user-agent")),
         }
         episode_id = secrets.token_hex(6)
         episode = Episode(

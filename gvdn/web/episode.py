@@ -14,8 +14,9 @@ operator opens a new ``turn`` (a number in the view); an answer names the turn i
 stale or repeated one is refused instead of answering a later act.
 
 Each dialog is logged when it ends. A dialog the log cannot keep (a full disk) ends its episode
-with ``outcome.error`` saying so, and an episode does not start a dialog while the log is
-failing (`LogWriter.error`): the person would play it for nothing.
+with ``outcome.error`` saying so (the writer keeps it and retries it first thing next time),
+and an episode does not start a dialog while the log is failing (`LogWriter.error`, after one
+more `LogWriter.retry`): the person would play it for nothing.
 """
 
 from __future__ import annotations
@@ -417,15 +418,18 @@ class Episode:
                 self.log_writer.append(self._log_record(record))
             except Exception as exc:  # a full disk, a bad file: said to the client, not only here
                 self._log_failed = True
-                self.error = (f"dialog {record.number} is lost: the operator log cannot be "
-                              f"written ({self.log_writer.error or first_line(exc)})")  # fmt: skip
+                self.error = (f"dialog {record.number} is not written yet: the operator log "
+                              f"cannot be written ({self.log_writer.error or first_line(exc)}); "
+                              "it is kept in memory and retried with the next dialog or "
+                              "episode (lost only if the server stops first)")  # fmt: skip
                 # one line for a failing disk; a traceback for anything else (a bug)
                 log.error("episode %s: %s", self.id, self.error,
                           exc_info=not isinstance(exc, OSError))  # fmt: skip
 
     def _check_log(self) -> None:
         """End the episode once a dialog was lost, or before a dialog the log cannot keep."""
-        if not self._log_failed and self.log_writer is not None and self.log_writer.error:
+        writer = self.log_writer
+        if not self._log_failed and writer is not None and writer.error and not writer.retry():
             self._log_failed = True
             self.error = f"the operator log cannot be written ({self.log_writer.error})"
         if self._log_failed:

@@ -6,6 +6,7 @@ Each test is a reproduction from issue 19 ("the operator server trusts every web
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import signal
@@ -205,8 +206,17 @@ def test_an_operator_name_with_line_separators_keeps_the_log_readable(client, li
     view = client.post("/api/episodes", json={**EPISODE, "operator": name}, headers=headers).json()
     play_true_room(client, live, view)
     dialogs = read_log(live.log)
-    assert dialogs and all(d.record["operator"]["name"] == name for d in dialogs)
-    assert dialogs[0].record["operator"]["user_agent"] == "Mozilla\x85/5.0"
+    # control characters a client sends are kept visibly escaped, never raw (issue 30, row 11)
+    assert dialogs and all(d.record["operator"]["name"] == "ann\\u2028bob\\x85" for d in dialogs)
+    assert dialogs[0].record["operator"]["user_agent"] == "Mozilla\\x85/5.0"
+
+
+def test_a_long_user_agent_is_cut_in_the_log(client, live) -> None:
+    headers = {"User-Agent": "A" * 8000 + "\x1b[2J"}
+    view = client.post("/api/episodes", json=EPISODE, headers=headers).json()
+    play_true_room(client, live, view)
+    agent = read_log(live.log)[0].record["operator"]["user_agent"]
+    assert len(agent) <= 512 and agent.endswith("…") and "\x1b" not in agent
 
 
 # -- the log --------------------------------------------------------------------------------------
@@ -226,7 +236,7 @@ def test_a_log_that_cannot_be_written_is_said_and_stops_new_episodes(house_i, tm
             after = answer(c, view, room=room).json()  # ends the dialog: it cannot be logged
             assert after["status"] == "finished"
             error = after["outcome"]["error"]
-            assert "dialog 1 is lost" in error and "cannot be written" in error
+            assert "dialog 1 is not written yet" in error and "cannot be written" in error
             assert after["outcome"]["reason"] == "the operator log cannot be written"
             status = c.get("/api/info").json()["log"]
             assert not status["ok"] and "No space left" in status["error"]
@@ -234,6 +244,39 @@ def test_a_log_that_cannot_be_written_is_said_and_stops_new_episodes(house_i, tm
             assert refused.status_code == 503 and "cannot be written" in refused.json()["error"]
     finally:
         stop_server(server, thread)
+
+
+class _FailingOnce(LogWriter):
+    """A log whose first write fails as a full disk would, then works."""
+
+    failures = 1
+
+    def _write(self, line: bytes) -> None:
+        if self.failures:
+            self.failures -= 1
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        super()._write(line)
+
+
+def test_one_transient_log_failure_does_not_stop_new_episodes(house_i, tmp_path) -> None:
+    writer = _FailingOnce(tmp_path / "log.jsonl")
+    state = ServerState(house_i, {"rule": RuleRobot()}, "rule", writer)
+    server, thread, url = start_server(state)
+    try:
+        with httpx.Client(base_url=url, timeout=30) as c:
+            view = c.post("/api/episodes", json=EPISODE).json()
+            e = state.episodes[view["id"]]
+            after = answer(c, view, room=e.house.viewpoints[e.pose // 36].region).json()
+            assert "not written yet" in after["outcome"]["error"]
+            assert not c.get("/api/info").json()["log"]["ok"]
+            again = c.post("/api/episodes", json=EPISODE)  # the retry succeeds: served
+            assert again.status_code == 201, again.text
+            assert c.get("/api/info").json()["log"]["ok"]
+    finally:
+        stop_server(server, thread)
+    first, second = read_log(writer.path)  # the first dialog, written by the retry
+    assert first.record["episode"] == view["id"] and first.record["ended_by"] == "room_chosen"
+    assert second.record["ended_by"] == "server_stopped"
 
 
 # -- the command ------------------------------------------------------------------------------
