@@ -13,7 +13,7 @@ import socket
 import sys
 from pathlib import Path
 
-from gvdn.cli.common import add_data_dir, port, seconds
+from gvdn.cli.common import add_data_dir, int_in, port, seconds
 from gvdn.errors import ConfigError, DependencyNotInstalled
 
 LOG_NAME = "operator_log.jsonl"
@@ -90,6 +90,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="SECONDS",
         help="abandon an episode whose operator stays silent this long (default: 3600)",
     )
+    p.add_argument("--header-timeout", type=seconds(300, positive=True), default=10.0,
+                   metavar="SECONDS", help="close a connection whose request line and headers "
+                   "have not arrived within this (408; default: 10)")  # fmt: skip
+    p.add_argument("--body-timeout", type=seconds(300, positive=True), default=30.0,
+                   metavar="SECONDS", help="close a connection whose body has not arrived this "
+                   "long after its headers (default: 30)")  # fmt: skip
+    p.add_argument("--max-connections", type=int_in(1, 100_000), default=1000, metavar="N",
+                   help="answer connections beyond this many open ones 503 and close them "
+                   "(default: 1000)")  # fmt: skip
     add_data_dir(p)
     p.set_defaults(run=run)
 
@@ -157,7 +166,8 @@ def run(args: argparse.Namespace) -> int:
             )
 
     with contextlib.suppress(KeyboardInterrupt):  # uvicorn re-raises Ctrl-C after shutting down
-        serve(create_app(state), sock, ready)
+        serve(create_app(state), sock, ready, header_timeout=args.header_timeout,
+              body_timeout=args.body_timeout, max_connections=args.max_connections)
     print("gvdn operator: stopped", flush=True)
     return 0
 

@@ -28,6 +28,7 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError, model_validator
 from sse_starlette.sse import EventSourceResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.requests import ClientDisconnect
 
 from gvdn.dialog.human import ANSWER_ACTS, Answer
 from gvdn.dialog.operator_log import LogWriter, client_text
@@ -242,10 +243,15 @@ async def _body(request: Request, model: type[_Model]) -> _Model:
     if kind != "application/json":
         raise _Http(415, "send the body as JSON, with Content-Type: application/json")
     raw = bytearray()
-    async for chunk in request.stream():
-        raw += chunk
-        if len(raw) > MAX_BODY:
-            raise _Http(413, f"the request body is over {MAX_BODY} bytes")
+    try:
+        async for chunk in request.stream():
+            raw += chunk
+            if len(raw) > MAX_BODY:
+                raise _Http(413, f"the request body is over {MAX_BODY} bytes")
+    except ClientDisconnect:  # nobody to answer; not the server's error
+        log.info("%s %s: the client hung up before its body arrived", request.method,
+                 request.url.path)  # fmt: skip
+        raise _Http(400, "the client hung up before its body arrived") from None
     if not raw.strip():
         raise _Http(400, "a JSON object body is required")
     try:

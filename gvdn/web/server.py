@@ -4,13 +4,26 @@
 Uvicorn answers a request it cannot parse (a request line or headers over h11's 16 KiB, say a
 1 MB URL) itself, in plain text; `JsonErrorsH11` makes that answer a JSON error like every
 other (414 for a request line too long, 431 for headers, else 400).
+
+Uvicorn times out idle keep-alive connections (``timeout_keep_alive``) but not a request that
+never finishes arriving, and caps nothing but concurrent requests (answering 503 only once a
+request has parsed, so half-open sockets still hold their file descriptors). `JsonErrorsH11`
+adds both: the request line and headers must arrive within ``header_timeout`` (408 otherwise)
+and the body within ``body_timeout`` of them (the connection is closed), and a connection
+beyond ``max_connections`` is answered 503 and closed at once. `RateLimited` keeps stderr to
+one line per kind of message per minute, with the count of those it held back.
 """
 
 from __future__ import annotations
 
+import asyncio
 import json
+import logging
+import resource
 import socket
 import sys
+import threading
+import time
 from collections.abc import Callable
 from http import HTTPStatus
 
@@ -18,6 +31,8 @@ from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from gvdn.errors import ConfigError
 from gvdn.web.guard import SECURITY_HEADERS, WILDCARDS
+
+_log = logging.getLogger("gvdn.web.server")
 
 
 def bind(host: str, port: int) -> socket.socket:
@@ -45,12 +60,87 @@ def url_of(sock: socket.socket) -> str:
     return f"http://[{host}]:{port}/" if ":" in host else f"http://{host}:{port}/"
 
 
+HEADER_TIMEOUT = 10.0
+"""seconds for a request line and headers to arrive (a browser sends them in one packet)"""
+BODY_TIMEOUT = 30.0
+"""seconds for a body (at most 16 KiB) to arrive once the headers have"""
+MAX_CONNECTIONS = 1000
+"""open connections at most; more are answered 503 and closed (each holds a file descriptor)"""
+
+
 class JsonErrorsH11(H11Protocol):
-    """uvicorn's h11 protocol, with its answer to an unparsable request as a JSON error."""
+    """uvicorn's h11 protocol, with its answer to an unparsable request as a JSON error, and
+    header and body timeouts and a connection cap (module docstring)."""
 
     DRAIN_S = 5.0
     """after that answer, how long the rest of the request is read and dropped"""
+    HEADER_TIMEOUT = HEADER_TIMEOUT
+    BODY_TIMEOUT = BODY_TIMEOUT
+    MAX_CONNECTIONS = MAX_CONNECTIONS
     _draining = False
+    _timer: asyncio.TimerHandle | None = None
+    _waiting_for: str = ""
+
+    def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
+        """Refuse a connection over the cap at once; else time its first request's headers."""
+        super().connection_made(transport)
+        if len(self.connections) > self.MAX_CONNECTIONS:
+            _log.warning("over %d connections: refusing new ones (503)", self.MAX_CONNECTIONS)
+            self._raw_error(503, f"the server holds {self.MAX_CONNECTIONS} connections already")
+            return
+        self._arm("headers", self.HEADER_TIMEOUT)
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        """uvicorn's, with our timer cancelled."""
+        self._arm("", None)
+        super().connection_lost(exc)
+
+    def handle_events(self) -> None:
+        """uvicorn's, then the timer of what the connection now waits for."""
+        super().handle_events()
+        if self._draining or self.transport.is_closing():
+            return
+        import h11
+
+        state = self.conn.their_state
+        if state is h11.SEND_BODY:
+            if self._waiting_for != "body":
+                self._arm("body", self.BODY_TIMEOUT)
+        elif state is h11.IDLE and self.conn.trailing_data[0]:
+            if self._waiting_for != "headers":  # a next request has begun on a kept connection
+                self._arm("headers", self.HEADER_TIMEOUT)
+        else:
+            self._arm("", None)  # a whole request, or an idle keep-alive (uvicorn's timeout)
+
+    def _arm(self, what: str, seconds: float | None) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+        self._waiting_for = what
+        if seconds is not None:
+            self._timer = self.loop.call_later(seconds, self._timed_out, what, seconds)
+
+    def _timed_out(self, what: str, seconds: float) -> None:
+        """408 for headers that never came whole; a body that never came: close (the app,
+        waiting for it, sees the client gone)."""
+        self._timer = None
+        if self.transport.is_closing():
+            return
+        _log.info("a request's %s did not arrive within %g s: connection closed", what, seconds)
+        if what == "headers":
+            self._raw_error(408, f"the request did not arrive within {seconds:g} s")
+        else:
+            self.transport.close()
+
+    def _raw_error(self, status: int, error: str) -> None:
+        """A JSON error written straight to the socket (no request has parsed), then close."""
+        body = json.dumps({"error": error}).encode()
+        head = [f"HTTP/1.1 {status} {HTTPStatus(status).phrase}", "content-type: application/json",
+                f"content-length: {len(body)}", "connection: close",
+                *(f"{k}: {v}" for k, v in SECURITY_HEADERS)]  # fmt: skip
+        self.transport.write(("\r\n".join(head) + "\r\n\r\n").encode() + body)
+        self._draining = True
+        self.transport.close()
 
     def send_400_response(self, msg: str) -> None:
         """Called by uvicorn inside its ``except h11.RemoteProtocolError``."""
@@ -85,18 +175,87 @@ class JsonErrorsH11(H11Protocol):
             super().data_received(data)
 
 
-def uvicorn_config(app: object, **options: object) -> object:
-    """The uvicorn configuration the server runs with (the tests' servers too)."""
+def uvicorn_config(
+    app: object,
+    *,
+    header_timeout: float = HEADER_TIMEOUT,
+    body_timeout: float = BODY_TIMEOUT,
+    max_connections: int = MAX_CONNECTIONS,
+    **options: object,
+) -> object:
+    """The uvicorn configuration the server runs with (the tests' servers too): our protocol
+    with these limits, and uvicorn's and asyncio's messages `RateLimited`."""
     import uvicorn
 
-    return uvicorn.Config(app, http=JsonErrorsH11, **options)  # type: ignore[arg-type]
+    protocol = type("LimitedH11", (JsonErrorsH11,), {"HEADER_TIMEOUT": header_timeout,
+                    "BODY_TIMEOUT": body_timeout, "MAX_CONNECTIONS": max_connections})  # fmt: skip
+    config = uvicorn.Config(app, http=protocol, **options)  # type: ignore[arg-type]
+    rate_limit_logs()
+    return config
 
 
-def serve(app: object, sock: socket.socket, on_ready: Callable[[str], None] | None = None) -> None:
-    """Serve ``app`` on ``sock`` until interrupted (Ctrl-C stops it cleanly)."""
+RATE_LIMITED_LOGGERS = ("uvicorn.error", "asyncio", "gvdn.web.app", "gvdn.web.episode",
+                        "gvdn.web.server")  # fmt: skip
+"""the loggers a flood of bad clients can fill stderr through (a filter does not apply to
+records propagated from child loggers, so each is named)"""
+
+
+def rate_limit_logs() -> None:
+    """Put a `RateLimited` filter on each of `RATE_LIMITED_LOGGERS` (once)."""
+    for name in RATE_LIMITED_LOGGERS:
+        logger = logging.getLogger(name)
+        if not any(isinstance(f, RateLimited) for f in logger.filters):
+            logger.addFilter(RateLimited())
+
+
+class RateLimited(logging.Filter):
+    """Lets one record per kind (logger and message template) through per ``interval`` s;
+    the next one after it says how many were held back. A record of an `OSError` (the
+    accept loop's EMFILE, say) loses its traceback: the one line says what happened."""
+
+    def __init__(self, interval: float = 60.0) -> None:
+        super().__init__()
+        self.interval = interval
+        self._last: dict[tuple[str, object], tuple[float, int]] = {}
+        self._lock = threading.Lock()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        """Whether ``record`` is logged (adding the count held back since the last one)."""
+        key = (record.name, record.msg)
+        now = time.monotonic()
+        with self._lock:
+            last, held = self._last.get(key, (-float("inf"), 0))
+            if now - last < self.interval:
+                self._last[key] = (last, held + 1)
+                return False
+            self._last[key] = (now, 0)
+        if held:
+            record.msg = f"{record.msg} ({held} more like this in the last {now - last:.0f} s)"
+        if record.exc_info and isinstance(record.exc_info[1], OSError):
+            record.msg = f"{record.msg}: {record.exc_info[1]}"
+            record.exc_info = None
+        return True
+
+
+def raise_fd_limit(wanted: int = 4 * MAX_CONNECTIONS) -> None:
+    """Raise the soft limit on open files towards ``wanted`` (within the hard limit), so the
+    connection cap, not EMFILE, is what a flood of connections meets (Linux's default soft
+    limit is often 1024)."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    target = wanted if hard == resource.RLIM_INFINITY else min(wanted, hard)
+    if soft != resource.RLIM_INFINITY and soft < target:
+        resource.setrlimit(resource.RLIMIT_NOFILE, (target, hard))
+
+
+def serve(app: object, sock: socket.socket, on_ready: Callable[[str], None] | None = None,
+          **limits: float) -> None:  # fmt: skip
+    """Serve ``app`` on ``sock`` until interrupted (Ctrl-C stops it cleanly); ``limits``:
+    `uvicorn_config`'s ``header_timeout``, ``body_timeout``, ``max_connections``."""
     import uvicorn
 
-    config = uvicorn_config(app, log_level="warning", lifespan="on", timeout_graceful_shutdown=3)
+    raise_fd_limit(4 * int(limits.get("max_connections", MAX_CONNECTIONS)))
+    config = uvicorn_config(app, log_level="warning", lifespan="on", timeout_graceful_shutdown=3,
+                            **limits)  # fmt: skip
     server = uvicorn.Server(config)  # type: ignore[arg-type]
     if on_ready is not None:
         on_ready(url_of(sock))

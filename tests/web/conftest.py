@@ -38,10 +38,13 @@ class LiveServer:
         return e.house.viewpoints[e.pose // N_VIEWS].region
 
 
-def start_server(state: ServerState) -> tuple[uvicorn.Server, threading.Thread, str]:
-    """Serve ``state`` on 127.0.0.1, any free port; return once it answers."""
+def start_server(
+    state: ServerState, **options: object
+) -> tuple[uvicorn.Server, threading.Thread, str]:
+    """Serve ``state`` on 127.0.0.1, any free port; return once it answers (``options``:
+    `uvicorn_config`'s, e.g. short timeouts)."""
     sock = bind("127.0.0.1", 0)
-    server = uvicorn.Server(uvicorn_config(create_app(state), log_level="warning"))
+    server = uvicorn.Server(uvicorn_config(create_app(state), log_level="warning", **options))
     thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
     thread.start()
     deadline = time.monotonic() + 20
