@@ -169,6 +169,8 @@ class Episode:
         self._change = asyncio.Event()
         self._answer: asyncio.Future[Answer] | None = None
         self._dialog: DialogRecord | None = None
+        self._outcome: dict[str, Any] | None = None
+        """the outcome, fixed once the episode is finished (`_release`)"""
         self._commands = CommandQueues(1, self.operator_config.max_commands)
         """the operator's commands still to execute (the training loop's queues, one robot)"""
         # the rules of an episode (success, the step limit) are the environments' own
@@ -198,6 +200,8 @@ class Episode:
 
     def outcome(self) -> dict[str, Any]:
         """How the episode went (only shown once it is finished)."""
+        if self._outcome is not None:
+            return self._outcome
         house = self.house
         return {
             "success": self.success,
@@ -276,6 +280,17 @@ class Episode:
                 self.player.hear({"event": "finished", "outcome": self.outcome()})
             except Exception:  # the terminal may be gone
                 log.exception("episode %s: the robot could not be told the outcome", self.id)
+            self._release()
+
+    def _release(self) -> None:
+        """Keep what a finished episode shows (its transcript and outcome) and drop the rest:
+        the rules, the robot's player, the queues and generators, some 300 kB an episode,
+        which the server's last 1000 finished episodes would otherwise hold."""
+        self._outcome = self.outcome()
+        self.path = []  # in the outcome now
+        self._rules = self._commands = self._noise_rng = None  # type: ignore[assignment]
+        self.player = _FINISHED_PLAYER
+        self._answer = self._dialog = None
 
     async def _play(self) -> None:
         table = transitions(self.house)
@@ -466,6 +481,16 @@ class Episode:
         self.version += 1
         self._change.set()
         self._change = asyncio.Event()
+
+
+class _FinishedPlayer:
+    """What a finished episode holds instead of its robot's player: hears nothing."""
+
+    def hear(self, event: dict[str, Any]) -> None:
+        """Nothing to tell a robot whose episode is over."""
+
+
+_FINISHED_PLAYER: Any = _FinishedPlayer()
 
 
 class _Abandoned(Exception):
