@@ -35,9 +35,15 @@ the attribute of the same name on the agent)"""
 def policy_of(seed_state: dict[str, Any]) -> dict[str, Any]:
     """A policy from one seed's checkpoint state (`GroupTrainer.seed_states`): its frames and,
     per agent, its networks (no buffers, optimizers or generators)."""
+    from gvdn.experiments.runner import identity_of_dict
+
     agents = [{k: v for k, v in agent.items() if k in NETWORKS} for agent in seed_state["agents"]]
-    return {"format": POLICY_FORMAT, "version": 1, "frames": int(seed_state["frames"]),
-            "agents": agents}  # fmt: skip
+    policy = {"format": POLICY_FORMAT, "version": 1, "frames": int(seed_state["frames"]),
+              "agents": agents}  # fmt: skip
+    identity = identity_of_dict(seed_state.get("config") or {})
+    if identity is not None:  # the run it is (checked on load against the run's config.toml)
+        policy["identity"] = identity
+    return policy
 
 
 def write_policy(run_dir: Path, seed_state: dict[str, Any]) -> Path:

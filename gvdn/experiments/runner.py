@@ -154,7 +154,7 @@ def _train_group(
         for tmp in remove_stale_temporaries(d, RUN_FILES):
             log.info("removed %s (left by a killed run)", tmp)
     recover_pending([d for _, d in todo])
-    states = [_load_state(d) for _, d in todo]
+    states = [_load_state(d, c) for c, d in todo]
     by_frames: dict[int, list[int]] = {}
     for i, state in enumerate(states):
         by_frames.setdefault(int(state["frames"]) if state else -1, []).append(i)
@@ -294,9 +294,63 @@ def restore(trainer: GroupTrainer, states: Sequence[dict[str, Any]], dirs: Seque
         ) from None
 
 
-def _load_state(run_dir: Path) -> dict[str, Any] | None:
+def _load_state(run_dir: Path, config: ExperimentConfig) -> dict[str, Any] | None:
+    """The run's checkpoint (None without one), refused if it records another run than
+    ``config`` (the run's config.toml)."""
     path = run_dir / CHECKPOINT_FILE
-    return _arrays(load_torch(path)) if path.exists() else None
+    if not path.exists():
+        return None
+    state = _arrays(load_torch(path))
+    if isinstance(state.get("config"), dict):
+        check_identity(path, identity_of_dict(state["config"]), config)
+    return state
+
+
+IDENTITY_FIELDS = ("method", "house", "seed", "task.visual", "task.perception")
+"""what makes a checkpoint or policy one run's and no other's: the method, the house set,
+the seed, the features and the perception (``gvdn evaluate --house`` evaluates on other
+houses on purpose: it reads the run's own config first)"""
+
+
+def identity_of(config: ExperimentConfig) -> dict[str, Any]:
+    """The `IDENTITY_FIELDS` of a config, as plain values."""
+    from gvdn.experiments.config import to_dict
+
+    return {"method": config.method, "house": config.house, "seed": config.seed,
+            "task.visual": config.task.visual,
+            "task.perception": to_dict(config.task.perception)}  # fmt: skip
+
+
+def identity_of_dict(data: dict[str, Any]) -> dict[str, Any] | None:
+    """`identity_of` a config stored in a checkpoint (None if it does not read as one)."""
+    from gvdn.experiments.config import migrate, saved_config
+
+    try:
+        return identity_of(saved_config(migrate(dict(data))))
+    except (GvdnError, TypeError, ValueError, KeyError):
+        return None
+
+
+def check_identity(path: Path, stored: dict[str, Any] | None, config: ExperimentConfig) -> None:
+    """Refuse a checkpoint or policy at ``path`` recording another run than ``config``,
+    naming every field that differs (nothing to compare: nothing refused)."""
+    if stored is None:
+        return
+    run = identity_of(config)
+    differ = [f"{k} {_short(stored.get(k))} (config.toml: {_short(run[k])})"
+              for k in IDENTITY_FIELDS if k in stored and stored[k] != run[k]]  # fmt: skip
+    if differ:
+        raise CheckpointError(
+            f"{path}: it is not this run's: it records {'; '.join(differ)}; "
+            "train or evaluate it from its own run directory"
+        )
+
+
+def _short(value: Any) -> str:
+    """A field's value in a message: a perception by its differing parts, else as is."""
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}={v}" for k, v in value.items()) + "}"
+    return repr(value) if isinstance(value, str) else str(value)
 
 
 def _tensors(state: Any) -> Any:
@@ -339,7 +393,7 @@ def load_runs_together(run_dirs: Sequence[str | Path]) -> GroupTrainer:
         if not (d / CONFIG_FILE).exists():
             raise ConfigError(f"{d}: not a run directory (no {CONFIG_FILE})")
     configs = [read_config(d / CONFIG_FILE) for d in dirs]
-    states = [_load_state(d) for d in dirs]
+    states = [_load_state(d, c) for d, c in zip(dirs, configs, strict=True)]
     if all(s is not None for s in states):
         trainer = GroupTrainer(configs)
         restore(trainer, states, dirs)  # type: ignore[arg-type]
@@ -347,8 +401,12 @@ def load_runs_together(run_dirs: Sequence[str | Path]) -> GroupTrainer:
     if not all((d / POLICY_FILE).exists() for d in dirs):
         missing = next(d for d, s in zip(dirs, states, strict=True) if s is None)
         raise ConfigError(f"{missing}: no checkpoint yet (and no published {POLICY_FILE})")
+    policies = [read_policy(d / POLICY_FILE) for d in dirs]
+    for d, c, policy in zip(dirs, configs, policies, strict=True):
+        if isinstance(policy.get("identity"), dict):  # published before policies had one: none
+            check_identity(d / POLICY_FILE, dict(policy["identity"]), c)
     trainer = GroupTrainer(configs)
-    load_policies(trainer, [read_policy(d / POLICY_FILE) for d in dirs], dirs)
+    load_policies(trainer, policies, dirs)
     return trainer
 
 
