@@ -367,6 +367,10 @@ def _check_record(path: Path, i: int, rec: Any, n: int) -> None:
         raise DataError(f"{path}: record {i} ({rec['image_id']}) has no 4x4 numeric pose")
     if not _is_number(rec["height"]):
         raise DataError(f"{path}: record {i} ({rec['image_id']}) has a non-numeric height")
+    for field, values in (("pose", pose), ("height", [rec["height"]])):
+        if not all(map(math.isfinite, values)):  # JSON's NaN and Infinity parse as floats
+            raise DataError(f"{path}: record {i} ({rec['image_id']}) {field} holds NaN or "
+                            "infinite values")  # fmt: skip
     for key in ("unobstructed", "visible"):
         if not isinstance(rec[key], list):
             raise DataError(f"{path}: record {i} ({rec['image_id']}) {key} is not a list")
@@ -484,6 +488,9 @@ def _object_centres(
             and all(map(_is_number, centre))
         ):
             raise DataError(f"{path}: scan {scan} object {key!r} is not an id with [x, y, z]")
+        if not all(map(math.isfinite, centre)):
+            raise DataError(f"{path}: scan {scan} object {key!r} centre holds NaN or infinite "
+                            "values")  # fmt: skip
         out.append((int(key), (float(centre[0]), float(centre[1]), float(centre[2]))))
     return sorted(out)
 

@@ -548,3 +548,47 @@ def test_positions_are_camera_centres(house_i: House, data_dir: Path) -> None:
         pose = records[vp.id]["pose"]
         assert vp.position == (pose[3], pose[7], pose[11])
         assert math.isclose(vp.floor_z, pose[11] - records[vp.id]["height"])
+
+
+# Non-finite numbers and cycles with verification off (issue 30, row 8) ------------------------
+
+
+def _set_first(field: str, value: float) -> Callable[[Any], None]:
+    def change(data: Any) -> None:
+        if field == "pose":
+            data[0]["pose"][3] = value
+        else:
+            data[0][field] = value
+
+    return change
+
+
+@pytest.mark.parametrize("field", ["pose", "height"])
+@pytest.mark.parametrize("value", [math.nan, math.inf])
+def test_nan_or_inf_in_connectivity_names_file_and_field(data_dir: Path, tmp_path: Path,
+                                                         field: str, value: float) -> None:  # fmt: skip
+    root = copy_raw(data_dir, tmp_path)
+    edit_json(root / CONN_I, _set_first(field, value))
+    expect_error(DataError, root, CONN_I, "record 0", field, "NaN or infinite", verify=False)
+
+
+def test_nan_in_an_object_centre_names_file_and_object(data_dir: Path, tmp_path: Path) -> None:
+    root = copy_raw(data_dir, tmp_path)
+
+    def change(data: Any) -> None:
+        key = next(iter(data["8194nk5LbLH"]))
+        data["8194nk5LbLH"][key][2] = math.nan
+
+    edit_json(root / OBJPOS, change)
+    expect_error(DataError, root, OBJPOS, "object", "NaN or infinite", verify=False)
+
+
+def test_a_cycle_in_the_pickled_labels_is_one_line(data_dir: Path, tmp_path: Path) -> None:
+    import pickle
+
+    root = copy_raw(data_dir, tmp_path)
+    path = root / "mele/scan_to_node_to_room.pkl"
+    data = pickle.loads(path.read_bytes())
+    data["8194nk5LbLH"]["loop"] = data  # the scan's map holds the whole file
+    path.write_bytes(pickle.dumps(data))
+    expect_error(DataError, root, "mele/scan_to_node_to_room.pkl", verify=False)
