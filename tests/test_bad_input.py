@@ -143,3 +143,12 @@ def test_the_progress_bar_appears_with_the_first_step(capsys) -> None:
         assert capsys.readouterr().err == ""
         bar.update(10, {"success_rate": 0.5})
     assert "100%" in capsys.readouterr().err
+
+
+def test_a_feature_tsv_without_line_ends_stops_at_the_field_limit(tmp_path: Path) -> None:
+    from gvdn.world.features import TSV_FIELD_LIMIT, read_resnet_tsv
+
+    path = tmp_path / "features.tsv"
+    path.write_bytes(b"x" * (TSV_FIELD_LIMIT + 10))
+    with pytest.raises(DataError, match=r"features\.tsv: not a feature TSV"):
+        read_resnet_tsv(path, "scan")

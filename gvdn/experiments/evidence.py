@@ -44,6 +44,7 @@ from gvdn.experiments.results.runs import (
     load_run_set,
 )
 from gvdn.experiments.storage import atomic_write_text
+from gvdn.world.files import SMALL_JSON_LIMIT, read_bytes, read_json, read_text
 
 FIGURES_DIR = "figures"
 EVIDENCE_FILES = (METRICS_FILE, CONFIG_FILE, DIALOGS_FILE, UNSEEN_FILE, POLICY_FILE)
@@ -142,7 +143,7 @@ def _same_experiment(path: Path) -> str:
     """A cross-house grid's spec without its runs' config and methods (several grids of one
     experiment may differ in their features, each a world of the published tree, and a world
     may hold some of the methods only)."""
-    spec = json.loads(path.read_text(encoding="utf-8"))
+    spec = read_json(path, SMALL_JSON_LIMIT, "experiment record")
     spec.pop("config", None)
     spec.pop("methods", None)
     return json.dumps(spec, sort_keys=True)
@@ -150,7 +151,7 @@ def _same_experiment(path: Path) -> str:
 
 def _tree_experiment(experiments: Sequence[Path]) -> str:
     """The published tree's experiment.json: the first grid's, with every grid's methods."""
-    specs = [json.loads(p.read_text(encoding="utf-8")) for p in experiments]
+    specs = [read_json(p, SMALL_JSON_LIMIT, "experiment record") for p in experiments]
     given = {m for spec in specs for m in spec.get("methods", [])}
     merged = dict(specs[0], methods=[m for m in METHODS if m in given])
     return json.dumps(merged, indent=1) + "\n"
@@ -189,8 +190,8 @@ def check_tree(tree: Path, scratch: Path) -> list[Difference]:
 
 
 def _compare_reports(committed: Path, fresh: Path) -> list[Difference]:
-    old = committed.read_text(encoding="utf-8").splitlines()
-    new = fresh.read_text(encoding="utf-8").splitlines()
+    old = read_text(committed, SMALL_JSON_LIMIT, "report").splitlines()
+    new = read_text(fresh, SMALL_JSON_LIMIT, "report").splitlines()
     out = []
     if len(old) != len(new):
         out.append(
@@ -215,7 +216,7 @@ def _compare_figures(committed: Path, fresh: Path) -> list[Difference]:
         if (fresh / name).stat().st_size == 0:
             out.append(Difference(str(fresh / name), "regenerated empty"))
         elif (
-            name.endswith(".md") and (fresh / name).read_bytes() != (committed / name).read_bytes()
+            name.endswith(".md") and read_bytes(fresh / name, SMALL_JSON_LIMIT, "table") != read_bytes(committed / name, SMALL_JSON_LIMIT, "table")
         ):
             out.append(Difference(str(committed / name), "differs from the regenerated table"))
     return out
@@ -230,7 +231,7 @@ def _files(folder: Path) -> set[str]:
 
 def readme_tables(readme: Path) -> Iterator[tuple[Path, str]]:
     """(the RESULTS.md it quotes, the table text) of each results-table block of a README."""
-    for match in README_TABLE.finditer(readme.read_text(encoding="utf-8")):
+    for match in README_TABLE.finditer(read_text(readme, SMALL_JSON_LIMIT, "README")):
         yield readme.parent / match["source"], match["table"]
 
 
@@ -238,7 +239,7 @@ def check_readme_table(source: Path, table: str) -> list[Difference]:
     """Every row of a README table must be a line of the RESULTS.md it names, in order."""
     if not source.is_file():
         return [Difference(str(source), "named by a README results table, but missing")]
-    lines = source.read_text(encoding="utf-8").splitlines()
+    lines = read_text(source, SMALL_JSON_LIMIT, "report").splitlines()
     rows = [row for row in table.strip().splitlines() if row.strip()]
     for start in range(len(lines) - len(rows) + 1):
         if lines[start : start + len(rows)] == rows:

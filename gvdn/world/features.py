@@ -29,7 +29,6 @@ import base64
 import csv
 import hashlib
 import os
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -129,9 +128,13 @@ class ResNetTSVFeatures:
         return out
 
 
+TSV_FIELD_LIMIT = 1024 * 1024
+"""the longest field of a feature TSV row (a row's base64 features are 393,216 characters)"""
+
+
 def read_resnet_tsv(path: Path, scan: str) -> dict[str, NDArray[np.float32]]:
     """Read one scan's rows of an R2R feature TSV: viewpoint → (36, 2048) float32."""
-    csv.field_size_limit(sys.maxsize)
+    csv.field_size_limit(TSV_FIELD_LIMIT)  # streamed by row; a row without end stops here
     out = {}
     try:
         with path.open(newline="") as f:
@@ -148,6 +151,8 @@ def read_resnet_tsv(path: Path, scan: str) -> dict[str, NDArray[np.float32]]:
                 out[row["viewpointId"]] = feats
     except FileNotFoundError:
         raise DataError(f"{path}: file not found") from None
+    except csv.Error as exc:  # a field over TSV_FIELD_LIMIT: not a feature file
+        raise DataError(f"{path}: not a feature TSV ({exc})") from None
     return out
 
 

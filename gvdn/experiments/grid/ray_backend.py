@@ -108,8 +108,9 @@ def _check_reachable(address: str) -> None:
 def _store_files(run_dir: Path, files: dict[str, str]) -> None:
     """Write a Ray task's result files where they differ (a cluster without shared storage)."""
     from gvdn.experiments.storage import atomic_write_text
+    from gvdn.world.files import METRICS_LIMIT, read_text
 
     for name, text in files.items():
         path = run_dir / name
-        if not path.exists() or path.read_text(encoding="utf-8") != text:
+        if not path.exists() or read_text(path, METRICS_LIMIT, "run file") != text:
             atomic_write_text(path, text)

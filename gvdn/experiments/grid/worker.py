@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from gvdn.experiments.grid.plan import _last_evaluation
 from gvdn.experiments.layout import CONFIG_FILE, DONE_FILE, METRICS_FILE
+from gvdn.world.files import METRICS_LIMIT, read_text
 
 if TYPE_CHECKING:
     from gvdn.experiments.config import ExperimentConfig
@@ -72,7 +73,7 @@ def run_group(
         result["wall_seconds"] = time.perf_counter() - started
         if collect:
             result["files"] = {
-                name: (path / name).read_text(encoding="utf-8")
+                name: read_text(path / name, METRICS_LIMIT, "run file")
                 for name in COLLECTED_FILES
                 if (path / name).exists()
             }
