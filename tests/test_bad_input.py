@@ -37,7 +37,12 @@ def _one_line_exit_2(argv: list[str], capsys) -> str:
      (["train", "--frames", str(10**30)], f"1 … {MAX_FRAMES}"),
      (["evaluate", "no-run", "--episodes", "1000000000000"], "1 … 100000"),
      (["episodes", "--house", "house-I", "--out", "x", "--n", "1000000000000"], "1 … 1000000"),
-     (["reproduce", "--seeds", "1000000000000"], "at most 1000 seeds")],
+     (["reproduce", "--seeds", "1000000000000"], "at most 1000 seeds"),
+     (["reproduce", "--workers", "1000000000000"], "1 … 1024"),
+     (["bench", "--n-envs", "1000000000000"], "1 … 1024"),
+     (["data", "download", "--jobs", "1000000000000"], "1 … 256"),
+     (["demo", "--frames", str(10**30)], "1 … 1000000000000"),
+     (["dialog", "--train", "--turns", str(10**30)], "1 … 1000000000000")],
 )  # fmt: skip
 def test_huge_counts_are_refused_before_allocation(argv: list[str], words: str, capsys) -> None:
     assert words in _one_line_exit_2(argv, capsys)

@@ -12,7 +12,7 @@ import argparse
 import sys
 from typing import Any
 
-from gvdn.cli.common import add_data_dir, positive_int, print_json
+from gvdn.cli.common import add_data_dir, int_in, print_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -39,7 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--n-envs",
-        type=positive_int,
+        type=int_in(1, 1024),
         nargs="+",
         default=list(DEFAULT_N_ENVS),
         metavar="N",
@@ -52,7 +52,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--frames",
-        type=positive_int,
+        type=int_in(1, 10**12),
         default=100_000,
         help="with --train: frames trained per method (default 100000)",
     )
@@ -61,7 +61,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--seeds",
-        type=positive_int,
+        type=int_in(1, 1000),
         default=1,
         help="with --train: also train this many seeds as one seed group right after each single "
         "seed, and report group_frames_per_s (frames summed over the seeds) and the ratio",

@@ -6,7 +6,7 @@ import argparse
 import sys
 import threading
 
-from gvdn.cli.common import positive_int
+from gvdn.cli.common import int_in
 
 DEFAULT_JOBS = 8
 """parallel fetches: the files are small, so a download is bound by round trips"""
@@ -33,7 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="where to put the files (default: the user cache directory)")
     d.add_argument("--mirror", metavar="URL",
                    help="fetch from a mirror serving the data-directory layout instead")
-    d.add_argument("--jobs", type=positive_int, default=DEFAULT_JOBS, metavar="N",
+    d.add_argument("--jobs", type=int_in(1, 256), default=DEFAULT_JOBS, metavar="N",
                    help=f"files fetched at once (default {DEFAULT_JOBS})")
     d.set_defaults(run=run_download)
     w = data_sub.add_parser("where", help="print the data directory in use",

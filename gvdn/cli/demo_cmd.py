@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gvdn.cli.common import add_data_dir, add_perception, positive_int
+from gvdn.cli.common import add_data_dir, add_perception, int_in
 from gvdn.cli.common import seed as seed_arg
 
 
@@ -30,7 +30,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "of 0-19 whose episode succeeds with a dialog, as the paper's example does; said so)")  # fmt: skip
     p.add_argument("--out", metavar="DIR", help="where the picture goes (default runs/demo)")
     p.add_argument("--method", choices=["gvdn-d", "gvdn-a"], help=f"method to train without --run (default {DEMO_METHOD})")
-    p.add_argument("--frames", type=positive_int, help=f"frames to train without --run (default {DEMO_FRAMES:,})")
+    p.add_argument("--frames", type=int_in(1, 10**12), help=f"frames to train without --run (default {DEMO_FRAMES:,})")
     add_perception(p, "training without --run; a run keeps its own")
     add_data_dir(p)
     p.set_defaults(run=run)

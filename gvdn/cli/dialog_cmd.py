@@ -32,6 +32,7 @@ from gvdn.cli.common import (
     add_data_dir,
     add_perception,
     add_tcbot_options,
+    int_in,
     positive_int,
     print_json,
     seed,
@@ -79,7 +80,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     train = p.add_argument_group("training the dialog agent alone (--train)")
     train.add_argument("--train", action="store_true",
                        help="train the dialog DQN on gvdn/Dialog-v0, then probe every viewpoint")
-    train.add_argument("--turns", type=positive_int, default=100_000,
+    train.add_argument("--turns", type=int_in(1, 10**12), default=100_000,
                        help="dialog turns to train (default 100000)")
     train.add_argument("--config", metavar="FILE",
                        help="a TOML config: its [dialog_dqn], [operator], [dialog_rewards], [task]")

@@ -16,7 +16,6 @@ from gvdn.cli.common import (
     add_data_dir,
     add_perception,
     int_in,
-    positive_int,
     seed_list,
     seed_text,
 )
@@ -68,7 +67,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="local: a process pool on this machine (default); ray: one Ray task per run")  # fmt: skip
     p.add_argument("--address", metavar="ADDR",
                    help="Ray cluster address (e.g. auto or ray://host:10001); default: a local Ray instance")  # fmt: skip
-    p.add_argument("--workers", type=positive_int,
+    p.add_argument("--workers", type=int_in(1, 1024),
                    help="parallel runs (local) or CPUs of the local Ray instance (default: the cores)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar (per-run lines still print)")
     add_data_dir(p)
