@@ -36,7 +36,6 @@ import torch
 from gvdn.errors import CheckpointError, ConfigError, GvdnError, first_line
 from gvdn.experiments.config import ExperimentConfig, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
-from gvdn.experiments.locks import directory_locks
 from gvdn.experiments.layout import (  # the run directory's names, once
     CHECKPOINT_FILE,
     CONFIG_FILE,
@@ -45,6 +44,7 @@ from gvdn.experiments.layout import (  # the run directory's names, once
     PENDING_FILE,
     VOCABULARY_FILE,
 )
+from gvdn.experiments.locks import directory_locks
 from gvdn.experiments.policies import POLICY_FILE, load_policies, read_policy, write_policy
 from gvdn.experiments.metrics import METRIC_COLUMNS
 from gvdn.experiments.storage import (
@@ -56,8 +56,8 @@ from gvdn.experiments.storage import (
     write_csv,
 )
 from gvdn.experiments.tensorboard import TensorBoardLog
-from gvdn.world.files import SMALL_JSON_LIMIT, parse_json, read_limited
 from gvdn.experiments.training import GroupTrainer
+from gvdn.world.files import SMALL_JSON_LIMIT, parse_json, read_limited
 
 log = logging.getLogger(__name__)
 
