@@ -33,6 +33,7 @@ import numpy as np
 
 from gvdn.errors import ConfigError
 from gvdn.experiments.methods import METHODS, is_method, method_order, method_spec
+from gvdn.world.files import SMALL_JSON_LIMIT, read_json
 
 EXPERIMENT = "cross-house"
 EXPERIMENT_FILE = "experiment.json"
@@ -234,7 +235,8 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
     lines.append(f"- training wall time: {train_s / 3600:.2f} h summed over {processes} training "
                  "processes (metrics' wall_seconds; the runs of a seed group share one clock)")  # fmt: skip
     lines += [invocation_line(inv) for inv in invocations]
-    baselines = _read_json(runs_dir / BASELINES_FILE) or _read_json(runs_dir.parent / BASELINES_FILE)  # grid | tree
+    baselines = (_read_json(runs_dir / BASELINES_FILE, "baselines record")  # a grid's, or a tree's
+                 or _read_json(runs_dir.parent / BASELINES_FILE, "baselines record"))
     for world in worlds:
         lines += _world_section(world, [r for r in run_set.runs if r.world == world], spec,
                                 len(worlds) > 1, baselines)  # fmt: skip
@@ -346,11 +348,11 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
 
 
 def _read_unseen(run_dir: Path) -> dict[str, Any] | None:
-    return _read_json(run_dir / UNSEEN_FILE)
+    return _read_json(run_dir / UNSEEN_FILE, "unseen-houses record")
 
 
-def _read_json(path: Path) -> dict[str, Any] | None:
-    return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
+def _read_json(path: Path, what: str) -> dict[str, Any] | None:
+    return read_json(path, SMALL_JSON_LIMIT, what) if path.is_file() else None
 
 
 def read_spec(path: Path) -> dict[str, Any] | None:
@@ -358,5 +360,5 @@ def read_spec(path: Path) -> dict[str, Any] | None:
     file = path / EXPERIMENT_FILE
     if not file.is_file():
         return None
-    data = json.loads(file.read_text(encoding="utf-8"))
-    return data if data.get("experiment") == EXPERIMENT else None
+    data = read_json(file, SMALL_JSON_LIMIT, "experiment record")
+    return data if isinstance(data, dict) and data.get("experiment") == EXPERIMENT else None

@@ -16,6 +16,7 @@ import io
 import logging
 import os
 import pickle
+import stat
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,7 +24,7 @@ from typing import Any
 
 import torch
 
-from gvdn.errors import CheckpointError, first_line
+from gvdn.errors import CheckpointError, DataError, first_line
 
 log = logging.getLogger(__name__)
 
@@ -33,7 +34,34 @@ CHECKPOINT_VERSION = 2
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, fsync, then rename over it."""
+    """Write ``data`` to a temporary file beside ``path``, fsync, then rename over it.
+
+    Only a regular file (or a new path) is replaced: a FIFO or a character device
+    (``/dev/null``, a terminal) is written to directly, as a shell's ``>`` would, since
+    replacing it would destroy what the user pointed us at; a directory or any other special
+    file is refused. Any `OSError` (a full disk, a read-only directory) is a `DataError`
+    naming the file, and the old file stays whole.
+
+    Raises:
+        DataError: ``path`` cannot be written.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise DataError(f"{path}: cannot write ({exc.strerror or exc})") from None
+    if mode is not None and not stat.S_ISREG(mode):
+        _write_special(path, mode, data)
+        return
+    try:
+        _replace(path, data)
+    except OSError as exc:
+        raise DataError(f"{path}: cannot write ({exc.strerror or exc})") from None
+
+
+def _replace(path: Path, data: bytes) -> None:
+    """The temporary file, fsynced, renamed over ``path`` (removed on any failure)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -44,6 +72,20 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         os.replace(tmp, path)
     finally:
         Path(tmp).unlink(missing_ok=True)
+
+
+def _write_special(path: Path, mode: int, data: bytes) -> None:
+    """Write straight into a FIFO or character device; refuse other non-regular files."""
+    if stat.S_ISDIR(mode):
+        raise DataError(f"{path}: cannot write a file there: it is a directory")
+    if not (stat.S_ISFIFO(mode) or stat.S_ISCHR(mode)):
+        raise DataError(f"{path}: refusing to replace a special file (not a regular file, "
+                        "a FIFO or a character device)")  # fmt: skip
+    try:
+        with open(path, "wb") as f:  # no O_CREAT race: it exists and is not ours to replace
+            f.write(data)
+    except OSError as exc:
+        raise DataError(f"{path}: cannot write ({exc.strerror or exc})") from None
 
 
 def remove_stale_temporaries(directory: Path, names: Sequence[str]) -> list[Path]:
@@ -84,10 +126,12 @@ def load_torch(path: Path) -> dict[str, Any]:
             objects other than tensors, numbers, strings and containers, fails its sha256,
             or holds NaN or infinite values.
     """
+    from gvdn.world.files import CHECKPOINT_LIMIT, read_limited
+
     try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise CheckpointError(f"{path}: cannot read the checkpoint ({exc.strerror})") from None
+        raw = read_limited(path, CHECKPOINT_LIMIT, "checkpoint")
+    except DataError as exc:
+        raise CheckpointError(str(exc)) from None
     if not raw:
         raise CheckpointError(f"{path}: not a readable checkpoint (the file is empty)")
     if not raw.startswith((b"PK\x03\x04", b"\x80")):  # a torch zip, or torch's legacy pickle
@@ -164,6 +208,22 @@ def write_csv(path: Path, columns: Sequence[str], rows: Sequence[dict[str, Any]]
 
 
 def read_csv(path: Path) -> list[dict[str, str]]:
-    """All rows of a CSV as dicts of strings."""
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
+    """All rows of a CSV as dicts of strings; a row with fewer or more fields than the header
+    (a file cut short, say) is a `DataError` naming the file, the line and the column."""
+    from gvdn.world.files import METRICS_LIMIT, decode, read_limited
+
+    text = decode(path, read_limited(path, METRICS_LIMIT, "CSV file"), "CSV file")
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    rows = []
+    try:
+        for row in reader:
+            if None in row:
+                raise DataError(f"{path}: line {reader.line_num} has more fields than the header")
+            missing = [k for k, v in row.items() if v is None]
+            if missing:
+                raise DataError(f"{path}: line {reader.line_num} is cut short (no value for "
+                                f"{missing[0]}): a truncated file?")  # fmt: skip
+            rows.append(row)
+    except csv.Error as exc:
+        raise DataError(f"{path}: line {reader.line_num}: malformed CSV ({exc})") from None
+    return rows

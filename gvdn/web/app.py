@@ -28,9 +28,10 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError, model_validator
 from sse_starlette.sse import EventSourceResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.requests import ClientDisconnect
 
 from gvdn.dialog.human import ANSWER_ACTS, Answer
-from gvdn.dialog.operator_log import LogWriter
+from gvdn.dialog.operator_log import LogWriter, client_text
 from gvdn.errors import GvdnError
 from gvdn.web.episode import FINISHED, Episode, OutOfTurn, draw_episode
 from gvdn.web.guard import MAX_BODY, Guard, HostPolicy
@@ -154,7 +155,8 @@ def create_app(state: ServerState) -> FastAPI:
             raise _Http(
                 400, f"unknown robot {_short(name)}: this server offers {', '.join(state.robots)}"
             )
-        if state.log_writer is not None and state.log_writer.error is not None:
+        writer = state.log_writer
+        if writer is not None and writer.error is not None and not writer.retry():
             raise _Http(503, f"the operator log cannot be written ({state.log_writer.error}): "
                         "no new episodes until it can")  # fmt: skip
         live = sum(1 for e in state.episodes.values() if e.status != FINISHED)
@@ -168,8 +170,8 @@ def create_app(state: ServerState) -> FastAPI:
         client = "page" if request.headers.get("x-gvdn-client") == "page" else "api"
         operator = {
             "client": client,
-            "name": body.operator,
-            "user_agent": request.headers.get("user-agent"),
+            "name": client_text(body.operator),  # escaped and cut: the log is read in terminals
+            "user_agent": client_text(request.headers.get("user-agent")),
         }
         episode_id = secrets.token_hex(6)
         episode = Episode(
@@ -241,10 +243,15 @@ async def _body(request: Request, model: type[_Model]) -> _Model:
     if kind != "application/json":
         raise _Http(415, "send the body as JSON, with Content-Type: application/json")
     raw = bytearray()
-    async for chunk in request.stream():
-        raw += chunk
-        if len(raw) > MAX_BODY:
-            raise _Http(413, f"the request body is over {MAX_BODY} bytes")
+    try:
+        async for chunk in request.stream():
+            raw += chunk
+            if len(raw) > MAX_BODY:
+                raise _Http(413, f"the request body is over {MAX_BODY} bytes")
+    except ClientDisconnect:  # nobody to answer; not the server's error
+        log.info("%s %s: the client hung up before its body arrived", request.method,
+                 request.url.path)  # fmt: skip
+        raise _Http(400, "the client hung up before its body arrived") from None
     if not raw.strip():
         raise _Http(400, "a JSON object body is required")
     try:

@@ -14,8 +14,9 @@ operator opens a new ``turn`` (a number in the view); an answer names the turn i
 stale or repeated one is refused instead of answering a later act.
 
 Each dialog is logged when it ends. A dialog the log cannot keep (a full disk) ends its episode
-with ``outcome.error`` saying so, and an episode does not start a dialog while the log is
-failing (`LogWriter.error`): the person would play it for nothing.
+with ``outcome.error`` saying so (the writer keeps it and retries it first thing next time),
+and an episode does not start a dialog while the log is failing (`LogWriter.error`, after one
+more `LogWriter.retry`): the person would play it for nothing.
 """
 
 from __future__ import annotations
@@ -168,6 +169,8 @@ class Episode:
         self._change = asyncio.Event()
         self._answer: asyncio.Future[Answer] | None = None
         self._dialog: DialogRecord | None = None
+        self._outcome: dict[str, Any] | None = None
+        """the outcome, fixed once the episode is finished (`_release`)"""
         self._commands = CommandQueues(1, self.operator_config.max_commands)
         """the operator's commands still to execute (the training loop's queues, one robot)"""
         # the rules of an episode (success, the step limit) are the environments' own
@@ -197,6 +200,8 @@ class Episode:
 
     def outcome(self) -> dict[str, Any]:
         """How the episode went (only shown once it is finished)."""
+        if self._outcome is not None:
+            return self._outcome
         house = self.house
         return {
             "success": self.success,
@@ -275,6 +280,17 @@ class Episode:
                 self.player.hear({"event": "finished", "outcome": self.outcome()})
             except Exception:  # the terminal may be gone
                 log.exception("episode %s: the robot could not be told the outcome", self.id)
+            self._release()
+
+    def _release(self) -> None:
+        """Keep what a finished episode shows (its transcript and outcome) and drop the rest:
+        the rules, the robot's player, the queues and generators, some 300 kB an episode,
+        which the server's last 1000 finished episodes would otherwise hold."""
+        self._outcome = self.outcome()
+        self.path = []  # in the outcome now
+        self._rules = self._commands = self._noise_rng = None  # type: ignore[assignment]
+        self.player = _FINISHED_PLAYER
+        self._answer = self._dialog = None
 
     async def _play(self) -> None:
         table = transitions(self.house)
@@ -417,15 +433,18 @@ class Episode:
                 self.log_writer.append(self._log_record(record))
             except Exception as exc:  # a full disk, a bad file: said to the client, not only here
                 self._log_failed = True
-                self.error = (f"dialog {record.number} is lost: the operator log cannot be "
-                              f"written ({self.log_writer.error or first_line(exc)})")  # fmt: skip
+                self.error = (f"dialog {record.number} is not written yet: the operator log "
+                              f"cannot be written ({self.log_writer.error or first_line(exc)}); "
+                              "it is kept in memory and retried with the next dialog or "
+                              "episode (lost only if the server stops first)")  # fmt: skip
                 # one line for a failing disk; a traceback for anything else (a bug)
                 log.error("episode %s: %s", self.id, self.error,
                           exc_info=not isinstance(exc, OSError))  # fmt: skip
 
     def _check_log(self) -> None:
         """End the episode once a dialog was lost, or before a dialog the log cannot keep."""
-        if not self._log_failed and self.log_writer is not None and self.log_writer.error:
+        writer = self.log_writer
+        if not self._log_failed and writer is not None and writer.error and not writer.retry():
             self._log_failed = True
             self.error = f"the operator log cannot be written ({self.log_writer.error})"
         if self._log_failed:
@@ -462,6 +481,16 @@ class Episode:
         self.version += 1
         self._change.set()
         self._change = asyncio.Event()
+
+
+class _FinishedPlayer:
+    """What a finished episode holds instead of its robot's player: hears nothing."""
+
+    def hear(self, event: dict[str, Any]) -> None:
+        """Nothing to tell a robot whose episode is over."""
+
+
+_FINISHED_PLAYER: Any = _FinishedPlayer()
 
 
 class _Abandoned(Exception):
