@@ -13,6 +13,7 @@ import json
 import sys
 
 from gvdn.cli.bench_cmd import navigation_table
+from gvdn.provenance import with_commit
 from gvdn.envs.benchmark import (
     DEFAULT_HOUSE,
     DEFAULT_N_ENVS,
@@ -34,7 +35,7 @@ def main() -> int:
     cpu = pin_to_one_core()
     print(f"pinned to CPU {cpu}", file=sys.stderr)
     result = navigation_benchmark(args.house, args.seconds, args.n_envs, args.data_dir)
-    print(json.dumps(result, indent=2) if args.json else navigation_table(result))
+    print(json.dumps(with_commit(result), indent=2) if args.json else navigation_table(result))
     return 0
 
 

@@ -27,6 +27,7 @@ import gvdn  # noqa: F401  (registers the environments)
 from gvdn.envs.setup import resolve_house
 from gvdn.experiments.config import build_config
 from gvdn.experiments.dialog_alone import DialogProblem
+from gvdn.provenance import source_commit
 
 
 class SB3Agent:
@@ -93,7 +94,7 @@ def main() -> None:
             probes.append({"turns": done, "success": counts["success"], "misled": counts["misled"]})
     result = {"house": house.name, "turns": args.turns, "seed": args.seed,
               **problem.probe(SB3Agent(model)), "agent": "stable-baselines3 DQN",
-              "warm_start_turns": stored}  # fmt: skip
+              "warm_start_turns": stored, "commit": source_commit()}  # fmt: skip
     if probes:
         result["probes"] = probes
     print(json.dumps(result, indent=2))

@@ -21,6 +21,7 @@ import torch
 
 import gvdn  # noqa: F401  (registers the environments)
 from gvdn.experiments.benchmark import training_frames_per_s
+from gvdn.provenance import source_commit
 
 
 def sb3_dqn_frames_per_s(frames: int, house: str = "house-I") -> dict[str, float]:
@@ -55,7 +56,7 @@ def main() -> None:
     torch.set_num_threads(1)
     ours = training_frames_per_s("nav-dqn", args.house, args.frames)
     theirs = sb3_dqn_frames_per_s(args.frames, args.house)
-    result = {"house": args.house, "gvdn_nav_dqn": ours, "sb3_dqn": theirs}
+    result = {"house": args.house, "gvdn_nav_dqn": ours, "sb3_dqn": theirs, "commit": source_commit()}
     if args.json:
         print(json.dumps(result, indent=2))
     else:

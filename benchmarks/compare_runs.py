@@ -28,6 +28,7 @@ from typing import Any
 from gvdn.experiments.results.curves import area_mean, final_value
 from gvdn.experiments.results.runs import load_runs
 from gvdn.experiments.results.stats import Estimate, prediction_interval, welch_interval
+from gvdn.provenance import source_commit
 
 QUANTITIES = (("final_success", final_value), ("auc", area_mean))
 
@@ -79,7 +80,7 @@ def main() -> None:
     cells = [{"method": m, "house": h, **compare_cell(a_cells[(m, h)], b_cells[(m, h)])}
              for m, h in keys]  # fmt: skip
     if args.json:
-        print(json.dumps({"a": str(args.a), "b": str(args.b), "cells": cells}, indent=1))
+        print(json.dumps({"a": str(args.a), "b": str(args.b), "commit": source_commit(), "cells": cells}, indent=1))
         return
     for cell in cells:
         a_n, b_n = (len(s) for s in cell["seeds"])

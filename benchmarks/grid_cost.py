@@ -22,6 +22,8 @@ import csv
 import json
 from pathlib import Path
 
+from gvdn.provenance import with_commit
+
 
 def _final_wall(run: Path) -> tuple[int, float] | None:
     """(frames, wall_seconds) of a run's last metrics row, or None if it has none."""
@@ -70,7 +72,7 @@ def main() -> None:
                "singles_hours": round(total_single / 3600, 2),
                "ratio": round(total_single / total_group, 2)}  # fmt: skip
     if args.json:
-        print(json.dumps(summary, indent=1))
+        print(json.dumps(with_commit(summary), indent=1))
         return
     print("| method | house | seeds | group wall | one seed alone | seeds × alone / group |")
     print("|---|---|---:|---:|---:|---:|")

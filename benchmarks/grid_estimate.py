@@ -21,6 +21,8 @@ import json
 import statistics
 from pathlib import Path
 
+from gvdn.provenance import with_commit
+
 
 def _published(grid: Path) -> dict[tuple[str, str], tuple[int, float]]:
     """(method, house) → (seeds, the group's wall seconds) of a published grid."""
@@ -70,7 +72,7 @@ def main() -> None:
     total = {k: round(sum(c[k] for c in out) / 3600, 2) for k in keys}  # only columns every cell has
     summary = {"old": old, "cells": out, "hours": total}
     if args.json:
-        print(json.dumps(summary, indent=1))
+        print(json.dumps(with_commit(summary), indent=1))
         return
     others = [k for k in total if k.startswith("estimated_s_")]
     print("| method | house | old frames/s | new frames/s | ratio | published wall | estimated wall |"

@@ -26,6 +26,7 @@ from gvdn.benchmark.runs import evaluate_run
 from gvdn.experiments.policies import POLICY_FILE
 from gvdn.experiments.runner import load_run
 from gvdn.experiments.storage import atomic_write_text
+from gvdn.provenance import source_commit
 
 EPISODES = Path(__file__).resolve().parents[1] / "gvdn" / "benchmark" / "episodes"
 METHODS = ("nav-dqn", "nav-a2c", "nav-rbd-dqn", "nav-rbd-a2c", "gvdn-d", "gvdn-a")
@@ -83,7 +84,7 @@ def main() -> None:
         return
     rows = evaluate_tree(args.root, args.split)
     if args.out is not None:
-        atomic_write_text(args.out, json.dumps({"split": args.split, "rows": rows}, indent=1) + "\n")
+        atomic_write_text(args.out, json.dumps({"split": args.split, "commit": source_commit(), "rows": rows}, indent=1) + "\n")
     print(table(rows))
 
 

@@ -13,6 +13,7 @@ import sys
 from typing import Any
 
 from gvdn.cli.common import add_data_dir, positive_int, print_json
+from gvdn.provenance import with_commit
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -90,11 +91,11 @@ def run(args: argparse.Namespace) -> int:
     pin_to_one_core()
     if args.train:
         result = _training(args)
-        print_json(result) if args.json else print(training_table(result))
+        print_json(with_commit(result)) if args.json else print(training_table(result))
         return 0
     result = _navigation(args)
     if args.json:
-        print_json(result)
+        print_json(with_commit(result))
     else:
         print(navigation_table(result))
     return 0

@@ -130,7 +130,9 @@ def train(args: argparse.Namespace, house: House) -> int:
     at = tuple(range(every, args.turns + 1, every)) if every else ()
     result = train_dialog_alone(house, config, args.turns, probe_at=at)
     if args.json:
-        print_json(result)
+        from gvdn.provenance import with_commit
+
+        print_json(with_commit(result))
         return 0
     print(f"{house.name}: dialog DQN trained alone for {args.turns} turns ({result['dialogs']} dialogs), "
           f"seed {config.seed}; greedy dialog from {result['viewpoints']} viewpoints")  # fmt: skip

@@ -6,6 +6,7 @@ import argparse
 from typing import TYPE_CHECKING
 
 from gvdn.cli.common import positive_int, print_json, seed
+from gvdn.provenance import source_commit
 
 if TYPE_CHECKING:
     from gvdn.dialog.replay import ReplayOperators
@@ -80,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         summary["operator_log"] = str(args.operator_log)
         summary["replay"] = replay.stats.as_dict()
     if args.json:
-        print_json({"episodes": _records(result), "summary": summary})
+        print_json({"commit": source_commit(), "episodes": _records(result), "summary": summary})
     else:
         print(
             f"{trainer.config.method} (trained on {trainer.config.house}) on {','.join(houses)} "
@@ -162,7 +163,7 @@ def _benchmark(args: argparse.Namespace, trainer: object, replay: object) -> int
                       "split": episodes.split, "episodes_file": str(args.episodes),
                       "frames": trainer.frames, **out["summary"]}  # type: ignore[attr-defined]  # fmt: skip
     if args.json:
-        print_json(out)
+        print_json({"commit": source_commit(), **out})
         return 0
     s = out["summary"]
     print(f"{config.method} on {episodes.house} ({episodes.split}, {s['episodes']} episodes of "

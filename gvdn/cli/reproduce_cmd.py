@@ -187,10 +187,12 @@ def _record(out: Path, args: argparse.Namespace, spec: Any, result: Any, started
     import torch
 
     from gvdn.experiments.report import read_invocations
+    from gvdn.provenance import source_commit
     from gvdn.experiments.storage import atomic_write_text
 
     entry = {
         "command": command_line(args),
+        "commit": source_commit(),
         "started": started_at,
         "wall_seconds": round(result.wall_seconds, 1),
         "backend": result.backend,

@@ -103,6 +103,7 @@ def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> 
     """Evaluate a finished run on the unseen houses and write ``unseen.json``."""
     from gvdn.experiments.runner import load_run
     from gvdn.experiments.storage import atomic_write_text
+    from gvdn.provenance import source_commit
 
     trainer = load_run(run_dir)
     result = trainer.evaluate_on(list(eval_houses), episodes)
@@ -115,7 +116,7 @@ def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> 
               **{k: round(result.mean(k), 6) for k in ("spl", "navigation_error_m", "oracle_success")},
               "spl_per_house": {h: round(float(spl[house == i].mean()), 6) if (house == i).any() else None
                                 for i, h in enumerate(eval_houses)},
-              "frames": trainer.frames}  # fmt: skip
+              "frames": trainer.frames, "commit": source_commit()}  # fmt: skip
     atomic_write_text(run_dir / UNSEEN_FILE, json.dumps(record, indent=1) + "\n")
     return record
 

@@ -36,6 +36,7 @@ import torch
 from gvdn.errors import CheckpointError, ConfigError, GvdnError, first_line
 from gvdn.experiments.config import ExperimentConfig, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
+from gvdn.provenance import with_commit
 from gvdn.experiments.layout import (  # the run directory's names, once
     CHECKPOINT_FILE,
     CONFIG_FILE,
@@ -172,7 +173,7 @@ def _train_part(
     for i, d in enumerate(dirs):
         record = dialog_record(trainer, i)
         if record is not None:
-            atomic_write_text(d / DIALOGS_FILE, json.dumps(record, indent=1) + "\n")
+            atomic_write_text(d / DIALOGS_FILE, json.dumps(with_commit(record), indent=1) + "\n")
         write_policy(d, trainer.seed_states()[i])
         atomic_write_text(d / DONE_FILE, f"{trainer.frames}\n")
 

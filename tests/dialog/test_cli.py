@@ -17,6 +17,7 @@ import pytest
 from gvdn.cli import main
 from gvdn.cli.dialog_cmd import interactive, parse_action
 from gvdn.dialog import action_names
+from gvdn.provenance import source_commit
 from gvdn.world.house import House
 from gvdn.world.task import make_target
 
@@ -288,6 +289,7 @@ def test_dialog_train_alone_prints_the_probe_beside_script_and_ceiling(
     assert first["script"] == {"success": 34, "misled": 8} and first["ceiling"] == {"success": 41}
     assert 0 <= first["success"] <= 41 and first["success"] + first["misled"] <= 49
     assert first["warm_start"]["dialogs"] == 200 and first["dialogs"] > 0
+    assert first["commit"] == source_commit()
     assert main(args) == 0
     assert json.loads(capsys.readouterr().out) == first
     assert main([*args[:-3], "--config", str(data_dir / "missing.toml")]) == 2

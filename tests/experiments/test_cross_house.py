@@ -13,6 +13,7 @@ from gvdn.cli import main
 from gvdn.errors import ConfigError
 from gvdn.experiments.cross_house import UNSEEN_FILE, load_spec
 from gvdn.experiments.evidence import check_tree
+from gvdn.provenance import source_commit
 
 from ..conftest import DATA_DIR, REPO, requires_all_scans, requires_data
 
@@ -58,6 +59,7 @@ def test_quick_cross_house_reports_seen_and_unseen_success(tmp_path: Path) -> No
         rate = unseen["success_rate"]
         assert rate * 40 == pytest.approx(round(rate * 40))  # successes of 40 episodes
         assert unseen["per_house"] == {"8194nk5LbLH": rate}  # one unseen house: its rate
+        assert unseen["commit"] == source_commit()
     report = (out / "RESULTS.md").read_text()
     assert "| Nav-A2C | 2 |" in report and "| GVDN-D | 2 |" in report
     assert "| method | seeds | seen SR | seen SPL | unseen SR | unseen SPL | SR drop |" in report

@@ -28,6 +28,7 @@ from gvdn.experiments.grid import (
 from gvdn.experiments.plots import plot_all
 from gvdn.experiments.report import write_report
 from gvdn.experiments.runner import DONE_FILE, METRICS_FILE, train
+from gvdn.provenance import source_commit
 
 SEED = 0
 HOUSE = "procedural-1-1x2x2"
@@ -119,6 +120,9 @@ def test_reproduce_quick_narrowed_runs_plots_and_records(tmp_path: Path) -> None
     record = json.loads((out / "reproduce.json").read_text())["invocations"][-1]
     assert record["command"].startswith("gvdn reproduce --quick") and record["wall_seconds"] > 0
     assert record["runs"] == {"trained": 4, "skipped": 0, "failed": 0}
+    assert record["commit"] == source_commit()  # every result file names the code that made it
+    dialogs = json.loads((out / f"gvdn-d__{HOUSE}__0" / "dialogs.json").read_text())
+    assert dialogs["commit"] == source_commit()
     assert (out / "figures" / "fig4_successful_dialogs.png").exists()
     report = (out / "RESULTS.md").read_text()
     assert "gvdn reproduce --quick" in report and "## The paper's claims, checked" in report
