@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     from gvdn.experiments.config import build_config, perception_override
     from gvdn.experiments.grid import run_name
     from gvdn.experiments.progress import RunProgress
-    from gvdn.experiments.runner import prepare_run_dir, train_group
+    from gvdn.experiments.runner import abandon_unstarted, prepare_run_dir, train_group
 
     def config(seed: int | None) -> object:
         return build_config(args.config, method=args.method, house=args.house, seed=seed,
@@ -86,10 +86,20 @@ def run(args: argparse.Namespace) -> int:
         configs = [config(args.seed)]
         c = configs[0]
         outs = [Path(args.out) if args.out else Path("runs") / run_name(c)]  # type: ignore[arg-type]
-    for c, out in zip(configs, outs, strict=True):
-        prepare_run_dir(c, out)  # type: ignore[arg-type]  # a mismatching directory fails first
-    with RunProgress(configs[0], enabled=not args.no_progress, seeds=len(configs)) as bar:  # type: ignore[arg-type]
-        train_group(configs, outs, progress=bar.update)  # type: ignore[arg-type]
+    started: list[Path] = []  # the run directories this command created: a failed start leaves none
+    created = [p for out in outs for p in (out, *out.parents) if not p.exists()]
+    try:
+        for c, out in zip(configs, outs, strict=True):
+            if prepare_run_dir(c, out):  # type: ignore[arg-type]  # a mismatching directory fails first
+                started.append(out)
+        with RunProgress(configs[0], enabled=not args.no_progress, seeds=len(configs)) as bar:  # type: ignore[arg-type]
+            train_group(configs, outs, progress=bar.update)  # type: ignore[arg-type]
+    except BaseException:
+        abandon_unstarted(started)
+        for p in sorted(set(created), key=lambda p: len(p.parts), reverse=True):
+            if p.is_dir() and not any(p.iterdir()):
+                p.rmdir()
+        raise
     for out in outs:
         print(f"{out}: {_last_row(out)}")
     return 0

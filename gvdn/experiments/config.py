@@ -274,6 +274,24 @@ def saved_config(data: dict[str, Any]) -> ExperimentConfig:
     return from_dict(ExperimentConfig, data)
 
 
+def config_differences(saved: ExperimentConfig, given: ExperimentConfig) -> list[str]:
+    """Each key in which two configs differ, with both values: ``task.house: house-I (saved)
+    vs house-II (given)``; where the data lives (``data_dir``) is not part of the experiment."""
+
+    def flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in data.items():
+            if isinstance(v, dict):
+                out.update(flat(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = v
+        return out
+
+    a, b = flat(to_dict(saved)), flat(to_dict(given))
+    return [f"{k}: {a.get(k)!r} (saved) vs {b.get(k)!r} (given)"
+            for k in sorted(set(a) | set(b)) if k != "data_dir" and a.get(k) != b.get(k)]  # fmt: skip
+
+
 def dumps_toml(config: ExperimentConfig) -> str:
     """The config as TOML (tomli-w; None values are left out, as TOML has no null)."""
     import tomli_w

@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import shutil
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -34,9 +35,8 @@ import numpy as np
 import torch
 
 from gvdn.errors import CheckpointError, ConfigError, GvdnError, first_line
-from gvdn.experiments.config import ExperimentConfig, dumps_toml, read_config
+from gvdn.experiments.config import ExperimentConfig, config_differences, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
-from gvdn.provenance import with_commit
 from gvdn.experiments.layout import (  # the run directory's names, once
     CHECKPOINT_FILE,
     CONFIG_FILE,
@@ -57,6 +57,7 @@ from gvdn.experiments.storage import (
 )
 from gvdn.experiments.tensorboard import TensorBoardLog
 from gvdn.experiments.training import GroupTrainer
+from gvdn.provenance import with_commit
 
 log = logging.getLogger(__name__)
 
@@ -68,19 +69,45 @@ ProgressCallback = Callable[[int, dict[str, Any] | None], None]
 """``progress(frames, row_or_None)``: frames of each seed so far; the first seed's new row"""
 
 
-def prepare_run_dir(config: ExperimentConfig, out: Path) -> None:
-    """Create the run directory with its config, or check that an existing one matches."""
+def prepare_run_dir(config: ExperimentConfig, out: Path) -> bool:
+    """Create the run directory with its config, or check that an existing one matches;
+    return whether this call started the directory (wrote its config).
+
+    Raises:
+        ConfigError: the directory holds another config; the message names every differing
+            key with the saved and the given value.
+    """
     out.mkdir(parents=True, exist_ok=True)
     path = out / CONFIG_FILE
     if path.exists():
         saved = read_config(path)
         # where the data lives is not part of the experiment: a resume may point elsewhere
         if replace(saved, data_dir="") != replace(config, data_dir=""):
+            keys = "; ".join(config_differences(saved, config))
             raise ConfigError(
-                f"{out} holds a run with a different config; use another --out or delete it"
+                f"{out} holds a run with a different config ({keys}); use another --out or delete it"
             )
-        return
+        return False
     atomic_write_text(path, dumps_toml(config))
+    return True
+
+
+def abandon_unstarted(dirs: Sequence[Path]) -> None:
+    """Undo a start that failed before training began: remove the config.toml of each run
+    directory that holds no metrics and no checkpoint yet (and its empty TensorBoard folder),
+    and the directory itself when that leaves it empty. A corrected command then starts afresh
+    instead of being refused as a config mismatch."""
+    for d in dirs:
+        if (d / METRICS_FILE).exists() or (d / CHECKPOINT_FILE).exists():
+            continue
+        (d / CONFIG_FILE).unlink(missing_ok=True)
+        board = d / "tensorboard"
+        if board.is_dir() and not any(board.rglob("*.tfevents*")):
+            shutil.rmtree(board, ignore_errors=True)
+        try:
+            d.rmdir()
+        except OSError:  # not empty (another file of the user's) or gone
+            pass
 
 
 def train(

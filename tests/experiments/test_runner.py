@@ -90,8 +90,27 @@ def test_changed_config_in_an_existing_run_dir_is_refused(tmp_path: Path) -> Non
     from gvdn.experiments.runner import prepare_run_dir
 
     prepare_run_dir(build_config(method="nav-dqn", house="procedural-0"), tmp_path)
-    with pytest.raises(ConfigError, match="different config"):
+    with pytest.raises(ConfigError, match=r"different config \(seed: 0 \(saved\) vs 4 \(given\)\)"):
         prepare_run_dir(build_config(method="nav-dqn", house="procedural-0", seed=4), tmp_path)
+
+
+def test_a_failed_start_leaves_nothing_and_the_corrected_command_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from gvdn.cli import main
+
+    out = tmp_path / "new" / "run"
+    args = ["train", "--method", "nav-dqn", "--frames", "200", "--eval-every", "100",
+            "--eval-episodes", "2", "--out", str(out), "--no-progress"]  # fmt: skip
+    assert main([*args, "--house", "no-such-house"]) == 2
+    assert "unknown house" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()  # no config.toml, no directory
+    assert main([*args, "--house", "procedural-0"]) == 0
+    assert (out / "done").exists()
+    assert main([*args, "--house", "procedural-1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "house: 'procedural-0' (saved) vs 'procedural-1' (given)" in err
+    assert (out / "config.toml").exists()  # a real run is never touched
 
 
 @requires_data
