@@ -17,15 +17,15 @@ from gvdn.cli.common import add_data_dir
 from gvdn.errors import ConfigError, DependencyNotInstalled
 
 LOG_NAME = "operator_log.jsonl"
-"""the log's file name in its default folder: the run directory of ``--robot RUN_DIR``, else
-the user data directory (never the current directory, where it would land in a checkout)"""
+"""the log's file name in its default folder, the user data directory: never the current
+directory nor a run directory, either of which may be inside a checkout (the published runs
+under docs/results/ are)"""
 
 
-def default_log(robot: str) -> Path:
-    """Where dialogs go without ``--log``: beside the run a trained robot comes from, else in
-    the user data directory (``~/.local/share/gvdn`` on Linux)."""
-    if robot not in ("rule", "terminal") and Path(robot).is_dir():
-        return Path(robot) / LOG_NAME
+def default_log(robot: str) -> Path:  # noqa: ARG001  (every robot logs to the same place)
+    """Where dialogs go without ``--log``: the user data directory (``$XDG_DATA_HOME/gvdn``,
+    by default ``~/.local/share/gvdn`` on Linux; platformdirs' folder elsewhere), whoever plays
+    the robot. Each logged dialog names its robot."""
     from platformdirs import user_data_dir
 
     return Path(user_data_dir("gvdn")) / LOG_NAME
@@ -68,8 +68,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--log",
         metavar="FILE",
-        help=f"JSONL file every dialog is appended to (default: RUN_DIR/{LOG_NAME} with "
-        f"--robot RUN_DIR, else {LOG_NAME} in the user data directory)",
+        help=f"JSONL file every dialog is appended to (default: {LOG_NAME} in the user "
+        "data directory, $XDG_DATA_HOME/gvdn or ~/.local/share/gvdn on Linux)",
     )
     p.add_argument(
         "--step-delay",

@@ -169,10 +169,11 @@ def test_a_person_at_the_terminal_plays_the_robot(house_i, tmp_path: Path) -> No
     assert e.dialogs[0].success
 
 
-def test_the_default_log_is_beside_the_run_or_in_the_user_data_folder(
+def test_the_default_log_is_in_the_user_data_folder_whoever_plays_the_robot(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Never the current directory, where people's dialogs would land in a checkout."""
+    """Never the current directory nor the run directory (a published run's is inside the
+    checkout), where people's dialogs would land in a checkout."""
     from gvdn.cli.operator_cmd import LOG_NAME, default_log
 
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
@@ -181,4 +182,4 @@ def test_the_default_log_is_beside_the_run_or_in_the_user_data_folder(
     assert default_log("terminal") == tmp_path / "data" / "gvdn" / LOG_NAME
     run = tmp_path / "runs" / "gvdn-d__house-I__0"
     run.mkdir(parents=True)
-    assert default_log(str(run)) == run / LOG_NAME
+    assert default_log(str(run)) == tmp_path / "data" / "gvdn" / LOG_NAME
