@@ -4,7 +4,9 @@ Two modes:
 
 * ``gvdn dialog --house house-I --pose VIEWPOINT,H,E --target fireplace`` plays the rule-based
   dialog (RBD) from that pose and prints the transcript, the operator's commands, success and
-  the believed / true room;
+  the believed / true room; without ``--pose`` (or ``--target``) a start is drawn at random
+  (``--seed`` fixes it) and printed, and ``gvdn houses --house H --viewpoints`` lists the
+  viewpoints a pose can name;
 * ``gvdn dialog --train --house H --turns N --seed S [--config F] [--json]`` trains the
   config's dialog DQN on ``gvdn/Dialog-v0`` alone and plays its greedy dialog from every
   viewpoint (`gvdn.experiments.dialog_alone`): viewpoints, successes and misled dialogs, beside
@@ -66,15 +68,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--pose",
         metavar="VIEWPOINT,H,E",
-        help="robot pose: viewpoint id (or a unique prefix), heading 0..11, elevation 0..2",
+        help="robot pose: viewpoint id (or a unique prefix), heading 0..11, elevation 0..2 "
+        "(default: drawn at random; `gvdn houses --house H --viewpoints` lists the viewpoints)",
     )
-    p.add_argument("--target", metavar="CATEGORY", help="target object category, e.g. fireplace")
+    p.add_argument("--target", metavar="CATEGORY",
+                   help="target object category, e.g. fireplace (default: one of the house's targets, drawn)")
     p.add_argument(
         "--interactive", action="store_true", help="type the robot's dialog acts yourself"
     )
     p.add_argument(
         "--seed", type=seed, default=None,
-        help="seed of the random start in --interactive mode; with --train the run seed (default 0)",
+        help="seed of the drawn start and target (without --pose / --target); with --train the run "
+        "seed (default 0)",
     )
     train = p.add_argument_group("training the dialog agent alone (--train)")
     train.add_argument("--train", action="store_true",
@@ -101,14 +106,17 @@ def run(args: argparse.Namespace) -> int:
     house = resolve_house(args.house, args.data_dir)
     if args.train:
         return train(args, house)
-    if not args.interactive:
-        if not args.pose:
-            raise ConfigError("--pose VIEWPOINT,H,E is required (or use --interactive)")
-        if not args.target:
-            raise ConfigError("--target CATEGORY is required (or use --interactive)")
     rng = np.random.default_rng(args.seed)
     target = _target(house, args.target, rng)
     pose = parse_pose(house, args.pose) if args.pose else _random_start(house, target, rng)
+    if not args.interactive and not (args.pose and args.target):
+        from gvdn.world.navigation import pose_parts
+
+        v, h, e = pose_parts(pose)
+        how = f"seed {args.seed}" if args.seed is not None else "at random; --seed S repeats a draw"
+        print(f"drawn ({how}): --target {target.category!r} --pose "
+              f"{house.viewpoints[v].id},{h},{e}  (`gvdn houses --house {args.house} --viewpoints` "
+              "lists the viewpoints)")
     if args.interactive:
         return interactive(house, target, pose, sys.stdin, sys.stdout, perception)
     return play(house, target, pose, sys.stdout, perception)

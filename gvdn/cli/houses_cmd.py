@@ -25,6 +25,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="every one of the 90 Matterport3D scans (text: one line per scan)",
     )
+    p.add_argument(
+        "--viewpoints",
+        action="store_true",
+        help="list each viewpoint of the house(s): id, floor, room, neighbours and a pose to "
+        "give `gvdn dialog --pose`",
+    )
     add_data_dir(p)
     p.add_argument("--json", action="store_true", help='print {"houses": [...]} as JSON')
     p.add_argument(
@@ -43,8 +49,17 @@ def run(args: argparse.Namespace) -> int:
 
     if args.all and args.houses:
         raise ConfigError("give either --all or --house, not both")
+    if args.all and args.viewpoints:
+        raise ConfigError("--viewpoints lists the viewpoints of --house H (or the two paper houses), not of --all")
     names = None if args.all else houses_of(args)
     houses = load_houses(names, args.data_dir, verify=not args.no_verify)
+    if args.viewpoints:
+        listing = [viewpoint_list(h) for h in houses]
+        if args.json:
+            print_json({"houses": listing})
+        else:
+            print("\n\n".join(_viewpoints_text(x) for x in listing))
+        return 0
     summaries = [house_summary(h) for h in houses]
     if not args.all:  # a few seconds per house and mode: `gvdn perception --house` for others
         summaries = [{**s, "perception": _perception(h)} for s, h in zip(summaries, houses, strict=True)]
@@ -55,6 +70,29 @@ def run(args: argparse.Namespace) -> int:
     else:
         print("\n\n".join(_text(s) for s in summaries))
     return 0
+
+
+def viewpoint_list(house: Any) -> dict[str, Any]:
+    """A house's viewpoints in its fixed order: id, floor (numbered from 1, as everywhere a
+    person reads it), room name, neighbours, and a pose string for ``gvdn dialog --pose``."""
+    return {
+        "house": house.name,
+        "viewpoints": [
+            {"index": i, "id": vp.id, "floor": vp.floor + 1, "room": house.rooms[vp.region].name,
+             "neighbors": len(vp.neighbors), "pose": f"{vp.id},0,1"}
+            for i, vp in enumerate(house.viewpoints)
+        ],
+    }  # fmt: skip
+
+
+def _viewpoints_text(listing: dict[str, Any]) -> str:
+    rows = listing["viewpoints"]
+    lines = [f"{listing['house']}: {len(rows)} viewpoints (a pose is VIEWPOINT,HEADING 0..11,ELEVATION 0..2; "
+             "a unique prefix of the id will do)",
+             f"  {'#':>3}  {'viewpoint id':<32}  {'floor':>5}  {'room':<22}  {'nbrs':>4}  example --pose"]  # fmt: skip
+    for r in rows:
+        lines.append(f"  {r['index']:>3}  {r['id']:<32}  {r['floor']:>5}  {r['room']:<22}  {r['neighbors']:>4}  {r['pose']}")
+    return "\n".join(lines)
 
 
 def _table(summaries: list[dict[str, Any]]) -> str:
@@ -97,7 +135,7 @@ def _text(s: dict[str, Any]) -> str:
         f"  rooms {len(s['rooms'])}:",
     ]
     for r in s["rooms"]:
-        lines.append(f"    {r['id']:>2}  {r['label'] or '(no label)':<22} {len(r['viewpoints'])} viewpoints")
+        lines.append(f"    {r['id']:>2}  {r['name']:<22} {len(r['viewpoints'])} viewpoints")
     why = f" {s['no_targets']}" if "no_targets" in s else ""
     lines.append(f"  targets {len(s['targets'])}:{why}")
     for t in s["targets"]:

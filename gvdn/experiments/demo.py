@@ -167,11 +167,12 @@ def plural(n: int, noun: str) -> str:
 
 
 def describe_pose(house: House, pose: int) -> str:
-    """``viewpoint 7 (kitchen, floor 0), heading 120°, elevation 0°``."""
+    """``viewpoint 7 (kitchen, floor 1), heading 120°, elevation 0°`` (floors from 1, as the
+    operator's page and `gvdn houses --viewpoints` number them)."""
     v, heading, elevation = pose_parts(pose)
     vp = house.viewpoints[v]
     room = house.rooms[vp.region].name
-    return f"viewpoint {v} ({room}, floor {vp.floor}), heading {heading * 30}°, elevation {_signed((elevation - 1) * 30)}°"
+    return f"viewpoint {v} ({room}, floor {vp.floor + 1}), heading {heading * 30}°, elevation {_signed((elevation - 1) * 30)}°"
 
 
 def narrate(episode: DemoEpisode) -> str:
@@ -246,7 +247,7 @@ def plot_map(episode: DemoEpisode) -> Figure:
                    edgecolors="black", linewidths=0.5, zorder=3)  # fmt: skip
         _draw_path(ax, house, xy, path, floor)
         _draw_markers(ax, house, xy, episode, targets, floor)
-        ax.set_title(f"floor {floor}")
+        ax.set_title(f"floor {floor + 1}")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_aspect("equal", adjustable="datalim")

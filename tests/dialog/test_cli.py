@@ -73,11 +73,36 @@ def test_prefix_of_a_viewpoint_and_a_failing_dialog(
     assert listed != "nothing" and len(listed.split(", ")) >= 3
 
 
+def test_without_a_pose_the_start_is_drawn_printed_and_replayable(
+    data_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """No dead end: leaving out --pose (and --target) draws a start and says how to name it."""
+    assert main(["dialog", "--data-dir", str(data_dir), "--seed", "3"]) == 0
+    first = capsys.readouterr().out
+    drawn = first.splitlines()[0]
+    assert drawn.startswith("drawn (seed 3): --target ") and "--viewpoints" in drawn
+    target = drawn.split("--target '")[1].split("'")[0]
+    pose = drawn.split("--pose ")[1].split()[0]
+    assert main(["dialog", "--data-dir", str(data_dir), "--target", target, "--pose", pose]) == 0
+    assert capsys.readouterr().out == first.split("\n", 1)[1]  # the same dialog, named
+
+
+def test_houses_lists_the_viewpoints_a_pose_can_name(data_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["houses", "--house", "house-I", "--viewpoints", "--data-dir", str(data_dir), "--json"]) == 0
+    [listing] = json.loads(capsys.readouterr().out)["houses"]
+    rows = listing["viewpoints"]
+    assert listing["house"] == "house-I" and len(rows) == 20
+    assert {r["floor"] for r in rows} == {1, 2}  # floors from 1, as the operator's page numbers them
+    assert all(r["room"] and r["room"] != "(no label)" for r in rows)
+    assert main(["dialog", "--data-dir", str(data_dir), "--pose", rows[0]["pose"], "--target", "fireplace"]) == 0
+    assert main(["houses", "--house", "house-I", "--viewpoints", "--data-dir", str(data_dir)]) == 0
+    assert rows[0]["id"] in capsys.readouterr().out
+    assert main(["houses", "--all", "--viewpoints", "--data-dir", str(data_dir)]) == 2
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--target", "fireplace"], "--pose VIEWPOINT,H,E is required"),
-        (["--pose", f"{LOUNGE_VP},3,1"], "--target CATEGORY is required"),
         (
             ["--pose", "nowhere,3,1", "--target", "fireplace"],
             "viewpoint 'nowhere' is not in house-I",
