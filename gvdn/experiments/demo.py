@@ -295,13 +295,39 @@ def _draw_markers(ax: object, house: House, xy: np.ndarray, episode: DemoEpisode
     for t in targets:
         if house.viewpoints[t].floor == floor:
             ax.scatter(*xy[t], marker="*", s=560, color="#ffd700", edgecolors="black", linewidths=0.8, zorder=2.5)  # type: ignore[attr-defined]
+    at: dict[int, list[tuple[int, bool]]] = {}  # viewpoint -> (step, success) of its dialogs
     for s in episode.dialogs:
         v = s.pose_before // N_VIEWS
         if house.viewpoints[v].floor == floor and s.dialog is not None:
-            color = "#1f77b4" if s.dialog.success else "#ff7f0e"
-            ax.scatter(*xy[v], marker="s", s=200, facecolors="none", edgecolors=color, linewidths=2, zorder=5)  # type: ignore[attr-defined]
-            ax.annotate(f"dialog at step {s.number}", xy[v], xytext=(8, 8), textcoords="offset points",  # type: ignore[attr-defined]
-                        fontsize="small", color=color, zorder=7)  # fmt: skip
+            at.setdefault(v, []).append((s.number, bool(s.dialog.success)))
+    placed: list[tuple[np.ndarray, int]] = []
+    for v, dialogs in sorted(at.items(), key=lambda item: item[1][0][0]):
+        color = "#1f77b4" if dialogs[-1][1] else "#ff7f0e"
+        for _, ok in dialogs:
+            edge = "#1f77b4" if ok else "#ff7f0e"
+            ax.scatter(*xy[v], marker="s", s=200, facecolors="none", edgecolors=edge, linewidths=2, zorder=5)  # type: ignore[attr-defined]
+        steps = [str(n) for n, _ in dialogs]
+        text = f"dialog{'s' if len(steps) > 1 else ''} at step{'s' if len(steps) > 1 else ''} {', '.join(steps)}"
+        slot = _label_slot(xy[v], placed, np.ptp(xy, axis=0))
+        placed.append((xy[v], slot))
+        dx, dy, ha, va = LABEL_SLOTS[slot]
+        ax.annotate(text, xy[v], xytext=(dx, dy), textcoords="offset points", ha=ha, va=va,  # type: ignore[attr-defined]
+                    fontsize="small", color=color, zorder=7,
+                    bbox={"facecolor": "white", "alpha": 0.75, "edgecolor": "none", "pad": 1})  # fmt: skip
+
+
+LABEL_SLOTS = ((8, 8, "left", "bottom"), (8, -8, "left", "top"), (-8, 8, "right", "bottom"), (-8, -8, "right", "top"))
+"""where a dialog label may go around its viewpoint: above right, below right, above left, below left"""
+LABEL_BOX = (0.35, 0.08)
+"""the room a label takes, as a fraction of the house's extent in x and y: the labels of
+viewpoints nearer than this take different slots, so that they do not overlap"""
+
+
+def _label_slot(point: np.ndarray, placed: list[tuple[np.ndarray, int]], extent: np.ndarray) -> int:
+    """The first slot that no label already placed within `LABEL_BOX` of ``point`` uses."""
+    box = np.asarray(LABEL_BOX) * np.maximum(extent, 1.0)
+    near = {slot for p, slot in placed if bool(np.all(np.abs(p - point) < box))}
+    return next((s for s in range(len(LABEL_SLOTS)) if s not in near), len(placed) % len(LABEL_SLOTS))
 
 
 def _marker_handles() -> list[Line2D]:

@@ -286,6 +286,8 @@ def plot_final_success(records: Sequence[RunRecord], houses: Sequence[str] | Non
     methods = methods_of(records)
     runs = group(records)
     fig, axes = _figure(1, len(houses))
+    refs: list[str] = []
+    line = None
     for ax, house in zip(axes[0], houses, strict=True):
         for i, method in enumerate(methods):
             est = estimate(runs.get((method, house), []))
@@ -300,18 +302,21 @@ def plot_final_success(records: Sequence[RunRecord], houses: Sequence[str] | Non
                             capsize=4, linewidth=1)  # fmt: skip
             ax.scatter(np.full(est.n, i) + np.linspace(-0.15, 0.15, est.n), est.values, s=12,
                        color="white", edgecolors="black", linewidths=0.6, zorder=3)  # fmt: skip
-            top = ci[1] if ci is not None else max(est.values)
-            ax.annotate(f"{est.mean * 100:.0f} %", (i, min(top, 1.0)), xytext=(0, 3), textcoords="offset points",
+            top = max(ci[1] if ci is not None else 0.0, max(est.values))  # above the bar and its dots
+            ax.annotate(f"{est.mean * 100:.0f} %", (i, min(top, 1.0)), xytext=(0, 4), textcoords="offset points",
                         ha="center", va="bottom", fontsize="small")  # fmt: skip
-        line = _random_line(ax, house, annotate=False)
-        if line is not None:
-            ax.legend(handles=[line], loc="upper left", frameon=False, fontsize="small")
+        if (ref := _random_line(ax, house, annotate=False)) is not None:
+            line = ref
+            refs.append(f"{RANDOM_SUCCESS[house] * 100:.1f} % in {house}")
         ax.set_xticks(range(len(methods)), [label(m) for m in methods], rotation=30, ha="right")
         ax.set_ylim(0, 1.08)
         ax.yaxis.set_major_formatter(PercentFormatter(xmax=1.0))
         ax.set_ylabel("final success rate")
         ax.set_title(house_title(house))
         ax.grid(True, axis="y", alpha=0.3, linewidth=0.6)
+    if line is not None:  # below the panels: inside, it would cover the bars' labels near 100 %
+        line.set_label(f"uniformly random policy ({', '.join(refs)})")
+        fig.legend(handles=[line], loc="outside lower center", frameon=False, fontsize="small")
     _suptitle(fig, "Final success rate: mean of the last 5 evaluations, mean over seeds\n"
                  "(error bar: 95 % t-interval over seeds; dots: single seeds)", fontsize="large")  # fmt: skip
     return fig

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from gvdn.cli import main
@@ -106,3 +107,14 @@ def test_demo_run_under_annotated_perception_narrates_it(tmp_path: Path) -> None
     assert f"(the robot sees, annotated, largest first: {', '.join(seen) or 'nothing'})" in narrate(
         episode
     )
+
+
+def test_labels_of_neighbouring_dialog_viewpoints_take_different_slots() -> None:
+    """The map's dialog labels overlapped at neighbouring viewpoints."""
+    from gvdn.experiments.demo import _label_slot
+
+    extent = np.array([16.0, 8.0])
+    placed = [(np.array([0.0, 0.0]), _label_slot(np.array([0.0, 0.0]), [], extent))]
+    near = _label_slot(np.array([3.3, 0.1]), placed, extent)
+    far = _label_slot(np.array([12.0, 5.0]), placed, extent)
+    assert placed[0][1] == 0 and near != 0 and far == 0

@@ -69,6 +69,18 @@ def test_random_policy_line_is_drawn_for_the_papers_houses_only(tmp_path: Path) 
     assert [p.name for p in paths] == ["fig.png", "fig.pdf"]
 
 
+def test_the_final_success_legend_sits_below_the_panels(tmp_path: Path) -> None:
+    """Inside a panel it covered the labels of bars near 100 %."""
+    from gvdn.experiments.plots import plot_final_success
+
+    root = write_grid(tmp_path, paper_like, methods=("nav-dqn", "gvdn-a"), houses=("house-I", "house-II"),
+                      seeds=(0, 1), frames=FRAMES)  # fmt: skip
+    fig = plot_final_success(load_runs(root))
+    assert all(ax.get_legend() is None for ax in fig.axes)
+    [legend] = fig.legends
+    assert "6.7 % in house-I" in legend.get_texts()[0].get_text()
+
+
 def test_gvdn_plot_redraws_from_metrics_alone(
     grid: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

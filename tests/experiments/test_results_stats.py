@@ -53,6 +53,15 @@ def test_mean_interval_is_scipys_t_interval() -> None:
     assert Estimate((0.4, 0.5, 0.6)).format(percent=True) == "50 % [25, 75]"
 
 
+def test_every_interval_is_clipped_to_what_its_measure_can_take() -> None:
+    """SR within 0–100 %, SPL within 0–1 (a quick report's SPL interval once reached 1.07)."""
+    spl = Estimate((0.80, 0.99, 1.0))
+    assert spl.interval is not None and spl.interval[1] > 1.0
+    assert spl.format(2, upper=1.0).endswith(", 1.00]")
+    assert Estimate((0.80, 0.99, 1.0)).format(percent=True).endswith(", 100]")
+    assert Estimate((0.0, 0.01, 0.2)).format(2).startswith("0.07 [0.00,")
+
+
 def test_welch_interval_and_verdict_match_ttest_ind_on_random_data() -> None:
     rng = np.random.default_rng(SEED)
     seen = set()

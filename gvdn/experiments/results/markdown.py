@@ -59,7 +59,7 @@ def success_table(records: Sequence[RunRecord]) -> str:
             cells.append(estimate(recs).format(percent=True))
             if spl:
                 with_spl = [r for r in recs if r.has("spl")]
-                cells.append(estimate(with_spl, column="spl").format(2) if with_spl else "—")
+                cells.append(estimate(with_spl, column="spl").format(2, upper=1.0) if with_spl else "—")
             cells.append(estimate(recs, "auc").format(percent=True))
         lines.append(
             f"| {label(method)} | "

@@ -73,11 +73,12 @@ class Estimate:
         half = t_quantile(self.n - 1) * self.sem
         return (self.mean - half, self.mean + half)
 
-    def format(self, digits: int = 2, percent: bool = False) -> str:
+    def format(self, digits: int = 2, percent: bool = False, upper: float | None = None) -> str:
         """``0.52 [0.44, 0.60]`` (or, for rates, ``52 % [44, 60]``); no interval with one seed.
 
-        The interval is clipped to what the quantity can be: [0, 1] for rates, >= 0 for
-        quantities that are never negative (costs, counts).
+        The interval is clipped to what the quantity can be: [0, 1] for rates (``percent``)
+        and for measures bounded by 1 (``upper=1.0``: SPL), >= 0 for quantities that are never
+        negative (costs, counts).
         """
         if not self.values:
             return "—"
@@ -91,6 +92,8 @@ class Estimate:
                 low = max(0.0, low)
             if percent:
                 high = min(1.0, high)
+            if upper is not None:
+                high = min(upper, high)
             text += f" [{low * scale:.{d}f}, {high * scale:.{d}f}]"
         return text
 
