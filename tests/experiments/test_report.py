@@ -105,26 +105,35 @@ def test_short_runs_scale_the_decline_point_and_say_so(tmp_path: Path) -> None:
     assert any("scaled to 42,857 frames" in note for note in d.notes)
 
 
-def test_claim_verdicts_match_an_independent_welch_test(tmp_path: Path) -> None:
-    """Claim (a) recomputed from the metrics files with csv + scipy.stats.ttest_ind."""
+@pytest.mark.parametrize("measure", ["auc", "final"])
+def test_claim_verdicts_match_an_independent_welch_test(tmp_path: Path, measure: str) -> None:
+    """Claim (a) recomputed from the metrics files with csv + scipy.stats.ttest_ind: its verdict
+    on the AUC, and the final-success comparisons reported beside it."""
     root = write_grid(tmp_path / "tie", noisy_tie, houses=("house-I",))
     root2 = write_grid(tmp_path / "paper", paper_like, houses=("house-I",))
 
-    def final(grid: Path, method: str) -> list[float]:
+    def per_seed(grid: Path, method: str) -> list[float]:
         out = []
         for seed in (0, 1, 2):
             with (grid / f"{method}__house-I__{seed}" / "metrics.csv").open() as f:
                 rows = list(csv.DictReader(f))
-            out.append(float(np.mean([float(r["success_rate"]) for r in rows[-5:]])))
+            frames = np.array([float(r["frames"]) for r in rows])
+            success = np.array([float(r["success_rate"]) for r in rows])
+            if measure == "final":
+                out.append(float(np.mean(success[-5:])))
+            else:  # the area under the curve over the frames it spans, divided by the span
+                area = float(np.sum((success[1:] + success[:-1]) / 2 * np.diff(frames)))
+                out.append(area / (frames[-1] - frames[0]))
         return out
 
     verdicts = set()
     for grid in (root, root2):
         [a] = [c for c in check_claims(load_runs(grid)) if c.key == "a"]
+        checks = a.checks if measure == "auc" else a.beside
         for check, base in zip(
-            a.checks, ("nav-dqn", "nav-a2c", "nav-rbd-dqn", "nav-rbd-a2c"), strict=True
+            checks, ("nav-dqn", "nav-a2c", "nav-rbd-dqn", "nav-rbd-a2c"), strict=True
         ):
-            ours, theirs = final(grid, "gvdn-a"), final(grid, base)
+            ours, theirs = per_seed(grid, "gvdn-a"), per_seed(grid, base)
             test = stats.ttest_ind(ours, theirs, equal_var=False)
             if test.pvalue < 0.05:
                 expected = REPRODUCED if np.mean(ours) > np.mean(theirs) else NOT_REPRODUCED
@@ -273,3 +282,22 @@ def test_runs_that_record_spl_get_it_beside_success_and_a_figure(tmp_path: Path)
     final, spl = row.split(" | ")[1:3]
     assert float(spl.split()[0]) == pytest.approx(0.8 * float(final.split()[0]) / 100, abs=0.011)
     assert (grid / "figures" / "spl.png").is_file()
+
+
+def test_the_tcbot_reruns_caveats_stand_beside_the_claims_they_bear_on() -> None:
+    """The published TC-Bot rerun: its refresh dialogs off the frame budget, its warm start from
+    the script, its 10× learning rate and its borrowed baselines, read from the runs' configs."""
+    from gvdn.experiments.results.runs import load_run_set
+
+    run_set = load_run_set(Path(__file__).resolve().parents[2] / "docs" / "results")
+    [world] = [w for w in run_set.worlds if w.variant == "tcbot-dialog"]
+    claims = {c.key: c for c in check_claims(run_set.of(world), run_set.borrowed(world))}
+    a, b = " ".join(claims["a"].caveats), " ".join(claims["b"].caveats)
+    for text in (a, b):
+        assert "100 greedy dialogs after every 500 training dialogs, 20 % more dialogs" in text
+        assert "2,000 dialogs of the RBD script" in text and "lr 0.001 (paper 0.0001, ×10)" in text
+    assert any("not rerun" in c for c in claims["e"].caveats)
+    assert claims["c"].caveats == []
+    assert claims["a"].verdict == REPRODUCED  # on the AUC: 8 of 8
+    base = {c.key: c for c in check_claims(run_set.of(world.base), run_set.borrowed(world.base))}
+    assert base["a"].verdict == NOT_REPRODUCED and not base["a"].caveats

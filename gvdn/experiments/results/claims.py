@@ -1,6 +1,8 @@
 """The paper's five claims (a)–(e), checked per house on one world's runs with `stats`.
 
-(a) GVDN-A's final success above each of the four baselines; (b) GVDN-D's AUC above
+(a) GVDN-A's AUC above each of the four baselines' (its final success beside: every method
+ends at 97–100 % in the line-of-sight worlds, a ceiling at which final success cannot separate
+them, so the verdict rests on the area under the curve, which can); (b) GVDN-D's AUC above
 Nav-RBD-DQN's and GVDN-A's above Nav-RBD-A2C's, with the frames each needs to reach half the
 pair's best final success; (c) every method's AUC lower in house-II than in house-I;
 (d) successful dialogs of Nav-RBD-A2C and GVDN-A lower over the last 10 % of training than
@@ -65,6 +67,11 @@ class Claim:
     measure: str
     checks: list[Comparison] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    beside: list[Comparison] = field(default_factory=list)
+    """the same comparisons on a second measure, reported but not deciding the verdict"""
+    beside_measure: str = ""
+    caveats: list[str] = field(default_factory=list)
+    """what departs from the paper's setup and bears on this claim (`caveats_of`)"""
 
     @property
     def verdict(self) -> str:
@@ -80,17 +87,81 @@ def estimate(
     return Estimate(tuple(fn(r, column) for r in records))
 
 
-def check_claims(records: Sequence[RunRecord]) -> list[Claim]:
-    """The five claims (a)–(e) on the runs of one world."""
+def check_claims(records: Sequence[RunRecord], borrowed: Sequence[RunRecord] = ()) -> list[Claim]:
+    """The five claims (a)–(e) on the runs of one world (``borrowed``: those of its runs a
+    variant world takes from its base world), each with the caveats that bear on it."""
     runs = group(records)
     houses = houses_of(records)
-    return [
+    claims = [
         claim_gvdn_a_best(runs, houses),
         claim_learns_faster(runs, houses),
         claim_house_ii_harder(runs, methods_of(records)),
         claim_dialogs_decline(runs, houses),
         claim_lower_cost(runs, houses),
     ]
+    by_key = {c.key: c for c in claims}
+    for keys, text in caveats_of(records, borrowed):
+        for k in keys:
+            by_key[k].caveats.append(text)
+    return claims
+
+
+CLAIM_METHODS = {"a": ("gvdn-a", *BASELINES), "b": ("gvdn-d", "gvdn-a", "nav-rbd-dqn", "nav-rbd-a2c"),
+                 "c": (), "d": DECLINE_METHODS, "e": ("gvdn-d", "gvdn-a", *BASELINES)}  # fmt: skip
+"""the methods each claim compares ((c) compares each method with itself)"""
+LEARNING_CLAIMS = ("a", "b")
+"""the claims on how fast and how well the methods learn, which a change of what the dialog
+DQN learns from bears on"""
+
+
+def caveats_of(records: Sequence[RunRecord], borrowed: Sequence[RunRecord] = ()) -> list[tuple[tuple[str, ...], str]]:
+    """(the claims it bears on, the caveat) for each way the world's runs depart from the
+    paper's setup, read from the runs' config.toml: the dialog DQN's departures from paper A.2
+    (the replay refresh, with the extra dialogs it plays; the warm start; a learning rate or
+    minibatch other than the paper's), and runs borrowed from another world."""
+    from dataclasses import asdict
+
+    from gvdn.experiments.config import default_dialog_dqn, read_config
+
+    out: list[tuple[tuple[str, ...], str]] = []
+    lent = {r.path for r in borrowed}
+    learners = sorted({r.path for r in records if r.method in ("gvdn-d", "gvdn-a") and r.path not in lent})
+    configs = [read_config(p / "config.toml").dialog_dqn for p in learners if (p / "config.toml").is_file()]
+    if configs:
+        dq, paper = configs[0], default_dialog_dqn()
+        if any(c != dq for c in configs[1:]):
+            out.append((LEARNING_CLAIMS, "the learned-dialog runs of this world differ in their dialog DQN"))
+        if dq.refresh_every_dialogs:
+            share = dq.refresh_dialogs / dq.refresh_every_dialogs
+            out.append((LEARNING_CLAIMS, (
+                f"the replay refresh plays {dq.refresh_dialogs} greedy dialogs after every "
+                f"{dq.refresh_every_dialogs} training dialogs, {share * 100:.0f} % more dialogs (and a refill of "
+                f"{dq.refresh_dialogs} more at each new best), outside the frame budget: per frame, "
+                "the learned dialog gets more experience than the paper's")))  # fmt: skip
+        if dq.warm_start_dialogs:
+            out.append((LEARNING_CLAIMS, (
+                f"the warm start fills the dialog DQN's replay with {dq.warm_start_dialogs:,} dialogs "
+                "of the RBD script before training (no frames spent): the learned dialog starts by "
+                "imitating the script that Nav-RBD-DQN and Nav-RBD-A2C use")))  # fmt: skip
+        changed = [f"{k} {v:g} (paper {getattr(paper, k):g}, ×{v / getattr(paper, k):g})"
+                   for k, v in (("lr", dq.lr), ("batch_size", dq.batch_size)) if v != getattr(paper, k)]  # fmt: skip
+        if changed:
+            out.append((LEARNING_CLAIMS, "the dialog DQN's " + ", ".join(changed)))
+        other = [k for k, v in asdict(dq).items()
+                 if v != getattr(paper, k) and k not in ("lr", "batch_size", "refresh_every_dialogs",
+                                                         "warm_start_dialogs")]  # fmt: skip
+        if other:
+            shown = ", ".join(f"{k} = {getattr(dq, k)!r} (paper {getattr(paper, k)!r})" for k in other)
+            out.append((LEARNING_CLAIMS, f"the dialog DQN's other departures from paper A.2: {shown}"))
+    if borrowed:
+        names = sorted({r.method for r in borrowed}, key=lambda m: list(CLAIM_METHODS["e"]).index(m)
+                       if m in CLAIM_METHODS["e"] else 99)  # fmt: skip
+        keys = tuple(k for k, ms in CLAIM_METHODS.items() if set(ms) & set(names))
+        base = borrowed[0].world.name
+        out.append((keys, (
+            f"{', '.join(label(m) for m in names)}: the runs of `{base}`, not rerun: trained by other "
+            f"invocations (its reproduce.json), with the code of their day, not this world's")))  # fmt: skip
+    return out
 
 
 def _runs(runs: Runs, method: str, house: str) -> list[RunRecord]:
@@ -98,17 +169,25 @@ def _runs(runs: Runs, method: str, house: str) -> list[RunRecord]:
 
 
 def claim_gvdn_a_best(runs: Runs, houses: list[str]) -> Claim:
-    """(a) GVDN-A's final success is above every baseline's, in each house."""
+    """(a) GVDN-A's AUC is above every baseline's, in each house; final success beside.
+
+    Fig. 2's curves are what the claim reads, and final success cannot separate methods that
+    all end at 97–100 % (the line-of-sight worlds): the verdict is the AUC's."""
     claim = Claim(
         "a",
         "GVDN-A performed consistently better than the four baselines (Fig. 2)",
-        "final success (mean of the last 5 evaluations), per house",
+        "AUC of the success curve (mean success over training), per house; final success "
+        "(mean of the last 5 evaluations) beside, which does not decide: where every method "
+        "ends at 97–100 % it cannot separate them",
+        beside_measure="final success",
     )
     for house in houses:
-        a = estimate(_runs(runs, "gvdn-a", house))
+        ours = _runs(runs, "gvdn-a", house)
         for base in BASELINES:
-            b = estimate(_runs(runs, base, house))
-            claim.checks.append(compare(f"{house}: GVDN-A > {label(base)}", a, b))
+            theirs = _runs(runs, base, house)
+            name = f"{house}: GVDN-A > {label(base)}"
+            claim.checks.append(compare(name, estimate(ours, "auc"), estimate(theirs, "auc")))
+            claim.beside.append(compare(name, estimate(ours), estimate(theirs)))
     return claim
 
 

@@ -153,10 +153,38 @@ def _claims_header(worlds: Sequence[World]) -> list[str]:
     return ["| claim | " + " | ".join(w.title for w in worlds) + " |", "|---|" + "---|" * len(worlds)]
 
 
+def _beside_tally(claim: Claim) -> str:
+    verdicts = [c.verdict for c in claim.beside]
+    good, bad = verdicts.count(REPRODUCED), verdicts.count(NOT_REPRODUCED)
+    return f"{good} reproduced, {bad} not, {len(verdicts) - good - bad} inconclusive"
+
+
 def _claim_row(claim: Claim, per_world: Sequence[Claim]) -> str:
-    """A claim's bold row: its verdict and tally in each world."""
-    cells = [f"**{c.verdict}** ({_tally(c)})" for c in per_world]
+    """A claim's bold row: its verdict and tally in each world (and the tally on the measure
+    reported beside, and how many caveats bear on it)."""
+    cells = []
+    for c in per_world:
+        cell = f"**{c.verdict}** ({_tally(c)})"
+        if c.beside:
+            cell += f"; on {c.beside_measure}: {_beside_tally(c)}"
+        if c.caveats:
+            cell += f"; {len(c.caveats)} caveat{'s' if len(c.caveats) > 1 else ''}"
+        cells.append(cell)
     return f"| **({claim.key})** {claim.statement} | " + " | ".join(cells) + " |"
+
+
+def caveats_section(worlds: Sequence[World], claims: dict[World, list[Claim]]) -> list[str]:
+    """Markdown lines: each world's caveats, with the claims they bear on (none: no lines)."""
+    out: list[str] = []
+    for w in worlds:
+        texts: dict[str, list[str]] = {}
+        for c in claims[w]:
+            for text in c.caveats:
+                texts.setdefault(text, []).append(c.key)
+        if texts:
+            out += ["", f"Caveats of {w.title} (read from its runs' config.toml), beside the claims they bear on:", ""]
+            out += [f"- ({', '.join(keys)}) {text}" for text, keys in texts.items()]
+    return out
 
 
 def claims_summary(claims: dict[World, list[Claim]]) -> str:
@@ -181,6 +209,13 @@ def claims_table(claims: dict[World, list[Claim]]) -> str:
                 check = next((x for x in c.checks if x.label == name), None)
                 cells.append("—" if check is None else f"{check.verdict}: {check.numbers}")
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        beside = list(dict.fromkeys(x.label for c in per_world for x in c.beside))
+        for name in beside:
+            cells = []
+            for c in per_world:
+                check = next((x for x in c.beside if x.label == name), None)
+                cells.append("—" if check is None else f"{check.verdict}: {check.numbers}")
+            lines.append(f"| {name} (on {per_world[0].beside_measure}, not deciding) | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -196,7 +231,9 @@ def claims_detail(claims: Sequence[Claim]) -> str:
             "",
         ]
         lines += [f"- {x.label}: **{x.verdict}** — {x.evidence}" for x in c.checks]
+        lines += [f"- on {c.beside_measure} (not deciding): {x.label}: {x.verdict} — {x.evidence}" for x in c.beside]
         lines += [f"- {note}" for note in c.notes]
+        lines += [f"- caveat: {text}" for text in c.caveats]
     return "\n".join(lines[1:])
 
 
@@ -218,7 +255,7 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
     if not run_set.runs:
         raise ConfigError("no runs with a metrics.csv to report on")
     worlds = run_set.worlds
-    claims = {w: check_claims(run_set.of(w)) for w in worlds}
+    claims = {w: check_claims(run_set.of(w), run_set.borrowed(w)) for w in worlds}
     parts = [
         "# Results",
         "",
@@ -264,7 +301,7 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
     for w in worlds:
         parts += ["", f"### {w.title}", "", success_table(run_set.of(w))]
     parts += ["", "## The paper's claims, checked, world by world", "", RULE]
-    parts += ["", "In short:", "", claims_summary(claims)]
+    parts += ["", "In short:", "", claims_summary(claims), *caveats_section(worlds, claims)]
     parts += ["", "Every comparison:", "", claims_table(claims)]
     parts += ["", dialogs_section(run_set)]
     parts += ["", "## Per-world detail: the evidence behind each claim"]
