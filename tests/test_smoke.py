@@ -69,3 +69,24 @@ def test_no_module_of_the_package_imports_itself_in_a_circle() -> None:
                 if name.startswith("gvdn") and name not in packages:
                     graph.add_edge(module, name)
     assert list(nx.simple_cycles(graph)) == []
+
+
+def test_every_usage_line_is_one_line() -> None:
+    """argparse's usage lists every option and wraps over several lines; ours fits on one."""
+    import argparse
+
+    from gvdn.cli import build_parser
+
+    def parsers(p: argparse.ArgumentParser):  # type: ignore[no-untyped-def]
+        yield p
+        for action in p._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for child in action.choices.values():
+                    yield from parsers(child)
+
+    seen = 0
+    for p in parsers(build_parser()):
+        usage = p.format_usage()
+        assert usage.strip().count("\n") == 0 and len(usage) < 80, usage
+        seen += 1
+    assert seen > 12

@@ -31,12 +31,28 @@ COMMANDS = (
 )
 
 
+class OneLineUsage(argparse.HelpFormatter):
+    """A usage line that fits on one line: the positional and required arguments, then
+    ``[options]`` (``--help`` lists them all). argparse's own lists every option and wraps it
+    over several lines."""
+
+    def _format_usage(self, usage, actions, groups, prefix):  # type: ignore[no-untyped-def]
+        if usage is not None:
+            return super()._format_usage(usage, actions, groups, prefix)
+        shown = [a for a in actions if not a.option_strings or a.required]
+        text = super()._format_usage(None, shown, [], prefix).rstrip("\n")
+        if len(shown) < len(actions):
+            text += " [options]"
+        return " ".join(text.split()) + "\n\n"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     from gvdn import __version__
 
     parser = argparse.ArgumentParser(
         prog="gvdn",
+        formatter_class=OneLineUsage,
         description="Goal-oriented vision-and-dialog navigation (GVDN): houses, environments, "
         "agents and the paper's experiments.",
     )
@@ -45,7 +61,17 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
         importlib.import_module(f"gvdn.cli.{name}_cmd").add_parser(sub)
+    _one_line_usage(parser)
     return parser
+
+
+def _one_line_usage(parser: argparse.ArgumentParser) -> None:
+    """Give every parser and subparser, however deep, the `OneLineUsage` formatter."""
+    parser.formatter_class = OneLineUsage
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                _one_line_usage(child)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
