@@ -187,4 +187,12 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
 
 
 if __name__ == "__main__":
-    main()
+    from gvdn.errors import GvdnError
+
+    try:
+        main()
+    except GvdnError as exc:  # no house data, say: one line and exit status 2, not a traceback
+        import sys
+
+        print(f"ppo_vector.py: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        raise SystemExit(2) from None
