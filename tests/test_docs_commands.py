@@ -207,6 +207,41 @@ def _serve(cmd: str, clone: Path, env: dict[str, str], log: Path) -> str:
     return ""
 
 
+def _in_process(cmd: str, clone: Path, env: dict[str, str]) -> subprocess.CompletedProcess[str] | None:
+    """A plain ``gvdn ...`` command (no pipes or redirections) through `gvdn.cli.main` in this
+    process, in the clone with its environment: a new interpreter per command would spend most
+    of this test importing torch. None for any other command (it goes to bash)."""
+    words = cmd.split(maxsplit=1)
+    if not words or words[0] not in ("gvdn", ".venv/bin/gvdn") or re.search(r"[|<>;&`]", cmd):
+        return None
+    import contextlib
+    import io
+
+    from gvdn.cli import main
+
+    argv = shlex.split(_expand(cmd, env))[1:]
+    out, err = io.StringIO(), io.StringIO()
+    saved_env, saved_cwd = dict(os.environ), os.getcwd()
+    try:
+        os.environ.clear()
+        os.environ.update(env)
+        os.chdir(clone)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(argv)
+            except SystemExit as exc:  # argparse's errors and --help
+                code = exc.code if isinstance(exc.code, int) else 1
+    finally:
+        os.chdir(saved_cwd)
+        os.environ.clear()
+        os.environ.update(saved_env)
+    return subprocess.CompletedProcess(argv, code, out.getvalue(), err.getvalue())
+
+
+def _expand(cmd: str, env: dict[str, str]) -> str:
+    return re.sub(r"\$(\w+)|\$\{(\w+)\}", lambda m: env.get(m[1] or m[2], ""), cmd)
+
+
 def run_document(path: Path, root: Path) -> tuple[list[str], list[str]]:
     """Run a document's shell blocks in order; (failures, skipped with reasons)."""
     clone = _clone(root)
@@ -228,9 +263,9 @@ def run_document(path: Path, root: Path) -> tuple[list[str], list[str]]:
                     failures.append(f"{where}\n  ran: {what}\n  {problem}")
                 continue
             start = time.perf_counter()
-            proc = subprocess.run(["bash", "-c", f"set -euo pipefail; {what}"], cwd=clone, env=env,
-                                  stdin=subprocess.DEVNULL, capture_output=True, text=True,
-                                  timeout=TIMEOUT_S)  # fmt: skip
+            proc = _in_process(what, clone, env) or subprocess.run(
+                ["bash", "-c", f"set -euo pipefail; {what}"], cwd=clone, env=env, stdin=subprocess.DEVNULL,
+                capture_output=True, text=True, timeout=TIMEOUT_S)  # fmt: skip
             skipped.append(f"{where}  [{time.perf_counter() - start:.1f} s]")
             if os.environ.get("GVDN_DOCS_TRACE"):
                 print(where, proc.returncode, f"{time.perf_counter() - start:.1f} s", flush=True)
