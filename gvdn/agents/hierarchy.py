@@ -19,10 +19,10 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent, Transitions
 from gvdn.agents.memory import DialogMemory
-from gvdn.dialog.batch import DialogBatch, misled, play_lockstep
+from gvdn.dialog.batch import DialogBatch, play_lockstep
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
-from gvdn.dialog.session import DialogResult, DialogRewards, DialogSession, OperatorFactory
+from gvdn.dialog.session import DialogResult, DialogRewards, DialogSession, OperatorFactory, misled
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.commands import CommandQueues, decide
 from gvdn.errors import ConfigError

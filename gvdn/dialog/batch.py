@@ -41,7 +41,7 @@ from gvdn.dialog.operator import (
     representative_pose,
     room_masks,
 )
-from gvdn.dialog.session import DialogResult, DialogRewards, misled, turn_reward
+from gvdn.dialog.session import DialogResult, DialogRewards, turn_reward
 from gvdn.dialog.state import StateLayout, encode_turns, slot_bits, visible_categories
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES

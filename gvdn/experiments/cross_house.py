@@ -117,6 +117,7 @@ def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> 
     from gvdn.experiments.runner import load_run
     from gvdn.experiments.storage import atomic_write_text
     from gvdn.experiments.training import house_names
+    from gvdn.provenance import source_commit
 
     trainer = load_run(run_dir)
     files = eval_episodes(eval_houses)
@@ -129,7 +130,7 @@ def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> 
               "success_rate": round(result.success_rate, 6), "per_house": per_house,
               **{k: round(result.mean(k), 6) for k in ("spl", "navigation_error_m", "oracle_success")},
               "spl_per_house": spl_per_house(result, eval_houses),
-              **_rounded(result.dialog_summary()), "frames": trainer.frames}  # fmt: skip
+              **_rounded(result.dialog_summary()), "frames": trainer.frames, "commit": source_commit()}  # fmt: skip
     atomic_write_text(run_dir / UNSEEN_FILE, json.dumps(record, indent=1) + "\n")
     return record
 

@@ -16,7 +16,6 @@ with the folder's name, so a run filed under the wrong world is an error, not a 
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import tomllib
