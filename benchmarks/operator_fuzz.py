@@ -163,7 +163,7 @@ def separators_in_the_log(url: str, log: Path) -> dict[str, Any]:
         view = client.answer(view, strategy(dialog))
     try:
         names = {d.record["operator"]["name"] for d in read_log(log)}
-        readable = "ann\u2028bob" in names
+        readable = "ann\\u2028bob" in names  # kept, written visibly (client_text: the separator escaped)
     except Exception as exc:
         readable = f"{type(exc).__name__}: {exc}"  # type: ignore[assignment]
     return {"got": readable, "created": status}

@@ -72,6 +72,7 @@ def _sub(pattern: str, replacement: str) -> Callable[[str], str]:
 
 SHORTEN: list[tuple[str, Callable[[str], str]]] = [
     (r"\bgvdn train\b", _train),
+    (r"\bgvdn reproduce --experiment configs/cross-house-r2r", lambda c: c + " --quick --no-progress"),
     (r"\bgvdn reproduce\b(?!.*--backend ray)", _grid),
     (r"\bgvdn bench --train\b", lambda c: _drop("--frames", c.replace("--seeds 10", "--seeds 2"))
      + " --frames 1000 --methods nav-dqn gvdn-d"),
@@ -103,6 +104,7 @@ SKIP: list[tuple[str, str]] = [
     (r"benchmarks/bench_side_by_side\.py", "compares two source trees: needs the worktree of the line before"),
     (r"bench_two_trainers\.py --method gvdn-a", "the script of the line before, for another method: it runs once"),
     (r"operator_load\.py --sessions 200", "the script of the line before with more sessions: it runs once"),
+    (r"benchmarks/rescore_unseen\.py docs/results/cross-house\b", "re-scores the 18 published 8-house runs on 1,100 episodes each, minutes of work (tests/experiments/test_cross_house.py scores runs on unseen houses)"),
     (r"--experiment cross-house", "trains on 8 scans and tests on 4 others; tests/experiments/test_cross_house.py runs it with --quick"),
     (r"\bgvdn plot docs/results\b|--publish docs/results", "rewrites the committed results tree (tests/experiments/test_results_evidence.py does this on a copy)"),
     (r"--operator-log\b", "replays a log of people playing the operator, which only `gvdn operator` and people make (tests/web covers the replay)"),
