@@ -79,7 +79,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--json",
         action="store_true",
         help='print {"house", "single_env_steps_per_s", "batched": [{"n_envs", "steps_per_s", '
-        '"with_features_steps_per_s"}]} as JSON',
+        '"with_features_steps_per_s"}], "commit"} as JSON (with --train, the training figures '
+        'and "commit")',
     )
     p.set_defaults(run=run)
 

@@ -456,7 +456,7 @@ def test_bench_json_has_the_documented_shape(data_dir: Path) -> None:
     cmd = [sys.executable, "-m", "gvdn", "bench", "--json", "--seconds", "0.01"]
     cmd += ["--house", "house-I", "--n-envs", "1", "8", "--data-dir", str(data_dir)]
     out = json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout)
-    assert set(out) == {"house", "single_env_steps_per_s", "batched"} and out["house"] == "house-I"
+    assert set(out) == {"house", "single_env_steps_per_s", "batched", "commit"} and out["house"] == "house-I"
     assert out["single_env_steps_per_s"] > 0
     assert [b["n_envs"] for b in out["batched"]] == [1, 8]
     for b in out["batched"]:
