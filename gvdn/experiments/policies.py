@@ -35,7 +35,7 @@ the attribute of the same name on the agent)"""
 def policy_of(seed_state: dict[str, Any]) -> dict[str, Any]:
     """A policy from one seed's checkpoint state (`GroupTrainer.seed_states`): its frames and,
     per agent, its networks (no buffers, optimizers or generators)."""
-    from gvdn.experiments.runner import identity_of_dict
+    from gvdn.experiments.identity import identity_of_dict
 
     agents = [{k: v for k, v in agent.items() if k in NETWORKS} for agent in seed_state["agents"]]
     policy = {"format": POLICY_FORMAT, "version": 1, "frames": int(seed_state["frames"]),

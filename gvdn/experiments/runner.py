@@ -44,6 +44,7 @@ from gvdn.experiments.layout import (  # the run directory's names, once
     PENDING_FILE,
     VOCABULARY_FILE,
 )
+from gvdn.experiments.identity import check_identity, identity_of_dict
 from gvdn.experiments.locks import directory_locks
 from gvdn.experiments.policies import POLICY_FILE, load_policies, read_policy, write_policy
 from gvdn.experiments.metrics import METRIC_COLUMNS
@@ -306,51 +307,6 @@ def _load_state(run_dir: Path, config: ExperimentConfig) -> dict[str, Any] | Non
     return state
 
 
-IDENTITY_FIELDS = ("method", "house", "seed", "task.visual", "task.perception")
-"""what makes a checkpoint or policy one run's and no other's: the method, the house set,
-the seed, the features and the perception (``gvdn evaluate --house`` evaluates on other
-houses on purpose: it reads the run's own config first)"""
-
-
-def identity_of(config: ExperimentConfig) -> dict[str, Any]:
-    """The `IDENTITY_FIELDS` of a config, as plain values."""
-    from gvdn.experiments.config import to_dict
-
-    return {"method": config.method, "house": config.house, "seed": config.seed,
-            "task.visual": config.task.visual,
-            "task.perception": to_dict(config.task.perception)}  # fmt: skip
-
-
-def identity_of_dict(data: dict[str, Any]) -> dict[str, Any] | None:
-    """`identity_of` a config stored in a checkpoint (None if it does not read as one)."""
-    from gvdn.experiments.config import migrate, saved_config
-
-    try:
-        return identity_of(saved_config(migrate(dict(data))))
-    except (GvdnError, TypeError, ValueError, KeyError):
-        return None
-
-
-def check_identity(path: Path, stored: dict[str, Any] | None, config: ExperimentConfig) -> None:
-    """Refuse a checkpoint or policy at ``path`` recording another run than ``config``,
-    naming every field that differs (nothing to compare: nothing refused)."""
-    if stored is None:
-        return
-    run = identity_of(config)
-    differ = [f"{k} {_short(stored.get(k))} (config.toml: {_short(run[k])})"
-              for k in IDENTITY_FIELDS if k in stored and stored[k] != run[k]]  # fmt: skip
-    if differ:
-        raise CheckpointError(
-            f"{path}: it is not this run's: it records {'; '.join(differ)}; "
-            "train or evaluate it from its own run directory"
-        )
-
-
-def _short(value: Any) -> str:
-    """A field's value in a message: a perception by its differing parts, else as is."""
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{k}={v}" for k, v in value.items()) + "}"
-    return repr(value) if isinstance(value, str) else str(value)
 
 
 def _tensors(state: Any) -> Any:
