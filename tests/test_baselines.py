@@ -1,4 +1,4 @@
-"""The scripted baselines, scored by the evaluation path of trained runs (SPEC §16)."""
+"""The scripted baselines, scored by the evaluation path of trained runs (docs/benchmark.md, "Scripted baselines")."""
 
 from __future__ import annotations
 

@@ -18,7 +18,7 @@ from gvdn.agents.base import LearnsNothing
 UNIFORM_MOVES = (0, 1, 2, 3, 4)
 """left, right, up, down, forward, each equally likely"""
 FORWARD_MOVES = (0, 1, 4, 4, 4)
-"""left, right, forward, forward, forward: the ask-new-viewpoint script's moves (SPEC §16)"""
+"""left, right, forward, forward, forward: the ask-new-viewpoint script's moves (docs/benchmark.md, "Scripted baselines")"""
 
 
 class RandomMoves(LearnsNothing):

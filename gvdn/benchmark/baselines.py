@@ -1,4 +1,4 @@
-"""Scripted baselines of the benchmark (SPEC §16; docs/benchmark.md "Scripted baselines").
+"""Scripted baselines of the benchmark (docs/benchmark.md, "Scripted baselines").
 
 * ``random``: a move drawn uniformly from the five, never asks.
 * ``ask-new-viewpoint``: asks at every viewpoint where no dialog has failed yet (the rule

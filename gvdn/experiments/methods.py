@@ -2,7 +2,7 @@
 
 An extension is named after its base method: ``gvdn-a+memory`` is GVDN-A with the dialog
 memory in the central state (`gvdn.agents.memory`). Extensions are ours, not the paper's:
-they carry their own names and the paper's six keep the paper's definition (SPEC §16).
+they carry their own names and the paper's six keep the paper's definition (docs/agents.md, "Our extensions").
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Named sets of houses: R2R's scan split (SPEC §16, docs/data.md "House sets").
+"""Named sets of houses: R2R's scan split (docs/data.md, "House sets").
 
 R2R trains on 61 scans, validates on 11 it never saw (``val unseen``) and tests on 18 more;
 the split is the ``split`` column of the sstk metadata (`gvdn.world.loaders.scan_splits`).

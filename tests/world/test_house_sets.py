@@ -1,4 +1,4 @@
-"""R2R's scan split as named house sets (SPEC §16): committed, checked against the metadata."""
+"""R2R's scan split as named house sets (docs/data.md, "House sets"): committed, checked against the metadata."""
 
 from __future__ import annotations
 
