@@ -22,7 +22,7 @@ from gvdn.envs.rewards import NavigationRewards
 from gvdn.envs.rules import DIALOG_UNJUDGED, EpisodeRules, World
 from gvdn.errors import ConfigError
 from gvdn.world.house import House
-from gvdn.world.navigation import ACTION_NOISE, N_MOVES, draw_noise, step_poses
+from gvdn.world.navigation import ACTION_NOISE, N_MOVES, step_poses
 from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import MAX_STEPS, Target
 
@@ -135,11 +135,6 @@ class BatchedNavigation:
         self.poses[:] = poses
         self.steps[:] = 0
         self.nav_steps[:] = 0
-
-    def noise_ok(self) -> NDArray[np.bool_] | None:
-        """Which robots' actions succeed this step: one uniform per robot from its stream
-        (`gvdn.world.navigation.draw_noise`)."""
-        return draw_noise(self.rngs, self.per_stream, self.noise)
 
     def step(
         self,

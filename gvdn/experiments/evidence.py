@@ -59,11 +59,6 @@ README_TABLE = re.compile(
 """a README block that quotes a table of a RESULTS.md (the path is relative to the README)"""
 
 
-def is_tree(path: Path) -> bool:
-    """Whether ``path`` is laid out as a results tree (it has a ``runs/`` folder)."""
-    return (path / RUNS_DIR).is_dir()
-
-
 def find_trees(root: Path) -> list[Path]:
     """Every results tree under ``root`` that has a RESULTS.md, sorted."""
     return sorted(p.parent for p in root.rglob(REPORT_FILE) if p.parent.is_dir())

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from gvdn.errors import DataError
-from gvdn.world.files import DATA_LIMIT, read_json, read_limited, read_text
+from gvdn.world.files import DATA_LIMIT, read_limited, read_text
 
 # Matterport's one-letter region codes (Matterport3D data_organization.md), labelled with the
 # strings mele's file uses for them.
@@ -72,11 +72,6 @@ CLASSIFICATION_LABELS: dict[int, str] = {
 NO_LABEL = "no label"
 
 
-def read_cvdn_regions(path: Path, scan: str) -> dict[str, int]:
-    """Return viewpoint → region index for one scan from CVDN's house_region_to_panorama.json."""
-    return cvdn_regions(read_json(path), path, scan)
-
-
 def cvdn_regions(data: Any, path: Path, scan: str) -> dict[str, int]:
     """One scan's viewpoint → region index from the parsed CVDN file (``path`` for errors)."""
     if not isinstance(data, dict) or scan not in data:
@@ -108,11 +103,6 @@ def read_panorama_to_region(path: Path) -> dict[str, tuple[int, str]]:
         except ValueError:
             raise DataError(f"{path}:{n}: region index {fields[2]!r} is not an integer") from None
     return out
-
-
-def read_classification_labels(image_list: Path, label_list: Path, scan: str) -> dict[str, str]:
-    """Return viewpoint → label for one scan from the region-classification task lists."""
-    return read_classification_index(image_list, label_list).get(scan, {})
 
 
 def read_classification_index(image_list: Path, label_list: Path) -> dict[str, dict[str, str]]:

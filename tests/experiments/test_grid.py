@@ -201,7 +201,9 @@ def test_a_quick_narrowed_reproduce_takes_minutes_not_more(tmp_path: Path) -> No
 
 
 def test_a_dead_worker_is_charged_to_the_groups_it_left_marked(tmp_path: Path) -> None:
-    from gvdn.experiments.grid import RUNNING_FILE, _after_crash, _Job, group_jobs
+    from gvdn.experiments.grid import RUNNING_FILE, group_jobs
+    from gvdn.experiments.grid.local_backend import _after_crash
+    from gvdn.experiments.grid.plan import _Job
 
     jobs = [_Job(c, tmp_path / c.method, c.method) for c in TINY.configs()]
     for job in jobs:

@@ -30,14 +30,12 @@ No module of the grid imports torch at the top: spawned workers set their thread
 """
 
 from gvdn.errors import DependencyNotInstalled
-from gvdn.experiments.grid.local_backend import _after_crash
 from gvdn.experiments.grid.plan import (
     EventCallback,
     GridEvent,
     GridPlan,
     GridResult,
     RunOutcome,
-    _Job,
     group_jobs,
     plan_grid,
     run_name,
@@ -88,8 +86,6 @@ __all__ = [
     "GridResult",
     "GridSpec",
     "RunOutcome",
-    "_Job",
-    "_after_crash",
     "check_backend",
     "check_houses",
     "default_workers",
