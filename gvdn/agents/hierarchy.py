@@ -23,6 +23,7 @@ from gvdn.dialog.batch import DialogBatch, play_lockstep
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
 from gvdn.dialog.session import DialogResult, DialogRewards, DialogSession, OperatorFactory, misled
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.commands import CommandQueues, decide
 from gvdn.errors import ConfigError
@@ -60,6 +61,8 @@ class DialogOutcome:
     """dialogs per seed"""
     misled: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     """per robot: the operator settled on a room that is not the robot's (its commands mislead)"""
+    repeats: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """per robot: its turns that repeat an act it already said in the dialog"""
     results: dict[int, DialogResult] = field(default_factory=dict)
     """robot → its dialog, with the transcript (only when the coordinator records)"""
 
@@ -114,7 +117,7 @@ class Coordinator:
         )
         self.dialog_rewards = dialog_rewards or DialogRewards()
         self.operator_factory = operator_factory
-        if operator_factory is not None and (len(envs.houses) > 1 or vocabulary not in (None, envs.house.vocabulary)):
+        if operator_factory is not None and (len(envs.houses) > 1 or vocabulary not in (None, dialog_vocabulary(envs.house, self.operator.vocabulary))):
             raise ConfigError("other operators (logged people) play dialogs of one house in its own vocabulary")
         self.pose_offset = envs.rules.pose_offset
         offsets = envs.rules.viewpoint_offset()
@@ -181,7 +184,7 @@ class Coordinator:
         robots = np.flatnonzero(asked)
         outcome = DialogOutcome(asked, np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64),
                                 np.bincount(self.seeds[robots], minlength=self.n_seeds),
-                                np.zeros(n, dtype=bool))  # fmt: skip
+                                np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64))  # fmt: skip
         if robots.size == 0:
             return outcome
         if self.dialog is None:
@@ -221,6 +224,7 @@ class Coordinator:
             outcome.success[mine] = batch.success[mine]
             outcome.turns[mine] = batch.turn[mine]
             outcome.misled[mine] = misled(batch.believed[mine], batch.true_room[mine])
+            outcome.repeats[mine] = batch.repeats[mine]
             for r in mine.tolist():
                 if batch.n_commands[r]:
                     self.queues.push(r, batch.commands[r, : batch.n_commands[r]])
@@ -253,6 +257,7 @@ class Coordinator:
             result = session.result()
             outcome.success[r], outcome.turns[r] = result.success, result.turns
             outcome.misled[r] = result.misled
+            outcome.repeats[r] = result.repeated_turns
             if result.commands:
                 self.queues.push(r, result.commands)
             outcome.results[r] = result

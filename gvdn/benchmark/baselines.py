@@ -79,7 +79,7 @@ def score_baseline(
     from gvdn.agents.rule_dialog import RuleDialogAgent
     from gvdn.agents.scripted import RandomMoves
     from gvdn.benchmark import SET_SPLITS, set_episodes, world_episodes
-    from gvdn.dialog.vocabulary import union_vocabulary
+    from gvdn.dialog.vocabulary import dialog_vocabulary
     from gvdn.experiments.config import ExperimentConfig
     from gvdn.experiments.evaluation import evaluation_set, run_episodes
     from gvdn.experiments.training import build_world, house_names
@@ -96,7 +96,7 @@ def score_baseline(
         chosen = world_episodes(world, set_episodes(field))
     else:
         chosen = evaluation_set(world, config.eval_seed, episodes or config.eval_episodes)
-    vocabulary = union_vocabulary(world.houses)
+    vocabulary = dialog_vocabulary(world.houses, config.operator.vocabulary)
     dialog = None
     if spec.dialog != "none":
         visible = None
@@ -104,7 +104,7 @@ def score_baseline(
             from gvdn.dialog.ceiling import best_informs
 
             def visible(house: Any, v: int) -> list[str]:
-                return best_informs(house, v, config.task.perception) or []
+                return best_informs(house, v, config.task.perception, vocabulary) or []
 
         dialog = RuleDialogAgent(list(world.houses), len(seeds), config.rule_dialog, visible=visible,
                                  vocabulary=vocabulary, perception=config.task.perception)  # fmt: skip

@@ -184,15 +184,41 @@ def add_tcbot_options(parser: Any) -> None:
     parser.add_argument("--intent-error", type=_probability, metavar="P",
                         help="operator.intent_error: probability that the operator mishears the act "
                         "(default 0)")
+    add_operator_option(parser, "operator.mode: who answers the robot's dialogs in training")
+
+
+def add_operator_option(parser: Any, purpose: str) -> None:
+    """``--operator simulated|person`` (docs/dialog.md §11)."""
+    from gvdn.dialog.operator import MODES, PERSON_NOISE
+
+    parser.add_argument("--operator", choices=MODES, metavar="|".join(MODES),
+                        help=f"{purpose}: the paper's simulated operator, or a person-like one that "
+                        "answers a repeated sentence with you_just_said and mishears objects and acts "
+                        f"at {PERSON_NOISE:g} unless --slot-error/--intent-error say otherwise")  # fmt: skip
+
+
+def operator_overrides(args: Any) -> dict[str, Any]:
+    """The ``[operator]`` fields of ``--operator`` (person: also TC-Bot's noise, `PERSON_NOISE`)
+    and of ``--slot-error``/``--intent-error`` where the parser has them."""
+    from gvdn.dialog.operator import PERSON, PERSON_NOISE
+
+    out: dict[str, Any] = {}
+    mode = getattr(args, "operator", None)
+    if mode is not None:
+        out["mode"] = mode
+        if mode == PERSON:
+            out.update(slot_error=PERSON_NOISE, intent_error=PERSON_NOISE)
+    for key, flag in (("slot_error", "slot_error"), ("intent_error", "intent_error")):
+        if getattr(args, flag, None) is not None:
+            out[key] = getattr(args, flag)
+    return out
 
 
 def tcbot_overrides(args: Any) -> dict[str, Any]:
     """The ``dialog_dqn`` and ``operator`` overrides of `add_tcbot_options`'s flags."""
     dialog = {k: v for k, v in (("warm_start_dialogs", args.warm_start),
                                 ("refresh_every_dialogs", args.refresh_every)) if v is not None}
-    operator = {k: v for k, v in (("slot_error", args.slot_error),
-                                  ("intent_error", args.intent_error)) if v is not None}  # fmt: skip
-    return {"dialog_dqn": dialog or None, "operator": operator or None}
+    return {"dialog_dqn": dialog or None, "operator": operator_overrides(args) or None}
 
 
 def _non_negative_int(text: str) -> int:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
-from gvdn.cli.common import int_in, positive_int, print_json, seed
+from gvdn.cli.common import add_operator_option, int_in, positive_int, print_json, seed
 from gvdn.provenance import source_commit
 
 if TYPE_CHECKING:
@@ -41,6 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "(docs/operator.md, 'Replay'); the simulated operator answers what the log cannot",
     )
     p.add_argument("--replay-seed", type=seed, default=0, help="seed of the replay's draws")
+    add_operator_option(p, "who answers the robot (default: the operator the run trained with)")
     p.set_defaults(run=run)
 
 
@@ -56,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
     if args.baseline is not None:
         return _baseline(args)
     trainer = load_run(args.run_dir)
+    _answer_with(trainer, args)
     replay = _replay(args, trainer)
     if isinstance(args.episodes, str):
         return _benchmark(args, trainer, replay)
@@ -88,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
         **{k: result.mean(k) for k in ("spl", "navigation_error_m", "oracle_success")},
         **result.dialog_summary(),
     }
+    summary["operator"] = "replayed" if replay is not None else trainer.config.operator.mode
     if replay is not None:
         summary["operator_log"] = str(args.operator_log)
         summary["replay"] = replay.stats.as_dict()
@@ -114,6 +117,23 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _answer_with(trainer: object, args: argparse.Namespace) -> None:
+    """``--operator``: the run's agents face that operator (its mode and, for ``person``,
+    TC-Bot's noise); the run's vocabulary stays, since its dialog agent was built on it."""
+    from dataclasses import replace
+
+    from gvdn.cli.common import operator_overrides
+    from gvdn.errors import ConfigError
+
+    fields = operator_overrides(args)
+    if not fields:
+        return
+    if args.operator_log is not None:
+        raise ConfigError("--operator-log is the operator: drop --operator")
+    config = trainer.config  # type: ignore[attr-defined]
+    trainer.config = replace(config, operator=replace(config.operator, **fields))  # type: ignore[attr-defined]
+
+
 def _dialog_words(summary: dict[str, float]) -> str:
     """``, dialogs succeeded 0.76, misled 0.12, 4.2 turns each`` (empty without dialogs)."""
     if summary["dialog_success"] != summary["dialog_success"]:
@@ -125,6 +145,7 @@ def _dialog_words(summary: dict[str, float]) -> str:
 def _baseline(args: argparse.Namespace) -> int:
     """``--baseline NAME``: a scripted policy on ``--house`` by the evaluation path of runs."""
     from gvdn.benchmark.baselines import baseline_record, score_baseline
+    from gvdn.cli.common import operator_overrides
     from gvdn.errors import ConfigError
     from gvdn.experiments.metrics import wilson_interval
     from gvdn.experiments.training import house_names
@@ -133,13 +154,24 @@ def _baseline(args: argparse.Namespace) -> int:
         raise ConfigError("--baseline needs --house (a house, houses joined by commas, or a set: r2r-val-unseen)")
     if args.operator_log or isinstance(args.episodes, str):
         raise ConfigError("--baseline plays the simulated operator on --house's episodes: drop --operator-log and --episodes FILE")
-    result = score_baseline(args.baseline, args.house, seeds=range(args.seeds), episodes=args.episodes)
+    config = None
+    fields = operator_overrides(args)
+    if fields:  # --operator person: the script faces the person-like operator
+        from dataclasses import replace
+
+        from gvdn.experiments.config import ExperimentConfig
+
+        config = ExperimentConfig()
+        config = replace(config, operator=replace(config.operator, **fields))
+    result = score_baseline(args.baseline, args.house, seeds=range(args.seeds), episodes=args.episodes,
+                            config=config)  # fmt: skip
     record = baseline_record(result, args.seeds, house_names(args.house))
     k, n = int(result.success.sum()), len(result.success)
     low, high = wilson_interval(k, n)
     summary = {"baseline": args.baseline, "house": args.house, "seeds": args.seeds,
                "episodes": record["episodes"], "success_rate": k / n, "ci95": [round(low, 4), round(high, 4)],
                **{k: result.mean(k) for k in ("spl", "navigation_error_m", "oracle_success")},
+               "operator": config.operator.mode if config else "simulated",
                **result.dialog_summary(), "per_seed": record["seeds"]}  # fmt: skip
     if args.json:
         print_json({"summary": summary})

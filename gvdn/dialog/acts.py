@@ -83,9 +83,10 @@ def action_names(vocabulary: Sequence[str]) -> tuple[str, ...]:
     return tuple(a.name for a in robot_actions(vocabulary))
 
 
-def house_actions(house: Any) -> tuple[tuple[DialogAct, ...], tuple[str, ...]]:
-    """The feasible actions of a house and their names, built once and cached on the house."""
-    if "dialog_actions" not in house.cache:
-        acts = robot_actions(house.vocabulary)
-        house.cache["dialog_actions"] = (acts, tuple(a.name for a in acts))
-    return house.cache["dialog_actions"]
+def house_actions(house: Any, vocabulary: Sequence[str]) -> tuple[tuple[DialogAct, ...], tuple[str, ...]]:
+    """The feasible actions over a house's dialog vocabulary and their names, cached on the house."""
+    key = ("dialog_actions", tuple(vocabulary))
+    if key not in house.cache:
+        acts = robot_actions(vocabulary)
+        house.cache[key] = (acts, tuple(a.name for a in acts))
+    return house.cache[key]

@@ -24,11 +24,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTS, DialogAct, robot_actions
+from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTLESS_ROBOT_ACTS, SLOTS, DialogAct, robot_actions
 from gvdn.dialog.hearing import BatchHearing
 from gvdn.dialog.operator import (
     CLOSING,
     COMMANDS,
+    PERSON,
     REPEAT,
     REPLY_ACTS,
     YOU_JUST_SAID,
@@ -43,6 +44,7 @@ from gvdn.dialog.operator import (
 )
 from gvdn.dialog.session import DialogResult, DialogRewards, turn_reward
 from gvdn.dialog.state import StateLayout, encode_turns, slot_bits, visible_categories
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES
 from gvdn.world.perception import Perception, make_perception
@@ -73,9 +75,10 @@ def dialog_tables(
     vocabulary: tuple[str, ...] | None = None,
     perception: str | Perception | None = None,
 ) -> HouseDialogTables:
-    """The house's batched-operator tables over a vocabulary (default: the house's own; a run
-    across houses uses the union of theirs) and what a perception sees, cached on the house."""
-    vocabulary = house.vocabulary if vocabulary is None else tuple(vocabulary)
+    """The house's batched-operator tables over a vocabulary (default: the house's own under the
+    objects rule; a run across houses uses the union of theirs) and what a perception sees,
+    cached on the house."""
+    vocabulary = dialog_vocabulary(house) if vocabulary is None else tuple(vocabulary)
     perception = make_perception(perception)
     key = ("dialog_tables", vocabulary, perception)
     if key in house.cache:
@@ -137,7 +140,8 @@ class DialogBatch:
         self.config = config or OperatorConfig()
         self.rewards = rewards or DialogRewards()
         self.record = record
-        self.vocabulary = house.vocabulary if vocabulary is None else tuple(vocabulary)
+        self.vocabulary = (dialog_vocabulary(house, self.config.vocabulary) if vocabulary is None
+                           else tuple(vocabulary))  # fmt: skip
         self.acts = robot_actions(self.vocabulary)
         self.names = tuple(a.name for a in self.acts)
         self.viewpoint_offset = viewpoint_offset
@@ -168,6 +172,14 @@ class DialogBatch:
         self.stream = np.zeros(m, dtype=np.int64)
         """each row's random stream (its seed in a group): what the operator mishears"""
         self.true_room = np.zeros(m, dtype=np.int64)
+        self.person = self.config.mode == PERSON
+        """the person-like operator: a repeated sentence is answered ``you_just_said``"""
+        self.said = np.zeros((m, len(self.acts) if self.person else 0), dtype=bool)
+        """(rows, actions): what the operator heard each row's robot say (person-like only)"""
+        self.spoken = np.zeros((m, len(self.acts)), dtype=bool)
+        """(rows, actions): what each row's robot said in its dialog (any operator)"""
+        self.repeats = np.zeros(m, dtype=np.int64)
+        """each row's robot turns that repeat an act it already said in this dialog"""
         self.total_reward = np.zeros(m)
         self.vectors = np.zeros((m, self.layout.dim), dtype=np.float32)
         self.history: list[list[str]] = [[] for _ in range(m)]
@@ -201,6 +213,9 @@ class DialogBatch:
         self.true_room[rows] = [self.house.viewpoints[v].region for v in viewpoints]
         self.candidates[rows] = True
         self.informed[rows] = False
+        self.said[rows] = False
+        self.spoken[rows] = False
+        self.repeats[rows] = 0
         self.op_act[rows] = -1
         self.op_slots[rows] = 0
         self.turn[rows] = 0
@@ -222,6 +237,8 @@ class DialogBatch:
     def step(self, rows: NDArray[np.int64], actions: NDArray[np.int64]) -> NDArray[np.float64]:
         """Play one robot act in each of ``rows`` (all still running); return each reward."""
         t = self.tables
+        self.repeats[rows] += self.spoken[rows, actions]
+        self.spoken[rows, actions] = True
         kind = t.kind[actions]
         category = t.category[actions]
         heard_kind, heard_category = kind, category
@@ -233,6 +250,10 @@ class DialogBatch:
             self.candidates[narrowed] &= t.room_has[heard_category[informs]]
         n_left = self.candidates[rows].sum(axis=1)
         code = reply_code(heard_kind, n_left)
+        if self.person:
+            heard = np.where(informs, len(SLOTLESS_ROBOT_ACTS) + heard_category, heard_kind)
+            code = np.where(self.said[rows, heard], YOU_JUST_SAID, code)
+            self.said[rows, heard] = True
         self._reply(rows, code)
         self.turn[rows] += 1
         over = dialog_over(self.ended_by_operator[rows], self.turn[rows], self.config.max_turns)

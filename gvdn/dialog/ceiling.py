@@ -16,11 +16,13 @@ decides whether the operator has commands to give).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from gvdn.dialog.operator import commands_table, room_masks
 from gvdn.dialog.state import visible_categories
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.world.house import House
 from gvdn.world.navigation import pose_index
 from gvdn.world.perception import Perception, make_perception
@@ -40,14 +42,21 @@ def probe_pose(viewpoint: int) -> int:
     return pose_index(viewpoint, PROBE_HEADING, PROBE_ELEVATION)
 
 
-def best_informs(house: House, viewpoint: int, perception: str | Perception | None = None) -> list[str] | None:
+def best_informs(
+    house: House,
+    viewpoint: int,
+    perception: str | Perception | None = None,
+    vocabulary: Sequence[str] | None = None,
+) -> list[str] | None:
     """The shortest list of categories to inform that leaves the operator the robot's room
-    alone, informing only categories seen there that the map places in that room (None when
-    no such list exists)."""
+    alone, informing only categories of the dialog vocabulary (default: the house's, objects
+    rule) seen there that the map places in that room (None when no such list exists)."""
     room = house.viewpoints[viewpoint].region
     masks = room_masks(house)
     own = 1 << room
-    useful = [c for c in visible_categories(house, viewpoint, perception) if masks.get(c, 0) & own]
+    sayable = set(dialog_vocabulary(house) if vocabulary is None else vocabulary)
+    useful = [c for c in visible_categories(house, viewpoint, perception)
+              if c in sayable and masks.get(c, 0) & own]  # fmt: skip
     frontier: dict[int, list[str]] = {(1 << len(house.rooms)) - 1: []}
     seen = set(frontier)
     while frontier:
@@ -75,14 +84,18 @@ class CeilingDialog:
 
 
 def ceiling_dialogs(
-    house: House, target: Target, perception: str | Perception | None = None
+    house: House,
+    target: Target,
+    perception: str | Perception | None = None,
+    vocabulary: Sequence[str] | None = None,
 ) -> list[CeilingDialog]:
-    """The ceiling at every probe viewpoint (`probe_viewpoints`) for ``target``."""
+    """The ceiling at every probe viewpoint (`probe_viewpoints`) for ``target``, informing
+    only the dialog ``vocabulary`` (default: the house's, objects rule)."""
     perception = make_perception(perception)
     _, lengths = commands_table(house, target)
     out = []
     for v in probe_viewpoints(house):
-        informs = best_informs(house, v, perception)
+        informs = best_informs(house, v, perception, vocabulary)
         success = informs is not None and bool(lengths[probe_pose(v)] > 0)
         out.append(CeilingDialog(v, success, tuple(informs or ()) if success else ()))
     return out

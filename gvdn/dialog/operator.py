@@ -32,7 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.dialog.acts import ROBOT_ACTS, DialogAct
-from gvdn.errors import check_ranges
+from gvdn.dialog.vocabulary import OBJECTS, check_rule
+from gvdn.errors import FieldError, check_ranges
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, pose_index, transitions
 from gvdn.world.paths import UNREACHABLE, optimal_actions
@@ -40,6 +41,12 @@ from gvdn.world.task import Target
 
 MAX_COMMANDS = 3
 MAX_TURNS = 20
+SIMULATED, PERSON = "simulated", "person"
+MODES = (SIMULATED, PERSON)
+"""the operator modes of `OperatorConfig.mode` (a replayed log is the third operator: `gvdn.dialog.replay`)"""
+PERSON_NOISE = 0.05
+"""the slot and intent error of ``--operator person`` (TC-Bot's usual ``--slot_err_prob`` and
+``--intent_err_prob``: a person mishears too)"""
 REPRESENTATIVE_HEADING = 0
 REPRESENTATIVE_ELEVATION = 1
 
@@ -59,10 +66,20 @@ class OperatorConfig:
     intent_error: float = 0.0
     """probability that the act the operator hears is replaced by a random robot act (TC-Bot's
     ``--intent_err_prob``; 0: the paper's semantic level)"""
+    mode: str = SIMULATED
+    """who answers: ``simulated`` (the paper's operator, A.2) or ``person`` (a person-like one:
+    a repeated sentence gets ``you_just_said``; `PersonLikeOperator`, docs/dialog.md §11)"""
+    vocabulary: str = OBJECTS
+    """which labels the robot can say and the operator's map holds: ``objects`` (only objects a
+    person can place, `gvdn.dialog.vocabulary`) or ``reverie`` (every REVERIE label, as runs
+    made before it; a saved config without this key is read so)"""
 
     def __post_init__(self) -> None:
         check_ranges(self, max_commands=">= 1", max_turns=">= 1", slot_error="[0, 1]",
                      intent_error="[0, 1]")  # fmt: skip
+        check_rule(self.vocabulary)
+        if self.mode not in MODES:
+            raise FieldError("mode", f"must be one of {', '.join(MODES)}, got {self.mode!r}")
 
     @property
     def mishears(self) -> bool:
@@ -265,3 +282,31 @@ class Operator:
         self.done = True
         label = self.house.rooms[room].name
         return DialogAct("inform", {"room": label, "commands": tuple(self.commands)})
+
+
+@dataclass
+class PersonLikeOperator(Operator):
+    """The simulated operator as a person would answer (``mode = "person"``, docs/dialog.md §11).
+
+    It reads only what the robot's sentence says and names a room only when the objects said so
+    far fit exactly one room of the plan as drawn, the simulated operator's rule, since the page
+    draws the same map over the same vocabulary. Where a person differs from the paper's
+    operator: a sentence the robot already said in this dialog is answered ``you_just_said``
+    (the simulated operator answers a repeated inform with ``request(object)`` again, which a
+    learned dialog can repeat until the turn limit). ``--operator person`` also turns on
+    TC-Bot's mishearing (`PERSON_NOISE`). `gvdn.dialog.batch.DialogBatch` plays the same rule.
+    """
+
+    said: set[str] = field(default_factory=set)
+    """the names of what the operator heard the robot say in this dialog"""
+
+    def _answer(self, act: DialogAct) -> DialogAct:
+        if act.name in self.said:
+            return operator_act("you_just_said", self.last_act)
+        self.said.add(act.name)
+        return super()._answer(act)
+
+
+def operator_class(config: OperatorConfig) -> type[Operator]:
+    """The operator of a config's mode (simulated or person-like)."""
+    return PersonLikeOperator if config.mode == PERSON else Operator

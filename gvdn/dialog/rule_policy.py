@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.errors import check_ranges
 
 
@@ -144,7 +145,7 @@ def rule_scripts(
     from gvdn.dialog.acts import action_names
 
     houses = list(houses) if isinstance(houses, list | tuple) else [houses]
-    vocab = houses[0].vocabulary if vocabulary is None else tuple(vocabulary)
+    vocab = dialog_vocabulary(houses[0]) if vocabulary is None else tuple(vocabulary)
     names = action_names(vocab)
     known = set(vocab)
     scripts = [

@@ -22,8 +22,9 @@ from numpy.typing import NDArray
 
 from gvdn.dialog.acts import DialogAct, house_actions
 from gvdn.dialog.hearing import hear_act
-from gvdn.dialog.operator import Operator, OperatorConfig, dialog_over
+from gvdn.dialog.operator import Operator, OperatorConfig, dialog_over, operator_class
 from gvdn.dialog.state import DialogState
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.errors import check_ranges
 from gvdn.world.house import House
 from gvdn.world.perception import Perception, make_perception
@@ -84,6 +85,12 @@ class DialogResult:
         """The operator settled on another room than the robot's (`misled`)."""
         return bool(misled(self.believed_room, self.true_room))
 
+    @property
+    def repeated_turns(self) -> int:
+        """The robot's turns that repeat an act it already said in this dialog."""
+        said = [act.name for speaker, act in self.transcript if speaker == "robot"]
+        return len(said) - len(set(said))
+
 
 @dataclass(frozen=True)
 class Turn:
@@ -115,9 +122,10 @@ class DialogSession:
         self.config = config or OperatorConfig()
         self.rewards = rewards or DialogRewards()
         self.perception = make_perception(perception)
-        self.actions, self.action_names = house_actions(house)
-        self.operator = (operator or Operator)(house, target, robot_pose, self.config)
-        self.state = DialogState(house, robot_pose, self.perception, self.config.max_turns)
+        self.vocabulary = dialog_vocabulary(house, self.config.vocabulary)
+        self.actions, self.action_names = house_actions(house, self.vocabulary)
+        self.operator = (operator or operator_class(self.config))(house, target, robot_pose, self.config)
+        self.state = DialogState(house, robot_pose, self.perception, self.config.max_turns, self.vocabulary)
         self.transcript: list[tuple[str, DialogAct]] = []
         self.history: list[str] = []
         self.total_reward = 0.0
@@ -136,7 +144,7 @@ class DialogSession:
         robot_act = self.actions[action]
         heard = robot_act
         if self.config.mishears:
-            heard = hear_act(robot_act, self.house.vocabulary, self.config, self.rng)  # type: ignore[arg-type]
+            heard = hear_act(robot_act, self.vocabulary, self.config, self.rng)  # type: ignore[arg-type]
         self.heard.append(heard)
         answer = self.operator.reply(heard)
         self.state.update(robot_act, answer)

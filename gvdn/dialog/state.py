@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTS, DialogAct
 from gvdn.dialog.operator import MAX_TURNS
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.perception import Perception, sightings
 
@@ -122,11 +123,15 @@ class DialogState:
         robot_pose: int,
         perception: str | Perception | None,
         max_turns: int = MAX_TURNS,
+        vocabulary: tuple[str, ...] | None = None,
     ) -> None:
-        self.vocabulary = house.vocabulary
-        self.index = _category_index(house)
+        """``vocabulary``: what the robot can say (`gvdn.dialog.vocabulary`; default the objects
+        rule over the house); what it sees outside it is not in its state."""
+        self.vocabulary = dialog_vocabulary(house) if vocabulary is None else tuple(vocabulary)
+        self.index = _category_index(house, self.vocabulary)
         self.max_turns = max_turns
-        self.visible = sightings(house, perception).visible_categories[robot_pose // N_VIEWS]
+        seen = sightings(house, perception).visible_categories[robot_pose // N_VIEWS]
+        self.visible = tuple(c for c in seen if c in self.index)
         self.turn = 0
         self.informed: list[str] = []
         self.robot_act: DialogAct | None = None
@@ -156,7 +161,8 @@ class DialogState:
         return self._vec.copy()
 
 
-def _category_index(house: House) -> dict[str, int]:
-    if "category_index" not in house.cache:
-        house.cache["category_index"] = {c: i for i, c in enumerate(house.vocabulary)}
-    return house.cache["category_index"]
+def _category_index(house: House, vocabulary: tuple[str, ...]) -> dict[str, int]:
+    key = ("category_index", vocabulary)
+    if key not in house.cache:
+        house.cache[key] = {c: i for i, c in enumerate(vocabulary)}
+    return house.cache[key]

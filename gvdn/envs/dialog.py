@@ -15,6 +15,7 @@ from gvdn.dialog.nlg import render, render_transcript
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.session import DialogRewards, DialogSession
 from gvdn.dialog.state import state_dim
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.setup import resolve_house, resolve_start_pose
 from gvdn.world.house import House
 from gvdn.world.perception import Perception, make_perception
@@ -89,9 +90,11 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
         self.operator_config = operator or OperatorConfig()
         self.rewards = rewards or DialogRewards()
         self.render_mode = render_mode
-        self.action_names = action_names(self.house.vocabulary)
+        self.vocabulary = dialog_vocabulary(self.house, self.operator_config.vocabulary)
+        """what the robot can say (`gvdn.dialog.vocabulary`: the config's rule over the house)"""
+        self.action_names = action_names(self.vocabulary)
         self.action_space = spaces.Discrete(len(self.action_names))
-        dim = state_dim(len(self.house.vocabulary), self.operator_config.max_turns)
+        dim = state_dim(len(self.vocabulary), self.operator_config.max_turns)
         self.observation_space = spaces.Box(0.0, 1.0, shape=(dim,), dtype=np.float32)
         self._session: DialogSession | None = None
 

@@ -280,10 +280,14 @@ def read_config(path: str | Path) -> ExperimentConfig:
 def saved_config(data: dict[str, Any]) -> ExperimentConfig:
     """The config of a run directory's ``config.toml``. Runs written before perception was
     configurable saw REVERIE's boxes only: a saved ``[task]`` without ``perception`` is read
-    as ``annotated`` (a user's config file without it gets the default instead)."""
+    as ``annotated``; runs before the dialog vocabulary's objects rule could say every label: a
+    saved ``[operator]`` without ``vocabulary`` is read as ``reverie`` (a user's config file
+    without them gets the defaults instead)."""
     task = data.get("task")
     if isinstance(task, dict) and "perception" not in task:
         data = merge(data, {"task": {"perception": {"mode": "annotated"}}})
+    if "vocabulary" not in data.get("operator", {}):  # runs before the objects rule said every label
+        data = merge(data, {"operator": {"vocabulary": "reverie"}})
     return from_dict(ExperimentConfig, data)
 
 

@@ -34,6 +34,7 @@ from gvdn.agents.registry import build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.ceiling import ceiling_dialogs
 from gvdn.dialog.state import state_dim
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.rules import EpisodeRules, World
 from gvdn.experiments.config import ExperimentConfig
 from gvdn.experiments.dialog_record import probe
@@ -72,11 +73,12 @@ class DialogProblem:
         """Counts of probe viewpoints where ``agent``'s greedy dialog succeeded and misled,
         beside the script's and the ceiling's."""
         c, house = self.config, self.house
-        args = (house, self.rules.targets, 0, c.operator, c.dialog_rewards, house.vocabulary,
+        args = (house, self.rules.targets, 0, c.operator, c.dialog_rewards, dialog_vocabulary(house, c.operator.vocabulary),
                 c.task.perception)  # fmt: skip
         policy = probe(agent, *args)
         script = probe(RuleDialogAgent(house, 1, c.rule_dialog, perception=c.task.perception), *args)
-        best = ceiling_dialogs(house, self.rules.targets[0], c.task.perception)
+        best = ceiling_dialogs(house, self.rules.targets[0], c.task.perception,
+                               dialog_vocabulary(house, c.operator.vocabulary))
         return {
             "viewpoints": len(policy),
             "success": sum(d["success"] for d in policy),
@@ -103,12 +105,13 @@ def train_dialog_alone(
     problem = DialogProblem.build(house, config)
     env = problem.env()
     n_actions = int(env.action_space.n)
-    dqn = build_learned_dialog(config.dialog_dqn, state_dim(len(house.vocabulary), config.operator.max_turns),
+    dqn = build_learned_dialog(config.dialog_dqn, state_dim(len(dialog_vocabulary(house, config.operator.vocabulary)), config.operator.max_turns),
                                n_actions, [seed_streams(config.seed)[2]])  # fmt: skip
     hearing_seed, offline_seed = dialog_streams(config.seed)
     hearing = [np.random.default_rng(hearing_seed)] if config.operator.mishears else None
     script = RuleDialogAgent(house, 1, config.rule_dialog, perception=config.task.perception)
-    offline = OfflineDialogs(problem.rules, config.operator, config.dialog_rewards, house.vocabulary,
+    offline = OfflineDialogs(problem.rules, config.operator, config.dialog_rewards,
+                             dialog_vocabulary(house, config.operator.vocabulary),
                              config.task.perception)  # fmt: skip
     schedule = DialogSchedule(config.dialog_dqn, dqn, script, offline, [offline_seed], hearing)
     schedule.warm_start()

@@ -39,7 +39,7 @@ def dialog_record(trainer: Any, seed_index: int) -> dict[str, Any] | None:
                              vocabulary=trainer.vocabulary, perception=config.task.perception)  # fmt: skip
     record: dict[str, Any] = {"method": config.method, "seed": config.seed,
                               "perception": config.task.perception.name,
-                              "houses": []}  # fmt: skip
+                              "vocabulary": config.operator.vocabulary, "houses": []}  # fmt: skip
     if trainer.schedule is not None:
         record["dialog_schedule"] = trainer.schedule.record(seed_index)
     offsets = trainer.envs.rules.viewpoint_offset()
@@ -49,7 +49,7 @@ def dialog_record(trainer: Any, seed_index: int) -> dict[str, Any] | None:
                 trainer.vocabulary, config.task.perception, int(offsets[h]), seed_index)  # fmt: skip
         policy = probe(trainer.dialog_agent, *args)
         rules = probe(script, *args)
-        best = ceiling_dialogs(house, trainer.targets[target], config.task.perception)
+        best = ceiling_dialogs(house, trainer.targets[target], config.task.perception, trainer.vocabulary)
         record["houses"].append({
             "house": house.name,
             "target": trainer.targets[target].category,
@@ -119,12 +119,16 @@ def with_ceiling(record: dict[str, Any], data_dir: str | None = None) -> dict[st
     from gvdn.world.perception import make_perception
     from gvdn.world.task import make_target
 
+    from gvdn.dialog.vocabulary import REVERIE, house_vocabulary
+
     perception = make_perception(record["perception"])
+    rule = record.get("vocabulary", REVERIE)  # records before the objects rule said every label
     out = dict(record, houses=[])
     for entry in record["houses"]:
         house = resolve_house(entry["house"], data_dir)
         best = {house.viewpoints[b.viewpoint].id: b
-                for b in ceiling_dialogs(house, make_target(house, entry["target"]), perception)}  # fmt: skip
+                for b in ceiling_dialogs(house, make_target(house, entry["target"]), perception,
+                                         house_vocabulary(house, rule))}  # fmt: skip
         def seen(viewpoint: str) -> set[str]:
             return set(visible_categories(house, house.viewpoint_index[viewpoint], perception))
 

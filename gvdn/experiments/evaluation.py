@@ -28,6 +28,12 @@ from gvdn.world.navigation import N_MOVES
 from gvdn.world.task import draw_start
 
 
+def _share(part: NDArray[np.int64], whole: NDArray[np.int64]) -> float:
+    """``Σ part / Σ whole`` (NaN when nothing was counted or ``part`` was not kept)."""
+    total = int(whole.sum())
+    return float(part.sum()) / total if total and len(part) == len(whole) else float("nan")
+
+
 @dataclass
 class EvalResult:
     """Per-episode outcomes (rows: seed-major, the episodes of each seed in order)."""
@@ -52,23 +58,28 @@ class EvalResult:
     """each episode's dialogs that succeeded (the operator settled on the robot's room)"""
     misled_dialogs: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     """each episode's dialogs that misled (the operator settled on another room)"""
+    repeated_turns: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """each episode's robot dialog turns that repeat an act already said in their dialog"""
 
     @classmethod
     def zeros(cls, n: int) -> EvalResult:
         """An empty result for ``n`` episodes."""
         counts = [np.zeros(n, dtype=np.int64) for _ in range(3)]
         return cls(np.zeros(n, dtype=bool), np.zeros(n), *counts,
-                   dialog_successes=np.zeros(n, dtype=np.int64), misled_dialogs=np.zeros(n, dtype=np.int64))  # fmt: skip
+                   dialog_successes=np.zeros(n, dtype=np.int64), misled_dialogs=np.zeros(n, dtype=np.int64),
+                   repeated_turns=np.zeros(n, dtype=np.int64))  # fmt: skip
 
     def dialog_summary(self) -> dict[str, float]:
-        """Dialogs per episode, the share that succeeded and that misled, turns per dialog
-        (NaN shares when no dialog was held)."""
+        """Dialogs per episode, the share that succeeded and that misled, turns per dialog and
+        the share of the robot's turns that repeat what it already said in the dialog (NaN
+        shares when no dialog was held)."""
         n = int(self.dialogs.sum())
         nan = float("nan")
         return {"dialogs_per_episode": float(self.dialogs.mean()) if len(self.dialogs) else nan,
                 "dialog_success": float(self.dialog_successes.sum()) / n if n else nan,
                 "misled_share": float(self.misled_dialogs.sum()) / n if n else nan,
-                "turns_per_dialog": float(self.dialog_turns.sum()) / n if n else nan}  # fmt: skip
+                "turns_per_dialog": float(self.dialog_turns.sum()) / n if n else nan,
+                "repeated_share": _share(self.repeated_turns, self.dialog_turns)}  # fmt: skip
 
     def mean(self, metric: str) -> float:
         """The mean of one navigation metric over the episodes (NaN if not measured)."""
@@ -89,7 +100,7 @@ class EvalResult:
                           self.dialog_turns[rows], self.dialogs[rows], house,
                           {k: v[rows] for k, v in self.navigation.items()}, self.paths[rows],
                           self.targets[rows], self.starts[rows], self.dialog_successes[rows],
-                          self.misled_dialogs[rows])  # fmt: skip
+                          self.misled_dialogs[rows], self.repeated_turns[rows])  # fmt: skip
 
     def per_house(self, names: list[str]) -> dict[str, float | None]:
         """Success rate in each house (None for a house without an episode)."""
@@ -197,6 +208,7 @@ def run_episodes(
             result.dialogs += live & asked
             result.dialog_successes += live & asked & outcome.success
             result.misled_dialogs += live & asked & outcome.misled
+            result.repeated_turns += np.where(live, outcome.repeats, 0)
         result.success |= live & terminated
         viewpoint = envs.poses // N_VIEWS
         moved = live & (viewpoint != paths[np.arange(envs.n_envs), lengths - 1])

@@ -31,7 +31,7 @@ from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.acts import robot_actions
 from gvdn.dialog.session import OperatorFactory
 from gvdn.dialog.state import state_dim
-from gvdn.dialog.vocabulary import union_vocabulary
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.rules import World
 from gvdn.envs.setup import resolve_house
@@ -128,8 +128,8 @@ class GroupTrainer:
         self.world = build_world(config, house_names(config.house))
         self.houses: list[House] = list(self.world.houses)
         self.house = self.houses[0]
-        self.vocabulary = union_vocabulary(self.houses)
-        """the dialog vocabulary: the union of the houses' categories (docs/design.md §9)"""
+        self.vocabulary = dialog_vocabulary(self.houses, config.operator.vocabulary)
+        """the dialog vocabulary: the union of the houses' (docs/design.md §9, `gvdn.dialog.vocabulary`)"""
         self.targets: list[Target] = [t for ts in self.world.targets for t in ts]
         self.visual = self.world.visuals[0]
         streams = [seed_streams(c.seed) for c in configs]

@@ -6,6 +6,8 @@ Voronoi cell clipped to the disc); a room is the union of its viewpoints' cells.
 every cell edge that does not face a cell of the same room. Objects are the *named* ones (with a
 category), at their centres, with the room the operator's map puts them in (§1: the room of the
 viewpoint from which each appears largest), which is what the simulated operator reasons with.
+Both hold the dialog vocabulary only (`gvdn.dialog.vocabulary`: objects a person can place, not
+``floor / other room``), so the plan a person reads and the simulated operator's map agree.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from gvdn.dialog.vocabulary import OBJECTS, house_vocabulary
 from gvdn.world.house import House
 from gvdn.world.task import Target
 
@@ -27,8 +30,10 @@ DISC = -1
 Point = tuple[float, float]
 
 
-def house_plan(house: House, targets: list[Target]) -> dict[str, Any]:
-    """The JSON document of ``GET /api/houses/{house}/plan`` (see docs/operator.md)."""
+def house_plan(house: House, targets: list[Target], rule: str = OBJECTS) -> dict[str, Any]:
+    """The JSON document of ``GET /api/houses/{house}/plan`` (see docs/operator.md): the
+    objects of the dialog vocabulary under ``rule``, by room."""
+    sayable = set(house_vocabulary(house, rule))
     cells = _cells(house)
     rooms = []
     for room in house.rooms:
@@ -49,7 +54,7 @@ def house_plan(house: House, targets: list[Target]) -> dict[str, Any]:
                 ],
                 "outline": [{"floor": f, "from": _pt(a), "to": _pt(b)} for f, a, b in outline],
                 "label_at": _label_points(house, members, cells),
-                "categories": sorted(house.room_categories[room.id]),
+                "categories": sorted(house.room_categories[room.id] & sayable),
             }
         )
     target_ids = {t.object_id: t.category for t in targets}
@@ -63,7 +68,7 @@ def house_plan(house: House, targets: list[Target]) -> dict[str, Any]:
             "target": obj.id in target_ids,
         }
         for obj in house.objects
-        if obj.category is not None
+        if obj.category in sayable or (obj.category is not None and obj.id in target_ids)
     ]
     return {
         "house": house.name,

@@ -108,14 +108,14 @@ class CountingScript(RuleDialogAgent):
 def test_the_dialogs_of_every_house_go_to_the_dialog_agent_as_one_batch_per_turn() -> None:
     """Robots of three houses ask in one step: each turn is one act call over all of them (not
     one per house), and every dialog ends as the one-house batch plays it."""
-    from gvdn.dialog.vocabulary import union_vocabulary
+    from gvdn.dialog.vocabulary import dialog_vocabulary
     from gvdn.envs.rules import World
     from gvdn.world.procedural import generate_house
 
     houses = [generate_house(s) for s in (11, 12, 14)]
     targets = [tuple(choose_targets(h)) for h in houses]
     world = World(tuple(houses), tuple(targets), tuple(feature_table(h) for h in houses))
-    vocabulary = union_vocabulary(houses)
+    vocabulary = dialog_vocabulary(houses)
     envs = BatchedNavigation(world, None, None, 6, noise=0.0)
     first = np.concatenate([[0], np.cumsum([len(t) for t in targets])[:-1]])
     robots_house = np.array([0, 1, 2, 0, 1, 2])

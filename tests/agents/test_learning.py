@@ -21,6 +21,7 @@ from gvdn.experiments.training import GroupTrainer
 from gvdn.world.features import feature_table
 from gvdn.world.house import House
 from gvdn.world.task import make_target
+from gvdn.dialog.vocabulary import dialog_vocabulary
 
 SMALL_HOUSE = "procedural-1-1x2x2"
 """4 viewpoints, 144 poses, 4 targets; the uniformly random policy succeeds about 20 %"""
@@ -84,8 +85,8 @@ def test_dialog_dqn_beats_the_rule_based_dialog(door_house: House) -> None:
                            explore=False, learn=False)  # fmt: skip
     config = DQNConfig(hidden=60, lr=1e-3, batch_size=16, learning_starts=50, gradient_steps=20,
                        update_every_episodes=1, target_every_episodes=200, eps_decay_fraction=1.0)  # fmt: skip
-    dim = state_dim(len(house.vocabulary))
-    agent = build_learned_dialog(config, dim, len(robot_actions(house.vocabulary)), [0])
+    dim = state_dim(len(dialog_vocabulary(house)))
+    agent = build_learned_dialog(config, dim, len(robot_actions(dialog_vocabulary(house))), [0])
     coord = _coordinator(envs, agent)
     for i in range(300):
         coord.talk(np.full(envs.n_envs, DIALOG), True, i / 300, learn=True)

@@ -17,14 +17,15 @@ from gvdn.dialog.session import DialogSession
 from gvdn.dialog.state import visible_categories
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import choose_targets, make_target
+from gvdn.dialog.vocabulary import dialog_vocabulary
 
 
 def _scripts(house: House, v: int, rng: np.random.Generator, perception: str) -> list[list[str]]:
-    names = action_names(house.vocabulary)
-    seen = visible_categories(house, v, perception)
+    names = action_names(dialog_vocabulary(house))
+    seen = [c for c in visible_categories(house, v, perception) if c in dialog_vocabulary(house)]
     return [
         ["greeting", *[f"inform({c})" for c in seen], "request_next_act", "thanks", "closing"],
-        [f"inform({c})" for c in house.vocabulary] + ["ok"] * 20,
+        [f"inform({c})" for c in dialog_vocabulary(house)] + ["ok"] * 20,
         ["you_just_said", "not_clear", *[f"inform({c})" for c in reversed(seen)], "closing"],
         [names[i] for i in rng.integers(len(names), size=20)],
         ["thanks", "ok", "request_next_act", "you_just_said"] * 5,
@@ -32,7 +33,7 @@ def _scripts(house: House, v: int, rng: np.random.Generator, perception: str) ->
 
 
 def _compare(house: House, config: OperatorConfig | None = None, perception: str = "line-of-sight") -> int:
-    names = action_names(house.vocabulary)
+    names = action_names(dialog_vocabulary(house))
     rng = np.random.default_rng(3)
     targets = choose_targets(house)
     cases = []
@@ -95,7 +96,7 @@ def test_commands_table_is_the_operators_plan(real_house: House) -> None:
 def test_reused_rows_start_fresh(door_house: House) -> None:
     target = make_target(door_house, "clock")
     batch = DialogBatch(door_house, [target], 1, perception="annotated")
-    names = action_names(door_house.vocabulary)
+    names = action_names(dialog_vocabulary(door_house))
     batch.start(np.array([0]), np.array([N_VIEWS]), np.array([0]))
     batch.step(np.array([0]), np.array([names.index("inform(sink)")]))
     assert batch.done[0] and batch.success[0]

@@ -19,6 +19,7 @@ from gvdn.dialog.ceiling import (
 )
 from gvdn.dialog.session import DialogSession
 from gvdn.dialog.state import visible_categories
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.world.house import House
 from gvdn.world.task import choose_targets
 
@@ -49,7 +50,8 @@ def test_nothing_beats_the_ceiling(real_house: House) -> None:
     depth = 3 if real_house.n_viewpoints <= 20 else 2
     tried = 0
     for d in ceiling_dialogs(real_house, target):
-        seen = visible_categories(real_house, d.viewpoint, None)
+        sayable = set(dialog_vocabulary(real_house))
+        seen = [c for c in visible_categories(real_house, d.viewpoint, None) if c in sayable]
         for k in range(1, min(depth, len(seen)) + 1):
             for said in itertools.permutations(seen, k):
                 success, turns = _play_informs(real_house, target, probe_pose(d.viewpoint), list(said))
@@ -63,9 +65,9 @@ def test_nothing_beats_the_ceiling(real_house: House) -> None:
 def test_the_ceilings_of_the_paper_houses(house_i: House, house_ii: House) -> None:
     """Line of sight, the probe of every viewpoint with neighbours: the counts the docs quote."""
     assert ceiling_summary(house_i, choose_targets(house_i)[0]) == {
-        "viewpoints": 20, "success": 20, "script_success": 18, "script_misled": 0}  # fmt: skip
+        "viewpoints": 20, "success": 19, "script_success": 18, "script_misled": 2}  # fmt: skip
     assert ceiling_summary(house_ii, choose_targets(house_ii)[0]) == {
-        "viewpoints": 49, "success": 41, "script_success": 34, "script_misled": 8}  # fmt: skip
+        "viewpoints": 49, "success": 38, "script_success": 33, "script_misled": 8}  # fmt: skip
     assert len(probe_viewpoints(house_ii)) == house_ii.n_viewpoints - 1  # the isolated one
 
 
@@ -82,4 +84,4 @@ def test_a_room_no_object_singles_out_has_no_ceiling(door_house: House) -> None:
 def test_perception_json_carries_the_ceiling(capsys: pytest.CaptureFixture[str], data_dir: object) -> None:
     assert main(["perception", "--house", "house-II", "--json", "--data-dir", str(data_dir)]) == 0
     document = json.loads(capsys.readouterr().out)
-    assert document["ceiling"] == {"viewpoints": 49, "success": 41, "script_success": 34, "script_misled": 8}
+    assert document["ceiling"] == {"viewpoints": 49, "success": 38, "script_success": 33, "script_misled": 8}

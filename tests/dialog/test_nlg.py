@@ -18,6 +18,7 @@ from gvdn.dialog.nlg import (
 )
 from gvdn.world.house import House
 from gvdn.world.task import choose_targets
+from gvdn.dialog.vocabulary import dialog_vocabulary
 
 LEFTOVER = re.compile(r"[{}]|\bNone\b|\(\)")
 
@@ -56,7 +57,7 @@ def test_every_act_has_a_template() -> None:
 @pytest.mark.parametrize("which", ["house_i", "house_ii", "small_house", "door_house"])
 def test_every_robot_action_renders(which: str, request: pytest.FixtureRequest) -> None:
     house: House = request.getfixturevalue(which)
-    texts = [render("robot", act) for act in robot_actions(house.vocabulary)]
+    texts = [render("robot", act) for act in robot_actions(dialog_vocabulary(house))]
     for text in texts:
         assert_clean(text)
     assert len(set(texts)) == len(texts)  # every action says something different

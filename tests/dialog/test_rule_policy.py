@@ -10,10 +10,12 @@ from gvdn.dialog.rbd_stats import rbd_outcomes
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, pose_index, transitions
 from gvdn.world.task import choose_targets, make_target
+from gvdn.dialog.vocabulary import dialog_vocabulary
 
-MEASURED_HOUSE_I = {"annotated": 0.845, "line-of-sight": 0.895}
+MEASURED_HOUSE_I = {"annotated": 0.795, "line-of-sight": 0.895}
 """RBD success over all poses × default targets of house-I (benchmarks/rbd_success.py), per
-perception (annotated was the only one, 0.845, before docs/design.md §4a)"""
+perception, with the objects vocabulary (REVERIE's every label gave 0.845 annotated: the
+viewpoints that see only ``handrail /otherroom`` are unresolved now, docs/dialog.md §8)"""
 
 
 def robot_acts(result) -> list[str]:
@@ -171,7 +173,7 @@ def test_rule_script_table_is_what_the_policy_says(real_house: House) -> None:
     policy = RuleDialogPolicy()
     table, lengths = rule_scripts(real_house, policy, lambda h, v: visible_categories(h, v, None))
     target = choose_targets(real_house)[0]
-    names = list(action_names(real_house.vocabulary))
+    names = list(action_names(dialog_vocabulary(real_house)))
     for v in range(real_house.n_viewpoints):
         said: list[int] = []
         run_dialog(real_house, target, v * 36, lambda s, info: said.append(policy(s, info)) or said[-1])

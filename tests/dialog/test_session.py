@@ -20,6 +20,7 @@ from gvdn.dialog import (
     state_dim,
 )
 from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTS
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.world.house import House
 from gvdn.world.navigation import pose_index
 from gvdn.world.task import make_target
@@ -36,9 +37,9 @@ def scripted(*acts: str):
 
 
 def test_feasible_actions_per_house(house_i: House, house_ii: House) -> None:
-    assert len(robot_actions(house_i.vocabulary)) == 7 + 37 == 44
-    assert len(action_names(house_ii.vocabulary)) == 7 + 38 == 45
-    names = action_names(house_i.vocabulary)
+    assert len(robot_actions(dialog_vocabulary(house_i))) == 7 + 36 == 43  # house-I's 37 labels less 'handrail /otherroom'
+    assert len(action_names(dialog_vocabulary(house_ii))) == 7 + 37 == 44  # house-II's 38 labels less 'floor/other room'
+    names = action_names(dialog_vocabulary(house_i))
     assert names[:7] == (
         "greeting",
         "request_next_act",
@@ -49,7 +50,7 @@ def test_feasible_actions_per_house(house_i: House, house_ii: House) -> None:
         "you_just_said",
     )
     assert "inform(fireplace)" in names and len(set(names)) == len(names)
-    assert robot_actions(house_i.vocabulary)[names.index("inform(fireplace)")].as_frame() == {
+    assert robot_actions(dialog_vocabulary(house_i))[names.index("inform(fireplace)")].as_frame() == {
         "diaact": "inform",
         "inform_slots": {"object": "fireplace"},
         "request_slots": {},
@@ -57,8 +58,8 @@ def test_feasible_actions_per_house(house_i: House, house_ii: House) -> None:
 
 
 def test_state_dims(house_i: House, house_ii: House) -> None:
-    assert state_dim(len(house_i.vocabulary)) == 7 + 3 + 8 + 2 * 37 + 20 == 112
-    assert state_dim(len(house_ii.vocabulary)) == 114
+    assert state_dim(len(dialog_vocabulary(house_i))) == 7 + 3 + 8 + 2 * 36 + 20 == 110
+    assert state_dim(len(dialog_vocabulary(house_ii))) == 112
 
 
 def test_successful_dialog_rewards(door_house: House) -> None:
@@ -111,7 +112,7 @@ def test_recorded_turns_chain_states(door_house: House) -> None:
         record=record,
     )
     assert len(record) == 3
-    names = action_names(door_house.vocabulary)
+    names = action_names(dialog_vocabulary(door_house))
     assert [names[t.action] for t in record] == ["greeting", "inform(chair)", "inform(sink)"]
     for a, b in itertools.pairwise(record):
         np.testing.assert_array_equal(a.next_state, b.state)
@@ -126,7 +127,7 @@ def test_custom_rewards_and_turn_limit(door_house: House) -> None:
     )
     assert result.turns == 5 and result.total_reward == -5.0 - 2.5
     session = DialogSession(door_house, make_target(door_house, "clock"), 0, cfg, rewards)
-    assert session.observation().shape == (state_dim(len(door_house.vocabulary), 5),)
+    assert session.observation().shape == (state_dim(len(dialog_vocabulary(door_house)), 5),)
 
 
 def test_step_after_the_end_raises(door_house: House) -> None:
@@ -137,7 +138,7 @@ def test_step_after_the_end_raises(door_house: House) -> None:
 
 
 def test_state_vector_layout(door_house: House) -> None:
-    vocab = door_house.vocabulary
+    vocab = dialog_vocabulary(door_house)
     assert vocab == ("chair", "clock", "lamp", "sink")
     n_op, n_slots, n_robot, n_cat = len(OPERATOR_ACTS), len(SLOTS), len(ROBOT_ACTS), len(vocab)
     robot = n_op + n_slots
@@ -179,6 +180,7 @@ def test_objs_of_the_state_are_every_view_of_the_viewpoint(house_i: House) -> No
 
     for v, vp in enumerate(house_i.viewpoints):
         expected = {house_i.objects[i].category for i in house_i.objects_visible[vp.id]} - {None}
+        expected &= set(dialog_vocabulary(house_i))  # a label a person cannot place is not said
         for view in (0, 17, 35):
             state = DialogState(house_i, v * 36 + view, "annotated")
             assert set(state.visible) == expected

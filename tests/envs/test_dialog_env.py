@@ -12,6 +12,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from gvdn.dialog import visible_categories
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs import DIALOG_ACTION, DialogEnv, NavigationEnv
 from gvdn.errors import ConfigError
 from gvdn.world.house import N_VIEWS, House
@@ -109,15 +110,21 @@ class SpecOperator:
         return self.believed == self.true_room and bool(self.commands)
 
 
+def sayable_seen(house: House, v: int, perception: str) -> list[str]:
+    """What the robot sees at ``v`` that its vocabulary can say (objects a person can place)."""
+    sayable = set(dialog_vocabulary(house))
+    return [c for c in visible_categories(house, v, perception) if c in sayable]
+
+
 def scripts(house: House, v: int, rng: np.random.Generator, perception: str) -> list[list[str]]:
     """Scripted dialogs: RBD-like, every category in order, visible ones smallest first, random."""
     from gvdn.dialog import action_names
 
-    names = action_names(house.vocabulary)
-    seen = visible_categories(house, v, perception)
+    names = action_names(dialog_vocabulary(house))
+    seen = sayable_seen(house, v, perception)
     return [
         ["greeting", *[f"inform({c})" for c in seen], "request_next_act", "thanks", "closing"],
-        [f"inform({c})" for c in house.vocabulary] + ["ok"] * 20,
+        [f"inform({c})" for c in dialog_vocabulary(house)] + ["ok"] * 20,
         [f"inform({c})" for c in reversed(seen)] + ["you_just_said", "not_clear", "closing"],
         [names[i] for i in rng.integers(len(names), size=20)],
     ]
@@ -156,7 +163,7 @@ def test_dialog_env_agrees_with_an_operator_written_from_the_spec(
                 assert info["success"] == spec.success
                 assert info["believed_room"] == spec.believed
                 assert info["true_room"] == spec.true_room
-                assert info["visible"] == visible_categories(house, v, perception)
+                assert info["visible"] == sayable_seen(house, v, perception)
                 compared += 1
                 misled += spec.believed not in (None, spec.true_room)
                 succeeded += spec.success
@@ -169,7 +176,7 @@ def test_check_env(house_i: House) -> None:
 
 
 def test_spaces_per_house(house_i: House, house_ii: House) -> None:
-    for house, n, dim in ((house_i, 44, 112), (house_ii, 45, 114)):
+    for house, n, dim in ((house_i, 43, 110), (house_ii, 44, 112)):  # objects rule: one label fewer each
         env = DialogEnv(house)
         assert env.action_space.n == len(env.action_names) == n
         assert env.observation_space.shape == (dim,)

@@ -14,6 +14,7 @@ from gvdn.errors import ConfigError
 from gvdn.experiments.config import build_config
 from gvdn.experiments.runner import VOCABULARY_FILE, load_run, train
 from gvdn.experiments.training import GroupTrainer, house_names
+from gvdn.dialog.vocabulary import dialog_vocabulary
 
 from ..conftest import DATA_DIR, requires_all_scans
 
@@ -27,7 +28,8 @@ def test_a_run_across_two_houses_visits_both(method: str) -> None:
                           eval_episodes=20)  # fmt: skip
     trainer = GroupTrainer([config])
     assert [h.name for h in trainer.houses] == [A, B]
-    assert trainer.vocabulary == tuple(sorted(set(trainer.houses[0].vocabulary) | set(trainer.houses[1].vocabulary)))
+    own = [set(dialog_vocabulary(h)) for h in trainer.houses]
+    assert trainer.vocabulary == tuple(sorted(own[0] | own[1]))
     seen = np.zeros(2, dtype=np.int64)
     for _ in range(150):
         trainer.train_step()

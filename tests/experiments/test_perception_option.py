@@ -95,7 +95,7 @@ def test_trainer_features_and_dialogs_see_the_same(mode: str) -> None:
         objs = batch.vectors[r, lay.objs : lay.objs + lay.n_categories]
         seen = {vocab[i] for i in np.flatnonzero(objs)}
         v = int(trainer.envs.poses[r]) // N_VIEWS
-        assert seen == set(visible_categories(trainer.house, v, mode))
+        assert seen == set(visible_categories(trainer.house, v, mode)) & set(vocab)
     rule = RuleDialogAgent(trainer.house, 1, perception=mode)  # the script informs the same
     names = batch.names
     for v in range(trainer.house.n_viewpoints):
