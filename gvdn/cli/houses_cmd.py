@@ -31,6 +31,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="list each viewpoint of the house(s): id, floor, room, neighbours and a pose to "
         "give `gvdn dialog --pose`",
     )
+    p.add_argument(
+        "--vocabulary",
+        action="store_true",
+        help="the dialog vocabulary of the house(s) (or --all): the labels kept as objects a "
+        "person can place and those left out, with why (docs/dialog.md §11)",
+    )
     add_data_dir(p)
     p.add_argument("--json", action="store_true", help='print {"houses": [...]} as JSON')
     p.add_argument(
@@ -53,6 +59,16 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--viewpoints lists the viewpoints of --house H (or the two paper houses), not of --all")
     names = None if args.all else houses_of(args)
     houses = load_houses(names, args.data_dir, verify=not args.no_verify)
+    if args.vocabulary:
+        listing = [vocabulary_list(h) for h in houses]
+        if args.json:
+            print_json({"houses": listing})
+        else:
+            print("\n".join(_vocabulary_text(x) for x in listing))
+            labels = {c for h in houses for c in h.vocabulary}
+            dropped = {c for x in listing for c in x["left_out"]}
+            print(f"{len(listing)} houses: {len(dropped)} of {len(labels)} distinct labels left out")
+        return 0
     if args.viewpoints:
         listing = [viewpoint_list(h) for h in houses]
         if args.json:
@@ -70,6 +86,21 @@ def run(args: argparse.Namespace) -> int:
     else:
         print("\n\n".join(_text(s) for s in summaries))
     return 0
+
+
+def vocabulary_list(house: Any) -> dict[str, Any]:
+    """A house's dialog vocabulary (the objects rule) and the labels it leaves out, with why."""
+    from gvdn.dialog.vocabulary import excluded_because, house_vocabulary
+
+    return {"house": house.name, "scan": house.scan, "labels": len(house.vocabulary),
+            "vocabulary": list(house_vocabulary(house)),
+            "left_out": {c: excluded_because(c) for c in house.vocabulary if excluded_because(c)}}  # fmt: skip
+
+
+def _vocabulary_text(listing: dict[str, Any]) -> str:
+    out = ", ".join(f"{c!r} ({why})" for c, why in listing["left_out"].items()) or "nothing"
+    return (f"{listing['house']}: {len(listing['vocabulary'])} of {listing['labels']} labels said; "
+            f"left out: {out}")  # fmt: skip
 
 
 def viewpoint_list(house: Any) -> dict[str, Any]:

@@ -17,7 +17,7 @@ the annotators' notes written with a slash (``floor / other room``, ``sink / bas
    is a structure (`STRUCTURE`: ``wall``, ``floor``, ``ceiling``, ``column``, ``pillar``, ``beam``).
 
 So ``floor lamp``, ``ceiling fan`` and ``wall clock`` stay (objects named after where they
-hang); ``shower wall``, ``closet floor`` and ``wall behind`` go. Over the 90 scans 160 of 1,325
+hang); ``shower wall``, ``closet floor`` and ``wall behind`` go. Over the 90 scans 162 of 1,325
 labels go (`gvdn houses --vocabulary` lists them per house). Navigation features are not
 touched: they see every label.
 

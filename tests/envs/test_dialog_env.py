@@ -294,7 +294,7 @@ def test_navigation_dialog_policy_from_reset_option(house_i: House) -> None:
         }
     )
     _, reward, _, _, info = env.step(DIALOG_ACTION)
-    assert calls == [112] and info["dialog_turns"] == 1 and not info["dialog_success"]
+    assert calls == [110] and info["dialog_turns"] == 1 and not info["dialog_success"]
     assert info["commands"] == [] and reward == pytest.approx(env.rewards.dialog_fail)
 
 

@@ -55,11 +55,18 @@ def test_outlines_run_between_rooms_or_around_them_never_inside(plan_and_house) 
 
 
 def test_objects_are_the_named_ones_with_the_operators_rooms(plan_and_house) -> None:
+    """The plan draws the objects of the dialog vocabulary (those a person can place: not
+    ``floor/other room``) and the targets, in the operator's rooms."""
+    from gvdn.dialog.vocabulary import dialog_vocabulary
+
     plan, house = plan_and_house
-    named = [o for o in house.objects if o.category is not None]
+    sayable = set(dialog_vocabulary(house))
+    targets = {t["object"] for t in plan["targets"]}
+    named = [o for o in house.objects if o.category in sayable or (o.category is not None and o.id in targets)]
     assert [(o["id"], o["category"], o["room"]) for o in plan["objects"]] == [
         (o.id, o.category, o.region) for o in named
     ]
+    assert len(named) < sum(o.category is not None for o in house.objects)  # a note left out
     for r in plan["rooms"]:
-        assert set(r["categories"]) == set(house.room_categories[r["id"]])
+        assert set(r["categories"]) == set(house.room_categories[r["id"]]) & sayable
     assert sum(o["target"] for o in plan["objects"]) == len(plan["targets"]) == 4

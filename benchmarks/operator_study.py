@@ -1,0 +1,188 @@
+"""Every dialog of house-II against each operator (issue 33; docs/dialog.md §11).
+
+Two measurements per robot:
+
+1. **The page, with a scripted person** (the issue's protocol): ``gvdn operator``'s JSON API on
+   house-II, episodes of seeds 1000..1000+N-1; the person names a room only when the objects
+   the robot said so far fit exactly one room of the page's plan, and otherwise asks for more
+   (`gvdn.web.client.narrowing_operator`). Counted from the operator log: dialogs, successful
+   ones, robot turns per dialog, and the share of robot turns that repeat a sentence the robot
+   already said in that dialog. The rule robot's log is kept (``operator_log_rule.jsonl``): it
+   is the replayed operator of step 2.
+2. **Evaluation against the three operators** (`gvdn evaluate RUN --operator simulated|person`,
+   ``--operator-log``): the run's fixed 100 evaluation episodes; the rule dialog is the
+   ``ask-new-viewpoint`` script (`gvdn evaluate --baseline`), which a replay cannot play.
+
+Usage: ``python benchmarks/operator_study.py --out docs/results/person-dialog --robot LABEL=RUN_DIR ...``
+(``--page-episodes 20``; the rule robot is always measured). Writes ``operators.json`` and prints
+the Markdown tables of docs/dialog.md §11.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+HOUSE = "house-II"
+FIRST_SEED = 1000
+
+
+def repeat_counts(robot_acts: list[str]) -> int:
+    """Robot turns that repeat an act said earlier in the same dialog."""
+    return len(robot_acts) - len(set(robot_acts))
+
+
+def page_study(robot_spec: str, episodes: int, log: Path) -> dict[str, Any]:
+    """Play ``episodes`` episodes through the page's API with the scripted person."""
+    import uvicorn
+
+    from gvdn.dialog.operator_log import LogWriter, read_log
+    from gvdn.envs.setup import resolve_house
+    from gvdn.web.app import ServerState, create_app
+    from gvdn.web.client import OperatorClient, narrowing_operator, play
+    from gvdn.web.robots import RuleRobot
+    from gvdn.web.server import bind, url_of, uvicorn_config
+
+    if robot_spec == "rule":
+        robot: Any = RuleRobot()
+    else:
+        from gvdn.web.run_robot import RunRobot
+
+        robot = RunRobot(robot_spec)
+    house = robot.house or resolve_house(HOUSE, None)
+    log.unlink(missing_ok=True)
+    robots = {robot.name: robot}
+    robots.setdefault("rule", RuleRobot())
+    state = ServerState(house, robots, robot.name, LogWriter(log), step_delay=0.0)
+    sock = bind("127.0.0.1", 0)
+    server = uvicorn.Server(uvicorn_config(create_app(state), log_level="warning"))
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+    while not server.started:
+        time.sleep(0.02)
+    try:
+        client = OperatorClient(url_of(sock))
+        person = narrowing_operator(client.request("GET", f"/api/houses/{HOUSE}/plan"))
+        for seed in range(FIRST_SEED, FIRST_SEED + episodes):
+            play(client, HOUSE, person, seed=seed)
+    finally:
+        server.should_exit = True
+        thread.join(timeout=20)
+    dialogs = [d.record for d in read_log(log)]
+    robot_turns = [[t["act"] for t in d["turns"] if t.get("act")] for d in dialogs]
+    n_turns = sum(len(t) for t in robot_turns)
+    return {
+        "episodes": episodes,
+        "dialogs": len(dialogs),
+        "successful": sum(bool(d["success"]) for d in dialogs),
+        "turns_per_dialog": n_turns / len(dialogs) if dialogs else None,
+        "repeated_share": sum(repeat_counts(t) for t in robot_turns) / n_turns if n_turns else None,
+    }
+
+
+def _summary(result: Any) -> dict[str, Any]:
+    return {"success_rate": result.success_rate, **result.dialog_summary()}
+
+
+def evaluate_run(run_dir: str, log: Path) -> dict[str, Any]:
+    """The run against the simulated, the person-like and the replayed operator."""
+    from gvdn.cli.common import operator_overrides
+    from gvdn.dialog.operator_log import read_log
+    from gvdn.dialog.replay import ReplayOperators
+    from gvdn.experiments.runner import load_run
+
+    out: dict[str, Any] = {}
+    for mode in ("simulated", "person"):
+        trainer = load_run(run_dir)
+        fields = operator_overrides(argparse.Namespace(operator=mode))
+        trainer.config = replace(trainer.config, operator=replace(trainer.config.operator, **fields))
+        out[mode] = _summary(trainer.evaluate())
+    trainer = load_run(run_dir)
+    replay = ReplayOperators(read_log(log), seed=0)
+    out["replayed"] = {**_summary(trainer.evaluate(operator=replay)), **replay.stats.as_dict()}
+    out["vocabulary"] = trainer.config.operator.vocabulary
+    out["trained_with"] = trainer.config.operator.mode
+    return out
+
+
+def evaluate_rule() -> dict[str, Any]:
+    """The ask-new-viewpoint script (the rule dialog) against the simulated and person-like operator."""
+    from gvdn.benchmark.baselines import score_baseline
+    from gvdn.cli.common import operator_overrides
+    from gvdn.experiments.config import ExperimentConfig
+
+    out: dict[str, Any] = {}
+    for mode in ("simulated", "person"):
+        config = ExperimentConfig()
+        fields = operator_overrides(argparse.Namespace(operator=mode))
+        config = replace(config, operator=replace(config.operator, **fields))
+        out[mode] = _summary(score_baseline("ask-new-viewpoint", HOUSE, seeds=[0], config=config))
+    out["vocabulary"] = "objects"
+    return out
+
+
+def _pct(x: float | None) -> str:
+    return "—" if x is None or x != x else f"{100 * x:.0f} %"
+
+
+def tables(study: dict[str, Any]) -> str:
+    """The two Markdown tables of docs/dialog.md §11."""
+    lines = ["| robot | vocabulary | page: dialogs | successful | robot turns / dialog | repeated sentences |",
+             "|---|---|---:|---:|---:|---:|"]
+    for label, row in study["robots"].items():
+        p = row["page"]
+        lines.append(f"| {label} | {row['eval'].get('vocabulary', '—')} | {p['dialogs']} | {p['successful']} "
+                     f"({_pct(p['successful'] / p['dialogs'] if p['dialogs'] else None)}) | "
+                     f"{p['turns_per_dialog']:.1f} | {_pct(p['repeated_share'])} |")
+    lines += ["", "| robot | operator | episode success | dialogs / episode | dialog success | misled | "
+              "turns / dialog | repeated sentences |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for label, row in study["robots"].items():
+        for mode in ("simulated", "person", "replayed"):
+            e = row["eval"].get(mode)
+            if e is None:
+                continue
+            lines.append(f"| {label} | {mode} | {_pct(e['success_rate'])} | {e['dialogs_per_episode']:.1f} | "
+                         f"{_pct(e['dialog_success'])} | {_pct(e['misled_share'])} | "
+                         f"{e['turns_per_dialog']:.1f} | {_pct(e['repeated_share'])} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--robot", action="append", default=[], metavar="LABEL=RUN_DIR")
+    parser.add_argument("--page-episodes", type=int, default=20)
+    args = parser.parse_args(argv)
+    from gvdn.provenance import source_commit
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    rule_log = args.out / "operator_log_rule.jsonl"
+    study: dict[str, Any] = {"commit": source_commit(), "house": HOUSE, "page_seeds":
+                             [FIRST_SEED, FIRST_SEED + args.page_episodes - 1], "robots": {}}  # fmt: skip
+    study["robots"]["the rule robot (RBD)"] = {"page": page_study("rule", args.page_episodes, rule_log),
+                                              "eval": evaluate_rule()}  # fmt: skip
+    for spec in args.robot:
+        label, run_dir = spec.split("=", 1)
+        log = args.out / "page_logs" / (Path(run_dir).name + ".jsonl")
+        log.parent.mkdir(exist_ok=True)
+        study["robots"][label] = {"run": run_dir, "page": page_study(run_dir, args.page_episodes, log),
+                                  "eval": evaluate_run(run_dir, rule_log)}  # fmt: skip
+        print(f"{label}: done", file=sys.stderr)
+    tmp = args.out / "operators.json.tmp"
+    tmp.write_text(json.dumps(study, indent=1) + "\n")
+    tmp.replace(args.out / "operators.json")
+    print(tables(study))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
