@@ -77,7 +77,7 @@ def page_study(robot_spec: str, episodes: int, log: Path) -> dict[str, Any]:
     finally:
         server.should_exit = True
         thread.join(timeout=20)
-    dialogs = [d.record for d in read_log(log)]
+    dialogs = [d.record for d in read_log(log)] if log.exists() else []  # no dialog: no log
     robot_turns = [[t["act"] for t in d["turns"] if t.get("act")] for d in dialogs]
     n_turns = sum(len(t) for t in robot_turns)
     return {
@@ -140,9 +140,10 @@ def tables(study: dict[str, Any]) -> str:
              "|---|---|---:|---:|---:|---:|"]
     for label, row in study["robots"].items():
         p = row["page"]
+        turns = "—" if p["turns_per_dialog"] is None else f"{p['turns_per_dialog']:.1f}"
         lines.append(f"| {label} | {row['eval'].get('vocabulary', '—')} | {p['dialogs']} | {p['successful']} "
                      f"({_pct(p['successful'] / p['dialogs'] if p['dialogs'] else None)}) | "
-                     f"{p['turns_per_dialog']:.1f} | {_pct(p['repeated_share'])} |")
+                     f"{turns} | {_pct(p['repeated_share'])} |")
     lines += ["", "| robot | operator | episode success | dialogs / episode | dialog success | misled | "
               "turns / dialog | repeated sentences |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for label, row in study["robots"].items():
@@ -150,9 +151,10 @@ def tables(study: dict[str, Any]) -> str:
             e = row["eval"].get(mode)
             if e is None:
                 continue
+            turns = e["turns_per_dialog"]
             lines.append(f"| {label} | {mode} | {_pct(e['success_rate'])} | {e['dialogs_per_episode']:.1f} | "
                          f"{_pct(e['dialog_success'])} | {_pct(e['misled_share'])} | "
-                         f"{e['turns_per_dialog']:.1f} | {_pct(e['repeated_share'])} |")
+                         f"{'—' if turns != turns else f'{turns:.1f}'} | {_pct(e['repeated_share'])} |")
     return "\n".join(lines)
 
 

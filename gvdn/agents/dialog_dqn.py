@@ -45,6 +45,12 @@ class DialogDQNConfig(DQNConfig):
     state's Objs is masked out of the agent's choices and of its TD targets. Off: every
     feasible act in every state, as the paper's 42 output units (the operator cannot check,
     so a policy may name an object of its room that it infers rather than sees)"""
+    new_informs_only: bool = False
+    """ours (docs/dialog.md §11): the robot says only what adds to the dialog. An ``inform``
+    is allowed only of a seen object not yet informed in this dialog, a slotless act not
+    right after itself, and once every seen object is informed the robot can only close
+    (`gvdn.agents.dqn.NewInformsMask`). Implies ``inform_seen_only``. It keeps a greedy dialog
+    from repeating a sentence a person already answered with a request for more"""
 
     def __post_init__(self) -> None:
         parent = getattr(super(), "__post_init__", None)

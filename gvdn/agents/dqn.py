@@ -114,6 +114,43 @@ class ActionMask:
         return np.concatenate([always, seen], axis=-1)
 
 
+@dataclass(frozen=True)
+class NewInformsMask:
+    """Actions that add to a dialog, read from the dialog state (`gvdn.dialog.state.StateLayout`;
+    `gvdn.agents.dialog_dqn.DialogDQNConfig.new_informs_only`): ``inform(c)`` where the state
+    sees ``c`` and has not informed it yet; a slotless act unless it is the robot's last act;
+    and, once nothing seen is left to inform, ``closing`` alone. Masked actions are left out as
+    `ActionMask`'s are."""
+
+    first_action: int
+    """the number of slotless acts (informs follow)"""
+    size: int
+    """the categories"""
+    robot_act: int
+    """the state's column of the last robot act's one-hot (the slotless acts, then inform)"""
+    informed: int
+    """the state's column of the informed-so-far multi-hot"""
+    objs: int
+    """the state's column of the Objs multi-hot"""
+    closing: int
+    """the action index of ``closing``"""
+
+    def allowed(self, obs: Any) -> Any:
+        """``(..., first_action + size)`` booleans for states ``(..., dim)`` (numpy or torch)."""
+        seen = obs[..., self.objs : self.objs + self.size] > 0
+        informed = obs[..., self.informed : self.informed + self.size] > 0
+        last = obs[..., self.robot_act : self.robot_act + self.first_action] > 0
+        if isinstance(obs, torch.Tensor):
+            new = seen & ~informed
+            slotless = ~last & new.any(dim=-1, keepdim=True)
+            slotless[..., self.closing] = True
+            return torch.cat([slotless, new], dim=-1)
+        new = seen & ~informed
+        slotless = ~last & new.any(axis=-1, keepdims=True)
+        slotless[..., self.closing] = True
+        return np.concatenate([slotless, new], axis=-1)
+
+
 PER_ROW_PARAMETERS = 50_000
 """networks up to this many parameters per seed act on rows of mixed seeds with a copy of the
 network per row (the computation the published runs were trained with, kept bit for bit);

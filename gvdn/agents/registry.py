@@ -16,7 +16,7 @@ from typing import Any
 
 from gvdn.agents.a2c import A2CConfig, A2CGroup
 from gvdn.agents.base import Agent
-from gvdn.agents.dqn import ActionMask, DQNConfig, DQNGroup
+from gvdn.agents.dqn import ActionMask, DQNConfig, DQNGroup, NewInformsMask
 
 
 @dataclass(frozen=True)
@@ -53,8 +53,15 @@ def build_learned_dialog(config: DQNConfig, state_dim: int, n_actions: int, seed
     from gvdn.dialog.acts import SLOTLESS_ROBOT_ACTS
     from gvdn.dialog.state import StateLayout
 
-    mask = None
-    if getattr(config, "inform_seen_only", False):
+    mask: ActionMask | NewInformsMask | None = None
+    if getattr(config, "new_informs_only", False):
+        from gvdn.dialog.acts import ROBOT_ACTS
+
+        first = len(SLOTLESS_ROBOT_ACTS)
+        layout = StateLayout(n_actions - first, _max_turns(state_dim, n_actions - first))
+        mask = NewInformsMask(first, n_actions - first, layout.robot_act, layout.informed, layout.objs,
+                              ROBOT_ACTS.index("closing"))  # fmt: skip
+    elif getattr(config, "inform_seen_only", False):
         first = len(SLOTLESS_ROBOT_ACTS)
         layout = StateLayout(n_actions - first, _max_turns(state_dim, n_actions - first))
         mask = ActionMask(first, layout.objs, n_actions - first)

@@ -150,7 +150,9 @@ class Episode:
         self.log_writer = log_writer
         self.step_delay = step_delay
         self.idle_timeout = idle_timeout
-        self.operator_config = operator_config or OperatorConfig()
+        # the robot's dialog says what its run was trained to say (the page's plan: the objects rule)
+        self.operator_config = operator_config or OperatorConfig(
+            vocabulary=getattr(robot, "vocabulary_rule", OperatorConfig().vocabulary))
         self.status = MOVING
         self.pose = spec.start_pose
         self.steps = 0

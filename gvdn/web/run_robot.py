@@ -63,6 +63,8 @@ class RunRobot:
         self.noise = float(config.task.noise)
         self.max_steps = int(config.task.max_steps)
         self.perception = config.task.perception
+        self.vocabulary_rule = config.operator.vocabulary
+        """what the run's dialog can say (`gvdn.dialog.vocabulary`; runs before the objects rule: reverie)"""
         self.method = config.method
         self._rule_trigger = config.spec.dialog == "rule"
         self._envs = BatchedNavigation(
