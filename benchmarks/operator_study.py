@@ -9,13 +9,13 @@ Two measurements per robot:
    ones, robot turns per dialog, and the share of robot turns that repeat a sentence the robot
    already said in that dialog. The rule robot's log is kept (``operator_log_rule.jsonl``): it
    is the replayed operator of step 2.
-2. **Evaluation against the three operators** (`gvdn evaluate RUN --operator simulated|person`,
-   ``--operator-log``): the run's fixed 100 evaluation episodes; the rule dialog is the
+2. **Evaluation against the three operators** (`gvdn evaluate RUN --episodes N --operator
+   simulated|person`, ``--operator-log``): N fresh episodes drawn as a run's are (500 by default); the rule dialog is the
    ``ask-new-viewpoint`` script (`gvdn evaluate --baseline`), which a replay cannot play.
 
 Usage: ``python benchmarks/operator_study.py --out docs/results/person-dialog --robot LABEL=RUN_DIR ...``
-(``--page-episodes 20``; the rule robot is always measured). Writes ``operators.json`` and prints
-the Markdown tables of docs/dialog.md §11.
+(``--page-episodes 20``; the rule robot is always measured). Writes ``operators.json`` and
+``operators.md`` (the Markdown tables of docs/dialog.md §11) and prints the tables.
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def _summary(result: Any) -> dict[str, Any]:
     return {"success_rate": result.success_rate, **result.dialog_summary()}
 
 
-def evaluate_run(run_dir: str, log: Path) -> dict[str, Any]:
+def evaluate_run(run_dir: str, log: Path, episodes: int) -> dict[str, Any]:
     """The run against the simulated, the person-like and the replayed operator."""
     from gvdn.cli.common import operator_overrides
     from gvdn.dialog.operator_log import read_log
@@ -105,16 +105,16 @@ def evaluate_run(run_dir: str, log: Path) -> dict[str, Any]:
         trainer = load_run(run_dir)
         fields = operator_overrides(argparse.Namespace(operator=mode))
         trainer.config = replace(trainer.config, operator=replace(trainer.config.operator, **fields))
-        out[mode] = _summary(trainer.evaluate())
+        out[mode] = _summary(trainer.evaluate(episodes))
     trainer = load_run(run_dir)
     replay = ReplayOperators(read_log(log), seed=0)
-    out["replayed"] = {**_summary(trainer.evaluate(operator=replay)), **replay.stats.as_dict()}
+    out["replayed"] = {**_summary(trainer.evaluate(episodes, operator=replay)), **replay.stats.as_dict()}
     out["vocabulary"] = trainer.config.operator.vocabulary
     out["trained_with"] = trainer.config.operator.mode
     return out
 
 
-def evaluate_rule() -> dict[str, Any]:
+def evaluate_rule(episodes: int) -> dict[str, Any]:
     """The ask-new-viewpoint script (the rule dialog) against the simulated and person-like operator."""
     from gvdn.benchmark.baselines import score_baseline
     from gvdn.cli.common import operator_overrides
@@ -125,7 +125,7 @@ def evaluate_rule() -> dict[str, Any]:
         config = ExperimentConfig()
         fields = operator_overrides(argparse.Namespace(operator=mode))
         config = replace(config, operator=replace(config.operator, **fields))
-        out[mode] = _summary(score_baseline("ask-new-viewpoint", HOUSE, seeds=[0], config=config))
+        out[mode] = _summary(score_baseline("ask-new-viewpoint", HOUSE, seeds=[0], config=config, episodes=episodes))
     out["vocabulary"] = "objects"
     return out
 
@@ -163,25 +163,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--robot", action="append", default=[], metavar="LABEL=RUN_DIR")
     parser.add_argument("--page-episodes", type=int, default=20)
+    parser.add_argument("--episodes", type=int, default=500, help="evaluation episodes (drawn as a run's are)")
     args = parser.parse_args(argv)
     from gvdn.provenance import source_commit
 
     args.out.mkdir(parents=True, exist_ok=True)
     rule_log = args.out / "operator_log_rule.jsonl"
     study: dict[str, Any] = {"commit": source_commit(), "house": HOUSE, "page_seeds":
-                             [FIRST_SEED, FIRST_SEED + args.page_episodes - 1], "robots": {}}  # fmt: skip
+                             [FIRST_SEED, FIRST_SEED + args.page_episodes - 1], "episodes": args.episodes,
+                             "robots": {}}  # fmt: skip
     study["robots"]["the rule robot (RBD)"] = {"page": page_study("rule", args.page_episodes, rule_log),
-                                              "eval": evaluate_rule()}  # fmt: skip
+                                              "eval": evaluate_rule(args.episodes)}  # fmt: skip
     for spec in args.robot:
         label, run_dir = spec.split("=", 1)
         log = args.out / "page_logs" / (Path(run_dir).name + ".jsonl")
         log.parent.mkdir(exist_ok=True)
         study["robots"][label] = {"run": run_dir, "page": page_study(run_dir, args.page_episodes, log),
-                                  "eval": evaluate_run(run_dir, rule_log)}  # fmt: skip
+                                  "eval": evaluate_run(run_dir, rule_log, args.episodes)}  # fmt: skip
         print(f"{label}: done", file=sys.stderr)
     tmp = args.out / "operators.json.tmp"
     tmp.write_text(json.dumps(study, indent=1) + "\n")
     tmp.replace(args.out / "operators.json")
+    (args.out / "operators.md").write_text(tables(study) + "\n")
     print(tables(study))
     return 0
 

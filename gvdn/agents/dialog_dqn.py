@@ -46,11 +46,10 @@ class DialogDQNConfig(DQNConfig):
     feasible act in every state, as the paper's 42 output units (the operator cannot check,
     so a policy may name an object of its room that it infers rather than sees)"""
     new_informs_only: bool = False
-    """ours (docs/dialog.md §11): the robot says only what adds to the dialog. An ``inform``
-    is allowed only of a seen object not yet informed in this dialog, a slotless act not
-    right after itself, and once every seen object is informed the robot can only close
-    (`gvdn.agents.dqn.NewInformsMask`). Implies ``inform_seen_only``. It keeps a greedy dialog
-    from repeating a sentence a person already answered with a request for more"""
+    """ours (docs/dialog.md §11): the robot says only what adds to the dialog, a greeting to
+    open it, an ``inform`` of a seen object not yet informed in it, or ``closing``
+    (`gvdn.agents.dqn.NewInformsMask`; implies ``inform_seen_only``). It keeps a greedy
+    dialog from repeating sentences a person already answered with a request for more"""
 
     def __post_init__(self) -> None:
         parent = getattr(super(), "__post_init__", None)

@@ -116,39 +116,42 @@ class ActionMask:
 
 @dataclass(frozen=True)
 class NewInformsMask:
-    """Actions that add to a dialog, read from the dialog state (`gvdn.dialog.state.StateLayout`;
-    `gvdn.agents.dialog_dqn.DialogDQNConfig.new_informs_only`): ``inform(c)`` where the state
-    sees ``c`` and has not informed it yet; a slotless act unless it is the robot's last act;
-    and, once nothing seen is left to inform, ``closing`` alone. Masked actions are left out as
-    `ActionMask`'s are."""
+    """Acts that add to a dialog, read from the dialog state (`gvdn.dialog.state.StateLayout`;
+    `gvdn.agents.dialog_dqn.DialogDQNConfig.new_informs_only`): ``greeting`` at the first turn,
+    ``inform(c)`` where the state sees ``c`` and has not informed it yet, and ``closing``
+    always. The other slotless acts (``request_next_act``, ``thanks``, ``ok``, ``not_clear``,
+    ``you_just_said``) tell the operator nothing of where the robot is, and the state does not
+    hold which of them were said, so a greedy dialog could say them again and again. Masked
+    acts are left out as `ActionMask`'s are."""
 
     first_action: int
     """the number of slotless acts (informs follow)"""
     size: int
     """the categories"""
-    robot_act: int
-    """the state's column of the last robot act's one-hot (the slotless acts, then inform)"""
     informed: int
     """the state's column of the informed-so-far multi-hot"""
     objs: int
     """the state's column of the Objs multi-hot"""
+    first_turn: int
+    """the state's column of the turn one-hot's first entry (set at the dialog's first turn)"""
+    greeting: int
+    """the action index of ``greeting``"""
     closing: int
     """the action index of ``closing``"""
 
     def allowed(self, obs: Any) -> Any:
         """``(..., first_action + size)`` booleans for states ``(..., dim)`` (numpy or torch)."""
-        seen = obs[..., self.objs : self.objs + self.size] > 0
-        informed = obs[..., self.informed : self.informed + self.size] > 0
-        last = obs[..., self.robot_act : self.robot_act + self.first_action] > 0
+        new = (obs[..., self.objs : self.objs + self.size] > 0) & ~(obs[..., self.informed : self.informed + self.size] > 0)
+        first = obs[..., self.first_turn] > 0
         if isinstance(obs, torch.Tensor):
-            new = seen & ~informed
-            slotless = ~last & new.any(dim=-1, keepdim=True)
-            slotless[..., self.closing] = True
-            return torch.cat([slotless, new], dim=-1)
-        new = seen & ~informed
-        slotless = ~last & new.any(axis=-1, keepdims=True)
+            slotless = torch.zeros((*obs.shape[:-1], self.first_action), dtype=torch.bool)
+            return_cat = torch.cat
+        else:
+            slotless = np.zeros((*obs.shape[:-1], self.first_action), dtype=bool)
+            return_cat = np.concatenate
+        slotless[..., self.greeting] = first
         slotless[..., self.closing] = True
-        return np.concatenate([slotless, new], axis=-1)
+        return return_cat([slotless, new], -1)
 
 
 PER_ROW_PARAMETERS = 50_000

@@ -59,8 +59,8 @@ def build_learned_dialog(config: DQNConfig, state_dim: int, n_actions: int, seed
 
         first = len(SLOTLESS_ROBOT_ACTS)
         layout = StateLayout(n_actions - first, _max_turns(state_dim, n_actions - first))
-        mask = NewInformsMask(first, n_actions - first, layout.robot_act, layout.informed, layout.objs,
-                              ROBOT_ACTS.index("closing"))  # fmt: skip
+        mask = NewInformsMask(first, n_actions - first, layout.informed, layout.objs, layout.turn,
+                              ROBOT_ACTS.index("greeting"), ROBOT_ACTS.index("closing"))  # fmt: skip
     elif getattr(config, "inform_seen_only", False):
         first = len(SLOTLESS_ROBOT_ACTS)
         layout = StateLayout(n_actions - first, _max_turns(state_dim, n_actions - first))

@@ -192,22 +192,22 @@ def add_operator_option(parser: Any, purpose: str) -> None:
     from gvdn.dialog.operator import MODES, PERSON_NOISE
 
     parser.add_argument("--operator", choices=MODES, metavar="|".join(MODES),
-                        help=f"{purpose}: the paper's simulated operator, or a person-like one that "
+                        help=f"{purpose}: the paper's simulated operator (no noise), or a person-like one that "
                         "answers a repeated sentence with you_just_said and mishears objects and acts "
                         f"at {PERSON_NOISE:g} unless --slot-error/--intent-error say otherwise")  # fmt: skip
 
 
 def operator_overrides(args: Any) -> dict[str, Any]:
-    """The ``[operator]`` fields of ``--operator`` (person: also TC-Bot's noise, `PERSON_NOISE`)
-    and of ``--slot-error``/``--intent-error`` where the parser has them."""
+    """The ``[operator]`` fields of ``--operator`` (simulated: the paper's, no noise; person:
+    TC-Bot's noise, `PERSON_NOISE`) and of ``--slot-error``/``--intent-error`` where the parser
+    has them (they win)."""
     from gvdn.dialog.operator import PERSON, PERSON_NOISE
 
     out: dict[str, Any] = {}
     mode = getattr(args, "operator", None)
-    if mode is not None:
-        out["mode"] = mode
-        if mode == PERSON:
-            out.update(slot_error=PERSON_NOISE, intent_error=PERSON_NOISE)
+    if mode is not None:  # the paper's operator hears exactly; a person mishears
+        noise = PERSON_NOISE if mode == PERSON else 0.0
+        out.update(mode=mode, slot_error=noise, intent_error=noise)
     for key, flag in (("slot_error", "slot_error"), ("intent_error", "intent_error")):
         if getattr(args, flag, None) is not None:
             out[key] = getattr(args, flag)

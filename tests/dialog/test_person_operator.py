@@ -183,8 +183,8 @@ def test_the_cli_lists_the_vocabulary_and_plays_the_person_like_operator(
 
 
 def test_the_new_informs_mask_allows_only_what_adds_to_the_dialog(house_ii: House) -> None:
-    """`dialog_dqn.new_informs_only`: informs of seen, not yet informed objects; no slotless act
-    twice in a row; closing alone once everything seen is said; read from the state alone."""
+    """`dialog_dqn.new_informs_only`: a greeting at the first turn, informs of seen objects not
+    yet informed, closing always; nothing else; read from the state alone."""
     from gvdn.agents.dialog_dqn import DialogDQNConfig
     from gvdn.agents.registry import build_learned_dialog
 
@@ -197,18 +197,18 @@ def test_the_new_informs_mask_allows_only_what_adds_to_the_dialog(house_ii: Hous
                             OperatorConfig(mode="person", max_commands=1))  # fmt: skip
     agent = build_learned_dialog(DialogDQNConfig(new_informs_only=True), len(session.observation()), len(names), [0])
     mask = agent.action_mask
-    said: list[str] = []
-    allowed = mask.allowed(session.observation())
-    assert {names[i] for i in np.flatnonzero(allowed[7:]) + 7} == {f"inform({c})" for c in seen}
+
+    def allowed() -> set[str]:
+        return {names[i] for i in np.flatnonzero(mask.allowed(session.observation()))}
+
+    assert allowed() == {"greeting", "closing", *(f"inform({c})" for c in seen)}
     session.step(names.index("greeting"))
-    allowed = mask.allowed(session.observation())
-    assert not allowed[names.index("greeting")] and allowed[names.index("thanks")]
+    assert allowed() == {"closing", *(f"inform({c})" for c in seen)}
+    said: list[str] = []
     for c in seen:
         if session.done:
             break
         session.step(names.index(f"inform({c})"))
         said.append(c)
-        allowed = mask.allowed(session.observation())
-        assert not any(allowed[names.index(f"inform({s})")] for s in said)
-    if not session.done:  # everything seen is said: only closing is left
-        assert np.flatnonzero(mask.allowed(session.observation())).tolist() == [names.index("closing")]
+        assert allowed() == {"closing", *(f"inform({s})" for s in seen if s not in said)}
+    assert session.result().repeated_turns == 0
