@@ -78,7 +78,7 @@ def page_study(robot_spec: str, episodes: int, log: Path) -> dict[str, Any]:
         server.should_exit = True
         thread.join(timeout=20)
     dialogs = [d.record for d in read_log(log)] if log.exists() else []  # no dialog: no log
-    robot_turns = [[t["act"] for t in d["turns"] if t.get("act")] for d in dialogs]
+    robot_turns = [[t["act"] for t in d["turns"] if t["speaker"] == "robot"] for d in dialogs]
     n_turns = sum(len(t) for t in robot_turns)
     return {
         "episodes": episodes,
@@ -152,10 +152,17 @@ def tables(study: dict[str, Any]) -> str:
             if e is None:
                 continue
             turns = e["turns_per_dialog"]
+            if mode == "replayed":  # how much of it the log answered
+                mode = f"replayed ({e['replayed_turns']:,} of {e['replayed_turns'] + e['fallback_turns']:,} turns from the log)"
             lines.append(f"| {label} | {mode} | {_pct(e['success_rate'])} | {e['dialogs_per_episode']:.1f} | "
                          f"{_pct(e['dialog_success'])} | {_pct(e['misled_share'])} | "
                          f"{'—' if turns != turns else f'{turns:.1f}'} | {_pct(e['repeated_share'])} |")
     return "\n".join(lines)
+
+
+def rewrite_tables(out: Path) -> None:
+    """``operators.md`` again from ``operators.json`` (``--table-only``)."""
+    (out / "operators.md").write_text(tables(json.loads((out / "operators.json").read_text())) + "\n")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -164,7 +171,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robot", action="append", default=[], metavar="LABEL=RUN_DIR")
     parser.add_argument("--page-episodes", type=int, default=20)
     parser.add_argument("--episodes", type=int, default=500, help="evaluation episodes (drawn as a run's are)")
+    parser.add_argument("--table-only", action="store_true", help="rewrite operators.md from operators.json")
     args = parser.parse_args(argv)
+    if args.table_only:
+        rewrite_tables(args.out)
+        print((args.out / "operators.md").read_text(), end="")
+        return 0
     from gvdn.provenance import source_commit
 
     args.out.mkdir(parents=True, exist_ok=True)

@@ -212,3 +212,25 @@ def test_the_new_informs_mask_allows_only_what_adds_to_the_dialog(house_ii: Hous
         said.append(c)
         assert allowed() == {"closing", *(f"inform({s})" for s in seen if s not in said)}
     assert session.result().repeated_turns == 0
+
+
+def test_the_published_person_dialog_adds_information_when_asked() -> None:
+    """Issue 33's bar, on the published GVDN-A policy trained against the person-like operator
+    (docs/results/person-dialog/): with the person-like operator it succeeds in at least the
+    46 % of dialogs the rule robot reached with a person, and repeats no sentence but a
+    ``closing`` the operator misheard (TC-Bot's noise: the dialog goes on, and it closes again)."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    import argparse
+
+    from gvdn.cli.common import operator_overrides
+    from gvdn.experiments.runner import load_run
+
+    run = Path(__file__).resolve().parents[2] / "docs/results/person-dialog/runs/line-of-sight_scene_person-dialog/gvdn-a__house-II__0"
+    trainer = load_run(run)
+
+    fields = operator_overrides(argparse.Namespace(operator="person"))
+    trainer.config = replace(trainer.config, operator=replace(trainer.config.operator, **fields))
+    summary = trainer.evaluate(100).dialog_summary()
+    assert summary["dialog_success"] >= 0.46 and summary["repeated_share"] <= 0.01, summary
