@@ -140,6 +140,8 @@ def tables(study: dict[str, Any]) -> str:
              "|---|---|---:|---:|---:|---:|"]
     for label, row in study["robots"].items():
         p = row["page"]
+        if p is None:
+            continue
         turns = "—" if p["turns_per_dialog"] is None else f"{p['turns_per_dialog']:.1f}"
         lines.append(f"| {label} | {row['eval'].get('vocabulary', '—')} | {p['dialogs']} | {p['successful']} "
                      f"({_pct(p['successful'] / p['dialogs'] if p['dialogs'] else None)}) | "
@@ -190,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
         label, run_dir = spec.split("=", 1)
         log = args.out / "page_logs" / (Path(run_dir).name + ".jsonl")
         log.parent.mkdir(exist_ok=True)
-        study["robots"][label] = {"run": run_dir, "page": page_study(run_dir, args.page_episodes, log),
+        page = None if "+memory" in Path(run_dir).name else page_study(run_dir, args.page_episodes, log)
+        study["robots"][label] = {"run": run_dir, "page": page,  # the page's robot has no dialog memory
                                   "eval": evaluate_run(run_dir, rule_log, args.episodes)}  # fmt: skip
         print(f"{label}: done", file=sys.stderr)
     tmp = args.out / "operators.json.tmp"
