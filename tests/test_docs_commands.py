@@ -86,6 +86,8 @@ SHORTEN: list[tuple[str, Callable[[str], str]]] = [
     (r"benchmarks/bench_two_trainers\.py", lambda c: c + " --frames 1000"),
     (r"benchmarks/operator_load\.py", lambda c: _drop("--sessions", c) + " --sessions 3"),
     (r"benchmarks/operator_fuzz\.py", lambda c: c + " --body-mb 4"),
+    (r"benchmarks/operator_study\.py", _sub(r"--out docs/results/person-dialog --episodes 500 --page-episodes 20",
+     "--out operator-study --episodes 20 --page-episodes 1")),
     (r"benchmarks/bench_sb3_dqn\.py", lambda c: _drop("--frames", c) + " --frames 1000"),
     (r"benchmarks/policy_benchmark\.py", _sub(r"docs/results/policies --out \S+",
      "docs/results/policies/runs/line-of-sight_scene --split val --out benchmark_val.json")),
