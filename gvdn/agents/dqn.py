@@ -141,17 +141,14 @@ class NewInformsMask:
 
     def allowed(self, obs: Any) -> Any:
         """``(..., first_action + size)`` booleans for states ``(..., dim)`` (numpy or torch)."""
-        new = (obs[..., self.objs : self.objs + self.size] > 0) & ~(obs[..., self.informed : self.informed + self.size] > 0)
-        first = obs[..., self.first_turn] > 0
-        if isinstance(obs, torch.Tensor):
-            slotless = torch.zeros((*obs.shape[:-1], self.first_action), dtype=torch.bool)
-            return_cat = torch.cat
-        else:
-            slotless = np.zeros((*obs.shape[:-1], self.first_action), dtype=bool)
-            return_cat = np.concatenate
-        slotless[..., self.greeting] = first
+        seen = obs[..., self.objs : self.objs + self.size] > 0
+        new = seen & ~(obs[..., self.informed : self.informed + self.size] > 0)
+        torch_rows = isinstance(obs, torch.Tensor)
+        zeros, cat = (torch.zeros, torch.cat) if torch_rows else (np.zeros, np.concatenate)
+        slotless = zeros((*obs.shape[:-1], self.first_action), dtype=torch.bool if torch_rows else bool)
+        slotless[..., self.greeting] = obs[..., self.first_turn] > 0
         slotless[..., self.closing] = True
-        return return_cat([slotless, new], -1)
+        return cat([slotless, new], -1)
 
 
 PER_ROW_PARAMETERS = 50_000

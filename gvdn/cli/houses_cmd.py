@@ -59,22 +59,13 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--viewpoints lists the viewpoints of --house H (or the two paper houses), not of --all")
     names = None if args.all else houses_of(args)
     houses = load_houses(names, args.data_dir, verify=not args.no_verify)
-    if args.vocabulary:
-        listing = [vocabulary_list(h) for h in houses]
+    if args.vocabulary or args.viewpoints:
+        listed, text = (vocabulary_list, _vocabulary_text) if args.vocabulary else (viewpoint_list, _viewpoints_text)
+        listing = [listed(h) for h in houses]
         if args.json:
             print_json({"houses": listing})
         else:
-            print("\n".join(_vocabulary_text(x) for x in listing))
-            labels = {c for h in houses for c in h.vocabulary}
-            dropped = {c for x in listing for c in x["left_out"]}
-            print(f"{len(listing)} houses: {len(dropped)} of {len(labels)} distinct labels left out")
-        return 0
-    if args.viewpoints:
-        listing = [viewpoint_list(h) for h in houses]
-        if args.json:
-            print_json({"houses": listing})
-        else:
-            print("\n\n".join(_viewpoints_text(x) for x in listing))
+            print(text(listing))
         return 0
     summaries = [house_summary(h) for h in houses]
     if not args.all:  # a few seconds per house and mode: `gvdn perception --house` for others
@@ -94,13 +85,19 @@ def vocabulary_list(house: Any) -> dict[str, Any]:
 
     return {"house": house.name, "scan": house.scan, "labels": len(house.vocabulary),
             "vocabulary": list(house_vocabulary(house)),
-            "left_out": {c: excluded_because(c) for c in house.vocabulary if excluded_because(c)}}  # fmt: skip
+            "left_out": {c: why for c in house.vocabulary if (why := excluded_because(c))}}  # fmt: skip
 
 
-def _vocabulary_text(listing: dict[str, Any]) -> str:
-    out = ", ".join(f"{c!r} ({why})" for c, why in listing["left_out"].items()) or "nothing"
-    return (f"{listing['house']}: {len(listing['vocabulary'])} of {listing['labels']} labels said; "
-            f"left out: {out}")  # fmt: skip
+def _vocabulary_text(listing: list[dict[str, Any]]) -> str:
+    """One line per house, then the distinct labels left out of all of them."""
+    lines = []
+    for x in listing:
+        out = ", ".join(f"{c!r} ({why})" for c, why in x["left_out"].items()) or "nothing"
+        lines.append(f"{x['house']}: {len(x['vocabulary'])} of {x['labels']} labels said; left out: {out}")
+    labels = {c for x in listing for c in (*x["vocabulary"], *x["left_out"])}
+    dropped = {c for x in listing for c in x["left_out"]}
+    lines.append(f"{len(listing)} houses: {len(dropped)} of {len(labels)} distinct labels left out")
+    return "\n".join(lines)
 
 
 def viewpoint_list(house: Any) -> dict[str, Any]:
@@ -116,7 +113,7 @@ def viewpoint_list(house: Any) -> dict[str, Any]:
     }  # fmt: skip
 
 
-def _viewpoints_text(listing: dict[str, Any]) -> str:
+def _house_viewpoints_text(listing: dict[str, Any]) -> str:
     rows = listing["viewpoints"]
     lines = [f"{listing['house']}: {len(rows)} viewpoints (a pose is VIEWPOINT,HEADING 0..11,ELEVATION 0..2; "
              "a unique prefix of the id will do)",
@@ -124,6 +121,10 @@ def _viewpoints_text(listing: dict[str, Any]) -> str:
     for r in rows:
         lines.append(f"  {r['index']:>3}  {r['id']:<32}  {r['floor']:>5}  {r['room']:<22}  {r['neighbors']:>4}  {r['pose']}")
     return "\n".join(lines)
+
+
+def _viewpoints_text(listing: list[dict[str, Any]]) -> str:
+    return "\n\n".join(_house_viewpoints_text(x) for x in listing)
 
 
 def _table(summaries: list[dict[str, Any]]) -> str:

@@ -69,16 +69,20 @@ class DialogProblem:
                         targets=[t.category for t in self.rules.targets], operator=c.operator,
                         rewards=c.dialog_rewards, max_start_distance=c.task.max_start_distance)  # fmt: skip
 
+    @property
+    def vocabulary(self) -> tuple[str, ...]:
+        """What the robot can say: the config's rule over the house (`gvdn.dialog.vocabulary`)."""
+        return dialog_vocabulary(self.house, self.config.operator.vocabulary)
+
     def probe(self, agent: Agent) -> dict[str, Any]:
         """Counts of probe viewpoints where ``agent``'s greedy dialog succeeded and misled,
         beside the script's and the ceiling's."""
         c, house = self.config, self.house
-        args = (house, self.rules.targets, 0, c.operator, c.dialog_rewards, dialog_vocabulary(house, c.operator.vocabulary),
-                c.task.perception)  # fmt: skip
+        args = (house, self.rules.targets, 0, c.operator, c.dialog_rewards, self.vocabulary, c.task.perception)
         policy = probe(agent, *args)
-        script = probe(RuleDialogAgent(house, 1, c.rule_dialog, perception=c.task.perception), *args)
-        best = ceiling_dialogs(house, self.rules.targets[0], c.task.perception,
-                               dialog_vocabulary(house, c.operator.vocabulary))
+        script = probe(RuleDialogAgent(house, 1, c.rule_dialog, vocabulary=self.vocabulary,
+                                       perception=c.task.perception), *args)  # fmt: skip
+        best = ceiling_dialogs(house, self.rules.targets[0], c.task.perception, self.vocabulary)
         return {
             "viewpoints": len(policy),
             "success": sum(d["success"] for d in policy),
@@ -105,13 +109,13 @@ def train_dialog_alone(
     problem = DialogProblem.build(house, config)
     env = problem.env()
     n_actions = int(env.action_space.n)
-    dqn = build_learned_dialog(config.dialog_dqn, state_dim(len(dialog_vocabulary(house, config.operator.vocabulary)), config.operator.max_turns),
+    dqn = build_learned_dialog(config.dialog_dqn, state_dim(len(problem.vocabulary), config.operator.max_turns),
                                n_actions, [seed_streams(config.seed)[2]])  # fmt: skip
     hearing_seed, offline_seed = dialog_streams(config.seed)
     hearing = [np.random.default_rng(hearing_seed)] if config.operator.mishears else None
-    script = RuleDialogAgent(house, 1, config.rule_dialog, perception=config.task.perception)
-    offline = OfflineDialogs(problem.rules, config.operator, config.dialog_rewards,
-                             dialog_vocabulary(house, config.operator.vocabulary),
+    script = RuleDialogAgent(house, 1, config.rule_dialog, vocabulary=problem.vocabulary,
+                             perception=config.task.perception)  # fmt: skip
+    offline = OfflineDialogs(problem.rules, config.operator, config.dialog_rewards, problem.vocabulary,
                              config.task.perception)  # fmt: skip
     schedule = DialogSchedule(config.dialog_dqn, dqn, script, offline, [offline_seed], hearing)
     schedule.warm_start()

@@ -80,15 +80,23 @@ def test_the_plan_and_the_operator_agree_on_every_scan(data_dir: object) -> None
         _plan_agrees_with_the_operator(house)
 
 
+def _ends_at_once(house: House, target: object, v: int, act: str) -> bool:
+    session = DialogSession(house, target, v * N_VIEWS)  # type: ignore[arg-type]
+    session.step(session.action_names.index(act))
+    return session.done
+
+
 def test_a_repeated_sentence_gets_you_just_said(house_ii: House) -> None:
     """A person answers the same inform a second time with "you just said that", and learns
     nothing new from it; the simulated operator asks for an object again."""
     target = choose_targets(house_ii)[0]
-    for v in range(house_ii.n_viewpoints):
-        seen = [c for c in visible_categories(house_ii, v, None) if c in dialog_vocabulary(house_ii)]
-        if seen:
-            break
-    said = f"inform({seen[0]})"
+    # a viewpoint and a seen object whose inform leaves several rooms (the dialog goes on)
+    v, said = next(
+        (v, f"inform({c})")
+        for v in range(house_ii.n_viewpoints)
+        for c in visible_categories(house_ii, v, None)
+        if c in dialog_vocabulary(house_ii) and not _ends_at_once(house_ii, target, v, f"inform({c})")
+    )
     replies = {}
     for mode in ("simulated", "person"):
         config = OperatorConfig(mode=mode)
@@ -96,8 +104,6 @@ def test_a_repeated_sentence_gets_you_just_said(house_ii: House) -> None:
         session = DialogSession(house_ii, target, v * N_VIEWS, config)
         index = session.action_names.index(said)
         session.step(index)
-        if session.done:
-            pytest.skip("the first inform already named the room")
         first = session.operator.last_act
         session.step(index)
         replies[mode] = (first.name, session.operator.last_act.name, session.result().repeated_turns)
