@@ -50,12 +50,19 @@ class DialogDQNConfig(DQNConfig):
     open it, an ``inform`` of a seen object not yet informed in it, or ``closing``
     (`gvdn.agents.dqn.NewInformsMask`; implies ``inform_seen_only``). It keeps a greedy
     dialog from repeating sentences a person already answered with a request for more"""
+    largest_informs: int = 0
+    """ours (docs/experiments.md, issue 29): when > 0, an ``inform`` only of one of the this
+    many largest seen objects (largest box on screen, as the RBD script orders them) not yet
+    informed in the dialog, and the state's Objs hold each seen object's size rank
+    (``1 / (1 + rank)``) instead of 1, so that what the agent learns of an inform's size
+    carries over to objects and houses it never trained on (implies ``new_informs_only``).
+    0 = off"""
 
     def __post_init__(self) -> None:
         parent = getattr(super(), "__post_init__", None)
         if parent is not None:
             parent()
-        for name in ("warm_start_dialogs", "warm_start_steps", "refresh_every_dialogs"):
+        for name in ("warm_start_dialogs", "warm_start_steps", "refresh_every_dialogs", "largest_informs"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"dialog_dqn.{name} must be >= 0, got {getattr(self, name)}")
         if self.refresh_dialogs < 1:

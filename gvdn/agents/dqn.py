@@ -138,17 +138,37 @@ class NewInformsMask:
     """the action index of ``greeting``"""
     closing: int
     """the action index of ``closing``"""
+    largest: int = 0
+    """ours (`gvdn.agents.dialog_dqn.DialogDQNConfig.largest_informs`): when > 0, an inform
+    only of one of the ``largest`` largest such objects (Objs graded by size rank,
+    `gvdn.dialog.batch.DialogBatch.objs_by_size`)"""
 
     def allowed(self, obs: Any) -> Any:
         """``(..., first_action + size)`` booleans for states ``(..., dim)`` (numpy or torch)."""
-        seen = obs[..., self.objs : self.objs + self.size] > 0
-        new = seen & ~(obs[..., self.informed : self.informed + self.size] > 0)
+        objs = obs[..., self.objs : self.objs + self.size]
+        new = (objs > 0) & ~(obs[..., self.informed : self.informed + self.size] > 0)
         torch_rows = isinstance(obs, torch.Tensor)
+        if self.largest > 0:
+            rank = objs * new
+            k = min(self.largest, self.size)
+            if torch_rows:
+                kth = torch.topk(rank, k, dim=-1).values[..., -1:]
+            else:
+                kth = -np.partition(-rank, k - 1, axis=-1)[..., k - 1 : k]
+            new = new & (rank >= kth)
         zeros, cat = (torch.zeros, torch.cat) if torch_rows else (np.zeros, np.concatenate)
         slotless = zeros((*obs.shape[:-1], self.first_action), dtype=torch.bool if torch_rows else bool)
         slotless[..., self.greeting] = obs[..., self.first_turn] > 0
         slotless[..., self.closing] = True
         return cat([slotless, new], -1)
+
+
+def reads_size_rank(agent: Any) -> bool:
+    """Whether a dialog agent's states must hold Objs graded by size rank (its mask keeps the
+    largest informs: `NewInformsMask.largest`); the dialog batches it plays set
+    ``objs_by_size`` from this."""
+    mask = getattr(agent, "action_mask", None)
+    return isinstance(mask, NewInformsMask) and mask.largest > 0
 
 
 PER_ROW_PARAMETERS = 50_000

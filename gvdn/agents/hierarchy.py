@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent, Transitions
+from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.memory import DialogMemory
 from gvdn.dialog.batch import DialogBatch, play_lockstep
 from gvdn.dialog.operator import OperatorConfig
@@ -127,6 +128,8 @@ class Coordinator:
                         perception=envs.perception)
             for i, h in enumerate(envs.houses)
         ]  # fmt: skip
+        for batch in self.dialog_batches:
+            batch.objs_by_size = reads_size_rank(dialog)
         self.dialogs = self.dialog_batches[0]
         if self.operator.mishears and hearing is None:
             raise ConfigError("the operator mishears (slot_error/intent_error > 0): give one generator per seed")

@@ -54,13 +54,14 @@ def build_learned_dialog(config: DQNConfig, state_dim: int, n_actions: int, seed
     from gvdn.dialog.state import StateLayout
 
     mask: ActionMask | NewInformsMask | None = None
-    if getattr(config, "new_informs_only", False):
+    largest = getattr(config, "largest_informs", 0)
+    if getattr(config, "new_informs_only", False) or largest > 0:
         from gvdn.dialog.acts import ROBOT_ACTS
 
         first = len(SLOTLESS_ROBOT_ACTS)
         layout = StateLayout(n_actions - first, _max_turns(state_dim, n_actions - first))
         mask = NewInformsMask(first, n_actions - first, layout.informed, layout.objs, layout.turn,
-                              ROBOT_ACTS.index("greeting"), ROBOT_ACTS.index("closing"))  # fmt: skip
+                              ROBOT_ACTS.index("greeting"), ROBOT_ACTS.index("closing"), largest)  # fmt: skip
     elif getattr(config, "inform_seen_only", False):
         first = len(SLOTLESS_ROBOT_ACTS)
         layout = StateLayout(n_actions - first, _max_turns(state_dim, n_actions - first))

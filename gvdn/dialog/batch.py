@@ -66,6 +66,9 @@ class HouseDialogTables:
     """(categories, rooms): which rooms hold an object of each category (the operator's map)"""
     visible: NDArray[np.bool_]
     """(viewpoints, categories): Objs, what the robot sees from each viewpoint"""
+    size_rank: NDArray[np.float32]
+    """(viewpoints, categories): Objs graded by size, ``1 / (1 + rank)`` of each seen category
+    among those seen there, largest box first (0 where not seen; `DialogBatch.objs_by_size`)"""
     representative: NDArray[np.int64]
     """room → the pose the operator plans from, -1 for a room without one"""
 
@@ -97,13 +100,16 @@ def dialog_tables(
         dtype=bool,
     ).reshape(len(vocab), n_rooms)
     visible = np.zeros((house.n_viewpoints, len(vocab)), dtype=bool)
+    size_rank = np.zeros((house.n_viewpoints, len(vocab)), dtype=np.float32)
     for v in range(house.n_viewpoints):
-        visible[v, [vocab[c] for c in visible_categories(house, v, perception) if c in vocab]] = True
+        seen = [vocab[c] for c in visible_categories(house, v, perception) if c in vocab]
+        visible[v, seen] = True
+        size_rank[v, seen] = 1.0 / (1.0 + np.arange(len(seen)))
     representative = np.array(
         [-1 if (p := representative_pose(house, r)) is None else p for r in range(n_rooms)],
         dtype=np.int64,
     )
-    tables = HouseDialogTables(kind, category, room_has, visible, representative)
+    tables = HouseDialogTables(kind, category, room_has, visible, size_rank, representative)
     house.cache[key] = tables
     return tables
 
@@ -180,6 +186,10 @@ class DialogBatch:
         """(rows, actions): what each row's robot said in its dialog (any operator)"""
         self.repeats = np.zeros(m, dtype=np.int64)
         """each row's robot turns that repeat an act it already said in this dialog"""
+        self.objs_by_size = False
+        """the state's Objs hold each seen category's size rank (`HouseDialogTables.size_rank`)
+        instead of 1: set by whoever plays a dialog agent that reads it
+        (`gvdn.agents.dqn.reads_size_rank`)"""
         self.total_reward = np.zeros(m)
         self.vectors = np.zeros((m, self.layout.dim), dtype=np.float32)
         self.history: list[list[str]] = [[] for _ in range(m)]
@@ -227,7 +237,8 @@ class DialogBatch:
         self.total_reward[rows] = 0.0
         vec = self.vectors
         vec[rows] = 0.0
-        vec[rows, lay.objs : lay.objs + lay.n_categories] = self.tables.visible[viewpoints]
+        objs = self.tables.size_rank if self.objs_by_size else self.tables.visible
+        vec[rows, lay.objs : lay.objs + lay.n_categories] = objs[viewpoints]
         vec[rows, lay.turn] = 1.0
         for r in rows.tolist():
             self.history[r] = []

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from gvdn.agents.base import Agent
+from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.batch import DialogBatch, play_lockstep
 from gvdn.dialog.ceiling import ceiling_dialogs, probe_pose, probe_viewpoints
@@ -87,6 +88,7 @@ def probe(
     batch = DialogBatch(house, targets, len(viewpoints), clean, rewards, record=True,
                         vocabulary=vocabulary, viewpoint_offset=viewpoint_offset,
                         perception=perception)  # fmt: skip
+    batch.objs_by_size = reads_size_rank(agent)
     rows = np.arange(len(viewpoints))
     batch.start(rows, np.array([probe_pose(v) for v in viewpoints]), np.full(len(rows), target))
     play_lockstep([(batch, rows, np.full(len(rows), seed_index))], lambda s, k, c: agent.act(s, k, False, 1.0, c))

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent, Transitions
+from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.dialog_dqn import DialogDQNConfig
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.batch import DialogBatch, play_lockstep
@@ -108,6 +109,8 @@ class OfflineDialogs:
         progress: float = 0.0,
     ) -> PlayedDialogs:
         """The dialogs of seed ``seed_index``'s agent from global ``poses`` to ``targets``."""
+        for batch in self.batches:
+            batch.objs_by_size = reads_size_rank(agent)
         n = len(poses)
         houses = self.world.house_of_pose(poses)
         offsets = self.world.pose_offset
