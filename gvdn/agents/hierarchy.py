@@ -243,6 +243,7 @@ class Coordinator:
             int(r): DialogSession(envs.house, envs.targets[int(envs.target_index[r])],
                                   int(envs.poses[r]), self.operator, self.dialog_rewards,
                                   self.operator_factory, perception=envs.perception,
+                                  objs_by_size=reads_size_rank(self.dialog),
                                   rng=None if self.hearing is None else self.hearing[int(self.seeds[r])])  # fmt: skip
             for r in robots
         }

@@ -63,6 +63,7 @@ class TerminalRobot:
     noise = ACTION_NOISE
     max_steps = MAX_STEPS
     perception = DEFAULT_PERCEPTION
+    objs_by_size = False
 
     def __init__(self, inp: TextIO | None = None, out: TextIO | None = None) -> None:
         self.lines = Lines(inp or sys.stdin)

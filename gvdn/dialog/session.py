@@ -117,7 +117,10 @@ class DialogSession:
         *,
         perception: str | Perception | None = None,
         rng: np.random.Generator | None = None,
+        objs_by_size: bool = False,
     ) -> None:
+        """``objs_by_size``: the state's Objs graded by size rank, for a dialog agent that
+        reads it (`gvdn.agents.dqn.reads_size_rank`)."""
         self.house = house
         self.config = config or OperatorConfig()
         self.rewards = rewards or DialogRewards()
@@ -125,7 +128,8 @@ class DialogSession:
         self.vocabulary = dialog_vocabulary(house, self.config.vocabulary)
         self.actions, self.action_names = house_actions(house, self.vocabulary)
         self.operator = (operator or operator_class(self.config))(house, target, robot_pose, self.config)
-        self.state = DialogState(house, robot_pose, self.perception, self.config.max_turns, self.vocabulary)
+        self.state = DialogState(house, robot_pose, self.perception, self.config.max_turns, self.vocabulary,
+                                 objs_by_size)  # fmt: skip
         self.transcript: list[tuple[str, DialogAct]] = []
         self.history: list[str] = []
         self.total_reward = 0.0

@@ -9,7 +9,9 @@ robot act             one-hot over `ROBOT_ACTS`
 informed so far       multi-hot over the house vocabulary
 Objs                  multi-hot over the vocabulary: every category the run's perception
                       sees from the robot's viewpoint in any of its 36 views
-                      (`gvdn.world.perception`; from the central agent)
+                      (`gvdn.world.perception`; from the central agent); graded by size
+                      rank instead (``1 / (1 + rank)``, largest box first) for a dialog
+                      agent with ``largest_informs`` (ours)
 turn                  one-hot over the 20 turns
 ====================  ===========================================================
 """
@@ -124,9 +126,12 @@ class DialogState:
         perception: str | Perception | None,
         max_turns: int = MAX_TURNS,
         vocabulary: tuple[str, ...] | None = None,
+        objs_by_size: bool = False,
     ) -> None:
         """``vocabulary``: what the robot can say (`gvdn.dialog.vocabulary`; default the objects
-        rule over the house); what it sees outside it is not in its state."""
+        rule over the house); what it sees outside it is not in its state. ``objs_by_size``:
+        Objs hold each seen category's size rank, ``1 / (1 + rank)`` largest first, instead of
+        1 (`gvdn.dialog.batch.HouseDialogTables.size_rank`)."""
         self.vocabulary = dialog_vocabulary(house) if vocabulary is None else tuple(vocabulary)
         self.index = _category_index(house, self.vocabulary)
         self.max_turns = max_turns
@@ -138,7 +143,8 @@ class DialogState:
         self.operator_act: DialogAct | None = None
         self.layout = StateLayout(len(self.vocabulary), max_turns)
         self._vec = np.zeros(self.layout.dim, dtype=np.float32)
-        self._vec[[self.layout.objs + self.index[c] for c in self.visible]] = 1.0
+        objs = [self.layout.objs + self.index[c] for c in self.visible]
+        self._vec[objs] = 1.0 / (1.0 + np.arange(len(objs))) if objs_by_size else 1.0
         self._vec[self.layout.turn] = 1.0
 
     def update(self, robot_act: DialogAct, operator_act: DialogAct) -> None:

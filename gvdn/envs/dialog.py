@@ -61,7 +61,8 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
     ## Arguments
     ``house``, ``targets``, ``perception`` (line-of-sight | annotated | a `Perception`: what
     the robot sees, hence ``visible`` and the state's Objs), ``operator`` (`OperatorConfig`),
-    ``rewards`` (`DialogRewards`), ``data_dir``.
+    ``rewards`` (`DialogRewards`), ``objs_by_size`` (Objs graded by size rank, for a dialog
+    agent with ``largest_informs``: `gvdn.dialog.state.DialogState`), ``data_dir``.
 
     ## Version History
     v0: initial release.
@@ -78,10 +79,12 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
         operator: OperatorConfig | None = None,
         rewards: DialogRewards | None = None,
         max_start_distance: int = MAX_START_DISTANCE,
+        objs_by_size: bool = False,
         data_dir: str | Path | None = None,
         render_mode: str | None = None,
     ) -> None:
         self.house = resolve_house(house, data_dir)
+        self.objs_by_size = objs_by_size
         self.perception = make_perception(perception)
         self.targets = list(
             choose_targets(self.house, max_distance=max_start_distance, categories=targets)
@@ -116,7 +119,7 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
             pose = draw_start(target, self.np_random, self.house.name)
         self._session = DialogSession(
             self.house, target, pose, self.operator_config, self.rewards, perception=self.perception,
-            rng=self.np_random,
+            rng=self.np_random, objs_by_size=self.objs_by_size,
         )
         return self._session.observation(), self._info([])
 

@@ -29,6 +29,7 @@ import gymnasium as gym
 import numpy as np
 
 from gvdn.agents.base import Agent, Transitions
+from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.networks import set_torch_determinism
 from gvdn.agents.registry import build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
@@ -67,7 +68,8 @@ class DialogProblem:
         c = self.config
         return gym.make("gvdn/Dialog-v0", house=self.house, perception=c.task.perception,
                         targets=[t.category for t in self.rules.targets], operator=c.operator,
-                        rewards=c.dialog_rewards, max_start_distance=c.task.max_start_distance)  # fmt: skip
+                        rewards=c.dialog_rewards, max_start_distance=c.task.max_start_distance,
+                        objs_by_size=c.dialog_dqn.largest_informs > 0)  # fmt: skip
 
     @property
     def vocabulary(self) -> tuple[str, ...]:
@@ -116,7 +118,7 @@ def train_dialog_alone(
     script = RuleDialogAgent(house, 1, config.rule_dialog, vocabulary=problem.vocabulary,
                              perception=config.task.perception)  # fmt: skip
     offline = OfflineDialogs(problem.rules, config.operator, config.dialog_rewards, problem.vocabulary,
-                             config.task.perception)  # fmt: skip
+                             config.task.perception, reads_size_rank(dqn))  # fmt: skip
     schedule = DialogSchedule(config.dialog_dqn, dqn, script, offline, [offline_seed], hearing)
     schedule.warm_start()
     probes = []

@@ -30,7 +30,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent, Transitions
-from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.dialog_dqn import DialogDQNConfig
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.batch import DialogBatch, play_lockstep
@@ -87,7 +86,11 @@ class OfflineDialogs:
         rewards: DialogRewards,
         vocabulary: tuple[str, ...],
         perception: Perception,
+        objs_by_size: bool = False,
     ) -> None:
+        """``objs_by_size``: the states hold Objs graded by size rank, as the learner they fill
+        the replay of reads them (`gvdn.agents.dqn.reads_size_rank`), whoever plays (the script
+        of the warm start, too)."""
         self.rules = rules
         self.world = rules.world
         offsets = rules.viewpoint_offset()
@@ -96,6 +99,8 @@ class OfflineDialogs:
                         viewpoint_offset=int(offsets[i]), perception=perception)
             for i, h in enumerate(rules.houses)
         ]  # fmt: skip
+        for batch in self.batches:
+            batch.objs_by_size = objs_by_size
 
     def play(
         self,
@@ -109,8 +114,6 @@ class OfflineDialogs:
         progress: float = 0.0,
     ) -> PlayedDialogs:
         """The dialogs of seed ``seed_index``'s agent from global ``poses`` to ``targets``."""
-        for batch in self.batches:
-            batch.objs_by_size = reads_size_rank(agent)
         n = len(poses)
         houses = self.world.house_of_pose(poses)
         offsets = self.world.pose_offset

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent, Logs, Transitions
+from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.hierarchy import Coordinator
 from gvdn.agents.memory import MEMORY_DIM
 from gvdn.agents.networks import set_torch_determinism
@@ -167,7 +168,8 @@ class GroupTrainer:
             script = RuleDialogAgent(self.houses, self.n_seeds, config.rule_dialog,
                                      vocabulary=self.vocabulary, perception=config.task.perception)  # fmt: skip
             offline = OfflineDialogs(self.envs.rules, config.operator, config.dialog_rewards,
-                                     self.vocabulary, config.task.perception)  # fmt: skip
+                                     self.vocabulary, config.task.perception,
+                                     reads_size_rank(self.dialog_agent))  # fmt: skip
             self.schedule = DialogSchedule(config.dialog_dqn, self.dialog_agent, script, offline,
                                            list(offline_seeds), self.hearing)  # fmt: skip
         self.agents = [a for a in (self.central, self.dialog_agent) if a is not None]

@@ -354,7 +354,8 @@ class Episode:
 
     async def _play_dialog(self, step: int) -> None:
         house, config = self.house, self.operator_config
-        session = DialogSession(house, self.target, self.pose, config, perception=self.robot.perception)
+        session = DialogSession(house, self.target, self.pose, config, perception=self.robot.perception,
+                                objs_by_size=self.robot.objs_by_size)  # fmt: skip
         operator = HumanOperator(house, self.target, self.pose, config)
         session.operator = operator
         record = DialogRecord(len(self.dialogs) + 1, step, self.pose, time.time())

@@ -70,6 +70,8 @@ class Robot(Protocol):
     max_steps: int
     perception: Perception
     """what the robot sees (its Objs when it talks)"""
+    objs_by_size: bool
+    """its dialog reads Objs graded by size rank (`gvdn.dialog.state.DialogState`)"""
 
     def describe(self) -> dict[str, Any]:
         """Who plays the robot, for the log and ``GET /api/info``."""
@@ -117,6 +119,7 @@ class RuleRobot:
     noise = ACTION_NOISE
     max_steps = MAX_STEPS
     perception = DEFAULT_PERCEPTION
+    objs_by_size = False
 
     def describe(self) -> dict[str, Any]:
         """For the log."""

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from gvdn.agents.dqn import reads_size_rank
 from gvdn.dialog.rule_policy import RuleTrigger
 from gvdn.dialog.session import DialogSession
 from gvdn.envs.commands import decide
@@ -63,6 +64,7 @@ class RunRobot:
         self.noise = float(config.task.noise)
         self.max_steps = int(config.task.max_steps)
         self.perception = config.task.perception
+        self.objs_by_size = reads_size_rank(t.dialog_agent)
         self.vocabulary_rule = config.operator.vocabulary
         """what the run's dialog can say (`gvdn.dialog.vocabulary`; runs before the objects rule: reverie)"""
         self.method = config.method
