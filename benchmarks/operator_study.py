@@ -192,8 +192,8 @@ def main(argv: list[str] | None = None) -> int:
         label, run_dir = spec.split("=", 1)
         log = args.out / "page_logs" / (Path(run_dir).name + ".jsonl")
         log.parent.mkdir(exist_ok=True)
-        page = None if "+memory" in Path(run_dir).name else page_study(run_dir, args.page_episodes, log)
-        study["robots"][label] = {"run": run_dir, "page": page,  # the page's robot has no dialog memory
+        page = page_study(run_dir, args.page_episodes, log)
+        study["robots"][label] = {"run": run_dir, "page": page,
                                   "eval": evaluate_run(run_dir, rule_log, args.episodes)}  # fmt: skip
         print(f"{label}: done", file=sys.stderr)
     tmp = args.out / "operators.json.tmp"

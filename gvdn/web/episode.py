@@ -313,6 +313,9 @@ class Episode:
             before = self.pose
             self.pose = self._move(table, action)
             self.path.append(self._step_record(table, step, action, source, before))
+            asked = action == DIALOG
+            self.player.hear({"event": "moved", "before": before, "after": self.pose, "dialog": asked,
+                              "success": asked and bool(self.dialogs[-1].success)})  # fmt: skip
             self._changed()
             _, terminated, _ = self._rules.outcome(MOVED, 0, self.pose, step)
             if terminated:

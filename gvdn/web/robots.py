@@ -55,7 +55,8 @@ class RobotPlayer(Protocol):
         ...
 
     def hear(self, event: dict[str, Any]) -> None:
-        """Told what happened (operator messages, executed commands, the end); may ignore it."""
+        """Told what happened (operator messages, executed commands, each central step's
+        ``moved`` with its poses and dialog, the end); may ignore it."""
         ...
 
 

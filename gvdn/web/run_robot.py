@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from gvdn.agents.dqn import reads_size_rank
+from gvdn.agents.memory import DialogMemory
 from gvdn.dialog.rule_policy import RuleTrigger
 from gvdn.dialog.session import DialogSession
 from gvdn.envs.commands import decide
@@ -53,9 +54,6 @@ class RunRobot:
                 f"{run_dir} is a {config.method} run: its robot cannot ask for help "
                 "(no dialog); use a gvdn-* or nav-rbd-* run, or --robot rule"
             )
-        if config.spec.memory:
-            raise ConfigError(f"{run_dir} is a {config.method} run: the page's robot has no dialog memory "
-                              "yet; evaluate it with gvdn evaluate RUN")  # fmt: skip
         self.run_dir = run_dir
         self.trainer = load_run(run_dir)
         t = self.trainer
@@ -68,6 +66,8 @@ class RunRobot:
         self.vocabulary_rule = config.operator.vocabulary
         """what the run's dialog can say (`gvdn.dialog.vocabulary`; runs before the objects rule: reverie)"""
         self.method = config.method
+        self.memory = bool(config.spec.memory)
+        """a ``+memory`` run: its central agent sees the episode's `DialogMemory`"""
         self._rule_trigger = config.spec.dialog == "rule"
         self._envs = BatchedNavigation(
             t.house, t.targets, t.visual, 1, noise=0.0
@@ -100,12 +100,16 @@ class RunRobot:
 
 
 class RunPlayer:
-    """Greedy central and dialog policies of a run for one episode."""
+    """Greedy central and dialog policies of a run for one episode; a ``+memory`` run's
+    `DialogMemory` is kept from the episode's ``moved`` events (every central step, commands
+    and dialogs included), as the hierarchy keeps it (`gvdn.agents.hierarchy.Coordinator`)."""
 
     def __init__(self, robot: RunRobot, target_index: int, trigger: RuleTrigger | None) -> None:
         self.robot = robot
         self.target_index = target_index
         self.trigger = trigger
+        self.memory = (DialogMemory(1, robot._envs.world.n_viewpoints, robot.max_steps) if robot.memory
+                       else None)  # fmt: skip
 
     async def decide(self, pose: int) -> int:
         """The RBD trigger (nav-rbd runs), else the central policy's greedy action: the
@@ -114,7 +118,10 @@ class RunPlayer:
         t = self.robot.trainer
         envs = self.robot._envs
         envs.set_episodes(np.array([self.target_index]), np.array([pose]))
-        policy = t.central.act(envs.observations(), _SEED_0, False, t.progress)
+        obs = envs.observations()
+        if self.memory is not None:
+            obs = self.memory.augment(obs, np.array([pose // N_VIEWS]))
+        policy = t.central.act(obs, _SEED_0, False, t.progress)
         actions, _, _ = decide(policy, None, self.trigger, np.array([pose // N_VIEWS]),
                                pending=np.zeros(1, dtype=bool))  # fmt: skip
         return int(actions[0])
@@ -127,4 +134,7 @@ class RunPlayer:
         return int(t.dialog_agent.act(session.observation()[None], _SEED_0, False, t.progress, context)[0])
 
     def hear(self, event: dict[str, Any]) -> None:
-        """A trained robot needs no telling."""
+        """A ``+memory`` run records each central step; nothing else needs telling."""
+        if self.memory is not None and event.get("event") == "moved":
+            self.memory.record(np.array([event["before"] // N_VIEWS]), np.array([event["after"] // N_VIEWS]),
+                               np.array([event["dialog"]]), np.array([event["success"]]))  # fmt: skip

@@ -203,3 +203,37 @@ def test_non_finite_or_out_of_range_numbers_are_refused(args: list[str], words: 
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert words in err and ("finite" in err or "between" in err or "port" in err), err
+
+
+def test_a_memory_run_plays_through_the_api_with_its_dialog_memory(house_ii, tmp_path: Path) -> None:
+    """A ``+memory`` run's central agent sees the episode's dialog memory on the page too: the
+    published GVDN-A+memory policy of house-II (docs/results/person-dialog/) plays episodes
+    with a narrowing operator, and its player's memory holds each dialog where it was held."""
+    import asyncio
+
+    run = (Path(__file__).resolve().parents[2] / "docs/results/person-dialog/runs/"
+           "line-of-sight_scene_person-dialog/gvdn-a+memory__house-II__0")  # fmt: skip
+    robot = RunRobot(run)
+    assert robot.memory and robot.describe()["method"] == "gvdn-a+memory"
+    target = robot.targets(house_ii)[0]
+    pose = int(target.start_poses[0])
+    player = robot.player(house_ii, target, pose, 0)
+    first = asyncio.run(player.decide(pose))
+    player.hear({"event": "moved", "before": pose, "after": pose, "dialog": True, "success": False})
+    assert player.memory is not None
+    v = pose // 36
+    assert player.memory.asked[0, v] and player.memory.failed[0, v] and player.memory.count[0] == 1
+    assert 0 <= first <= 5 and 0 <= asyncio.run(player.decide(pose)) <= 5
+    log = tmp_path / "log.jsonl"
+    state = ServerState(robot.house, {robot.name: robot, "rule": RuleRobot()}, robot.name, LogWriter(log))
+    server, thread, url = start_server(state)
+    try:
+        oc = OperatorClient(url)
+        views = [play(oc, "house-II", narrowing_operator(oc.plan("house-II")), seed=s) for s in range(3)]
+    finally:
+        stop_server(server, thread)
+    assert all(v["status"] == "finished" for v in views)
+    lines = read_log(log)
+    assert len(lines) == sum(v["dialogs"] for v in views) > 0
+    assert sum(v["outcome"]["success"] for v in views) >= 2  # measured: 3 of 3
+    assert {d.record["robot"]["method"] for d in lines} == {"gvdn-a+memory"}
