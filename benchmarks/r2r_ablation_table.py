@@ -1,6 +1,7 @@
 """The ablation table of docs/experiments.md ("Across houses on R2R's split") from published
 cross-house trees: one row per (world, method), the scripted baselines last, every unseen
-figure on the trees' unseen houses (their unseen.json and baselines.json alone).
+figure on the trees' unseen houses (their unseen.json and baselines.json alone); the scripts
+are the last tree's.
 
     python benchmarks/r2r_ablation_table.py docs/results/cross-house-8-on-r2r docs/results/cross-house-r2r
 """
@@ -14,6 +15,7 @@ from pathlib import Path
 from gvdn.experiments.cross_house import _interval
 from gvdn.experiments.results.curves import final_value
 from gvdn.experiments.results.runs import label, load_run_set
+from gvdn.world.house_sets import expand_houses
 
 
 def main() -> None:
@@ -25,7 +27,7 @@ def main() -> None:
     baselines = None
     for tree in args.trees:
         spec = json.loads((tree / "experiment.json").read_text())
-        n_train = len(spec["train_houses"]) if spec["train_houses"] != ["r2r-train"] else 61
+        n_train = len([h for part in spec["train_houses"] for h in expand_houses(part)])
         runs = load_run_set(tree).runs
         cells: dict[tuple[str, str], list] = {}
         for r in sorted(runs, key=lambda r: r.seed):
