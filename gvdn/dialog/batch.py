@@ -43,7 +43,7 @@ from gvdn.dialog.operator import (
     room_masks,
 )
 from gvdn.dialog.session import DialogResult, DialogRewards, turn_reward
-from gvdn.dialog.state import StateLayout, encode_turns, slot_bits, visible_categories
+from gvdn.dialog.state import StateLayout, encode_turns, size_ranks, slot_bits, visible_categories
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES
@@ -66,9 +66,6 @@ class HouseDialogTables:
     """(categories, rooms): which rooms hold an object of each category (the operator's map)"""
     visible: NDArray[np.bool_]
     """(viewpoints, categories): Objs, what the robot sees from each viewpoint"""
-    size_rank: NDArray[np.float32]
-    """(viewpoints, categories): Objs graded by size, ``1 / (1 + rank)`` of each seen category
-    among those seen there, largest box first (0 where not seen; `DialogBatch.objs_by_size`)"""
     representative: NDArray[np.int64]
     """room → the pose the operator plans from, -1 for a room without one"""
 
@@ -100,16 +97,13 @@ def dialog_tables(
         dtype=bool,
     ).reshape(len(vocab), n_rooms)
     visible = np.zeros((house.n_viewpoints, len(vocab)), dtype=bool)
-    size_rank = np.zeros((house.n_viewpoints, len(vocab)), dtype=np.float32)
     for v in range(house.n_viewpoints):
-        seen = [vocab[c] for c in visible_categories(house, v, perception) if c in vocab]
-        visible[v, seen] = True
-        size_rank[v, seen] = 1.0 / (1.0 + np.arange(len(seen)))
+        visible[v, [vocab[c] for c in visible_categories(house, v, perception) if c in vocab]] = True
     representative = np.array(
         [-1 if (p := representative_pose(house, r)) is None else p for r in range(n_rooms)],
         dtype=np.int64,
     )
-    tables = HouseDialogTables(kind, category, room_has, visible, size_rank, representative)
+    tables = HouseDialogTables(kind, category, room_has, visible, representative)
     house.cache[key] = tables
     return tables
 
@@ -187,9 +181,10 @@ class DialogBatch:
         self.repeats = np.zeros(m, dtype=np.int64)
         """each row's robot turns that repeat an act it already said in this dialog"""
         self.objs_by_size = False
-        """the state's Objs hold each seen category's size rank (`HouseDialogTables.size_rank`)
+        """the state's Objs hold each seen category's size rank (`gvdn.dialog.state.size_ranks`)
         instead of 1: set by whoever plays a dialog agent that reads it
         (`gvdn.agents.dqn.reads_size_rank`)"""
+        self._size_rank: NDArray[np.float32] | None = None
         self.total_reward = np.zeros(m)
         self.vectors = np.zeros((m, self.layout.dim), dtype=np.float32)
         self.history: list[list[str]] = [[] for _ in range(m)]
@@ -237,13 +232,26 @@ class DialogBatch:
         self.total_reward[rows] = 0.0
         vec = self.vectors
         vec[rows] = 0.0
-        objs = self.tables.size_rank if self.objs_by_size else self.tables.visible
+        objs = self.size_rank if self.objs_by_size else self.tables.visible
         vec[rows, lay.objs : lay.objs + lay.n_categories] = objs[viewpoints]
         vec[rows, lay.turn] = 1.0
         for r in rows.tolist():
             self.history[r] = []
             self.transcripts[r] = []
             self._last_acts[r] = None
+
+    @property
+    def size_rank(self) -> NDArray[np.float32]:
+        """(viewpoints, categories): Objs graded by size (`gvdn.dialog.state.size_ranks`), 0
+        where not seen; built on first use, so that only runs that read it pay for it."""
+        if self._size_rank is None:
+            index = {c: i for i, c in enumerate(self.vocabulary)}
+            table = np.zeros(self.tables.visible.shape, dtype=np.float32)
+            for v in range(self.house.n_viewpoints):
+                seen = [index[c] for c in visible_categories(self.house, v, self.perception) if c in index]
+                table[v, seen] = size_ranks(len(seen))
+            self._size_rank = table
+        return self._size_rank
 
     def step(self, rows: NDArray[np.int64], actions: NDArray[np.int64]) -> NDArray[np.float64]:
         """Play one robot act in each of ``rows`` (all still running); return each reward."""

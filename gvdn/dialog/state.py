@@ -108,6 +108,12 @@ def slot_bits(act: DialogAct) -> int:
 _ROW = np.zeros(1, dtype=np.int64)
 
 
+def size_ranks(n_seen: int) -> NDArray[np.float32]:
+    """Objs graded by size, the one encoding of one dialog and a batch: ``1 / (1 + rank)`` for
+    ``n_seen`` categories seen, largest box first (a dialog agent with ``largest_informs``)."""
+    return (1.0 / (1.0 + np.arange(n_seen))).astype(np.float32)
+
+
 def visible_categories(
     house: House, viewpoint_index: int, perception: str | Perception | None
 ) -> list[str]:
@@ -131,7 +137,7 @@ class DialogState:
         """``vocabulary``: what the robot can say (`gvdn.dialog.vocabulary`; default the objects
         rule over the house); what it sees outside it is not in its state. ``objs_by_size``:
         Objs hold each seen category's size rank, ``1 / (1 + rank)`` largest first, instead of
-        1 (`gvdn.dialog.batch.HouseDialogTables.size_rank`)."""
+        1 (`size_ranks`)."""
         self.vocabulary = dialog_vocabulary(house) if vocabulary is None else tuple(vocabulary)
         self.index = _category_index(house, self.vocabulary)
         self.max_turns = max_turns
@@ -144,7 +150,7 @@ class DialogState:
         self.layout = StateLayout(len(self.vocabulary), max_turns)
         self._vec = np.zeros(self.layout.dim, dtype=np.float32)
         objs = [self.layout.objs + self.index[c] for c in self.visible]
-        self._vec[objs] = 1.0 / (1.0 + np.arange(len(objs))) if objs_by_size else 1.0
+        self._vec[objs] = size_ranks(len(objs)) if objs_by_size else 1.0
         self._vec[self.layout.turn] = 1.0
 
     def update(self, robot_act: DialogAct, operator_act: DialogAct) -> None:

@@ -51,13 +51,12 @@ def test_the_mask_keeps_the_k_largest_objects_not_yet_informed(house_ii: House, 
     assert allowed() == {"greeting", "closing", *(f"inform({c})" for c in seen[:k])}
     session.step(names.index("greeting"))
     said: list[str] = []
-    for c in seen[1:4]:  # say the second largest first: the largest stays allowed
+    for _ in range(3):  # say the smallest allowed: the larger ones stay allowed
         if session.done:
             break
         left = [s for s in seen if s not in said]
         assert allowed() == {"closing", *(f"inform({s})" for s in left[:k])}
-        if f"inform({c})" not in allowed():
-            c = left[0]
+        c = left[: k][-1]
         session.step(names.index(f"inform({c})"))
         said.append(c)
 
