@@ -57,6 +57,11 @@ class DialogDQNConfig(DQNConfig):
     (``1 / (1 + rank)``) instead of 1, so that what the agent learns of an inform's size
     carries over to objects and houses it never trained on (implies ``new_informs_only``).
     0 = off"""
+    tied_informs: bool = False
+    """ours (docs/experiments.md, issue 29): one Q output for every ``inform`` instead of one
+    per category (`gvdn.agents.dqn.TiedInforms`), so that with ``largest_informs = 1`` the
+    agent learns the value of "inform the largest object not yet informed" once for every
+    category and house; needs ``largest_informs = 1``"""
 
     def __post_init__(self) -> None:
         parent = getattr(super(), "__post_init__", None)
@@ -65,6 +70,10 @@ class DialogDQNConfig(DQNConfig):
         for name in ("warm_start_dialogs", "warm_start_steps", "refresh_every_dialogs", "largest_informs"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"dialog_dqn.{name} must be >= 0, got {getattr(self, name)}")
+        if self.tied_informs and self.largest_informs != 1:
+            raise ConfigError(
+                f"dialog_dqn.tied_informs needs largest_informs = 1, got {self.largest_informs}"
+            )
         if self.refresh_dialogs < 1:
             raise ConfigError(f"dialog_dqn.refresh_dialogs must be >= 1, got {self.refresh_dialogs}")
         if not 0.0 <= self.refresh_threshold <= 1.0:

@@ -163,6 +163,42 @@ class NewInformsMask:
         return cat([slotless, new], -1)
 
 
+@dataclass(frozen=True)
+class TiedInforms:
+    """Ours (`gvdn.agents.dialog_dqn.DialogDQNConfig.tied_informs`): one Q output for every
+    ``inform``, so that the value of informing is learned once and not once per category (a
+    category seen in few training houses keeps an untrained value, and loses to ``closing``
+    on the houses it never saw). With `NewInformsMask` of ``largest = 1`` one inform is
+    allowed in a state, so the shared output is "inform the largest seen object not yet
+    informed". The network has ``first_action + 1`` outputs; `expand` spreads the last over
+    the ``size`` informs for acting, `compact` stores an inform as the shared index, and
+    `allowed` (the TD target's mask) is `NewInformsMask`'s with its informs or-ed into one."""
+
+    mask: NewInformsMask
+
+    @property
+    def outputs(self) -> int:
+        """The network's output units."""
+        return self.mask.first_action + 1
+
+    def expand(self, q: NDArray[np.float32]) -> NDArray[np.float32]:
+        """``(n, outputs)`` values as ``(n, first_action + size)``: each inform the shared one."""
+        first = self.mask.first_action
+        return np.concatenate([q[:, :first], np.repeat(q[:, first:], self.mask.size, axis=1)], axis=1)
+
+    def compact(self, actions: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Feasible-act indices as network outputs (every inform the shared one)."""
+        return np.minimum(actions, self.mask.first_action)
+
+    def allowed(self, obs: Any) -> Any:
+        """``(..., outputs)`` booleans: the mask's slotless acts, and whether any inform is."""
+        full = self.mask.allowed(obs)
+        first = self.mask.first_action
+        if isinstance(full, torch.Tensor):
+            return torch.cat([full[..., :first], full[..., first:].any(dim=-1, keepdim=True)], -1)
+        return np.concatenate([full[..., :first], full[..., first:].any(axis=-1, keepdims=True)], -1)
+
+
 def reads_size_rank(agent: Any) -> bool:
     """Whether a dialog agent's states must hold Objs graded by size rank (its mask keeps the
     largest informs: `NewInformsMask.largest`); the dialog batches it plays set
@@ -191,21 +227,25 @@ class DQNGroup:
         sync_on: Literal["navigation", "dialogs"] = "navigation",
         log_prefix: str = "",
         action_mask: ActionMask | None = None,
+        tied: TiedInforms | None = None,
     ) -> None:
         self.config = config
         self.action_mask = action_mask
         """actions the states allow (None: every action in every state)"""
+        self.tied = tied
+        """one network output for every inform (`TiedInforms`; None: one per action)"""
         self.n_actions = n_actions
         self.n_seeds = len(seeds)
         self.sync_on = sync_on
         self.log_prefix = log_prefix
-        self.q = StackedMLP(obs_dim, config.hidden, n_actions, seed_generators(seeds))
-        self.target = StackedMLP(obs_dim, config.hidden, n_actions, seed_generators(seeds))
+        outputs = n_actions if tied is None else tied.outputs
+        self.q = StackedMLP(obs_dim, config.hidden, outputs, seed_generators(seeds))
+        self.target = StackedMLP(obs_dim, config.hidden, outputs, seed_generators(seeds))
         self.target.copy_from(self.q)
         self.optimizer = StackedRMSprop(self.q, config.lr, config.rmsprop_alpha, config.rmsprop_eps)
         self.buffer = GroupReplay(self.n_seeds, config.buffer_size, obs_dim)
         self.td = FusedTD(self.q, self.target, self.optimizer, self.buffer, config.batch_size,
-                          config.gamma, config.max_grad_norm, action_mask)  # fmt: skip
+                          config.gamma, config.max_grad_norm, tied or action_mask)  # fmt: skip
         self.rngs = [np.random.default_rng(s) for s in seeds]
         s = self.n_seeds
         self.collected = np.zeros(s, dtype=np.int64)
@@ -229,6 +269,12 @@ class DQNGroup:
 
     def _q_values(self, obs: NDArray[np.float32], seeds: NDArray[np.int64]) -> NDArray[np.float32]:
         """`q_values`, possibly a view of a buffer that the next call overwrites."""
+        if self.tied is not None:
+            return self.tied.expand(self._network_q(obs, seeds))
+        return self._network_q(obs, seeds)
+
+    def _network_q(self, obs: NDArray[np.float32], seeds: NDArray[np.int64]) -> NDArray[np.float32]:
+        """The networks' outputs for each row under its seed's network."""
         dense = self.n_seeds == 1 or seed_rows(seeds, self.n_seeds)[2]
         if dense:
             return self.q.forward_rows(obs)
@@ -334,8 +380,8 @@ class DQNGroup:
 
     def _store(self, s: int, step: Transitions, rows: slice | NDArray[np.bool_] | NDArray[np.int64]) -> None:
         """Append ``step``'s rows ``rows`` to seed ``s``'s buffer (`GroupReplay.add` ignores none)."""
-        self.buffer.add(s, step.obs[rows], step.actions[rows], step.rewards[rows],
-                        step.next_obs[rows], step.terminated[rows])  # fmt: skip
+        actions = step.actions[rows] if self.tied is None else self.tied.compact(step.actions[rows])
+        self.buffer.add(s, step.obs[rows], actions, step.rewards[rows], step.next_obs[rows], step.terminated[rows])
 
     def end_episodes(self, navigation: NDArray[np.int64], dialogs: NDArray[np.int64]) -> None:
         """Count ended navigation episodes and dialogs per seed."""

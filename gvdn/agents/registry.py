@@ -16,7 +16,7 @@ from typing import Any
 
 from gvdn.agents.a2c import A2CConfig, A2CGroup
 from gvdn.agents.base import Agent
-from gvdn.agents.dqn import ActionMask, DQNConfig, DQNGroup, NewInformsMask
+from gvdn.agents.dqn import ActionMask, DQNConfig, DQNGroup, NewInformsMask, TiedInforms
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,7 @@ def build_learned_dialog(config: DQNConfig, state_dim: int, n_actions: int, seed
     from gvdn.dialog.state import StateLayout
 
     mask: ActionMask | NewInformsMask | None = None
+    tied: TiedInforms | None = None
     largest = getattr(config, "largest_informs", 0)
     if getattr(config, "new_informs_only", False) or largest > 0:
         from gvdn.dialog.acts import ROBOT_ACTS
@@ -62,12 +63,14 @@ def build_learned_dialog(config: DQNConfig, state_dim: int, n_actions: int, seed
         layout = StateLayout(n_actions - first, _max_turns(state_dim, n_actions - first))
         mask = NewInformsMask(first, n_actions - first, layout.informed, layout.objs, layout.turn,
                               ROBOT_ACTS.index("greeting"), ROBOT_ACTS.index("closing"), largest)  # fmt: skip
+        if getattr(config, "tied_informs", False):
+            tied = TiedInforms(mask)
     elif getattr(config, "inform_seen_only", False):
         first = len(SLOTLESS_ROBOT_ACTS)
         layout = StateLayout(n_actions - first, _max_turns(state_dim, n_actions - first))
         mask = ActionMask(first, layout.objs, n_actions - first)
     return DQNGroup(state_dim, n_actions, config, seeds, sync_on="dialogs", log_prefix="dialog_",
-                    action_mask=mask)  # fmt: skip
+                    action_mask=mask, tied=tied)  # fmt: skip
 
 
 def _max_turns(state_dim: int, n_categories: int) -> int:
