@@ -100,3 +100,51 @@ def test_the_learned_dialog_beats_the_script_it_warm_starts_from() -> None:
     result = train_dialog_alone(load_house("HxpKQynjfin"), config, 20_000)
     assert result["success"] >= result["script"]["success"] + 2
     assert result["misled"] < result["script"]["misled"]
+
+
+def test_tied_informs_learn_one_value_for_every_inform(house_ii: House) -> None:
+    """`dialog_dqn.tied_informs` (ours): the network has one output for all informs, every
+    inform's Q is that output, the greedy inform is the largest seen object not yet informed,
+    stored informs train the shared output, and the TD target's mask or-s the informs."""
+    from gvdn.agents.base import Transitions
+    from gvdn.dialog.acts import SLOTLESS_ROBOT_ACTS
+
+    v, seen = _busiest_viewpoint(house_ii)
+    names = action_names(dialog_vocabulary(house_ii))
+    first = len(SLOTLESS_ROBOT_ACTS)
+    session = DialogSession(house_ii, choose_targets(house_ii)[0], v * N_VIEWS, objs_by_size=True)
+    session.step(names.index("greeting"))
+    config = DialogDQNConfig(largest_informs=1, tied_informs=True, batch_size=4, learning_starts=0, lr=1e-3)
+    agent = build_learned_dialog(config, len(session.observation()), len(names), [0])
+    assert agent.q.shape[2] == first + 1
+    obs = session.observation()[None]
+    q = agent.q_values(obs, np.array([0]))
+    assert q.shape == (1, len(names))
+    assert np.all(q[0, first:] == q[0, first])
+    compact_allowed = agent.tied.allowed(torch.from_numpy(obs)).numpy()
+    assert compact_allowed.shape == (1, first + 1) and compact_allowed[0, first]
+    act = int(agent.act(obs, np.array([0]), explore=False, progress=1.0)[0])
+    assert names[act] in {"closing", f"inform({seen[0]})"}
+    inform = names.index(f"inform({seen[0]})")
+    n = 8
+    ones = np.ones(n, dtype=bool)
+    step = Transitions(seeds=np.zeros(n, dtype=np.int64), obs=np.repeat(obs, n, 0), actions=np.full(n, inform),
+                       rewards=np.full(n, 40.0), next_obs=np.repeat(obs, n, 0), terminated=ones,
+                       truncated=~ones, learn=ones, chosen=ones)  # fmt: skip
+    agent.observe(step)
+    assert set(agent.buffer.action[0, :n].tolist()) == {first}
+    before = agent.q_values(obs, np.array([0]))[0]
+    agent.train_steps(np.array([200]))
+    after = agent.q_values(obs, np.array([0]))[0]
+    assert after[inform] > before[inform] + 10  # the shared output moved toward the reward
+    assert np.all(after[first:] == after[inform])
+    assert names[int(agent.act(obs, np.array([0]), explore=False, progress=1.0)[0])] == f"inform({seen[0]})"
+
+
+def test_tied_informs_need_the_largest_one() -> None:
+    from gvdn.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="tied_informs needs largest_informs = 1"):
+        DialogDQNConfig(largest_informs=3, tied_informs=True)
+    with pytest.raises(ConfigError, match="tied_informs"):
+        DialogDQNConfig(tied_informs=True)
