@@ -98,19 +98,19 @@ def evaluate_run(run_dir: str, log: Path, episodes: int) -> dict[str, Any]:
     from gvdn.cli.common import operator_overrides
     from gvdn.dialog.operator_log import read_log
     from gvdn.dialog.replay import ReplayOperators
-    from gvdn.experiments.runner import load_run
+    from gvdn.experiments.policies import load_policy
 
     out: dict[str, Any] = {}
     for mode in ("simulated", "person"):
-        trainer = load_run(run_dir)
+        policy = load_policy(run_dir)
         fields = operator_overrides(argparse.Namespace(operator=mode))
-        trainer.config = replace(trainer.config, operator=replace(trainer.config.operator, **fields))
-        out[mode] = _summary(trainer.evaluate(episodes))
-    trainer = load_run(run_dir)
+        policy.config = replace(policy.config, operator=replace(policy.config.operator, **fields))
+        out[mode] = _summary(policy.evaluate(episodes))
+    policy = load_policy(run_dir)
     replay = ReplayOperators(read_log(log), seed=0)
-    out["replayed"] = {**_summary(trainer.evaluate(episodes, operator=replay)), **replay.stats.as_dict()}
-    out["vocabulary"] = trainer.config.operator.vocabulary
-    out["trained_with"] = trainer.config.operator.mode
+    out["replayed"] = {**_summary(policy.evaluate(episodes, operator=replay)), **replay.stats.as_dict()}
+    out["vocabulary"] = policy.config.operator.vocabulary
+    out["trained_with"] = policy.config.operator.mode
     return out
 
 

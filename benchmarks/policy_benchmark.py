@@ -23,8 +23,7 @@ from typing import Any
 
 from gvdn.benchmark import read_episodes
 from gvdn.benchmark.runs import evaluate_run
-from gvdn.experiments.policies import POLICY_FILE
-from gvdn.experiments.runner import load_run
+from gvdn.experiments.policies import POLICY_FILE, load_policy
 from gvdn.experiments.storage import atomic_write_text
 from gvdn.provenance import source_commit
 
@@ -35,14 +34,14 @@ METHODS = ("nav-dqn", "nav-a2c", "nav-rbd-dqn", "nav-rbd-a2c", "gvdn-d", "gvdn-a
 def evaluate_tree(root: Path, split: str) -> list[dict[str, Any]]:
     """The benchmark summary of every policy under ``root``."""
     rows = []
-    for policy in sorted(root.rglob(POLICY_FILE)):
-        run = policy.parent
-        trainer = load_run(run)
-        episodes = read_episodes(EPISODES / f"{trainer.config.house}_{split}.json")
+    for path in sorted(root.rglob(POLICY_FILE)):
+        run = path.parent
+        policy = load_policy(run)
+        episodes = read_episodes(EPISODES / f"{policy.config.house}_{split}.json")
         started = time.perf_counter()
-        summary = evaluate_run(trainer, episodes)["summary"]
-        rows.append({"world": run.parent.name, "run": run.name, "method": trainer.config.method,
-                     "house": episodes.house, "split": split, "frames": trainer.frames,
+        summary = evaluate_run(policy, episodes)["summary"]
+        rows.append({"world": run.parent.name, "run": run.name, "method": policy.config.method,
+                     "house": episodes.house, "split": split, "frames": policy.frames,
                      "seconds": round(time.perf_counter() - started, 1), **summary})  # fmt: skip
         print(f"{run.parent.name}/{run.name}: success {summary['success']['mean']:.3f}, "
               f"SPL {summary['spl']['mean']:.3f}", flush=True)  # fmt: skip

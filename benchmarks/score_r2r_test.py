@@ -14,10 +14,10 @@ from pathlib import Path
 from gvdn.benchmark import set_episodes
 from gvdn.benchmark.baselines import score_baseline
 from gvdn.experiments.cross_house import _rounded, spl_per_house
-from gvdn.experiments.runner import load_run
+from gvdn.experiments.policies import load_policy
 from gvdn.experiments.storage import atomic_write_text
-from gvdn.experiments.training import house_names
 from gvdn.provenance import source_commit
+from gvdn.world.house_sets import expand_houses
 
 SET = "r2r-test"
 
@@ -34,11 +34,11 @@ def main() -> None:
     parser.add_argument("runs", nargs="+", type=Path)
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
-    names = house_names(SET)
+    names = expand_houses(SET)
     out: dict[str, object] = {"houses": SET, "episodes_per_seed": 100 * len(names), "commit": source_commit(), "runs": {}}
     for run in args.runs:
-        trainer = load_run(run)
-        result = trainer.evaluate_on(names, episode_sets=set_episodes(SET))
+        policy = load_policy(run)
+        result = policy.evaluate_on(names, episode_sets=set_episodes(SET))
         out["runs"][run.name] = record(result, names)  # type: ignore[index]
         print(run.name, out["runs"][run.name]["success_rate"], flush=True)  # type: ignore[index]
     out["baselines"] = {}

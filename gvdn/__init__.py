@@ -1,10 +1,14 @@
 """GVDN: goal-oriented vision-and-dialog navigation via reinforcement learning.
 
 ``import gvdn`` registers the Gymnasium environments ``gvdn/Navigation-v0`` and
-``gvdn/Dialog-v0``.
+``gvdn/Dialog-v0``. ``gvdn.load_policy(run_dir)`` is a trained run's policy
+(`gvdn.experiments.policies.Policy`: ``act(obs)`` and what it was trained on), loaded on
+first use so that ``import gvdn`` stays light.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 __version__ = "0.1.0"
 
@@ -12,4 +16,13 @@ from gvdn.envs import register_envs
 
 register_envs()
 
-__all__ = ["__version__", "register_envs"]
+__all__ = ["Policy", "__version__", "load_policy", "register_envs"]
+
+
+def __getattr__(name: str) -> Any:
+    """``gvdn.load_policy`` and ``gvdn.Policy``, imported on first use (they import torch)."""
+    if name in ("load_policy", "Policy"):
+        from gvdn.experiments import policies
+
+        return getattr(policies, name)
+    raise AttributeError(f"module 'gvdn' has no attribute {name!r}")

@@ -56,7 +56,7 @@ def test_set_episodes_play_as_written(tmp_path: object) -> None:
     """world_episodes maps a file's (target, start pose) to the batched evaluation's indices."""
     from gvdn.benchmark import committed_episodes
     from gvdn.experiments.config import ExperimentConfig
-    from gvdn.experiments.training import build_world
+    from gvdn.experiments.houses import build_world
 
     world = build_world(ExperimentConfig(house="house-I"), ["house-I"])
     episodes = committed_episodes("8194nk5LbLH", "val")

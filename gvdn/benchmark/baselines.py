@@ -82,7 +82,8 @@ def score_baseline(
     from gvdn.dialog.vocabulary import dialog_vocabulary
     from gvdn.experiments.config import ExperimentConfig
     from gvdn.experiments.evaluation import evaluation_set, run_episodes
-    from gvdn.experiments.training import build_world, house_names
+    from gvdn.experiments.houses import build_world
+    from gvdn.world.house_sets import expand_houses
 
     spec = baseline(name)
     field = houses if isinstance(houses, str) else ",".join(houses)
@@ -90,7 +91,7 @@ def score_baseline(
     method = "nav-a2c" if spec.dialog == "none" else "nav-rbd-a2c"  # the vehicle of the dialog kind
     config = replace(base, method=method, house=field,
                      trigger=replace(base.trigger, again_after_success=spec.again_after_success))  # fmt: skip
-    names = house_names(field)
+    names = expand_houses(field)
     world = build_world(config, names)
     if field in SET_SPLITS and episodes is None:
         chosen = world_episodes(world, set_episodes(field))

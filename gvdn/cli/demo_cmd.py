@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         save_demo,
         train_demo_run,
     )
-    from gvdn.experiments.runner import load_run
+    from gvdn.experiments.policies import load_policy
 
     out = Path(args.out or "runs/demo")
     if args.run_dir:
@@ -62,14 +62,14 @@ def run(args: argparse.Namespace) -> int:
               f"(reused if already there) into {out}")  # fmt: skip
         run_dir = train_demo_run(house, out, method=method, frames=frames, data_dir=args.data_dir,
                                  perception=args.perception)  # fmt: skip
-    trainer = load_run(run_dir)
-    if args.run_dir and args.house and args.house != trainer.config.house:
-        raise ConfigError(f"{run_dir} was trained on {trainer.config.house}, not {args.house}")
+    policy = load_policy(run_dir)
+    if args.run_dir and args.house and args.house != policy.config.house:
+        raise ConfigError(f"{run_dir} was trained on {policy.config.house}, not {args.house}")
     if args.seed is None:
-        episode, seed, why = pick_episode(trainer, args.target)
+        episode, seed, why = pick_episode(policy, args.target)
         print(f"episode chosen by {why} (--seed S plays another)")
     else:
-        episode, seed = run_episode(trainer, args.target, args.seed), args.seed
+        episode, seed = run_episode(policy, args.target, args.seed), args.seed
     print(narrate(episode))
     png, text = save_demo(episode, out, seed)
     print(f"map: {png}\nnarration: {text}")

@@ -10,6 +10,8 @@ from gvdn.provenance import source_commit
 
 if TYPE_CHECKING:
     from gvdn.dialog.replay import ReplayOperators
+    from gvdn.experiments.evaluation import EvalResult
+    from gvdn.experiments.policies import Policy
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -47,40 +49,39 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate."""
-    from gvdn.experiments.metrics import total_cost, wilson_interval
-    from gvdn.experiments.runner import load_run
-
     from gvdn.errors import ConfigError
+    from gvdn.experiments.metrics import total_cost, wilson_interval
+    from gvdn.experiments.policies import load_policy
 
     if (args.run_dir is None) == (args.baseline is None):
         raise ConfigError("give a run directory or --baseline NAME")
     if args.baseline is not None:
         return _baseline(args)
-    trainer = load_run(args.run_dir)
-    _answer_with(trainer, args)
-    replay = _replay(args, trainer)
+    policy = load_policy(args.run_dir)
+    _answer_with(policy, args)
+    replay = _replay(args, policy)
     if isinstance(args.episodes, str):
-        return _benchmark(args, trainer, replay)
+        return _benchmark(args, policy, replay)
     if args.house:
         from gvdn.errors import ConfigError
-        from gvdn.experiments.training import house_names
+        from gvdn.world.house_sets import expand_houses
 
         if replay is not None:
             raise ConfigError("--operator-log replays the run's own house; drop --house")
-        houses = house_names(args.house)
-        result = trainer.evaluate_on(houses, args.episodes)
+        houses = expand_houses(args.house)
+        result = policy.evaluate_on(houses, args.episodes)
     else:
-        houses = [h.name for h in trainer.houses]
-        result = trainer.evaluate(args.episodes, operator=replay)
+        houses = [h.name for h in policy.houses]
+        result = policy.evaluate(args.episodes, operator=replay)
     n = len(result.success)
     k = int(result.success.sum())
     low, high = wilson_interval(k, n)
     summary = {
         "run": str(args.run_dir),
-        "method": trainer.config.method,
+        "method": policy.config.method,
         "house": ",".join(houses),
-        "trained_on": trainer.config.house,
-        "frames": trainer.frames,
+        "trained_on": policy.config.house,
+        "frames": policy.frames,
         "episodes": n,
         "success_rate": k / n,
         "ci95": [round(low, 4), round(high, 4)],
@@ -90,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         **{k: result.mean(k) for k in ("spl", "navigation_error_m", "oracle_success")},
         **result.dialog_summary(),
     }
-    summary["operator"] = "replayed" if replay is not None else trainer.config.operator.mode
+    summary["operator"] = "replayed" if replay is not None else policy.config.operator.mode
     if replay is not None:
         summary["operator_log"] = str(args.operator_log)
         summary["replay"] = replay.stats.as_dict()
@@ -98,8 +99,8 @@ def run(args: argparse.Namespace) -> int:
         print_json({"commit": source_commit(), "episodes": _records(result), "summary": summary})
     else:
         print(
-            f"{trainer.config.method} (trained on {trainer.config.house}) on {','.join(houses)} "
-            f"at {trainer.frames} frames: "
+            f"{policy.config.method} (trained on {policy.config.house}) on {','.join(houses)} "
+            f"at {policy.frames} frames: "
             f"success rate {k / n:.3f} (95 % CI {low:.3f}–{high:.3f}, {n} episodes), "
             f"SPL {summary['spl']:.3f}, navigation error {summary['navigation_error_m']:.2f} m, "
             f"oracle success {summary['oracle_success']:.3f}, "
@@ -117,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _answer_with(trainer: object, args: argparse.Namespace) -> None:
+def _answer_with(policy: Policy, args: argparse.Namespace) -> None:
     """``--operator``: the run's agents face that operator (its mode and, for ``person``,
     TC-Bot's noise); the run's vocabulary stays, since its dialog agent was built on it."""
     from dataclasses import replace
@@ -130,8 +131,8 @@ def _answer_with(trainer: object, args: argparse.Namespace) -> None:
         return
     if args.operator_log is not None:
         raise ConfigError("--operator-log is the operator: drop --operator")
-    config = trainer.config  # type: ignore[attr-defined]
-    trainer.config = replace(config, operator=replace(config.operator, **fields))  # type: ignore[attr-defined]
+    config = policy.config
+    policy.config = replace(config, operator=replace(config.operator, **fields))
 
 
 def _dialog_words(summary: dict[str, float]) -> str:
@@ -148,7 +149,7 @@ def _baseline(args: argparse.Namespace) -> int:
     from gvdn.cli.common import operator_overrides
     from gvdn.errors import ConfigError
     from gvdn.experiments.metrics import wilson_interval
-    from gvdn.experiments.training import house_names
+    from gvdn.world.house_sets import expand_houses
 
     if not args.house:
         raise ConfigError("--baseline needs --house (a house, houses joined by commas, or a set: r2r-val-unseen)")
@@ -165,7 +166,7 @@ def _baseline(args: argparse.Namespace) -> int:
         config = replace(config, operator=replace(config.operator, **fields))
     result = score_baseline(args.baseline, args.house, seeds=range(args.seeds), episodes=args.episodes,
                             config=config)  # fmt: skip
-    record = baseline_record(result, args.seeds, house_names(args.house))
+    record = baseline_record(result, args.seeds, expand_houses(args.house))
     k, n = int(result.success.sum()), len(result.success)
     low, high = wilson_interval(k, n)
     summary = {"baseline": args.baseline, "house": args.house, "seeds": args.seeds,
@@ -182,7 +183,7 @@ def _baseline(args: argparse.Namespace) -> int:
     return 0
 
 
-def _replay(args: argparse.Namespace, trainer: object) -> ReplayOperators | None:
+def _replay(args: argparse.Namespace, policy: Policy) -> ReplayOperators | None:
     """The replay operator factory of ``--operator-log`` (None without it)."""
     if args.operator_log is None:
         return None
@@ -190,11 +191,11 @@ def _replay(args: argparse.Namespace, trainer: object) -> ReplayOperators | None
     from gvdn.dialog.replay import ReplayOperators
     from gvdn.errors import ConfigError
 
-    config = trainer.config  # type: ignore[attr-defined]
+    config = policy.config
     if config.spec.dialog == "none":
         raise ConfigError(f"--operator-log: {args.run_dir} is a {config.method} run; it never asks")
     replay = ReplayOperators(read_log(args.operator_log), seed=args.replay_seed)
-    house = trainer.house  # type: ignore[attr-defined]
+    house = policy.house
     if replay.dialogs_of(house) == 0:
         raise ConfigError(
             f"--operator-log: {args.operator_log} holds no answered dialog of {house.name} "
@@ -212,25 +213,25 @@ def _episodes(text: str) -> int | str:
     return text
 
 
-def _records(result: object) -> list[dict[str, object]]:
+def _records(result: EvalResult) -> list[dict[str, object]]:
     """One record per episode of an `EvalResult` (the fields of `gvdn.benchmark.EpisodeRecord`
     but the noise seed: these episodes share the evaluation's noise stream)."""
     from gvdn.experiments.metrics import total_cost
 
-    r = result  # type: ignore[assignment]
-    cost = total_cost(r.nav_steps, r.dialog_turns)  # type: ignore[attr-defined]
-    nav = r.navigation  # type: ignore[attr-defined]
+    r = result
+    cost = total_cost(r.nav_steps, r.dialog_turns)
+    nav = r.navigation
     return [
-        {"target": r.targets[i], "start_pose": list(r.starts[i]), "success": bool(r.success[i]),  # type: ignore[attr-defined]
+        {"target": r.targets[i], "start_pose": list(r.starts[i]), "success": bool(r.success[i]),
          "spl": float(nav["spl"][i]), "navigation_error_m": float(nav["navigation_error_m"][i]),
          "oracle_success": bool(nav["oracle_success"][i]), "path_length_m": float(nav["path_length_m"][i]),
-         "shortest_path_m": float(nav["shortest_path_m"][i]), "nav_steps": int(r.nav_steps[i]),  # type: ignore[attr-defined]
-         "dialog_turns": int(r.dialog_turns[i]), "cost": int(cost[i]), "path": r.paths[i]}  # type: ignore[attr-defined]
-        for i in range(len(r.success))  # type: ignore[attr-defined]
+         "shortest_path_m": float(nav["shortest_path_m"][i]), "nav_steps": int(r.nav_steps[i]),
+         "dialog_turns": int(r.dialog_turns[i]), "cost": int(cost[i]), "path": r.paths[i]}
+        for i in range(len(r.success))
     ]  # fmt: skip
 
 
-def _benchmark(args: argparse.Namespace, trainer: object, replay: object) -> int:
+def _benchmark(args: argparse.Namespace, policy: Policy, replay: object) -> int:
     """``--episodes FILE``: the run's agents on a benchmark file (`gvdn.benchmark.runs`)."""
     from gvdn.benchmark import read_episodes
     from gvdn.benchmark.runs import evaluate_run
@@ -239,11 +240,11 @@ def _benchmark(args: argparse.Namespace, trainer: object, replay: object) -> int
     if replay is not None or args.house:
         raise ConfigError("--episodes FILE fixes the house and the operator: drop --house and --operator-log")
     episodes = read_episodes(args.episodes)
-    out = evaluate_run(trainer, episodes)
-    config = trainer.config  # type: ignore[attr-defined]
+    out = evaluate_run(policy, episodes)
+    config = policy.config
     out["summary"] = {"run": str(args.run_dir), "method": config.method, "house": episodes.house,
                       "split": episodes.split, "episodes_file": str(args.episodes),
-                      "frames": trainer.frames, **out["summary"]}  # type: ignore[attr-defined]  # fmt: skip
+                      "frames": policy.frames, **out["summary"]}  # fmt: skip
     if args.json:
         print_json({"commit": source_commit(), **out})
         return 0

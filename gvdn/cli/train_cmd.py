@@ -112,9 +112,9 @@ def _load_houses(config: object) -> None:
     """Load the config's houses (cached for the trainer): an unknown or broken one is a
     one-line error before anything is written or drawn."""
     from gvdn.envs.setup import resolve_house
-    from gvdn.experiments.training import house_names
+    from gvdn.world.house_sets import expand_houses
 
-    for name in house_names(config.house):  # type: ignore[attr-defined]
+    for name in expand_houses(config.house):  # type: ignore[attr-defined]
         resolve_house(name, config.data_dir or None)  # type: ignore[attr-defined]
 
 

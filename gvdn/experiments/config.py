@@ -11,7 +11,8 @@ from __future__ import annotations
 import tomllib
 import types
 import typing
-from dataclasses import dataclass, field, fields, is_dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -351,3 +352,16 @@ __all__ = [
     "saved_config",
     "to_dict",
 ]
+
+
+def same_group(configs: Sequence[ExperimentConfig]) -> None:
+    """Configs of one group must differ in their seed only."""
+    if not configs:
+        raise ConfigError("a seed group needs at least one seed")
+    base = replace(configs[0], seed=0, data_dir="")
+    for c in configs[1:]:
+        if replace(c, seed=0, data_dir="") != base:
+            raise ConfigError("the runs of a seed group must share everything but their seed")
+    seeds = [c.seed for c in configs]
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"a seed group has each seed once, got {seeds}")

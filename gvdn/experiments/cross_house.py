@@ -114,23 +114,23 @@ def eval_episodes(eval_houses: tuple[str, ...]) -> Any:
 def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> dict[str, Any]:
     """Evaluate a finished run on the unseen houses and write ``unseen.json``: a named set with
     committed files plays them (100 per scan), other houses ``episodes`` drawn episodes."""
-    from gvdn.experiments.runner import load_run
+    from gvdn.experiments.policies import load_policy
     from gvdn.experiments.storage import atomic_write_text
-    from gvdn.experiments.training import house_names
     from gvdn.provenance import source_commit
+    from gvdn.world.house_sets import expand_houses
 
-    trainer = load_run(run_dir)
+    policy = load_policy(run_dir)
     files = eval_episodes(eval_houses)
-    eval_houses = tuple(house_names(",".join(eval_houses)))
-    result = trainer.evaluate_on(list(eval_houses), episodes, episode_sets=files)
-    episodes = len(result.success) // trainer.n_seeds
+    eval_houses = tuple(expand_houses(",".join(eval_houses)))
+    result = policy.evaluate_on(list(eval_houses), episodes, episode_sets=files)
+    episodes = len(result.success) // policy.n_seeds
     per_house = {h: None if v is None else round(v, 6)
                  for h, v in result.per_house(list(eval_houses)).items()}  # fmt: skip
     record = {"houses": list(eval_houses), "episodes": episodes,
               "success_rate": round(result.success_rate, 6), "per_house": per_house,
               **{k: round(result.mean(k), 6) for k in ("spl", "navigation_error_m", "oracle_success")},
               "spl_per_house": spl_per_house(result, eval_houses),
-              **_rounded(result.dialog_summary()), "frames": trainer.frames, "commit": source_commit()}  # fmt: skip
+              **_rounded(result.dialog_summary()), "frames": policy.frames, "commit": source_commit()}  # fmt: skip
     atomic_write_text(run_dir / UNSEEN_FILE, json.dumps(record, indent=1) + "\n")
     return record
 
@@ -156,7 +156,7 @@ def write_baselines(out: Path, spec: CrossHouseSpec, seeds: int = 3) -> dict[str
     from gvdn.benchmark.baselines import BASELINES, score_baseline
     from gvdn.experiments.config import build_config
     from gvdn.experiments.storage import atomic_write_text
-    from gvdn.experiments.training import house_names
+    from gvdn.world.house_sets import expand_houses
 
     config = build_config(spec.config or None, eval_episodes=spec.eval_episodes)
     record: dict[str, Any] = {"seeds": seeds, "baselines": {}}
@@ -167,7 +167,7 @@ def write_baselines(out: Path, spec: CrossHouseSpec, seeds: int = 3) -> dict[str
             field = ",".join(houses)
             files = side == "unseen" and eval_episodes(houses) is not None
             result = score_baseline(name, field, seeds=range(seeds), episodes=None if files else n, config=config)
-            names = house_names(field)
+            names = expand_houses(field)
             entry[side] = [{"success_rate": round(r.success_rate, 6), "spl": round(r.mean("spl"), 6),
                             "per_house": {h: None if v is None else round(v, 6)
                                           for h, v in r.per_house(names).items()},

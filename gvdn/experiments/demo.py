@@ -26,6 +26,7 @@ from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, sightings
 from gvdn.world.task import Target
 
 if TYPE_CHECKING:
+    from gvdn.experiments.policies import Policy
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
@@ -99,18 +100,18 @@ def choose_episode(targets: list[Target], target: str | None, seed: int) -> tupl
     return index, int(starts[rng.integers(starts.size)])
 
 
-def run_episode(trainer: object, target: str | None = None, seed: int = 0) -> DemoEpisode:
+def run_episode(policy: Policy, target: str | None = None, seed: int = 0) -> DemoEpisode:
     """Play one greedy episode (noise on) of a trained run through the evaluation path
     (`gvdn.experiments.evaluation.run_episodes`), recording every step and dialog."""
     from gvdn.experiments.evaluation import StepRecord, run_episodes
 
-    t = trainer  # gvdn.experiments.training.GroupTrainer of one seed (typed loosely: no torch here)
-    config = t.config  # type: ignore[attr-defined]
-    index, start = choose_episode(t.targets, target, seed)  # type: ignore[attr-defined]
-    optimal = int(t.targets[index].distance[start])  # type: ignore[attr-defined]
-    episode = DemoEpisode(t.house, config.method, t.frames, t.targets[index], start, optimal,  # type: ignore[attr-defined]
+    t = policy
+    config = t.config
+    index, start = choose_episode(t.targets, target, seed)
+    optimal = int(t.targets[index].distance[start])
+    episode = DemoEpisode(t.house, config.method, t.frames, t.targets[index], start, optimal,
                           perception=config.task.perception)  # fmt: skip
-    table = transitions(t.house).flat  # type: ignore[attr-defined]
+    table = transitions(t.house).flat
 
     def record(step: StepRecord) -> None:
         if not step.live[0]:
@@ -126,9 +127,9 @@ def run_episode(trainer: object, target: str | None = None, seed: int = 0) -> De
         if step.terminated[0] or step.truncated[0]:
             episode.success = bool(step.terminated[0])
 
-    run_episodes(t.world, config, t.central, t.dialog_agent,  # type: ignore[attr-defined]
-                 (np.array([index]), np.array([start])), noise_seed=seed, progress=t.progress,  # type: ignore[attr-defined]
-                 recorder=record, vocabulary=t.vocabulary)  # type: ignore[attr-defined]  # fmt: skip
+    run_episodes(t.world, config, t.central, t.dialog_agent,
+                 (np.array([index]), np.array([start])), noise_seed=seed, progress=t.progress,
+                 recorder=record, vocabulary=t.vocabulary)  # fmt: skip
     return episode
 
 
@@ -136,10 +137,10 @@ SEED_SEARCH = 20
 """seeds `pick_episode` tries when none is given"""
 
 
-def pick_episode(trainer: object, target: str | None = None) -> tuple[DemoEpisode, int, str]:
+def pick_episode(policy: Policy, target: str | None = None) -> tuple[DemoEpisode, int, str]:
     """An illustrative episode like the paper's Fig. 3: the first of seeds 0..19 that succeeds
     with a dialog, else the first that succeeds, else seed 0; with the seed and why it was chosen."""
-    episodes = [run_episode(trainer, target, seed) for seed in range(SEED_SEARCH)]
+    episodes = [run_episode(policy, target, seed) for seed in range(SEED_SEARCH)]
     for seed, e in enumerate(episodes):
         if e.success and e.dialogs:
             return e, seed, f"seed {seed}: the first of seeds 0-{SEED_SEARCH - 1} whose episode succeeds with a dialog"

@@ -8,7 +8,7 @@ recorder can watch every step (the demo narrates one episode with it).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,10 +17,13 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent
 from gvdn.agents.hierarchy import Coordinator, DialogOutcome, StepDecision
+from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.session import OperatorFactory
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.rules import World
+from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig
+from gvdn.experiments.houses import build_world
 from gvdn.experiments.metrics import NAVIGATION_METRICS, batch_navigation_metrics
 from gvdn.experiments.streams import dialog_streams
 from gvdn.world.house import N_VIEWS
@@ -146,6 +149,65 @@ def evaluation_set(world: World, seed: int, n: int) -> tuple[NDArray[np.int64], 
     poses = np.array([offsets[h] + draw_start(world.targets[h][t], rng, world.houses[h].name)
                       for h, t in picked], dtype=np.int64)  # fmt: skip
     return targets, poses
+
+
+def evaluate_seeds(
+    world: World,
+    config: ExperimentConfig,
+    central: Agent,
+    dialog: Agent | None,
+    episodes: tuple[NDArray[np.int64], NDArray[np.int64]],
+    *,
+    n_seeds: int,
+    progress: float,
+    vocabulary: tuple[str, ...],
+    n_episodes: int | None = None,
+    operator: OperatorFactory | None = None,
+) -> EvalResult:
+    """A run's agents on its fixed evaluation set ``episodes`` (every seed; rows seed-major), as
+    the training loop evaluates them; ``n_episodes`` other than the set's size draws a fresh set
+    of that size (``eval_seed + 1``); ``operator`` replaces the simulated operator (e.g. logged
+    people, `gvdn.dialog.replay`)."""
+    if n_episodes is not None and n_episodes != len(episodes[0]):
+        episodes = evaluation_set(world, config.eval_seed + 1, n_episodes)
+    return run_episodes(world, config, central, dialog, episodes, n_seeds=n_seeds, progress=progress,
+                        operator=operator, vocabulary=vocabulary)  # fmt: skip
+
+
+def evaluate_on_houses(
+    config: ExperimentConfig,
+    central: Agent,
+    dialog: Agent | None,
+    houses: Sequence[str],
+    *,
+    n_seeds: int,
+    progress: float,
+    vocabulary: tuple[str, ...],
+    feature_dim: int,
+    n_episodes: int | None = None,
+    episode_sets: Sequence[Any] | None = None,
+) -> EvalResult:
+    """A run's agents on other houses (docs/design.md §9: houses a run never saw), with the run's
+    dialog vocabulary; the episodes are drawn as the run's are (its ``eval_seed``), or are those
+    of ``episode_sets`` (`gvdn.benchmark.EpisodeSet`, one per house: a named set's files). The
+    rule dialog is read per viewpoint of the new houses."""
+    world = build_world(config, list(houses))
+    if world.visuals[0].shape[1] != feature_dim:
+        raise ConfigError(
+            f"the run's visual features ({feature_dim}) differ in size from "
+            f"{', '.join(houses)}'s ({world.visuals[0].shape[1]}): train with fixed-size features"
+        )
+    if config.spec.dialog == "rule":
+        dialog = RuleDialogAgent(list(world.houses), n_seeds, config.rule_dialog, vocabulary=vocabulary,
+                                 perception=config.task.perception)  # fmt: skip
+    if episode_sets is not None:
+        from gvdn.benchmark import world_episodes
+
+        episodes = world_episodes(world, episode_sets)
+    else:
+        episodes = evaluation_set(world, config.eval_seed, n_episodes or config.eval_episodes)
+    return run_episodes(world, config, central, dialog, episodes, n_seeds=n_seeds, progress=progress,
+                        vocabulary=vocabulary)  # fmt: skip
 
 
 def run_episodes(

@@ -6,15 +6,20 @@ robots' episodes); a *policy* holds only the networks that act: the central agen
 final frame. ``policy.pt`` is written beside ``done`` at the end of every run and copied into
 a results tree with the other evidence, so `gvdn evaluate`, `gvdn demo --run` and
 `gvdn operator --robot` run a published policy on a fresh clone without training
-(`gvdn.experiments.runner.load_run` reads either file). It is a torch file of tensors and
-numbers only, with its sha256, checked on load like a checkpoint
-(`gvdn.experiments.storage.load_torch`).
+(`load_policy` reads either file). It is a torch file of tensors and numbers only, with its
+sha256, checked on load like a checkpoint (`gvdn.experiments.storage.load_torch`).
+
+`load_policy(run_dir)` is a trained run as a `Policy`: ``policy.act(obs)`` and what it was
+trained on (method, houses, features, seed), its agents rebuilt from the run's config and
+given the networks, with nothing of training (no trainer, replay buffers or optimizers).
+`gvdn evaluate`, `gvdn demo`, the web page and the benchmark act through it (SB3's
+``BaseAlgorithm.load`` + ``predict``, without the algorithm).
 
 A policy evaluates exactly as its run did at its last evaluation: acting reads the same
 weights through the same forward pass, and the evaluation episodes and their noise come from
 the run's config. A run trained as part of a seed group was evaluated in that group, whose
 stacked forward pass may round differently from one seed's: evaluate such policies in their
-group (`load_policies`) to get the metrics.csv's numbers to the last digit.
+group (`load_policy_group`) to get the metrics.csv's numbers to the last digit.
 """
 
 from __future__ import annotations
@@ -23,8 +28,35 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from gvdn.errors import CheckpointError, ConfigError
-from gvdn.experiments.identity import identity_of_dict
+import numpy as np
+from numpy.typing import NDArray
+
+from gvdn.agents.base import Agent
+from gvdn.agents.memory import MEMORY_DIM
+from gvdn.agents.networks import set_torch_determinism
+from gvdn.agents.registry import build_central, build_learned_dialog
+from gvdn.agents.rule_dialog import RuleDialogAgent
+from gvdn.dialog.acts import robot_actions
+from gvdn.dialog.session import OperatorFactory
+from gvdn.dialog.state import state_dim
+from gvdn.dialog.vocabulary import dialog_vocabulary
+from gvdn.envs.batched import BatchedNavigation
+from gvdn.errors import CheckpointError, ConfigError, first_line
+from gvdn.experiments.config import ExperimentConfig, read_config, same_group
+from gvdn.experiments.evaluation import (
+    EvalResult,
+    evaluate_on_houses,
+    evaluate_seeds,
+    evaluation_set,
+)
+from gvdn.experiments.houses import build_world
+from gvdn.experiments.identity import check_identity, identity_of_dict
+from gvdn.experiments.layout import CHECKPOINT_FILE, CONFIG_FILE
+from gvdn.experiments.storage import load_torch, save_torch
+from gvdn.experiments.streams import seed_streams
+from gvdn.world.house import House
+from gvdn.world.house_sets import expand_houses
+from gvdn.world.task import Target
 
 POLICY_FILE = "policy.pt"
 POLICY_FORMAT = "gvdn-policy"
@@ -47,8 +79,6 @@ def policy_of(seed_state: dict[str, Any]) -> dict[str, Any]:
 
 def write_policy(run_dir: Path, seed_state: dict[str, Any]) -> Path:
     """Write ``policy.pt`` of one seed's state into its run directory (atomically)."""
-    from gvdn.experiments.storage import save_torch
-
     path = Path(run_dir) / POLICY_FILE
     save_torch(path, policy_of(seed_state))
     return path
@@ -56,41 +86,167 @@ def write_policy(run_dir: Path, seed_state: dict[str, Any]) -> Path:
 
 def read_policy(path: Path) -> dict[str, Any]:
     """A ``policy.pt`` (digest and values checked); a file that is not one is a one-line error."""
-    from gvdn.experiments.storage import load_torch
-
     policy = load_torch(path)
     if not isinstance(policy, dict) or policy.get("format") != POLICY_FORMAT:
         raise CheckpointError(f"{path}: not a gvdn policy file")
     return policy
 
 
-def load_policies(trainer: Any, policies: Sequence[dict[str, Any]], dirs: Sequence[Path]) -> None:
-    """Put one policy per seed of ``trainer`` into its agents and set its frames (the policies
-    must come from runs of the trainer's config, at one frame)."""
+class Policy:
+    """The acting agents of one run, or of a group of runs that differ only in their seed
+    (rows seed-major, as in training): the central agent, the dialog agent (the learned
+    dialog DQN, the rule script, or None) and the world they were trained in."""
+
+    def __init__(self, configs: Sequence[ExperimentConfig], networks: Sequence[dict[str, Any]],
+                 files: Sequence[Path]) -> None:  # fmt: skip
+        set_torch_determinism()
+        self.configs = list(configs)
+        self.config = config = self.configs[0]
+        self.run_dirs = [Path(f).parent for f in files]
+        spec = config.spec
+        self.n_seeds = len(self.configs)
+        self.world = build_world(config, expand_houses(config.house))
+        self.houses: list[House] = list(self.world.houses)
+        self.house = self.houses[0]
+        self.vocabulary = dialog_vocabulary(self.houses, config.operator.vocabulary)
+        """the dialog vocabulary: the union of the houses' (docs/design.md §9)"""
+        self.targets: list[Target] = [t for ts in self.world.targets for t in ts]
+        self.visual = self.world.visuals[0]
+        streams = [seed_streams(c.seed) for c in self.configs]
+        probe = BatchedNavigation(self.world, None, None, 1, perception=config.task.perception)
+        self.obs_dim = probe.obs_dim + (MEMORY_DIM if spec.memory else 0)
+        """the central agent's observation: visual feature ⊕ target word (⊕ dialog memory)"""
+        self.central: Agent = build_central(spec.central, config, self.obs_dim, spec.n_actions,
+                                            [s[1] for s in streams])  # fmt: skip
+        self.dialog_agent: Agent | None = None
+        if spec.dialog == "learned":
+            n_dialog = len(robot_actions(self.vocabulary))
+            dim = state_dim(len(self.vocabulary), config.operator.max_turns)
+            self.dialog_agent = build_learned_dialog(config.dialog_dqn, dim, n_dialog, [s[2] for s in streams])
+        elif spec.dialog == "rule":
+            self.dialog_agent = RuleDialogAgent(self.houses, self.n_seeds, config.rule_dialog,
+                                                vocabulary=self.vocabulary,
+                                                perception=config.task.perception)  # fmt: skip
+        self.agents = [a for a in (self.central, self.dialog_agent) if a is not None]
+        self.frames = _load_networks(self.agents, networks, files)
+        self.eval_episodes = evaluation_set(self.world, config.eval_seed, config.eval_episodes)
+
+    # -- what it is ----------------------------------------------------------------------------
+
+    @property
+    def method(self) -> str:
+        """The method it was trained by (``gvdn-a``, ``nav-rbd-a2c+memory`` …)."""
+        return self.config.method
+
+    @property
+    def trained_on(self) -> str:
+        """The houses it was trained on, as the config names them (a house, a set, a list)."""
+        return self.config.house
+
+    @property
+    def features(self) -> str:
+        """Its visual features (``scene:no-appearance`` …) and perception (``line-of-sight`` …)."""
+        return f"{self.config.task.visual} ({self.config.task.perception.mode})"
+
+    @property
+    def seed(self) -> int:
+        """The seed of its first run."""
+        return self.config.seed
+
+    @property
+    def progress(self) -> float:
+        """Its training progress (acting is greedy, so it changes nothing)."""
+        return self.frames / self.config.frames
+
+    # -- acting --------------------------------------------------------------------------------
+
+    def act(self, obs: NDArray[np.float32], seed: int = 0) -> int:
+        """The greedy central action of one observation (of `obs_dim`: a ``+memory`` method's
+        observation holds the episode's `gvdn.agents.memory.DialogMemory`)."""
+        row = np.asarray(obs, dtype=np.float32).reshape(1, -1)
+        return int(self.central.act(row, np.array([seed], dtype=np.int64), False, self.progress)[0])
+
+    def say(self, state: NDArray[np.float32], seed: int = 0, context: Any = None) -> int:
+        """The greedy act of the learned dialog in one dialog state (`gvdn.dialog.state`)."""
+        if self.dialog_agent is None:
+            raise ConfigError(f"a {self.method} run has no dialog agent")
+        row = np.asarray(state, dtype=np.float32).reshape(1, -1)
+        return int(self.dialog_agent.act(row, np.array([seed], dtype=np.int64), False, self.progress, context)[0])
+
+    # -- evaluating ----------------------------------------------------------------------------
+
+    def evaluate(self, n_episodes: int | None = None, operator: OperatorFactory | None = None) -> EvalResult:
+        """Greedy, noise on, the run's fixed evaluation set, as training evaluated it
+        (`gvdn.experiments.evaluation.evaluate_seeds`)."""
+        return evaluate_seeds(self.world, self.config, self.central, self.dialog_agent, self.eval_episodes,
+                              n_seeds=self.n_seeds, progress=self.progress, vocabulary=self.vocabulary,
+                              n_episodes=n_episodes, operator=operator)  # fmt: skip
+
+    def evaluate_on(self, houses: Sequence[str], n_episodes: int | None = None,
+                    episode_sets: Sequence[Any] | None = None) -> EvalResult:  # fmt: skip
+        """On other houses (`gvdn.experiments.evaluation.evaluate_on_houses`)."""
+        return evaluate_on_houses(self.config, self.central, self.dialog_agent, houses, n_seeds=self.n_seeds,
+                                  progress=self.progress, vocabulary=self.vocabulary,
+                                  feature_dim=self.visual.shape[1], n_episodes=n_episodes,
+                                  episode_sets=episode_sets)  # fmt: skip
+
+
+def load_policy(run_dir: str | Path) -> Policy:
+    """A run directory's trained policy: from its checkpoint, or, without one, its published
+    ``policy.pt`` (docstring above)."""
+    return load_policy_group([run_dir])
+
+
+def load_policy_group(run_dirs: Sequence[str | Path]) -> Policy:
+    """The runs of one seed group (configs equal but for the seed) as one `Policy`, each from
+    its checkpoint, or each from its published policy when none has a checkpoint."""
+    dirs = [Path(d) for d in run_dirs]
+    for d in dirs:
+        if not (d / CONFIG_FILE).exists():
+            raise ConfigError(f"{d}: not a run directory (no {CONFIG_FILE})")
+    configs = [read_config(d / CONFIG_FILE) for d in dirs]
+    same_group(configs)
+    checkpoints = [d / CHECKPOINT_FILE for d in dirs]
+    if all(p.exists() for p in checkpoints):
+        networks = []
+        for path, c in zip(checkpoints, configs, strict=True):
+            state = load_torch(path)
+            if isinstance(state.get("config"), dict):
+                check_identity(path, identity_of_dict(state["config"]), c)
+            networks.append(policy_of(state))
+        return Policy(configs, networks, checkpoints)
+    if not all((d / POLICY_FILE).exists() for d in dirs):
+        missing = next(d for d, p in zip(dirs, checkpoints, strict=True) if not p.exists())
+        raise ConfigError(f"{missing}: no checkpoint yet (and no published {POLICY_FILE})")
+    policies = [read_policy(d / POLICY_FILE) for d in dirs]
+    for d, c, policy in zip(dirs, configs, policies, strict=True):
+        if isinstance(policy.get("identity"), dict):  # published before policies had one: none
+            check_identity(d / POLICY_FILE, dict(policy["identity"]), c)
+    return Policy(configs, policies, [d / POLICY_FILE for d in dirs])
+
+
+def _load_networks(agents: Sequence[Agent], policies: Sequence[dict[str, Any]], files: Sequence[Path]) -> int:
+    """Put one policy per seed (read from ``files``) into the agents; return their frame (the
+    policies must come from runs of one config, at one frame)."""
     frames = {int(p["frames"]) for p in policies}
     if len(frames) != 1:
         raise ConfigError(f"the policies of a group must be at one frame, got {sorted(frames)}")
     try:
         for i, policy in enumerate(policies):
-            if len(policy["agents"]) != len(trainer.agents):
-                raise ValueError(f"{len(policy['agents'])} agents, the run has {len(trainer.agents)}")
-            for agent, networks in zip(trainer.agents, policy["agents"], strict=True):
+            if len(policy["agents"]) != len(agents):
+                raise ValueError(f"{len(policy['agents'])} agents, the run has {len(agents)}")
+            for agent, networks in zip(agents, policy["agents"], strict=True):
                 for name, weights in networks.items():
                     getattr(agent, name).load_seed_state(i, weights)
-                if "q" in networks and hasattr(agent, "target"):
-                    agent.target.load_seed_state(i, networks["q"])  # nothing learns from it here
     except (KeyError, IndexError, TypeError, ValueError, RuntimeError, AttributeError) as exc:
-        files = ", ".join(str(Path(d) / POLICY_FILE) for d in dirs)
-        raise CheckpointError(f"{files}: the policy does not fit the run's config ({exc})") from None
-    trainer.frames = frames.pop()
+        names = ", ".join(map(str, files))
+        raise CheckpointError(f"{names}: the file does not fit the run's config ({first_line(exc)})") from None
+    return frames.pop()
 
 
 def export(run_dir: Path) -> Path:
     """Write a finished run's ``policy.pt`` from its checkpoint (for runs trained before runs
     wrote their policies)."""
-    from gvdn.experiments.layout import CHECKPOINT_FILE
-    from gvdn.experiments.storage import load_torch
-
     state = load_torch(Path(run_dir) / CHECKPOINT_FILE)
     return write_policy(Path(run_dir), state)
 

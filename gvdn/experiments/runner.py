@@ -37,6 +37,7 @@ import torch
 from gvdn.errors import CheckpointError, ConfigError, GvdnError, first_line
 from gvdn.experiments.config import ExperimentConfig, config_differences, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
+from gvdn.experiments.identity import check_identity, identity_of_dict
 from gvdn.experiments.layout import (  # the run directory's names, once
     CHECKPOINT_FILE,
     CONFIG_FILE,
@@ -46,9 +47,8 @@ from gvdn.experiments.layout import (  # the run directory's names, once
     VOCABULARY_FILE,
 )
 from gvdn.experiments.locks import directory_locks
-from gvdn.experiments.identity import check_identity, identity_of_dict
-from gvdn.experiments.policies import POLICY_FILE, load_policies, read_policy, write_policy
 from gvdn.experiments.metrics import METRIC_COLUMNS
+from gvdn.experiments.policies import POLICY_FILE, write_policy
 from gvdn.experiments.storage import (
     atomic_write_text,
     load_torch,
@@ -59,8 +59,8 @@ from gvdn.experiments.storage import (
 )
 from gvdn.experiments.tensorboard import TensorBoardLog
 from gvdn.experiments.training import GroupTrainer
-from gvdn.world.files import SMALL_JSON_LIMIT, parse_json, read_limited
 from gvdn.provenance import with_commit
+from gvdn.world.files import SMALL_JSON_LIMIT, parse_json, read_limited
 
 log = logging.getLogger(__name__)
 
@@ -358,38 +358,6 @@ def _arrays(state: Any) -> Any:
 
 
 # -- reading runs -------------------------------------------------------------------------------
-
-
-def load_run(run_dir: str | Path) -> GroupTrainer:
-    """A one-seed trainer restored from a run directory's config and checkpoint, or, without a
-    checkpoint, its published policy (`gvdn.experiments.policies`: the networks alone, for
-    evaluating and playing, not for training on)."""
-    return load_runs_together([run_dir])
-
-
-def load_runs_together(run_dirs: Sequence[str | Path]) -> GroupTrainer:
-    """The runs of one seed group (configs equal but for the seed) as one trainer, each from
-    its checkpoint, or each from its published policy when none has a checkpoint."""
-    dirs = [Path(d) for d in run_dirs]
-    for d in dirs:
-        if not (d / CONFIG_FILE).exists():
-            raise ConfigError(f"{d}: not a run directory (no {CONFIG_FILE})")
-    configs = [read_config(d / CONFIG_FILE) for d in dirs]
-    states = [_load_state(d, c) for d, c in zip(dirs, configs, strict=True)]
-    if all(s is not None for s in states):
-        trainer = GroupTrainer(configs)
-        restore(trainer, states, dirs)  # type: ignore[arg-type]
-        return trainer
-    if not all((d / POLICY_FILE).exists() for d in dirs):
-        missing = next(d for d, s in zip(dirs, states, strict=True) if s is None)
-        raise ConfigError(f"{missing}: no checkpoint yet (and no published {POLICY_FILE})")
-    policies = [read_policy(d / POLICY_FILE) for d in dirs]
-    for d, c, policy in zip(dirs, configs, policies, strict=True):
-        if isinstance(policy.get("identity"), dict):  # published before policies had one: none
-            check_identity(d / POLICY_FILE, dict(policy["identity"]), c)
-    trainer = GroupTrainer(configs)
-    load_policies(trainer, policies, dirs)
-    return trainer
 
 
 def read_metrics(run_dir: str | Path) -> list[dict[str, str]]:

@@ -16,7 +16,7 @@ and checkpoints are `gvdn.experiments.runner`'s.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -34,17 +34,16 @@ from gvdn.dialog.session import OperatorFactory
 from gvdn.dialog.state import state_dim
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.batched import BatchedNavigation
-from gvdn.envs.rules import World
-from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
-from gvdn.experiments.config import ExperimentConfig
+from gvdn.experiments.config import ExperimentConfig, same_group
 from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs
-from gvdn.experiments.streams import dialog_streams, seed_streams
-from gvdn.experiments.evaluation import EvalResult, evaluation_set, run_episodes
+from gvdn.experiments.evaluation import EvalResult, evaluate_seeds, evaluation_set
+from gvdn.experiments.houses import build_world
 from gvdn.experiments.metrics import LEARNING_COLUMNS, total_cost
-from gvdn.world.features import feature_table
+from gvdn.experiments.streams import dialog_streams, seed_streams
 from gvdn.world.house import N_VIEWS, House
-from gvdn.world.task import Target, choose_targets
+from gvdn.world.house_sets import expand_houses
+from gvdn.world.task import Target
 
 
 @dataclass
@@ -83,39 +82,6 @@ class Window:
         return dict(self.__dict__)
 
 
-def house_names(house: str) -> list[str]:
-    """The houses of a config's ``house`` field: one name, or several joined by commas, each a
-    house or a named set (`gvdn.world.house_sets`: ``r2r-train`` …, expanded to its scans)."""
-    from gvdn.world.house_sets import expand_houses
-
-    return expand_houses(house)
-
-
-def build_world(config: ExperimentConfig, names: Sequence[str]) -> World:
-    """The houses, targets (by the config's rule) and visual features of an experiment."""
-    houses = [resolve_house(name, config.data_dir or None) for name in names]
-    targets = [
-        tuple(choose_targets(h, max_distance=config.task.max_start_distance,
-                             categories=list(config.task.targets) or None))
-        for h in houses
-    ]  # fmt: skip
-    visuals = [feature_table(h, config.task.visual, config.task.perception) for h in houses]
-    return World(tuple(houses), tuple(targets), tuple(visuals))
-
-
-def same_group(configs: Sequence[ExperimentConfig]) -> None:
-    """Configs of one group must differ in their seed only."""
-    if not configs:
-        raise ConfigError("a seed group needs at least one seed")
-    base = replace(configs[0], seed=0, data_dir="")
-    for c in configs[1:]:
-        if replace(c, seed=0, data_dir="") != base:
-            raise ConfigError("the runs of a seed group must share everything but their seed")
-    seeds = [c.seed for c in configs]
-    if len(set(seeds)) != len(seeds):
-        raise ConfigError(f"a seed group has each seed once, got {seeds}")
-
-
 class GroupTrainer:
     """A group of runs (one per seed) of one method and house, trained together."""
 
@@ -126,7 +92,7 @@ class GroupTrainer:
         self.config = config = configs[0]
         spec = config.spec
         self.n_seeds = len(configs)
-        self.world = build_world(config, house_names(config.house))
+        self.world = build_world(config, expand_houses(config.house))
         self.houses: list[House] = list(self.world.houses)
         self.house = self.houses[0]
         self.vocabulary = dialog_vocabulary(self.houses, config.operator.vocabulary)
@@ -262,40 +228,10 @@ class GroupTrainer:
     def evaluate(
         self, n_episodes: int | None = None, operator: OperatorFactory | None = None
     ) -> EvalResult:
-        """Greedy policies, noise on, the fixed evaluation set (every seed; rows seed-major).
-        ``n_episodes`` other than the config's draws a fresh set of that size; ``operator``
-        replaces the simulated operator (e.g. logged people, `gvdn.dialog.replay`)."""
-        episodes = self.eval_episodes
-        if n_episodes is not None and n_episodes != len(episodes[0]):
-            episodes = evaluation_set(self.world, self.config.eval_seed + 1, n_episodes)
-        return run_episodes(self.world, self.config, self.central, self.dialog_agent, episodes,
-                            n_seeds=self.n_seeds, progress=self.progress, operator=operator,
-                            vocabulary=self.vocabulary)  # fmt: skip
-
-    def evaluate_on(self, houses: Sequence[str], n_episodes: int | None = None,
-                    episode_sets: Sequence[Any] | None = None) -> EvalResult:  # fmt: skip
-        """The agents on other houses (docs/design.md §9: houses a run never saw), with the run's dialog
-        vocabulary; the episodes are drawn as the run's are (its ``eval_seed``), or are those of
-        ``episode_sets`` (`gvdn.benchmark.EpisodeSet`, one per house: a named set's files)."""
-        world = build_world(self.config, list(houses))
-        if world.visuals[0].shape[1] != self.visual.shape[1]:
-            raise ConfigError(
-                f"the run's visual features ({self.visual.shape[1]}) differ in size from "
-                f"{', '.join(houses)}'s ({world.visuals[0].shape[1]}): train with fixed-size features"
-            )
-        dialog = self.dialog_agent
-        if self.config.spec.dialog == "rule":  # the script is read per viewpoint of the houses
-            dialog = RuleDialogAgent(list(world.houses), self.n_seeds, self.config.rule_dialog,
-                                     vocabulary=self.vocabulary,
-                                     perception=self.config.task.perception)  # fmt: skip
-        if episode_sets is not None:
-            from gvdn.benchmark import world_episodes
-
-            episodes = world_episodes(world, episode_sets)
-        else:
-            episodes = evaluation_set(world, self.config.eval_seed, n_episodes or self.config.eval_episodes)
-        return run_episodes(world, self.config, self.central, dialog, episodes, n_seeds=self.n_seeds,
-                            progress=self.progress, vocabulary=self.vocabulary)  # fmt: skip
+        """Greedy policies, noise on, the fixed evaluation set (`gvdn.experiments.evaluation.evaluate_seeds`)."""
+        return evaluate_seeds(self.world, self.config, self.central, self.dialog_agent, self.eval_episodes,
+                              n_seeds=self.n_seeds, progress=self.progress, vocabulary=self.vocabulary,
+                              n_episodes=n_episodes, operator=operator)  # fmt: skip
 
     def record_evaluation(self) -> list[dict[str, Any]]:
         """Evaluate every seed and append one metrics row to each; return the new rows."""

@@ -1,13 +1,12 @@
-"""A trained run as the robot: the ONE module of `gvdn.web` that touches training internals.
+"""A trained run as the robot: the ONE module of `gvdn.web` that reads run directories.
 
-It loads a run directory (`gvdn.experiments.runner.load_run`) and plays its policies greedily,
+It loads a run's policy (`gvdn.experiments.policies.load_policy`: its acting networks, nothing
+of training) and plays them greedily,
 as an evaluation does: the central policy picks a move or a dialog activation (GVDN runs) or
 the RBD trigger starts dialogs and the central policy moves (nav-rbd runs); the run's dialog
 agent (the learned dialog DQN, or the rule script for nav-rbd runs) chooses the dialog acts.
 The operator's commands are executed by the episode before the robot is asked (Eq. 3), as the
 run's `Coordinator` does. Runs without dialog (nav-dqn, nav-a2c) cannot ask: `ConfigError`.
-
-When the training core changes (issue 10), only this module needs re-pointing.
 """
 
 from __future__ import annotations
@@ -27,36 +26,22 @@ from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import Target
 
 
-def _read_config(run_dir: Path) -> Any:
-    from gvdn.experiments.config import read_config
-    from gvdn.experiments.runner import CONFIG_FILE
-
-    if not (run_dir / CONFIG_FILE).exists():
-        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG_FILE})")
-    return read_config(run_dir / CONFIG_FILE)
-
-
-_SEED_0 = np.zeros(1, dtype=np.int64)
-"""a loaded run is a group of one seed"""
-
-
 class RunRobot:
     """The robot of a trained run (module docstring)."""
 
     def __init__(self, run_dir: str | Path) -> None:
         from gvdn.envs.batched import BatchedNavigation
-        from gvdn.experiments.runner import load_run
+        from gvdn.experiments.policies import load_policy
 
         run_dir = Path(run_dir)
-        config = _read_config(run_dir)
+        self.policy = t = load_policy(run_dir)
+        config = t.config
         if config.spec.dialog == "none":
             raise ConfigError(
                 f"{run_dir} is a {config.method} run: its robot cannot ask for help "
                 "(no dialog); use a gvdn-* or nav-rbd-* run, or --robot rule"
             )
         self.run_dir = run_dir
-        self.trainer = load_run(run_dir)
-        t = self.trainer
         self.name = run_dir.resolve().name
         self.house: House | None = t.house
         self.noise = float(config.task.noise)
@@ -80,22 +65,22 @@ class RunRobot:
             "name": self.name,
             "run_dir": str(self.run_dir.resolve()),
             "method": self.method,
-            "frames": int(self.trainer.frames),
-            "seed": int(self.trainer.config.seed),
+            "frames": int(self.policy.frames),
+            "seed": int(self.policy.config.seed),
             "dialog": "rule script" if self._rule_trigger else "learned dialog DQN (greedy)",
             "navigation": "central policy (greedy)",
         }
 
     def targets(self, house: House) -> list[Target]:
         """The run's targets."""
-        return list(self.trainer.targets)
+        return list(self.policy.targets)
 
     def player(self, house: House, target: Target, start_pose: int, seed: int) -> RunPlayer:
         """A robot for one episode (the trigger's memory is per episode)."""
-        index = next(i for i, t in enumerate(self.trainer.targets) if t is target)
+        index = next(i for i, t in enumerate(self.policy.targets) if t is target)
         trigger = None
         if self._rule_trigger:
-            trigger = RuleTrigger(1, house.n_viewpoints, self.trainer.config.trigger)
+            trigger = RuleTrigger(1, house.n_viewpoints, self.policy.config.trigger)
         return RunPlayer(self, index, trigger)
 
 
@@ -115,23 +100,21 @@ class RunPlayer:
         """The RBD trigger (nav-rbd runs), else the central policy's greedy action: the
         hierarchy's choice (`gvdn.envs.commands.decide`; the episode has executed any pending
         command before asking)."""
-        t = self.robot.trainer
         envs = self.robot._envs
         envs.set_episodes(np.array([self.target_index]), np.array([pose]))
         obs = envs.observations()
         if self.memory is not None:
             obs = self.memory.augment(obs, np.array([pose // N_VIEWS]))
-        policy = t.central.act(obs, _SEED_0, False, t.progress)
+        policy = np.array([self.robot.policy.act(obs[0])])
         actions, _, _ = decide(policy, None, self.trigger, np.array([pose // N_VIEWS]),
                                pending=np.zeros(1, dtype=bool))  # fmt: skip
         return int(actions[0])
 
     async def say(self, session: DialogSession) -> int:
         """The run's dialog agent, greedy."""
-        t = self.robot.trainer
         context = {"viewpoints": np.array([session.operator.robot_pose // N_VIEWS]),
                    "turns": np.array([session.state.turn])}  # fmt: skip
-        return int(t.dialog_agent.act(session.observation()[None], _SEED_0, False, t.progress, context)[0])
+        return self.robot.policy.say(session.observation(), context=context)
 
     def hear(self, event: dict[str, Any]) -> None:
         """A ``+memory`` run records each central step; nothing else needs telling."""

@@ -225,16 +225,15 @@ def test_the_published_person_dialog_adds_information_when_asked() -> None:
     (docs/results/person-dialog/): with the person-like operator it succeeds in at least the
     46 % of dialogs the rule robot reached with a person, and repeats no sentence but a
     ``closing`` the operator misheard (TC-Bot's noise: the dialog goes on, and it closes again)."""
+    import argparse
     from dataclasses import replace
     from pathlib import Path
 
-    import argparse
-
     from gvdn.cli.common import operator_overrides
-    from gvdn.experiments.runner import load_run
+    from gvdn.experiments.policies import load_policy
 
     run = Path(__file__).resolve().parents[2] / "docs/results/person-dialog/runs/line-of-sight_scene_person-dialog/gvdn-a__house-II__0"
-    trainer = load_run(run)
+    trainer = load_policy(run)
 
     fields = operator_overrides(argparse.Namespace(operator="person"))
     trainer.config = replace(trainer.config, operator=replace(trainer.config.operator, **fields))

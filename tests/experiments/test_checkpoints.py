@@ -17,7 +17,8 @@ import torch
 from gvdn.cli import main
 from gvdn.errors import CheckpointError
 from gvdn.experiments.config import build_config
-from gvdn.experiments.runner import CHECKPOINT_FILE, DONE_FILE, load_run, train
+from gvdn.experiments.policies import load_policy
+from gvdn.experiments.runner import CHECKPOINT_FILE, DONE_FILE, train
 from gvdn.experiments.storage import load_torch, save_torch
 
 from ..conftest import DATA_DIR, requires_data
@@ -88,7 +89,7 @@ def test_an_old_checkpoint_without_digest_loads_and_is_checked_for_nan(run: Path
     path = run / CHECKPOINT_FILE
     state = load_torch(path)
     torch.save(state, path)  # the layout before digests: the state itself
-    assert load_run(run).frames == 1000
+    assert load_policy(run).frames == 1000
     _overwrite_weight(path, state)  # 0xFFFFFFFF is a NaN as float32
     with pytest.raises(CheckpointError, match="NaN or infinite values"):
         load_torch(path)

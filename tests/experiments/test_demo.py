@@ -11,7 +11,7 @@ from gvdn.cli import main
 from gvdn.dialog.state import visible_categories
 from gvdn.errors import ConfigError
 from gvdn.experiments.demo import narrate, run_episode, save_demo, train_demo_run
-from gvdn.experiments.runner import load_run
+from gvdn.experiments.policies import load_policy
 from gvdn.world.house import N_VIEWS
 
 SEED = 0
@@ -26,7 +26,7 @@ def rbd_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_episode_is_consistent_and_narrated(rbd_run: Path, tmp_path: Path) -> None:
-    trainer = load_run(rbd_run)
+    trainer = load_policy(rbd_run)
     episode = run_episode(trainer, seed=SEED)
     steps = episode.steps
     assert 1 <= len(steps) <= trainer.config.task.max_steps
@@ -63,7 +63,7 @@ def test_episode_is_consistent_and_narrated(rbd_run: Path, tmp_path: Path) -> No
 
 
 def test_unknown_target_lists_the_houses_targets(rbd_run: Path) -> None:
-    trainer = load_run(rbd_run)
+    trainer = load_policy(rbd_run)
     with pytest.raises(ConfigError, match="this house's targets are"):
         run_episode(trainer, target="no such thing")
     name = trainer.targets[0].category
@@ -89,7 +89,7 @@ def test_gvdn_demo_trains_a_small_run_first(
 def test_without_a_seed_the_demo_picks_and_explains_an_illustrative_episode(rbd_run: Path) -> None:
     from gvdn.experiments.demo import pick_episode
 
-    trainer = load_run(rbd_run)
+    trainer = load_policy(rbd_run)
     episode, seed, why = pick_episode(trainer)
     assert why.startswith(f"seed {seed}: ")
     # it explains what it picked: a successful episode with a dialog when there is one
@@ -100,7 +100,7 @@ def test_without_a_seed_the_demo_picks_and_explains_an_illustrative_episode(rbd_
 def test_demo_run_under_annotated_perception_narrates_it(tmp_path: Path) -> None:
     run = train_demo_run(HOUSE, tmp_path, method="nav-rbd-dqn", frames=500, perception="annotated")
     assert run.name.endswith("__annotated")
-    trainer = load_run(run)
+    trainer = load_policy(run)
     assert trainer.config.task.perception.mode == "annotated"
     episode = run_episode(trainer, seed=SEED)
     seen = visible_categories(episode.house, episode.start_pose // N_VIEWS, "annotated")

@@ -10,11 +10,13 @@ import numpy as np
 import pytest
 
 from gvdn.cli import main
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import build_config
-from gvdn.experiments.runner import VOCABULARY_FILE, load_run, train
-from gvdn.experiments.training import GroupTrainer, house_names
-from gvdn.dialog.vocabulary import dialog_vocabulary
+from gvdn.experiments.policies import load_policy
+from gvdn.experiments.runner import VOCABULARY_FILE, train
+from gvdn.experiments.training import GroupTrainer
+from gvdn.world.house_sets import expand_houses
 
 from ..conftest import DATA_DIR, requires_all_scans
 
@@ -53,8 +55,8 @@ def test_evaluation_on_a_house_never_seen(tmp_path: Path, capsys: pytest.Capture
     config = build_config(method="gvdn-d", house=A, frames=1000, eval_every=1000, eval_episodes=10)
     run = train(config, tmp_path / "run", tensorboard=False)
     record = json.loads((run / VOCABULARY_FILE).read_text())
-    assert record["houses"] == [A] and record["vocabulary"] == list(load_run(run).vocabulary)
-    result = load_run(run).evaluate_on([UNSEEN], 30)
+    assert record["houses"] == [A] and record["vocabulary"] == list(load_policy(run).vocabulary)
+    result = load_policy(run).evaluate_on([UNSEEN], 30)
     assert len(result.success) == 30
     assert main(["evaluate", str(run), "--house", UNSEEN, "--episodes", "12", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)["summary"]
@@ -65,9 +67,9 @@ def test_houses_whose_features_differ_in_size_are_refused() -> None:
     with pytest.raises(ConfigError, match="fixed dimension"):
         semantic = {"visual": "semantic"}  # its size depends on each house's vocabulary
         GroupTrainer([build_config(method="nav-dqn", house=f"{A},procedural-2-1x2x2", task=semantic)])
-    assert house_names(f" {A} , {B}") == [A, B]
+    assert expand_houses(f" {A} , {B}") == [A, B]
     with pytest.raises(ConfigError):
-        house_names(f"{A},{A}")
+        expand_houses(f"{A},{A}")
 
 
 REAL_A, REAL_B, REAL_UNSEEN = "17DRP5sb8fy", "HxpKQynjfin", "zsNo4HB9uLZ"
@@ -82,8 +84,8 @@ def test_every_method_trains_on_a_scan_other_than_the_papers(method: str, tmp_pa
     run = train(config, tmp_path / "run", tensorboard=False)
     rows = (run / "metrics.csv").read_text().splitlines()
     assert len(rows) == 1 + 3  # header, frames 0, 500, 1000
-    trainer = load_run(run)
-    assert trainer.envs.obs_dim == GroupTrainer([build_config(
+    policy = load_policy(run)
+    assert policy.obs_dim == GroupTrainer([build_config(
         method=method, house="house-I", data_dir=str(DATA_DIR))]).envs.obs_dim  # fmt: skip
 
 
@@ -94,5 +96,5 @@ def test_training_across_real_scans_and_evaluating_on_an_unseen_one(tmp_path: Pa
     run = train(config, tmp_path / "run", tensorboard=False)
     record = json.loads((run / VOCABULARY_FILE).read_text())
     assert record["houses"] == [REAL_A, REAL_B]
-    result = load_run(run).evaluate_on([REAL_UNSEEN], 20)
+    result = load_policy(run).evaluate_on([REAL_UNSEEN], 20)
     assert len(result.success) == 20 and set(result.per_house([REAL_UNSEEN])) == {REAL_UNSEEN}

@@ -23,7 +23,8 @@ from gvdn.experiments.config import (
     saved_config,
 )
 from gvdn.experiments.grid import paper_grid
-from gvdn.experiments.runner import CONFIG_FILE, load_run, train
+from gvdn.experiments.policies import load_policy
+from gvdn.experiments.runner import CONFIG_FILE, train
 from gvdn.experiments.training import GroupTrainer
 from gvdn.world.features import feature_table
 from gvdn.world.house import N_VIEWS
@@ -115,7 +116,7 @@ def test_run_directory_records_the_perception(tmp_path: Path) -> None:
     run = train(config, tmp_path / "run", tensorboard=False)
     saved = tomllib.loads((run / CONFIG_FILE).read_text())
     assert saved["task"]["perception"]["mode"] == "annotated"
-    assert load_run(run).config.task.perception.mode == "annotated"
+    assert load_policy(run).config.task.perception.mode == "annotated"
     # the same directory with another perception is another experiment
     with pytest.raises(ConfigError, match="different config"):
         train(build_config(method="nav-rbd-dqn", house=HOUSE, frames=500, eval_every=500,

@@ -6,17 +6,17 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from gvdn.cli import main
 from gvdn.errors import CheckpointError, ConfigError
 from gvdn.experiments.config import build_config
-from gvdn.experiments.policies import POLICY_FILE, read_policy
+from gvdn.experiments.policies import POLICY_FILE, load_policy, read_policy
 from gvdn.experiments.runner import (
     CHECKPOINT_FILE,
     CONFIG_FILE,
     METRICS_FILE,
-    load_run,
     read_metrics,
     train,
     train_group,
@@ -49,7 +49,7 @@ def test_a_published_policy_evaluates_to_its_runs_last_row(method: str, tmp_path
     assert (run / POLICY_FILE).stat().st_size < (run / CHECKPOINT_FILE).stat().st_size
     published = _published(run, tmp_path / "published")
     last = float(read_metrics(run)[-1]["success_rate"])
-    assert round(load_run(published).evaluate().success_rate, 6) == last
+    assert round(load_policy(published).evaluate().success_rate, 6) == last
     assert main(["evaluate", str(published)]) == 0
     assert main(["demo", "--run", str(published), "--out", str(tmp_path / "demo"), "--seed", "0"]) == 0
 
@@ -60,9 +60,9 @@ def test_a_seed_groups_policies_evaluate_in_their_group(tmp_path: Path) -> None:
                             eval_episodes=20, data_dir=str(DATA_DIR)) for s in (0, 1)]  # fmt: skip
     runs = train_group(configs, [tmp_path / str(s) for s in (0, 1)], tensorboard=False)
     published = [_published(r, tmp_path / "pub" / r.name) for r in runs]
-    from gvdn.experiments.runner import load_runs_together
+    from gvdn.experiments.policies import load_policy_group
 
-    result = load_runs_together(published).evaluate()
+    result = load_policy_group(published).evaluate()
     for i, run in enumerate(runs):
         assert round(result.seed(i, 2).success_rate, 6) == float(read_metrics(run)[-1]["success_rate"])
 
@@ -79,7 +79,47 @@ def test_a_policy_is_checked_and_never_trained_on(tmp_path: Path) -> None:
     data[len(data) // 2 : len(data) // 2 + 200] = b"\xff" * 200
     (published / POLICY_FILE).write_bytes(bytes(data))
     with pytest.raises(CheckpointError):
-        load_run(published)
+        load_policy(published)
     (published / POLICY_FILE).unlink()
     with pytest.raises(ConfigError, match="no checkpoint yet"):
-        load_run(published)
+        load_policy(published)
+
+
+@requires_data
+def test_load_policy_acts_without_the_trainer(tmp_path: Path) -> None:
+    """`gvdn.load_policy` (issue 31): a policy that acts and says what it was trained on, with
+    nothing of training imported (no trainer, run directories' writer or grid), and the same
+    greedy actions as the trained agent."""
+    import subprocess
+    import sys
+
+    config = build_config(method="gvdn-a", house="house-I", frames=1000, eval_every=1000,
+                          eval_episodes=10, data_dir=str(DATA_DIR))  # fmt: skip
+    run = train(config, tmp_path / "run", tensorboard=False)
+    published = _published(run, tmp_path / "published")
+    script = f"""
+import sys
+import numpy as np
+import gvdn
+from gvdn.benchmark.runs import evaluate_run
+from gvdn.web.run_robot import RunRobot
+policy = gvdn.load_policy({str(published)!r})
+assert (policy.method, policy.trained_on, policy.seed, policy.frames) == ("gvdn-a", "house-I", 0, 1000)
+assert policy.features.startswith({config.task.visual!r})
+obs = np.zeros(policy.obs_dim, dtype=np.float32)
+assert 0 <= policy.act(obs) <= 5
+RunRobot({str(published)!r})
+policy.evaluate(5)
+loaded = sorted(m for m in sys.modules if m.startswith("gvdn.experiments."))
+training = {{"gvdn.experiments.training", "gvdn.experiments.runner", "gvdn.experiments.dialog_schedule",
+            "gvdn.experiments.grid"}}
+assert not training & set(loaded), loaded
+print(",".join(loaded))
+"""
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
+    assert out.returncode == 0, out.stderr[-2000:]
+    policy = load_policy(published)  # from policy.pt
+    trained = load_policy(run)  # from the checkpoint: every network of the trained agents
+    rows = np.random.default_rng(0).random((50, policy.obs_dim)).astype(np.float32)
+    assert [policy.act(r) for r in rows] == [trained.act(r) for r in rows]
+    assert np.array_equal(policy.central.probabilities(rows), trained.central.probabilities(rows))  # A2C: π

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from gvdn.experiments.policies import POLICY_FILE
-from gvdn.experiments.runner import load_runs_together, read_metrics
+from gvdn.experiments.policies import POLICY_FILE, load_policy_group
+from gvdn.experiments.runner import read_metrics
 
 from ..conftest import REPO, requires_data
 
@@ -55,7 +55,7 @@ def test_policies_are_published() -> None:
 @pytest.mark.parametrize("group", sorted(_groups()), ids=lambda g: f"{g[0]}/{g[1]}")
 def test_a_published_policy_evaluates_to_its_last_row(group: tuple[str, str]) -> None:
     runs = _groups()[group]
-    trainer = load_runs_together(runs)
+    trainer = load_policy_group(runs)
     result = trainer.evaluate()
     for i, run in enumerate(runs):
         last = read_metrics(run)[-1]

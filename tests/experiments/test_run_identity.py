@@ -13,7 +13,8 @@ import tomli_w
 from gvdn.cli import main
 from gvdn.errors import CheckpointError
 from gvdn.experiments.config import build_config, read_config
-from gvdn.experiments.runner import load_run, train
+from gvdn.experiments.policies import load_policy
+from gvdn.experiments.runner import train
 
 from ..conftest import DATA_DIR, requires_data
 
@@ -64,10 +65,10 @@ def test_resume_refuses_another_runs_checkpoint(run, tmp_path) -> None:
 def test_a_published_policy_is_checked_too(run, tmp_path) -> None:
     copy = _tampered(run, tmp_path, ("policy.pt",), house="house-II")
     with pytest.raises(CheckpointError, match=r"policy\.pt: .*house 'house-I' \(config.toml: 'house-II'\)"):
-        load_run(copy)
+        load_policy(copy)
 
 
 def test_the_runs_own_checkpoint_and_policy_load(run, tmp_path) -> None:
-    assert load_run(run).frames == 100
+    assert load_policy(run).frames == 100
     copy = _tampered(run, tmp_path, ("policy.pt",))
-    assert load_run(copy).frames == 100
+    assert load_policy(copy).frames == 100

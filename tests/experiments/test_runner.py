@@ -11,7 +11,8 @@ import pytest
 
 from gvdn.experiments.config import build_config
 from gvdn.experiments.methods import METHODS
-from gvdn.experiments.runner import CHECKPOINT_FILE, DONE_FILE, METRICS_FILE, load_run, train
+from gvdn.experiments.policies import load_policy
+from gvdn.experiments.runner import CHECKPOINT_FILE, DONE_FILE, METRICS_FILE, train
 
 from ..conftest import DATA_DIR, requires_data
 
@@ -36,7 +37,7 @@ def test_every_method_trains_on_house_i(method: str, tmp_path: Path) -> None:
     assert [int(r["frames"]) for r in rows] == [0, 1000, 2000, 3000]
     # each row is an evaluation of 20 episodes, and the last one is the saved policy's
     assert all(float(r["success_rate"]) * 20 == round(float(r["success_rate"]) * 20) for r in rows)
-    assert round(load_run(run).evaluate().success_rate, 6) == float(rows[-1]["success_rate"])
+    assert round(load_policy(run).evaluate().success_rate, 6) == float(rows[-1]["success_rate"])
     asks = sum(int(r["dialogs_in_window"]) for r in rows)
     assert (asks > 0) == (METHODS[method].dialog != "none")
     assert (run / DONE_FILE).exists() and (run / CHECKPOINT_FILE).exists()

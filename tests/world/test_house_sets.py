@@ -6,7 +6,6 @@ import pytest
 
 from gvdn.errors import ConfigError
 from gvdn.experiments.layout import run_name
-from gvdn.experiments.training import house_names
 from gvdn.world.house_sets import expand_houses, house_set, house_sets, houses_label
 
 from ..conftest import requires_all_scans
@@ -38,7 +37,7 @@ def test_the_committed_sets_match_the_sstk_metadata_and_name_what_needs_a_word()
 
 def test_a_set_name_stands_for_its_scans_wherever_a_house_list_does() -> None:
     val = list(house_set("r2r-val-unseen").scans)
-    assert house_names("r2r-val-unseen") == val
+    assert expand_houses("r2r-val-unseen") == val
     assert expand_houses("procedural-3,r2r-val-unseen") == ["procedural-3", *val]
     with pytest.raises(ConfigError, match="named twice"):
         expand_houses("r2r-val-unseen,8194nk5LbLH")
