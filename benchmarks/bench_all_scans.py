@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from gvdn.envs.benchmark import pin_to_one_core
+from gvdn.envs.step_throughput import pin_to_one_core
 from gvdn.errors import ConfigError
 from gvdn.world.features import feature_table
 from gvdn.world.house import House

@@ -3,7 +3,7 @@
     GVDN_DATA_DIR=../shared/data/houses/raw .venv/bin/python benchmarks/bench_env_step.py \
         [--house house-II] [--seconds 2] [--json]
 
-Same measurements as ``gvdn bench`` (`gvdn.envs.benchmark`), on one pinned core.
+Same measurements as ``gvdn bench`` (`gvdn.envs.step_throughput`), on one pinned core.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import sys
 
 from gvdn.cli.bench_cmd import navigation_table
 from gvdn.provenance import with_commit
-from gvdn.envs.benchmark import (
+from gvdn.envs.step_throughput import (
     DEFAULT_HOUSE,
     DEFAULT_N_ENVS,
     DEFAULT_SECONDS,

@@ -19,7 +19,7 @@ import sys
 
 CHILD = """
 import json, sys, time
-from gvdn.envs.benchmark import pin_to_one_core
+from gvdn.envs.step_throughput import pin_to_one_core
 pin_to_one_core()
 t0 = time.perf_counter()
 from gvdn.world import load_house

@@ -20,7 +20,7 @@ import gymnasium as gym
 import torch
 
 import gvdn  # noqa: F401  (registers the environments)
-from gvdn.experiments.benchmark import training_frames_per_s
+from gvdn.experiments.train_throughput import training_frames_per_s
 from gvdn.provenance import source_commit
 
 

@@ -2,7 +2,7 @@
 
 Runs one short `gvdn train` alone, then two of them at the same time (different
 seeds, separate run directories), and prints each one's wall time and the ratio
-(together / alone). Training pins torch to one thread (gvdn.agents.networks), so
+(together / alone). Training pins torch to one thread (gvdn.agents.torch_setup), so
 on 2 free cores the ratio should stay close to 1.0; a ratio near 2.0 would mean
 the two processes fight over one core or over threads.
 

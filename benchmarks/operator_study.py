@@ -97,7 +97,7 @@ def evaluate_run(run_dir: str, log: Path, episodes: int) -> dict[str, Any]:
     """The run against the simulated, the person-like and the replayed operator."""
     from gvdn.cli.common import operator_overrides
     from gvdn.dialog.operator_log import read_log
-    from gvdn.dialog.replay import ReplayOperators
+    from gvdn.dialog.replayed_operator import ReplayOperators
     from gvdn.experiments.policies import load_policy
 
     out: dict[str, Any] = {}

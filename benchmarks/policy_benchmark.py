@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from gvdn.benchmark import read_episodes
-from gvdn.benchmark.runs import evaluate_run
+from gvdn.benchmark.run_policy import evaluate_run
 from gvdn.experiments.policies import POLICY_FILE, load_policy
 from gvdn.experiments.storage import atomic_write_text
 from gvdn.provenance import source_commit

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import Arithmetic, Logs, Transitions, nan_logs, seed_rows
 from gvdn.agents.fused import FusedTD
-from gvdn.agents.replay import GroupReplay
+from gvdn.agents.replay_buffer import GroupReplay
 from gvdn.agents.stacked import StackedMLP, StackedRMSprop, seed_generators
 from gvdn.errors import check_ranges
 

@@ -44,7 +44,7 @@ import torch
 from numpy.typing import NDArray
 from torch import Tensor
 
-from gvdn.agents.replay import GroupReplay
+from gvdn.agents.replay_buffer import GroupReplay
 from gvdn.agents.stacked import StackedMLP, StackedRMSprop, clip_grad_norm
 
 CHUNK_ROWS = 2048

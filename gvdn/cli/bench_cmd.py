@@ -18,7 +18,7 @@ from gvdn.provenance import with_commit
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the command."""
-    from gvdn.envs.benchmark import DEFAULT_HOUSE, DEFAULT_N_ENVS, DEFAULT_SECONDS
+    from gvdn.envs.step_throughput import DEFAULT_HOUSE, DEFAULT_N_ENVS, DEFAULT_SECONDS
 
     p = sub.add_parser(
         "bench",
@@ -87,7 +87,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Measure and print."""
-    from gvdn.envs.benchmark import pin_to_one_core
+    from gvdn.envs.step_throughput import pin_to_one_core
 
     pin_to_one_core()
     if args.train:
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
 def _training(args: argparse.Namespace) -> dict[str, Any]:
     """The training section: frames/s of each method's training loop."""
     from gvdn.errors import ConfigError
-    from gvdn.experiments.benchmark import DEFAULT_TRAIN_HOUSE, training_benchmark
+    from gvdn.experiments.train_throughput import DEFAULT_TRAIN_HOUSE, training_benchmark
     from gvdn.experiments.methods import METHODS
 
     unknown = [m for m in args.methods or () if m not in METHODS]
@@ -159,7 +159,7 @@ def _share(value: float | None) -> str:
 
 def _navigation(args: argparse.Namespace) -> dict[str, Any]:
     """The navigation section (the whole ``--json`` document without ``--train``)."""
-    from gvdn.envs.benchmark import DEFAULT_HOUSE, navigation_benchmark
+    from gvdn.envs.step_throughput import DEFAULT_HOUSE, navigation_benchmark
 
     return navigation_benchmark(
         args.house or DEFAULT_HOUSE, args.seconds, args.n_envs, args.data_dir, progress=_progress

@@ -9,7 +9,7 @@ from gvdn.cli.common import add_operator_option, int_in, positive_int, print_jso
 from gvdn.provenance import source_commit
 
 if TYPE_CHECKING:
-    from gvdn.dialog.replay import ReplayOperators
+    from gvdn.dialog.replayed_operator import ReplayOperators
     from gvdn.experiments.evaluation import EvalResult
     from gvdn.experiments.policies import Policy
 
@@ -188,7 +188,7 @@ def _replay(args: argparse.Namespace, policy: Policy) -> ReplayOperators | None:
     if args.operator_log is None:
         return None
     from gvdn.dialog.operator_log import read_log
-    from gvdn.dialog.replay import ReplayOperators
+    from gvdn.dialog.replayed_operator import ReplayOperators
     from gvdn.errors import ConfigError
 
     config = policy.config
@@ -232,9 +232,9 @@ def _records(result: EvalResult) -> list[dict[str, object]]:
 
 
 def _benchmark(args: argparse.Namespace, policy: Policy, replay: object) -> int:
-    """``--episodes FILE``: the run's agents on a benchmark file (`gvdn.benchmark.runs`)."""
+    """``--episodes FILE``: the run's agents on a benchmark file (`gvdn.benchmark.run_policy`)."""
     from gvdn.benchmark import read_episodes
-    from gvdn.benchmark.runs import evaluate_run
+    from gvdn.benchmark.run_policy import evaluate_run
     from gvdn.errors import ConfigError
 
     if replay is not None or args.house:

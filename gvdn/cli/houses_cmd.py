@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     """Print the statistics."""
     from gvdn.errors import ConfigError
     from gvdn.world.loaders import load_houses
-    from gvdn.world.stats import house_summary
+    from gvdn.world.house_stats import house_summary
 
     if args.all and args.houses:
         raise ConfigError("give either --all or --house, not both")

@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     """Train."""
     from gvdn.errors import ConfigError
     from gvdn.experiments.config import build_config, perception_override
-    from gvdn.experiments.grid import run_name
+    from gvdn.experiments.grid import config_run_name
     from gvdn.experiments.progress import RunProgress
     from gvdn.experiments.runner import abandon_unstarted, prepare_run_dir, train_group
 
@@ -83,11 +83,11 @@ def run(args: argparse.Namespace) -> int:
         if not args.out:
             raise ConfigError("--seeds needs --out DIR (one run directory per seed goes there)")
         configs = [config(s) for s in args.seeds]
-        outs = [Path(args.out) / run_name(c) for c in configs]  # type: ignore[arg-type]
+        outs = [Path(args.out) / config_run_name(c) for c in configs]  # type: ignore[arg-type]
     else:
         configs = [config(args.seed)]
         c = configs[0]
-        outs = [Path(args.out) if args.out else Path("runs") / run_name(c)]  # type: ignore[arg-type]
+        outs = [Path(args.out) if args.out else Path("runs") / config_run_name(c)]  # type: ignore[arg-type]
     _load_houses(configs[0])  # a bad house fails before a run directory or a bar appears
     started: list[Path] = []  # the run directories this command created: a failed start leaves none
     created = [p for out in outs for p in (out, *out.parents) if not p.exists()]

@@ -43,7 +43,7 @@ MAX_COMMANDS = 3
 MAX_TURNS = 20
 SIMULATED, PERSON = "simulated", "person"
 MODES = (SIMULATED, PERSON)
-"""the operator modes of `OperatorConfig.mode` (a replayed log is the third operator: `gvdn.dialog.replay`)"""
+"""the operator modes of `OperatorConfig.mode` (a replayed log is the third operator: `gvdn.dialog.replayed_operator`)"""
 PERSON_NOISE = 0.05
 """the slot and intent error of ``--operator person`` (TC-Bot's usual ``--slot_err_prob`` and
 ``--intent_err_prob``: a person mishears too)"""

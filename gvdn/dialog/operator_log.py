@@ -9,7 +9,7 @@ Appending is atomic: the whole line is one ``os.write`` on a file descriptor ope
 sharing one file never interleave either). Lines are ASCII JSON (``\u2028`` and the like
 escaped), and `read_log` splits the file on ``\n`` only, so no character a client sends can
 break a line in two. `read_log` reads the file back as `LoggedDialog`s — the data set that
-`gvdn.dialog.replay` replays as the operator of an evaluation.
+`gvdn.dialog.replayed_operator` replays as the operator of an evaluation.
 """
 
 from __future__ import annotations

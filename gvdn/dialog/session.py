@@ -33,7 +33,7 @@ from gvdn.world.task import Target
 DialogPolicy = Callable[[NDArray[np.float32], dict[str, Any]], int]
 OperatorFactory = Callable[[House, Target, int, OperatorConfig], Operator]
 """builds a dialog's operator from (house, target, robot pose, config): `Operator` by default;
-`gvdn evaluate --operator-log` passes `gvdn.dialog.replay.ReplayOperators` (logged people)"""
+`gvdn evaluate --operator-log` passes `gvdn.dialog.replayed_operator.ReplayOperators` (logged people)"""
 
 
 @dataclass(frozen=True)

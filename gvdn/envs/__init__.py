@@ -5,7 +5,7 @@ from __future__ import annotations
 from gymnasium.envs.registration import register, registry
 
 from gvdn.envs.dialog import DialogEnv
-from gvdn.envs.navigation import DIALOG_ACTION, NavigationEnv
+from gvdn.envs.navigation_env import DIALOG_ACTION, NavigationEnv
 from gvdn.envs.rewards import NavigationRewards
 from gvdn.envs.vector import NavigationVectorEnv
 from gvdn.envs.wrappers import AskByRule, FollowCommands
@@ -24,7 +24,7 @@ def register_envs() -> None:
     if "gvdn/Navigation-v0" not in registry:
         register(
             id="gvdn/Navigation-v0",
-            entry_point="gvdn.envs.navigation:NavigationEnv",
+            entry_point="gvdn.envs.navigation_env:NavigationEnv",
             vector_entry_point="gvdn.envs.vector:NavigationVectorEnv",
         )
     if "gvdn/Dialog-v0" not in registry:

@@ -35,7 +35,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from gvdn.envs.batched import BatchedNavigation
-from gvdn.envs.navigation import NavigationEnv, play_dialog
+from gvdn.envs.navigation_env import NavigationEnv, play_dialog
 from gvdn.envs.rules import World
 from gvdn.errors import ConfigError
 from gvdn.world.navigation import DIALOG_ACTION, N_MOVES

@@ -30,7 +30,7 @@ import numpy as np
 
 from gvdn.agents.base import Agent, Transitions
 from gvdn.agents.dqn import reads_size_rank
-from gvdn.agents.networks import set_torch_determinism
+from gvdn.agents.torch_setup import set_torch_determinism
 from gvdn.agents.registry import build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.ceiling import ceiling_dialogs

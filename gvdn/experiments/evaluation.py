@@ -167,7 +167,7 @@ def evaluate_seeds(
     """A run's agents on its fixed evaluation set ``episodes`` (every seed; rows seed-major), as
     the training loop evaluates them; ``n_episodes`` other than the set's size draws a fresh set
     of that size (``eval_seed + 1``); ``operator`` replaces the simulated operator (e.g. logged
-    people, `gvdn.dialog.replay`)."""
+    people, `gvdn.dialog.replayed_operator`)."""
     if n_episodes is not None and n_episodes != len(episodes[0]):
         episodes = evaluation_set(world, config.eval_seed + 1, n_episodes)
     return run_episodes(world, config, central, dialog, episodes, n_seeds=n_seeds, progress=progress,

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent
 from gvdn.agents.memory import MEMORY_DIM
-from gvdn.agents.networks import set_torch_determinism
+from gvdn.agents.torch_setup import set_torch_determinism
 from gvdn.agents.registry import build_central, build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.acts import robot_actions

@@ -26,7 +26,7 @@ from gvdn.agents.base import Agent, Logs, Transitions
 from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.hierarchy import Coordinator
 from gvdn.agents.memory import MEMORY_DIM
-from gvdn.agents.networks import set_torch_determinism
+from gvdn.agents.torch_setup import set_torch_determinism
 from gvdn.agents.registry import build_central, build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.dialog.acts import robot_actions

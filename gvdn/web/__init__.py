@@ -5,5 +5,5 @@ a person answering the robot, ``robots`` says who plays the robot (``run_robot``
 that touches training internals, adapts a trained run), ``app`` is the FastAPI server with its
 JSON API and page, ``guard`` says whom it takes requests from (its own host names and
 origin, small JSON bodies), ``server`` runs it under uvicorn. The log and its replay live in
-`gvdn.dialog.operator_log` and `gvdn.dialog.replay`.
+`gvdn.dialog.operator_log` and `gvdn.dialog.replayed_operator`.
 """

@@ -35,7 +35,7 @@ from gvdn.dialog.operator_log import LogWriter, client_text
 from gvdn.errors import GvdnError
 from gvdn.web.episode import FINISHED, Episode, OutOfTurn, draw_episode
 from gvdn.web.guard import MAX_BODY, Guard, HostPolicy
-from gvdn.web.plan import house_plan
+from gvdn.web.floor_plan import house_plan
 from gvdn.web.robots import Busy, Robot
 from gvdn.world.house import House
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gvdn.agents.replay import GroupReplay
+from gvdn.agents.replay_buffer import GroupReplay
 
 
 def _fill(buffer: GroupReplay, seed: int, start: int, n: int) -> None:

@@ -14,7 +14,7 @@ from gvdn.dialog.session import DialogSession, run_dialog
 from gvdn.dialog.state import visible_categories
 from gvdn.dialog.vocabulary import OBJECTS, REVERIE, dialog_vocabulary, excluded_because
 from gvdn.errors import ConfigError
-from gvdn.web.plan import house_plan
+from gvdn.web.floor_plan import house_plan
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import choose_targets
 

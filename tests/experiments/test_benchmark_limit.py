@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from gvdn.experiments.benchmark import gemm_rate, training_frames_per_s
+from gvdn.experiments.train_throughput import gemm_rate, training_frames_per_s
 
 from ..conftest import requires_data
 

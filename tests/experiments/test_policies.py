@@ -101,7 +101,7 @@ def test_load_policy_acts_without_the_trainer(tmp_path: Path) -> None:
 import sys
 import numpy as np
 import gvdn
-from gvdn.benchmark.runs import evaluate_run
+from gvdn.benchmark.run_policy import evaluate_run
 from gvdn.web.run_robot import RunRobot
 policy = gvdn.load_policy({str(published)!r})
 assert (policy.method, policy.trained_on, policy.seed, policy.frames) == ("gvdn-a", "house-I", 0, 1000)

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from gvdn.web.plan import CELL_RADIUS_M, house_plan
+from gvdn.web.floor_plan import CELL_RADIUS_M, house_plan
 from gvdn.world.house import House
 from gvdn.world.task import choose_targets
 

@@ -1,4 +1,4 @@
-"""Logged people replayed as the operator (gvdn.dialog.replay, `gvdn evaluate --operator-log`)."""
+"""Logged people replayed as the operator (gvdn.dialog.replayed_operator, `gvdn evaluate --operator-log`)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from gvdn.cli import main
 from gvdn.dialog.nlg import render
 from gvdn.dialog.operator import plan_commands, representative_pose
 from gvdn.dialog.operator_log import read_log
-from gvdn.dialog.replay import ReplayOperators
+from gvdn.dialog.replayed_operator import ReplayOperators
 from gvdn.dialog.session import run_dialog
 from gvdn.web.client import OperatorClient, narrowing_operator, play
 from gvdn.world.house import N_VIEWS

@@ -30,7 +30,7 @@ from gvdn.world.house import N_VIEWS
 from gvdn.world.loaders import all_scans, load_houses, scan_splits
 from gvdn.world.procedural import PlacedObject, build_house
 from gvdn.world.rooms import safe_unpickle
-from gvdn.world.stats import house_summary
+from gvdn.world.house_stats import house_summary
 from gvdn.world.task import choose_targets
 
 from ..conftest import SHARED_MATTERPORT, copy_houses_raw, requires_all_scans

@@ -38,7 +38,7 @@ from gvdn.experiments.grid.plan import (
     RunOutcome,
     group_jobs,
     plan_grid,
-    run_name,
+    config_run_name,
     same_experiment,
 )
 from gvdn.experiments.grid.poller import POLL_INTERVAL_S
@@ -96,6 +96,6 @@ __all__ = [
     "quick_grid",
     "run_grid",
     "run_group",
-    "run_name",
+    "config_run_name",
     "same_experiment",
 ]

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     from gvdn.experiments.config import ExperimentConfig
 
 
-def run_name(config: ExperimentConfig) -> str:
+def config_run_name(config: ExperimentConfig) -> str:
     """The run directory's name: ``<method>__<house>__<seed>`` (`gvdn.experiments.layout`)."""
     return layout.run_name(config.method, config.house, config.seed)
 
@@ -113,7 +113,7 @@ def plan_grid(configs: Sequence[ExperimentConfig], out: str | Path) -> GridPlan:
     jobs, finished, names = [], [], []
     total = done_frames = 0
     for config in configs:
-        name = run_name(config)
+        name = config_run_name(config)
         run_dir = out / name
         names.append(name)
         total += config.frames
@@ -172,7 +172,7 @@ def _last_evaluation(run_dir: Path) -> tuple[int, float]:
 
 
 def _outcome(config: ExperimentConfig, run_dir: Path, status: str, **kw: Any) -> RunOutcome:
-    name = run_name(config)
+    name = config_run_name(config)
     return RunOutcome(name, config.method, config.house, config.seed, str(run_dir), status, **kw)
 
 

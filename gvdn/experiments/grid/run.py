@@ -69,7 +69,7 @@ def run_grid(
 
     Args:
         configs: the runs (see `GridSpec.configs`).
-        out: the grid directory; run ``r`` goes to ``out/run_name(r)``.
+        out: the grid directory; run ``r`` goes to ``out/config_run_name(r)``.
         backend: ``local`` (a process pool) or ``ray`` (one Ray task per seed group).
         workers: processes (local) or CPUs of the local Ray instance; default: the cores.
         address: a Ray cluster to join (``ray`` only); default: start a local instance.

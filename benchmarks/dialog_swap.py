@@ -1,0 +1,87 @@
+"""Which half of a GVDN variant falls short of the script: its central agent or its dialog.
+
+The runs of one seed group (GVDN-A+memory trained across houses, docs/experiments.md) are
+scored on ``r2r-val-unseen``'s committed episodes with each of their two halves swapped for
+the ``ask-new-viewpoint`` script's (docs/benchmark.md): the learned central agent with the
+script's rule dialog or the best possible dialog (`gvdn.dialog.ceiling`), and the script's
+central policy (ask wherever no dialog has failed yet, else a forward-biased random move)
+with the learned dialog. Every cell plays the same episodes with the runs' dialog vocabulary,
+seeds as the runs' (the script's moves seeded 0..n-1, as `gvdn evaluate --baseline`).
+
+    python benchmarks/dialog_swap.py RUN_DIR... [--out FILE.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from gvdn.agents.rule_dialog import RuleDialogAgent
+from gvdn.agents.scripted import FORWARD_MOVES, RandomMoves
+from gvdn.benchmark import set_episodes, world_episodes
+from gvdn.dialog.ceiling import best_informs
+from gvdn.experiments.evaluation import run_episodes
+from gvdn.experiments.houses import build_world
+from gvdn.experiments.policies import load_policy_group
+from gvdn.experiments.storage import atomic_write_text
+from gvdn.provenance import source_commit
+from gvdn.world.house_sets import expand_houses
+
+SET = "r2r-val-unseen"
+
+
+def summary(result: Any, n_seeds: int) -> dict[str, Any]:
+    """Per seed: SR, SPL and the dialog figures; and their means."""
+    seeds = []
+    for i in range(n_seeds):
+        r = result.seed(i, n_seeds)
+        d = r.dialog_summary()
+        seeds.append({"success_rate": round(r.success_rate, 4), "spl": round(r.mean("spl"), 4),
+                      **{k: round(d[k], 4) for k in ("dialogs_per_episode", "dialog_success", "misled_share",
+                                                     "turns_per_dialog")}})  # fmt: skip
+    mean = {k: round(sum(s[k] for s in seeds) / n_seeds, 4) for k in seeds[0]}
+    return {"mean": mean, "seeds": seeds}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args()
+    policy = load_policy_group(args.runs)
+    config, n = policy.config, policy.n_seeds
+    world = build_world(config, expand_houses(SET))
+    episodes = world_episodes(world, set_episodes(SET))
+    houses, vocabulary, perception = list(world.houses), policy.vocabulary, config.task.perception
+
+    def ceiling(house: Any, v: int) -> list[str]:
+        return best_informs(house, v, perception, vocabulary) or []
+
+    rule = RuleDialogAgent(houses, n, config.rule_dialog, vocabulary=vocabulary, perception=perception)
+    best = RuleDialogAgent(houses, n, config.rule_dialog, visible=ceiling, vocabulary=vocabulary, perception=perception)
+    script = replace(config, method="nav-rbd-a2c", trigger=replace(config.trigger, again_after_success=True))
+    cells = {
+        "learned central, learned dialog": (config, policy.central, policy.dialog_agent),
+        "learned central, rule dialog": (config, policy.central, rule),
+        "learned central, best dialog": (config, policy.central, best),
+        "script central, learned dialog": (script, RandomMoves(range(n), FORWARD_MOVES), policy.dialog_agent),
+        "script central, rule dialog": (script, RandomMoves(range(n), FORWARD_MOVES), rule),
+    }
+    out: dict[str, Any] = {"runs": [str(r) for r in args.runs], "houses": SET, "method": config.method,
+                           "commit": source_commit(), "cells": {}}  # fmt: skip
+    for name, (c, central, dialog) in cells.items():
+        result = run_episodes(world, c, central, dialog, episodes, n_seeds=n, vocabulary=vocabulary)
+        out["cells"][name] = summary(result, n)
+        m = out["cells"][name]["mean"]
+        print(f"{name}: SR {m['success_rate']:.3f}, SPL {m['spl']:.3f}, dialogs/episode "
+              f"{m['dialogs_per_episode']:.2f}, dialog success {m['dialog_success']:.3f}, misled "
+              f"{m['misled_share']:.3f}, turns {m['turns_per_dialog']:.2f}", flush=True)  # fmt: skip
+    if args.out:
+        atomic_write_text(args.out, json.dumps(out, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
