@@ -28,11 +28,43 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import Arithmetic, Logs, Transitions, nan_logs
 from gvdn.agents.fused import a2c_gradients, rmsprop
-from gvdn.agents.stacked import StackedMLP, StackedRMSprop, clip_grad_norm, seed_generators
-from gvdn.errors import check_ranges
+from gvdn.agents.stacked import (
+    StackedMLP,
+    StackedRMSprop,
+    clip_grad_norm,
+    mlp_forward,
+    seed_generators,
+    trainable,
+)
+from gvdn.errors import ConfigError, check_ranges
 
 LOG_KEYS = ("policy_loss", "value_loss", "entropy")
 """what an update logs, per seed"""
+
+
+def a2c_loss(
+    actor: StackedMLP, critic: StackedMLP, obs: torch.Tensor, actions: torch.Tensor, returns: torch.Tensor,
+    mask: torch.Tensor, actor_mask: torch.Tensor, value_coef: float, entropy_coef: float,
+) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:  # fmt: skip
+    """Every seed's A2C loss, and its actor's and critic's flat gradients by autograd.
+
+    Rows ``(S, N)``: ``mask`` marks the steps the policy is accountable for (critic),
+    ``actor_mask`` those whose action π drew (actor); ``n = max(1, Σ mask)``."""
+    actor_leaf, actor_params = trainable(actor, None)
+    critic_leaf, critic_params = trainable(critic, None)
+    log_probs = torch.log_softmax(mlp_forward(actor_params, obs), dim=2)
+    values = mlp_forward(critic_params, obs).squeeze(2)
+    n = mask.sum(dim=1).clamp(min=1.0)
+    n_actor = actor_mask.sum(dim=1).clamp(min=1.0)
+    advantages = (returns - values).detach()
+    chosen = log_probs.gather(2, actions[:, :, None]).squeeze(2)
+    policy_loss = -(advantages * chosen * actor_mask).sum(dim=1) / n_actor
+    value_loss = ((returns - values) ** 2 * mask).sum(dim=1) / n
+    entropy = (-(log_probs.exp() * log_probs).sum(dim=2) * actor_mask).sum(dim=1) / n_actor
+    (policy_loss + value_coef * value_loss - entropy_coef * entropy).sum().backward()
+    assert actor_leaf.grad is not None and critic_leaf.grad is not None
+    terms = {"policy_loss": policy_loss.detach(), "value_loss": value_loss.detach(), "entropy": entropy.detach()}
+    return actor_leaf.grad, critic_leaf.grad, terms
 
 
 @dataclass(frozen=True)
@@ -65,8 +97,15 @@ class A2CConfig:
     """whether the actor's loss includes the operator's commands the robot executed (our
     choice: no; the critic learns from them either way). They were not drawn from π, so an
     on-policy gradient on them is biased (measured: docs/agents.md)"""
+    gradients: str = "fused"
+    """how the loss's gradients are computed: ``autograd`` (`a2c_loss`, read top to bottom) or
+    ``fused`` (`gvdn.agents.fused.a2c_gradients`, the same gradients written out in closed
+    form, equal up to float rounding: tests/agents/test_a2c.py). The published runs used
+    ``fused``; docs/benchmarks.md ("A2C's update") measures what it saves"""
 
     def __post_init__(self) -> None:
+        if self.gradients not in ("fused", "autograd"):
+            raise ConfigError(f"a2c.gradients must be 'fused' or 'autograd', got {self.gradients!r}")
         check_ranges(self, hidden=">= 1", n_steps=">= 1", lr="> 0", critic_lr=">= 0",
                      gamma="[0, 1]", entropy_coef=">= 0", value_coef=">= 0",
                      max_grad_norm=">= 0", rmsprop_alpha="[0, 1)", rmsprop_eps="> 0")  # fmt: skip
@@ -172,8 +211,9 @@ class A2CGroup:
         actions = stacked("actions").clamp(max=self.n_actions - 1)
         mask = stacked("learn", np.float32) * (stacked("actions") < self.n_actions).float()
         actor_mask = mask if c.imitate_commands else mask * stacked("chosen", np.float32)
-        actor_grad, critic_grad, terms = a2c_gradients(self.actor, self.critic, obs, actions, returns, mask,
-                                                       actor_mask, c.value_coef, c.entropy_coef)  # fmt: skip
+        gradients = a2c_gradients if c.gradients == "fused" else a2c_loss
+        actor_grad, critic_grad, terms = gradients(self.actor, self.critic, obs, actions, returns, mask,
+                                                   actor_mask, c.value_coef, c.entropy_coef)  # fmt: skip
         clip_grad_norm([actor_grad, critic_grad], c.max_grad_norm)
         for net, opt, grad in ((self.actor, self.actor_optimizer, actor_grad),
                                (self.critic, self.critic_optimizer, critic_grad)):  # fmt: skip

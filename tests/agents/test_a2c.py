@@ -8,6 +8,7 @@ import torch
 
 from gvdn.agents.a2c import A2CConfig, A2CGroup
 from gvdn.agents.base import Transitions
+from gvdn.errors import ConfigError
 
 
 def _step(obs: np.ndarray, reward: float, next_obs: np.ndarray, *, terminated: bool = False,
@@ -105,10 +106,10 @@ def test_acting_gives_the_previous_forward_pass_bit_for_bit() -> None:
 
 
 def _autograd_update(agent: A2CGroup) -> dict[str, np.ndarray]:
-    """The A2C update as autograd computed it before issue 23 (the reference)."""
-    import torch.nn.functional as F
-
-    from gvdn.agents.stacked import clip_grad_norm, mlp_forward, trainable
+    """The A2C update with the readable loss (`gvdn.agents.a2c.a2c_loss`, autograd) and torch's
+    RMSprop step: the reference of the fused update."""
+    from gvdn.agents.a2c import a2c_loss
+    from gvdn.agents.stacked import clip_grad_norm, trainable
 
     c, s, steps = agent.config, agent.n_seeds, agent.rollout
 
@@ -118,26 +119,17 @@ def _autograd_update(agent: A2CGroup) -> dict[str, np.ndarray]:
         return torch.from_numpy(np.ascontiguousarray(x.reshape(s, -1, *x.shape[3:]), dtype=dtype))  # type: ignore[call-overload]
 
     returns = torch.from_numpy(agent.returns().reshape(len(steps), s, -1).swapaxes(0, 1).reshape(s, -1).copy()).float()
-    obs = stacked("obs")
     actions = stacked("actions").clamp(max=agent.n_actions - 1)
     mask = stacked("learn", np.float32) * (stacked("actions") < agent.n_actions).float()
     actor_mask = mask if c.imitate_commands else mask * stacked("chosen", np.float32)
-    n, n_actor = mask.sum(dim=1).clamp(min=1.0), actor_mask.sum(dim=1).clamp(min=1.0)
-    actor_leaf, actor = trainable(agent.actor, None)
-    critic_leaf, critic = trainable(agent.critic, None)
-    log_probs = F.log_softmax(mlp_forward(actor, obs), dim=2)
-    values = mlp_forward(critic, obs).squeeze(2)
-    advantages = (returns - values).detach()
-    policy_loss = -(advantages * log_probs.gather(2, actions[:, :, None]).squeeze(2) * actor_mask).sum(dim=1) / n_actor
-    value_loss = (((returns - values) ** 2) * mask).sum(dim=1) / n
-    entropy = (-(log_probs.exp() * log_probs).sum(dim=2) * actor_mask).sum(dim=1) / n_actor
-    (policy_loss + c.value_coef * value_loss - c.entropy_coef * entropy).sum().backward()
-    grads = [actor_leaf.grad, critic_leaf.grad]
+    grads = list(a2c_loss(agent.actor, agent.critic, stacked("obs"), actions, returns, mask, actor_mask,
+                          c.value_coef, c.entropy_coef))  # fmt: skip
+    terms = grads.pop()
     clip_grad_norm(grads, c.max_grad_norm)  # type: ignore[arg-type]
-    agent.actor_optimizer.step(None, actor_leaf, grads[0])  # type: ignore[arg-type]
-    agent.critic_optimizer.step(None, critic_leaf, grads[1])  # type: ignore[arg-type]
-    return {"policy_loss": policy_loss.detach().double().numpy(), "value_loss": value_loss.detach().double().numpy(),
-            "entropy": entropy.detach().double().numpy()}  # fmt: skip
+    for net, opt, grad in ((agent.actor, agent.actor_optimizer, grads[0]), (agent.critic, agent.critic_optimizer, grads[1])):
+        leaf, _ = trainable(net, None)
+        opt.step(None, leaf, grad)  # type: ignore[arg-type]
+    return {k: v.double().numpy() for k, v in terms.items()}  # type: ignore[union-attr]
 
 
 @pytest.mark.parametrize("imitate", [False, True])
@@ -174,3 +166,32 @@ def test_the_update_is_autograd_s_and_torch_rmsprop_s(imitate: bool) -> None:
     torch.testing.assert_close(agent.actor_optimizer.square_avg, reference.actor_optimizer.square_avg, rtol=1e-4, atol=1e-10)
     assert (agent.actor.flat - start).abs().max() > 1e-3  # it learned something
     assert agent.actor_optimizer.steps.tolist() == reference.actor_optimizer.steps.tolist() == [3, 3, 3]
+
+
+def test_the_autograd_gradients_train_as_the_fused_ones() -> None:
+    """``a2c.gradients = "autograd"`` (the readable loss) and ``"fused"`` give the same updates
+    up to float rounding over five updates of two seeds."""
+    from dataclasses import replace
+
+    config = A2CConfig(hidden=16, entropy_coef=0.05)
+    fused = A2CGroup(12, 6, config, [0, 1])
+    readable = A2CGroup(12, 6, replace(config, gradients="autograd"), [0, 1])
+    rng = np.random.default_rng(1)
+    seeds = np.repeat(np.arange(2), 5)
+    for _ in range(5 * config.n_steps):
+        n = len(seeds)
+        step = Transitions(
+            seeds=seeds, obs=rng.standard_normal((n, 12)).astype(np.float32), actions=rng.integers(6, size=n),
+            rewards=rng.standard_normal(n), next_obs=rng.standard_normal((n, 12)).astype(np.float32),
+            terminated=rng.random(n) < 0.2, truncated=np.zeros(n, dtype=bool), learn=np.ones(n, dtype=bool),
+            chosen=rng.random(n) < 0.9,
+        )  # fmt: skip
+        fused.observe(step)
+        readable.observe(step)
+        logs, other = fused.update(), readable.update()
+        for k in logs:
+            np.testing.assert_allclose(logs[k], other[k], rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(fused.actor.flat, readable.actor.flat, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(fused.critic.flat, readable.critic.flat, rtol=1e-5, atol=1e-6)
+    with pytest.raises(ConfigError, match="a2c.gradients"):
+        A2CConfig(gradients="numeric")
