@@ -15,6 +15,7 @@ agent: "the target value function is updated after every 200 dialog episodes", A
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -212,6 +213,32 @@ PER_ROW_PARAMETERS = 50_000
 network per row (the computation the published runs were trained with, kept bit for bit);
 larger ones (dialog networks over many houses' vocabulary) per seed on padded blocks, which
 is 10x faster there and equal up to float rounding"""
+
+
+def td_loss(
+    q: Callable[[torch.Tensor], torch.Tensor],
+    q_target: Callable[[torch.Tensor], torch.Tensor],
+    obs: torch.Tensor,
+    actions: torch.Tensor,
+    rewards: torch.Tensor,
+    next_obs: torch.Tensor,
+    terminated: torch.Tensor,
+    gamma: float,
+    next_allowed: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """One minibatch's DQN loss, read top to bottom (CleanRL's ``dqn.py``): the TD target
+    ``y = r + γ (1 − terminated) max_a' Q⁻(s', a')``, the max over the actions the next state
+    allows (``next_allowed``, `ActionMask`; None: all), held constant; ``Q(s, a)`` of the
+    actions taken; their mean squared difference. `gvdn.agents.fused.FusedTD` computes this
+    loss's gradient and torch's RMSprop step for every seed at once, written out for speed;
+    tests/agents/test_fused.py checks it against this function with autograd."""
+    with torch.no_grad():
+        next_q = q_target(next_obs)
+        if next_allowed is not None:
+            next_q = next_q.masked_fill(~next_allowed, -torch.inf)
+        y = rewards + gamma * next_q.max(dim=1).values * (1.0 - terminated)
+    q_taken = q(obs).gather(1, actions[:, None]).squeeze(1)
+    return ((q_taken - y) ** 2).mean()
 
 
 class DQNGroup:

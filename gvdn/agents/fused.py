@@ -25,11 +25,11 @@ follows, in CleanRL's order (sample, target, Q of the actions, loss, gradient, R
 
 Seeds that are not stepping are left out: the stepping seeds' parameters and RMSProp averages
 are gathered once per run of steps with the same seeds and written back after it (no gather at
-all when every seed steps, e.g. a single seed). The arithmetic is autograd's and
-``torch.optim.RMSprop``'s up to float rounding (`tests/agents/test_fused.py`), and a seed's
-numbers do not depend on the other seeds of its group.
+all when every seed steps, e.g. a single seed). The arithmetic is autograd's on the readable
+loss (`gvdn.agents.dqn.td_loss`) and ``torch.optim.RMSprop``'s up to float rounding
+(`tests/agents/test_fused.py`), and a seed's numbers do not depend on the other seeds of its group.
 
-A2C's update (`a2c_gradients`, `mlp_backward`) is written out the same way: the gradient of
+A2C's update (`a2c_gradients`, `mlp_backward`; the readable loss is `gvdn.agents.a2c.a2c_loss`) is written out the same way: the gradient of
 its loss with respect to the actor's logits and the critic's values in closed form, then the
 same backward products through each network (`tests/agents/test_a2c.py` checks it against
 autograd).

@@ -1,4 +1,5 @@
-"""The fused DQN update (gvdn/agents/fused.py) is autograd's gradient and torch's RMSprop step,
+"""The fused DQN update (gvdn/agents/fused.py) is the gradient of the readable loss
+(`gvdn.agents.dqn.td_loss`, by autograd) and torch's RMSprop step,
 seed by seed, for a seed alone and for the seeds of a group that are due."""
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import pytest
 import torch
 from torch import nn
 
-from gvdn.agents.dqn import DQNConfig, DQNGroup
+from gvdn.agents.dqn import DQNConfig, DQNGroup, td_loss
 from gvdn.agents.fused import CHUNK_ROWS
 
 OBS, ACTIONS = 7, 4
@@ -54,10 +55,7 @@ def _reference(agent: DQNGroup, s: int, steps: int) -> tuple[torch.Tensor, torch
     grads, losses = [], []
     for _ in range(steps):
         b = agent.buffer.sample(np.array([s]), c.batch_size, [rng] * (s + 1))
-        with torch.no_grad():
-            y = b.reward[0] + c.gamma * target(b.next_obs[0]).max(dim=1).values * (1.0 - b.terminated[0])
-        q = online(b.obs[0]).gather(1, b.action[0][:, None]).squeeze(1)
-        loss = ((q - y) ** 2).mean()
+        loss = td_loss(online, target, b.obs[0], b.action[0], b.reward[0], b.next_obs[0], b.terminated[0], c.gamma)
         opt.zero_grad()
         loss.backward()
         grads.append(torch.cat([online[0].weight.grad.t().reshape(-1), online[0].bias.grad,  # type: ignore[union-attr]
