@@ -17,6 +17,8 @@ from typing import Any
 from gvdn.agents.a2c import A2CConfig, A2CGroup
 from gvdn.agents.base import Agent
 from gvdn.agents.dqn import ActionMask, DQNConfig, DQNGroup, NewInformsMask, TiedInforms
+from gvdn.dialog.acts import ROBOT_ACTS, SLOTLESS_ROBOT_ACTS
+from gvdn.dialog.state import StateLayout
 
 
 @dataclass(frozen=True)
@@ -50,15 +52,10 @@ def build_central(name: str, experiment: Any, obs_dim: int, n_actions: int, seed
 def build_learned_dialog(config: DQNConfig, state_dim: int, n_actions: int, seeds: list[int]) -> Agent:
     """The dialog DQN of paper A.2: its target network follows dialogs, not episodes; with
     ``inform_seen_only`` its informs are masked to the objects the state says it sees."""
-    from gvdn.dialog.acts import SLOTLESS_ROBOT_ACTS
-    from gvdn.dialog.state import StateLayout
-
     mask: ActionMask | NewInformsMask | None = None
     tied: TiedInforms | None = None
     largest = getattr(config, "largest_informs", 0)
     if getattr(config, "new_informs_only", False) or largest > 0:
-        from gvdn.dialog.acts import ROBOT_ACTS
-
         first = len(SLOTLESS_ROBOT_ACTS)
         layout = StateLayout(n_actions - first, _max_turns(state_dim, n_actions - first))
         mask = NewInformsMask(first, n_actions - first, layout.informed, layout.objs, layout.turn,
@@ -75,6 +72,4 @@ def build_learned_dialog(config: DQNConfig, state_dim: int, n_actions: int, seed
 
 def _max_turns(state_dim: int, n_categories: int) -> int:
     """The turn one-hot's size of a dialog state (`gvdn.dialog.state.StateLayout`)."""
-    from gvdn.dialog.state import StateLayout
-
     return state_dim - StateLayout(n_categories, 0).dim

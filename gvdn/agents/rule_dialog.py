@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import LearnsNothing
 from gvdn.dialog.rule_policy import RuleDialogPolicy, rule_scripts
+from gvdn.dialog.state import visible_categories
 from gvdn.world.house import House
 from gvdn.world.perception import Perception
 
@@ -31,8 +32,6 @@ class RuleDialogAgent(LearnsNothing):
         vocabulary: tuple[str, ...] | None = None,
         perception: str | Perception | None = None,
     ) -> None:
-        from gvdn.dialog.state import visible_categories
-
         self.n_seeds = n_seeds
         self.policy = policy or RuleDialogPolicy()
         see = visible or (lambda h, v: visible_categories(h, v, perception))

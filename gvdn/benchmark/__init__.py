@@ -19,6 +19,7 @@ evaluates a trained run's agents the same way.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from importlib import resources
@@ -27,7 +28,14 @@ from typing import Any
 
 import numpy as np
 
+from gvdn.envs.rules import World
 from gvdn.errors import ConfigError
+from gvdn.experiments.evaluation import evaluation_set
+from gvdn.experiments.metrics import navigation_metrics, total_cost, wilson_interval
+from gvdn.experiments.storage import atomic_write_text
+from gvdn.world.house_sets import house_set
+from gvdn.world.navigation import pose_index, pose_parts
+from gvdn.world.task import choose_targets
 
 EPISODES_FORMAT = "gvdn-episodes"
 SPLIT_SEEDS = {"val": 20240, "test": 20241}
@@ -62,11 +70,6 @@ def draw_episodes(house: Any, n: int = DEFAULT_EPISODES, seed: int = SPLIT_SEEDS
                   split: str = "val") -> EpisodeSet:  # fmt: skip
     """``n`` episodes of a house by the default target rule, drawn from ``seed`` as the
     training's evaluation set is drawn; each episode's noise seed is spawned from ``seed``."""
-    from gvdn.envs.rules import World
-    from gvdn.experiments.evaluation import evaluation_set
-    from gvdn.world.navigation import pose_parts
-    from gvdn.world.task import choose_targets
-
     targets = tuple(choose_targets(house))
     world = World((house,), (targets,), (np.zeros((house.n_poses, 0), dtype=np.float32),))
     chosen, poses = evaluation_set(world, seed, n)
@@ -80,10 +83,6 @@ def draw_episodes(house: Any, n: int = DEFAULT_EPISODES, seed: int = SPLIT_SEEDS
 
 def write_episodes(episodes: EpisodeSet, path: str | Path) -> Path:
     """Write an episode file (JSON, atomically)."""
-    import json
-
-    from gvdn.experiments.storage import atomic_write_text
-
     data = {"format": EPISODES_FORMAT, "version": 1, **{k: v for k, v in asdict(episodes).items()
                                                          if k != "episodes"},
             "episodes": [{"target": e.target, "start_pose": list(e.start_pose), "noise_seed": e.noise_seed}
@@ -95,8 +94,6 @@ def write_episodes(episodes: EpisodeSet, path: str | Path) -> Path:
 
 def read_episodes(path: str | Path) -> EpisodeSet:
     """An episode file; a missing or malformed one is a one-line error naming it."""
-    import json
-
     path = Path(path)
     try:
         from gvdn.world.files import EPISODES_LIMIT, read_text
@@ -137,8 +134,6 @@ SET_EPISODES = 100
 def set_episodes(name: str) -> list[EpisodeSet]:
     """The committed episode files of every scan of a named house set (``r2r-val-unseen``:
     split ``val``, seed 20240; ``r2r-test``: split ``test``, seed 20241), in the set's order."""
-    from gvdn.world.house_sets import house_set
-
     scans = house_set(name).scans
     if name not in SET_SPLITS:
         raise ConfigError(f"house set {name!r} has no committed episodes: {', '.join(SET_SPLITS)} have")
@@ -198,7 +193,6 @@ def evaluate(
     """
     import gymnasium as gym
 
-    from gvdn.experiments.metrics import navigation_metrics, total_cost
 
     if isinstance(episodes, str | Path):
         episodes = read_episodes(episodes)
@@ -233,7 +227,6 @@ def summarize(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
     """Means with 95 % intervals: Wilson for the rates, Student-t for the others."""
     from scipy import stats
 
-    from gvdn.experiments.metrics import wilson_interval
 
     n = len(records)
     out: dict[str, Any] = {"episodes": n}
@@ -254,8 +247,6 @@ def world_episodes(world: Any, sets: Sequence[EpisodeSet]) -> tuple[np.ndarray, 
     """The episodes of ``sets`` (one per house of ``world``, in its order) as the batched
     evaluation's (global target indices, global start poses), for
     `gvdn.experiments.evaluation.run_episodes`; the world's targets must hold each episode's."""
-    from gvdn.world.navigation import pose_index
-
     if len(sets) != len(world.houses):
         raise ConfigError(f"{len(sets)} episode files for {len(world.houses)} houses")
     first = np.concatenate([[0], np.cumsum([len(ts) for ts in world.targets])[:-1]])

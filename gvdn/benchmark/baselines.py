@@ -20,7 +20,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+from gvdn.agents.rule_dialog import RuleDialogAgent
+from gvdn.agents.scripted import FORWARD_MOVES, UNIFORM_MOVES, RandomMoves
+from gvdn.benchmark import SET_SPLITS, set_episodes, world_episodes
+from gvdn.dialog.ceiling import best_informs
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.errors import ConfigError
+from gvdn.experiments.config import ExperimentConfig
+from gvdn.experiments.evaluation import evaluation_set, run_episodes
+from gvdn.experiments.houses import build_world
+from gvdn.world.house_sets import expand_houses
 
 
 @dataclass(frozen=True)
@@ -37,8 +46,6 @@ class Baseline:
 
 
 def _baselines() -> dict[str, Baseline]:
-    from gvdn.agents.scripted import FORWARD_MOVES, UNIFORM_MOVES
-
     return {b.name: b for b in (
         Baseline("random", UNIFORM_MOVES, "none", False, "uniform moves, never asks"),
         Baseline("ask-new-viewpoint", FORWARD_MOVES, "script", True,
@@ -76,15 +83,6 @@ def score_baseline(
     scored with a run's config plays that run's episodes. ``config``: an `ExperimentConfig`
     whose task, rewards, operator and noise the baseline plays with (default: the defaults).
     """
-    from gvdn.agents.rule_dialog import RuleDialogAgent
-    from gvdn.agents.scripted import RandomMoves
-    from gvdn.benchmark import SET_SPLITS, set_episodes, world_episodes
-    from gvdn.dialog.vocabulary import dialog_vocabulary
-    from gvdn.experiments.config import ExperimentConfig
-    from gvdn.experiments.evaluation import evaluation_set, run_episodes
-    from gvdn.experiments.houses import build_world
-    from gvdn.world.house_sets import expand_houses
-
     spec = baseline(name)
     field = houses if isinstance(houses, str) else ",".join(houses)
     base = config or ExperimentConfig()
@@ -102,8 +100,6 @@ def score_baseline(
     if spec.dialog != "none":
         visible = None
         if spec.dialog == "ceiling":
-            from gvdn.dialog.ceiling import best_informs
-
             def visible(house: Any, v: int) -> list[str]:
                 return best_informs(house, v, config.task.perception, vocabulary) or []
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from gvdn.benchmark import EpisodeSet, evaluate
+from gvdn.envs.wrappers import AskByRule, FollowCommands
 from gvdn.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -22,7 +23,6 @@ def evaluate_run(policy: Policy, episodes: EpisodeSet) -> dict[str, Any]:
     """Evaluate seed 0 of a run's `Policy` on ``episodes`` (of its one house)."""
     import gymnasium as gym
 
-    from gvdn.envs.wrappers import AskByRule, FollowCommands
 
     config = policy.config
     house = policy.house

@@ -105,8 +105,8 @@ def run(args: argparse.Namespace) -> int:
 def _training(args: argparse.Namespace) -> dict[str, Any]:
     """The training section: frames/s of each method's training loop."""
     from gvdn.errors import ConfigError
-    from gvdn.experiments.train_throughput import DEFAULT_TRAIN_HOUSE, training_benchmark
     from gvdn.experiments.methods import METHODS
+    from gvdn.experiments.train_throughput import DEFAULT_TRAIN_HOUSE, training_benchmark
 
     unknown = [m for m in args.methods or () if m not in METHODS]
     if unknown:

@@ -50,8 +50,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Print the statistics."""
     from gvdn.errors import ConfigError
-    from gvdn.world.loaders import load_houses
     from gvdn.world.house_stats import house_summary
+    from gvdn.world.loaders import load_houses
 
     if args.all and args.houses:
         raise ConfigError("give either --all or --house, not both")

@@ -23,6 +23,7 @@ from gvdn.cli.common import (
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the command."""
+    from gvdn.experiments.config import MAX_EVAL_EPISODES, MAX_FRAMES
     from gvdn.experiments.grid import (
         BACKENDS,
         PAPER_FRAMES,
@@ -30,7 +31,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         QUICK_EVAL_EVERY,
         QUICK_FRAMES,
     )
-    from gvdn.experiments.config import MAX_EVAL_EPISODES, MAX_FRAMES
     from gvdn.experiments.methods import METHODS
 
     p = sub.add_parser(
@@ -203,8 +203,8 @@ def _record(out: Path, args: argparse.Namespace, spec: Any, result: Any, started
     import torch
 
     from gvdn.experiments.report import read_invocations
-    from gvdn.provenance import source_commit
     from gvdn.experiments.storage import atomic_write_text
+    from gvdn.provenance import source_commit
 
     entry = {
         "command": command_line(args),

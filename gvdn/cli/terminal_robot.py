@@ -18,10 +18,10 @@ from typing import Any, TextIO
 from gvdn.cli.dialog_cmd import menu, parse_action
 from gvdn.dialog.session import DialogSession
 from gvdn.dialog.state import visible_categories
-from gvdn.world.perception import DEFAULT_PERCEPTION
 from gvdn.web.robots import DIALOG, MAX_STEPS, Busy, RobotGone
 from gvdn.world.house import House
 from gvdn.world.navigation import ACTION_NOISE, MOVE_NAMES, N_MOVES, pose_parts, transitions
+from gvdn.world.perception import DEFAULT_PERCEPTION
 from gvdn.world.task import Target, choose_targets
 
 MOVE_WORDS = {

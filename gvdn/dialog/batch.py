@@ -24,7 +24,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.dialog.acts import OPERATOR_ACTS, ROBOT_ACTS, SLOTLESS_ROBOT_ACTS, SLOTS, DialogAct, robot_actions
+from gvdn.dialog.acts import (
+    OPERATOR_ACTS,
+    ROBOT_ACTS,
+    SLOTLESS_ROBOT_ACTS,
+    SLOTS,
+    DialogAct,
+    robot_actions,
+)
 from gvdn.dialog.hearing import BatchHearing
 from gvdn.dialog.operator import (
     CLOSING,

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from gvdn.dialog.operator import commands_table, room_masks
+from gvdn.dialog.rule_policy import RuleDialogPolicy
+from gvdn.dialog.session import run_dialog
 from gvdn.dialog.state import visible_categories
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.world.house import House
@@ -106,9 +108,6 @@ def ceiling_summary(
 ) -> dict[str, Any]:
     """Counts of probe viewpoints: the ceiling's successes and the RBD script's successes and
     misled dialogs (`gvdn perception --json`'s ``"ceiling"``)."""
-    from gvdn.dialog.rule_policy import RuleDialogPolicy
-    from gvdn.dialog.session import run_dialog
-
     perception = make_perception(perception)
     best = ceiling_dialogs(house, target, perception)
     script = [run_dialog(house, target, probe_pose(d.viewpoint), RuleDialogPolicy(), perception=perception)

@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections import Counter
 from typing import Any
 
+from gvdn.dialog.ceiling import ceiling_summary
 from gvdn.dialog.rule_policy import RuleDialogPolicy
 from gvdn.dialog.session import DialogResult, run_dialog
 from gvdn.world.house import N_VIEWS, House
@@ -83,8 +84,6 @@ def perception_summary(house: House, perception: str | Perception | None = None)
     (`perception_counts`), how the rule-based script does with it, and the dialog probe of
     every viewpoint: the script against the best dialog possible (``"ceiling"``,
     `gvdn.dialog.ceiling.ceiling_summary`)."""
-    from gvdn.dialog.ceiling import ceiling_summary
-
     rbd = rbd_outcomes(house, perception)
     targets = choose_targets(house)
     probe = ceiling_summary(house, targets[0], perception) if targets else None

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from gvdn.dialog.acts import action_names
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.errors import check_ranges
 
@@ -142,8 +143,6 @@ def rule_scripts(
     viewpoints numbered one after the other); ``visible(house, v)`` gives a viewpoint's Objs;
     the indices are into the actions of ``vocabulary`` (default: the one house's own).
     """
-    from gvdn.dialog.acts import action_names
-
     houses = list(houses) if isinstance(houses, list | tuple) else [houses]
     vocab = dialog_vocabulary(houses[0]) if vocabulary is None else tuple(vocabulary)
     names = action_names(vocab)

@@ -26,7 +26,6 @@ from gvdn.world.navigation import ACTION_NOISE, N_MOVES, step_poses
 from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import MAX_STEPS, Target
 
-
 _RULES: list[tuple[World, NavigationRewards | None, int, EpisodeRules]] = []
 """the rules of the worlds built last (`shared_rules`), newest last"""
 RULES_KEPT = 2

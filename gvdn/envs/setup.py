@@ -13,6 +13,7 @@ from gvdn.errors import ConfigError
 from gvdn.world.house import N_ELEVATIONS, N_HEADINGS, House
 from gvdn.world.loaders import load_house
 from gvdn.world.navigation import pose_index
+from gvdn.world.procedural import generate_house
 
 _HOUSES: dict[tuple[str, str | None], House] = {}
 _PROCEDURAL = re.compile(r"^procedural-(\d+)(?:-(\d+)x(\d+)x(\d+))?$")
@@ -31,8 +32,6 @@ def resolve_house(house: str | House, data_dir: str | Path | None = None) -> Hou
     if key not in _HOUSES:
         match = _PROCEDURAL.match(house)
         if match:
-            from gvdn.world.procedural import generate_house
-
             seed, floors, rooms, viewpoints = match.groups()
             sizes = {}
             if floors:

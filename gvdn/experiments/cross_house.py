@@ -32,8 +32,17 @@ from typing import Any
 import numpy as np
 
 from gvdn.errors import ConfigError
+from gvdn.experiments.config import build_config, read_toml
 from gvdn.experiments.methods import METHODS, is_method, method_order, method_spec
+from gvdn.experiments.policies import load_policy
+from gvdn.experiments.results.curves import FINAL_EVALS, final_value
+from gvdn.experiments.results.markdown import invocation_line, training_seconds
+from gvdn.experiments.results.runs import label, load_run_set
+from gvdn.experiments.results.worlds import World
+from gvdn.experiments.storage import atomic_write_text
+from gvdn.provenance import source_commit
 from gvdn.world.files import SMALL_JSON_LIMIT, read_json
+from gvdn.world.house_sets import expand_houses
 
 EXPERIMENT = "cross-house"
 EXPERIMENT_FILE = "experiment.json"
@@ -83,8 +92,6 @@ class CrossHouseSpec:
 
 def load_spec(path: str | Path, quick: bool = False) -> CrossHouseSpec:
     """The spec of a cross-house TOML file (its ``[quick]`` table applied with ``quick``)."""
-    from gvdn.experiments.config import read_toml
-
     path = Path(path)
     data = read_toml(path, " (run from the repository root, or give a path)")
     table = dict(data.get(EXPERIMENT, {}))
@@ -106,7 +113,7 @@ def load_spec(path: str | Path, quick: bool = False) -> CrossHouseSpec:
 def eval_episodes(eval_houses: tuple[str, ...]) -> Any:
     """The committed episode files of the unseen houses when they are one named set that has
     them (``r2r-val-unseen``, ``r2r-test``), else None (episodes are drawn)."""
-    from gvdn.benchmark import SET_SPLITS, set_episodes
+    from gvdn.benchmark import SET_SPLITS, set_episodes  # deferred: gvdn.benchmark sits above
 
     return set_episodes(eval_houses[0]) if len(eval_houses) == 1 and eval_houses[0] in SET_SPLITS else None
 
@@ -114,11 +121,6 @@ def eval_episodes(eval_houses: tuple[str, ...]) -> Any:
 def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> dict[str, Any]:
     """Evaluate a finished run on the unseen houses and write ``unseen.json``: a named set with
     committed files plays them (100 per scan), other houses ``episodes`` drawn episodes."""
-    from gvdn.experiments.policies import load_policy
-    from gvdn.experiments.storage import atomic_write_text
-    from gvdn.provenance import source_commit
-    from gvdn.world.house_sets import expand_houses
-
     policy = load_policy(run_dir)
     files = eval_episodes(eval_houses)
     eval_houses = tuple(expand_houses(",".join(eval_houses)))
@@ -153,10 +155,7 @@ def write_baselines(out: Path, spec: CrossHouseSpec, seeds: int = 3) -> dict[str
     episodes and write ``baselines.json``: seen = the train houses' evaluation set (what the
     runs' final seen success is measured on), unseen = the unseen houses' episodes (a named
     set's committed files, else the runs' drawn unseen episodes), with the runs' config."""
-    from gvdn.benchmark.baselines import BASELINES, score_baseline
-    from gvdn.experiments.config import build_config
-    from gvdn.experiments.storage import atomic_write_text
-    from gvdn.world.house_sets import expand_houses
+    from gvdn.benchmark.baselines import BASELINES, score_baseline  # deferred: gvdn.benchmark sits above
 
     config = build_config(spec.config or None, eval_episodes=spec.eval_episodes)
     record: dict[str, Any] = {"seeds": seeds, "baselines": {}}
@@ -204,11 +203,6 @@ def _interval(values: list[float], digits: int | None = None, rate: bool = True)
 def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any]]) -> str:
     """RESULTS.md of a cross-house grid or tree: success (SR) and SPL on the seen and the unseen
     houses per method, with intervals, for each world (features) its runs were trained in."""
-    from gvdn.experiments.results.curves import FINAL_EVALS
-    from gvdn.experiments.results.markdown import invocation_line, training_seconds
-    from gvdn.experiments.results.runs import load_run_set
-    from gvdn.experiments.results.worlds import World
-
     run_set = load_run_set(runs_dir)
     if not run_set.runs:
         raise ConfigError(f"{runs_dir}: no runs with a metrics.csv to report on")
@@ -247,8 +241,6 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
 def _seen_dialogs(record: Any) -> dict[str, float]:
     """A run's training dialogs over its last evaluation windows: the share that succeeded and
     misled, turns per dialog (NaN when its metrics.csv lacks the columns or it never talked)."""
-    from gvdn.experiments.results.curves import FINAL_EVALS
-
     def total(column: str) -> float:
         return float(np.nansum(record.column(column)[-FINAL_EVALS:])) if record.has(column) else float("nan")
 
@@ -276,9 +268,6 @@ def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled:
     """The tables of one world: SR and SPL seen and unseen per method and scripted baseline
     (``baselines.json``: the same houses and episodes), the dialogs on the unseen houses, then
     SR and SPL per unseen house."""
-    from gvdn.experiments.results.curves import final_value
-    from gvdn.experiments.results.runs import label
-
     by_method: dict[str, list[Any]] = {}
     for r in sorted(records, key=lambda r: r.seed):
         by_method.setdefault(r.method, []).append(r)

@@ -19,16 +19,22 @@ import numpy as np
 from gvdn.dialog.nlg import describe_commands, render_transcript
 from gvdn.dialog.session import DialogResult
 from gvdn.errors import ConfigError
+from gvdn.experiments.config import build_config, perception_override
+from gvdn.experiments.evaluation import StepRecord, run_episodes
+from gvdn.experiments.layout import run_name
 from gvdn.experiments.methods import METHODS
+from gvdn.experiments.runner import train
+from gvdn.experiments.storage import atomic_write_text
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts, transitions
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, sightings
 from gvdn.world.task import Target
 
 if TYPE_CHECKING:
-    from gvdn.experiments.policies import Policy
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
+
+    from gvdn.experiments.policies import Policy
 
 log = logging.getLogger(__name__)
 
@@ -103,8 +109,6 @@ def choose_episode(targets: list[Target], target: str | None, seed: int) -> tupl
 def run_episode(policy: Policy, target: str | None = None, seed: int = 0) -> DemoEpisode:
     """Play one greedy episode (noise on) of a trained run through the evaluation path
     (`gvdn.experiments.evaluation.run_episodes`), recording every step and dialog."""
-    from gvdn.experiments.evaluation import StepRecord, run_episodes
-
     t = policy
     config = t.config
     index, start = choose_episode(t.targets, target, seed)
@@ -355,10 +359,6 @@ def train_demo_run(house: str, out: str | Path, *, method: str = DEMO_METHOD, fr
                    data_dir: str | None = None, perception: str | None = None) -> Path:  # fmt: skip
     """Train (or reuse) a small run for the demo into ``out/<method>__<house>__0``
     (``__annotated`` appended under annotated perception, so the two never share a directory)."""
-    from gvdn.experiments.config import build_config, perception_override
-    from gvdn.experiments.layout import run_name
-    from gvdn.experiments.runner import train
-
     if METHODS.get(method) is None:
         raise ConfigError(f"unknown method {method!r}: use {', '.join(METHODS)}")
     config = build_config(method=method, house=house, frames=frames, data_dir=data_dir,
@@ -376,8 +376,6 @@ def demo_name(episode: DemoEpisode, seed: int) -> str:
 
 def save_demo(episode: DemoEpisode, out: str | Path, seed: int) -> tuple[Path, Path]:
     """Write the map (PNG) and the narration (text) into ``out``; return both paths."""
-    from gvdn.experiments.storage import atomic_write_text
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     stem = demo_name(episode, seed)

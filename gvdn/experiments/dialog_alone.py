@@ -30,9 +30,9 @@ import numpy as np
 
 from gvdn.agents.base import Agent, Transitions
 from gvdn.agents.dqn import reads_size_rank
-from gvdn.agents.torch_setup import set_torch_determinism
 from gvdn.agents.registry import build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
+from gvdn.agents.torch_setup import set_torch_determinism
 from gvdn.dialog.ceiling import ceiling_dialogs
 from gvdn.dialog.state import state_dim
 from gvdn.dialog.vocabulary import dialog_vocabulary
@@ -42,6 +42,7 @@ from gvdn.experiments.dialog_record import probe
 from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs
 from gvdn.experiments.streams import dialog_streams, seed_streams
 from gvdn.world.house import House
+from gvdn.world.task import choose_targets
 
 
 @dataclass
@@ -55,8 +56,6 @@ class DialogProblem:
     @classmethod
     def build(cls, house: House, config: ExperimentConfig) -> DialogProblem:
         """The house's targets by the config's rule, in a world without visual features."""
-        from gvdn.world.task import choose_targets
-
         targets = tuple(choose_targets(house, max_distance=config.task.max_start_distance,
                                        categories=list(config.task.targets) or None))  # fmt: skip
         no_features = np.zeros((house.n_poses, 0), dtype=np.float32)

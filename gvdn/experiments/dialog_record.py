@@ -25,10 +25,12 @@ from gvdn.dialog.ceiling import ceiling_dialogs, probe_pose, probe_viewpoints
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.session import DialogRewards
 from gvdn.dialog.state import visible_categories
+from gvdn.dialog.vocabulary import REVERIE, house_vocabulary
+from gvdn.envs.setup import resolve_house
 from gvdn.experiments.layout import DIALOGS_FILE  # noqa: F401  (re-exported: its file name)
 from gvdn.world.house import House
-from gvdn.world.perception import Perception
-from gvdn.world.task import Target
+from gvdn.world.perception import Perception, make_perception
+from gvdn.world.task import Target, make_target
 
 
 def dialog_record(trainer: Any, seed_index: int) -> dict[str, Any] | None:
@@ -117,12 +119,6 @@ def with_ceiling(record: dict[str, Any], data_dir: str | None = None) -> dict[st
     ``"unseen"`` objects (re)computed from the house data: for records written before they were
     recorded (they depend on the house, the perception, the probe pose, the target and the acts
     recorded, not on anything else of the run)."""
-    from gvdn.envs.setup import resolve_house
-    from gvdn.world.perception import make_perception
-    from gvdn.world.task import make_target
-
-    from gvdn.dialog.vocabulary import REVERIE, house_vocabulary
-
     perception = make_perception(record["perception"])
     rule = record.get("vocabulary", REVERIE)  # records before the objects rule said every label
     out = dict(record, houses=[])

@@ -27,7 +27,7 @@ from gvdn.experiments.houses import build_world
 from gvdn.experiments.metrics import NAVIGATION_METRICS, batch_navigation_metrics
 from gvdn.experiments.streams import dialog_streams
 from gvdn.world.house import N_VIEWS
-from gvdn.world.navigation import N_MOVES
+from gvdn.world.navigation import N_MOVES, pose_parts
 from gvdn.world.task import draw_start
 
 
@@ -201,7 +201,7 @@ def evaluate_on_houses(
         dialog = RuleDialogAgent(list(world.houses), n_seeds, config.rule_dialog, vocabulary=vocabulary,
                                  perception=config.task.perception)  # fmt: skip
     if episode_sets is not None:
-        from gvdn.benchmark import world_episodes
+        from gvdn.benchmark import world_episodes  # deferred: gvdn.benchmark imports this module
 
         episodes = world_episodes(world, episode_sets)
     else:
@@ -288,8 +288,6 @@ def run_episodes(
 
 def _pose_names(envs: BatchedNavigation, poses: NDArray[np.int64]) -> list[tuple[str, int, int]]:
     """Global poses as (viewpoint id, heading index, elevation index)."""
-    from gvdn.world.navigation import pose_parts
-
     ids = [vp.id for house in envs.houses for vp in house.viewpoints]
     out = []
     for p in poses.tolist():

@@ -9,6 +9,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from gvdn.world.geodesic import geodesic_m
+from gvdn.world.house import N_VIEWS
+
 METRIC_COLUMNS: tuple[str, ...] = (
     "frames",
     "success_rate",
@@ -85,9 +88,6 @@ def navigation_metrics(
     * ``navigation_error_m``: metres from the final viewpoint to the nearest target viewpoint;
     * ``oracle_success``: the path passed a target viewpoint.
     """
-    from gvdn.world.geodesic import geodesic_m
-    from gvdn.world.house import N_VIEWS
-
     distance = geodesic_m(house)
     goals = np.unique(np.asarray(target.poses) // N_VIEWS)
     visited = np.asarray(path, dtype=np.int64)
@@ -109,9 +109,6 @@ def batch_navigation_metrics(
 ) -> dict[str, NDArray[Any]]:
     """`navigation_metrics` for many episodes of one house and target at once: ``paths`` holds
     each episode's visited viewpoints (this house's indices) in its first ``lengths`` columns."""
-    from gvdn.world.geodesic import geodesic_m
-    from gvdn.world.house import N_VIEWS
-
     distance = geodesic_m(house)
     goals = np.unique(np.asarray(target.poses) // N_VIEWS)
     n, width = paths.shape

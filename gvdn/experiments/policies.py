@@ -33,9 +33,9 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent
 from gvdn.agents.memory import MEMORY_DIM
-from gvdn.agents.torch_setup import set_torch_determinism
 from gvdn.agents.registry import build_central, build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
+from gvdn.agents.torch_setup import set_torch_determinism
 from gvdn.dialog.acts import robot_actions
 from gvdn.dialog.session import OperatorFactory
 from gvdn.dialog.state import state_dim

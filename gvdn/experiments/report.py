@@ -14,6 +14,7 @@ from pathlib import Path
 
 from gvdn.errors import ConfigError
 from gvdn.experiments import cross_house
+from gvdn.experiments.plots import FIGURES_DIR, plot_run_set
 from gvdn.experiments.results.curves import FINAL_EVALS, final_value
 from gvdn.experiments.results.markdown import render_report, write_report
 from gvdn.experiments.results.runs import (
@@ -55,8 +56,6 @@ def draw(paths: Sequence[Path], out: Path | None = None) -> list[Path]:
     drawing did not write (a layout or a method that is gone) are removed, so that a report
     redrawn in place shows exactly its runs.
     """
-    from gvdn.experiments.plots import FIGURES_DIR, plot_run_set
-
     if out is None:
         if len(paths) != 1:
             raise ConfigError(

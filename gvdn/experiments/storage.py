@@ -25,6 +25,7 @@ from typing import Any
 import torch
 
 from gvdn.errors import CheckpointError, DataError, first_line
+from gvdn.world.files import CHECKPOINT_LIMIT, METRICS_LIMIT, decode, read_limited
 
 log = logging.getLogger(__name__)
 
@@ -126,8 +127,6 @@ def load_torch(path: Path) -> dict[str, Any]:
             objects other than tensors, numbers, strings and containers, fails its sha256,
             or holds NaN or infinite values.
     """
-    from gvdn.world.files import CHECKPOINT_LIMIT, read_limited
-
     try:
         raw = read_limited(path, CHECKPOINT_LIMIT, "checkpoint")
     except DataError as exc:
@@ -210,8 +209,6 @@ def write_csv(path: Path, columns: Sequence[str], rows: Sequence[dict[str, Any]]
 def read_csv(path: Path) -> list[dict[str, str]]:
     """All rows of a CSV as dicts of strings; a row with fewer or more fields than the header
     (a file cut short, say) is a `DataError` naming the file, the line and the column."""
-    from gvdn.world.files import METRICS_LIMIT, decode, read_limited
-
     text = decode(path, read_limited(path, METRICS_LIMIT, "CSV file"), "CSV file")
     reader = csv.DictReader(io.StringIO(text, newline=""))
     rows = []

@@ -26,16 +26,16 @@ from gvdn.agents.base import Agent, Logs, Transitions
 from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.hierarchy import Coordinator
 from gvdn.agents.memory import MEMORY_DIM
-from gvdn.agents.torch_setup import set_torch_determinism
 from gvdn.agents.registry import build_central, build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
+from gvdn.agents.torch_setup import set_torch_determinism
 from gvdn.dialog.acts import robot_actions
 from gvdn.dialog.session import OperatorFactory
 from gvdn.dialog.state import state_dim
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.errors import ConfigError
-from gvdn.experiments.config import ExperimentConfig, same_group
+from gvdn.experiments.config import ExperimentConfig, same_group, to_dict
 from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs
 from gvdn.experiments.evaluation import EvalResult, evaluate_seeds, evaluation_set
 from gvdn.experiments.houses import build_world
@@ -247,8 +247,6 @@ class GroupTrainer:
 
     def seed_states(self) -> list[dict[str, Any]]:
         """One checkpoint per seed: everything needed to continue it exactly, in any group."""
-        from gvdn.experiments.config import to_dict
-
         agents = [a.state_dict() for a in self.agents]
         return [
             {

@@ -34,8 +34,8 @@ from gvdn.dialog.human import ANSWER_ACTS, Answer
 from gvdn.dialog.operator_log import LogWriter, client_text
 from gvdn.errors import GvdnError
 from gvdn.web.episode import FINISHED, Episode, OutOfTurn, draw_episode
-from gvdn.web.guard import MAX_BODY, Guard, HostPolicy
 from gvdn.web.floor_plan import house_plan
+from gvdn.web.guard import MAX_BODY, Guard, HostPolicy
 from gvdn.web.robots import Busy, Robot
 from gvdn.world.house import House
 

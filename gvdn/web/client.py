@@ -10,6 +10,7 @@ of how a script plays the operator.
 from __future__ import annotations
 
 import json
+import time
 import urllib.error
 import urllib.request
 from collections.abc import Callable
@@ -106,8 +107,6 @@ def play(
     The robot may be moving with a step delay: the episode is then polled until it is the
     operator's turn again.
     """
-    import time
-
     view = client.new_episode(house, **fields)
     for _ in range(max_requests):
         if view["status"] == "finished":

@@ -37,7 +37,7 @@ from gvdn.dialog.operator_log import LOG_VERSION, LogWriter
 from gvdn.dialog.session import DialogSession
 from gvdn.envs.commands import CommandQueues, decide
 from gvdn.envs.rules import MOVED, EpisodeRules
-from gvdn.errors import GvdnError, first_line
+from gvdn.errors import ConfigError, GvdnError, first_line
 from gvdn.web.robots import DIALOG, Robot, RobotGone, RobotPlayer
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts, step_poses, transitions
@@ -68,8 +68,6 @@ class EpisodeSpec:
 
 def draw_episode(house: House, targets: list[Target], target: str | None, seed: int) -> EpisodeSpec:
     """The target (the named one, else drawn) and a uniform start pose, from ``seed``."""
-    from gvdn.errors import ConfigError
-
     rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[0])
     if target is None:
         chosen = targets[int(rng.integers(len(targets)))]

@@ -29,7 +29,7 @@ from gvdn.errors import GvdnError
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import ACTION_NOISE, DIALOG_ACTION, N_MOVES
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception
-from gvdn.world.task import MAX_STEPS, Target
+from gvdn.world.task import MAX_STEPS, Target, choose_targets
 
 DIALOG = DIALOG_ACTION
 """the central action that starts a dialog (`gvdn.world.navigation.DIALOG_ACTION`)"""
@@ -135,8 +135,6 @@ class RuleRobot:
 
     def targets(self, house: House) -> list[Target]:
         """The house's default targets."""
-        from gvdn.world.task import choose_targets
-
         return choose_targets(house)
 
     def player(self, house: House, target: Target, start_pose: int, seed: int) -> RulePlayer:

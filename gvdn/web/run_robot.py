@@ -20,8 +20,10 @@ from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.memory import DialogMemory
 from gvdn.dialog.rule_policy import RuleTrigger
 from gvdn.dialog.session import DialogSession
+from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.commands import decide
 from gvdn.errors import ConfigError
+from gvdn.experiments.policies import load_policy
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.task import Target
 
@@ -30,9 +32,6 @@ class RunRobot:
     """The robot of a trained run (module docstring)."""
 
     def __init__(self, run_dir: str | Path) -> None:
-        from gvdn.envs.batched import BatchedNavigation
-        from gvdn.experiments.policies import load_policy
-
         run_dir = Path(run_dir)
         self.policy = t = load_policy(run_dir)
         config = t.config

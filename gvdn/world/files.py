@@ -11,7 +11,6 @@ from typing import Any
 
 from gvdn.errors import ChecksumError, DataError
 
-
 KIB = 1024
 MIB = 1024 * KIB
 GIB = 1024 * MIB

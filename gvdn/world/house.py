@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
+from gvdn.errors import UnknownViewpointError
+
 N_HEADINGS = 12
 N_ELEVATIONS = 3
 N_VIEWS = N_HEADINGS * N_ELEVATIONS
@@ -162,8 +164,6 @@ class House:
 
     def viewpoint(self, viewpoint_id: str) -> Viewpoint:
         """Return the viewpoint with this id."""
-        from gvdn.errors import UnknownViewpointError
-
         try:
             return self.viewpoints[self.viewpoint_index[viewpoint_id]]
         except KeyError:

@@ -36,9 +36,9 @@ from gvdn.experiments.grid.plan import (
     GridPlan,
     GridResult,
     RunOutcome,
+    config_run_name,
     group_jobs,
     plan_grid,
-    config_run_name,
     same_experiment,
 )
 from gvdn.experiments.grid.poller import POLL_INTERVAL_S

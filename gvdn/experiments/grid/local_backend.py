@@ -11,10 +11,13 @@ into the same directories, at once. (Not on Windows, which does not re-parent an
 from __future__ import annotations
 
 import logging
+import multiprocessing
 import os
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from gvdn.experiments.grid.plan import (
@@ -63,8 +66,6 @@ def _run_local(
 ) -> None:
     """A spawn-context process pool, one task per seed group; a pool broken by a dying worker
     is rebuilt."""
-    import multiprocessing
-
     ctx = multiprocessing.get_context("spawn")
     crashes: dict[str, int] = {}
     poller = _Poller(jobs, emit)
@@ -87,9 +88,6 @@ def _pool_round(
     finish: Callable[[RunOutcome], None],
 ) -> list[list[_Job]]:
     """Run groups in one pool; return those cut short by a broken pool (a worker died)."""
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    from concurrent.futures.process import BrokenProcessPool
-
     broken: list[list[_Job]] = []
     n_processes = min(workers, len(groups))
     with ProcessPoolExecutor(n_processes, mp_context=ctx, initializer=_init_worker) as pool:

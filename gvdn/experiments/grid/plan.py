@@ -8,6 +8,7 @@ directory) and to train, and `group_jobs` cuts the runs to train into seed group
 from __future__ import annotations
 
 import math
+import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -15,6 +16,9 @@ from typing import TYPE_CHECKING, Any
 
 from gvdn.errors import GvdnError
 from gvdn.experiments import layout
+from gvdn.experiments.config import saved_config
+from gvdn.experiments.runner import CONFIG_FILE, DONE_FILE, METRICS_FILE
+from gvdn.experiments.storage import read_csv
 
 if TYPE_CHECKING:
     from gvdn.experiments.config import ExperimentConfig
@@ -107,8 +111,6 @@ class GridPlan:
 
 def plan_grid(configs: Sequence[ExperimentConfig], out: str | Path) -> GridPlan:
     """Sort runs into complete (skipped), unusable (another config in the dir) and to train."""
-    from gvdn.experiments.runner import CONFIG_FILE, DONE_FILE
-
     out = Path(out)
     jobs, finished, names = [], [], []
     total = done_frames = 0
@@ -136,10 +138,6 @@ def plan_grid(configs: Sequence[ExperimentConfig], out: str | Path) -> GridPlan:
 def same_experiment(saved: Path, config: ExperimentConfig) -> bool:
     """Whether a run directory's config.toml is this config, up to where the data lives
     (the rule of `gvdn.experiments.runner.prepare_run_dir`)."""
-    import tomllib
-
-    from gvdn.experiments.config import saved_config
-
     try:
         from gvdn.world.files import CONFIG_LIMIT, read_text
 
@@ -159,9 +157,6 @@ def group_jobs(jobs: list[_Job]) -> list[list[_Job]]:
 
 def _last_evaluation(run_dir: Path) -> tuple[int, float]:
     """(frames, success rate) of a run directory's last metrics row, (0, nan) if none."""
-    from gvdn.experiments.runner import METRICS_FILE
-    from gvdn.experiments.storage import read_csv
-
     path = run_dir / METRICS_FILE
     if not path.exists():
         return 0, math.nan

@@ -5,6 +5,7 @@ the progress display with it."""
 from __future__ import annotations
 
 from gvdn.experiments.grid.plan import EventCallback, GridEvent, _Job, _last_evaluation
+from gvdn.experiments.runner import METRICS_FILE
 
 POLL_INTERVAL_S = 0.5
 """how often the driver looks at the runs' metrics.csv"""
@@ -24,8 +25,6 @@ class _Poller:
 
     def poll(self) -> None:
         """Emit a progress event for every run whose metrics.csv changed."""
-        from gvdn.experiments.runner import METRICS_FILE
-
         for name, job in list(self.jobs.items()):
             try:
                 stamp = (job.run_dir / METRICS_FILE).stat().st_mtime_ns

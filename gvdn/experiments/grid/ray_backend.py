@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import os
+import socket
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,8 @@ from gvdn.errors import ConfigError, DependencyNotInstalled
 from gvdn.experiments.grid.plan import EventCallback, RunOutcome, _Job, _to_outcome, group_jobs
 from gvdn.experiments.grid.poller import POLL_INTERVAL_S, _Poller
 from gvdn.experiments.grid.worker import MAX_CRASHES, RUNNING_FILE, run_group
+from gvdn.experiments.storage import atomic_write_text
+from gvdn.world.files import METRICS_LIMIT, read_text
 
 
 def import_ray() -> Any:
@@ -94,8 +97,6 @@ def _init_ray(ray: Any, workers: int, address: str | None) -> bool:
 def _check_reachable(address: str) -> None:
     """Fail fast on a ``host:port`` (or ``ray://host:port``) nobody listens at: ray.init would
     retry for minutes."""
-    import socket
-
     host, sep, port = address.removeprefix("ray://").rpartition(":")
     if not sep or not port.isdigit():
         return  # "auto", "local" and the like: Ray resolves those itself
@@ -107,9 +108,6 @@ def _check_reachable(address: str) -> None:
 
 def _store_files(run_dir: Path, files: dict[str, str]) -> None:
     """Write a Ray task's result files where they differ (a cluster without shared storage)."""
-    from gvdn.experiments.storage import atomic_write_text
-    from gvdn.world.files import METRICS_LIMIT, read_text
-
     for name, text in files.items():
         path = run_dir / name
         if not path.exists() or read_text(path, METRICS_LIMIT, "run file") != text:

@@ -7,8 +7,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
+from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
+from gvdn.experiments.config import build_config, perception_override
 from gvdn.experiments.methods import METHODS, method_spec
+from gvdn.world.house_sets import expand_houses
 from gvdn.world.loaders import HOUSE_SCANS
 
 if TYPE_CHECKING:
@@ -45,8 +48,6 @@ class GridSpec:
 
     def configs(self) -> list[ExperimentConfig]:
         """One config per run, seed-major (every method and house of seed 0 comes first)."""
-        from gvdn.experiments.config import build_config, perception_override
-
         if not self.methods:
             raise ConfigError("the grid needs at least one method")
         for method in self.methods:
@@ -101,10 +102,6 @@ def check_houses(houses: Sequence[str], data_dir: str | None) -> None:
 
     A multi-house run's ``house`` is its houses joined by commas (``A,B,C``); each is checked.
     """
-    from gvdn.envs.setup import resolve_house
-
-    from gvdn.world.house_sets import expand_houses
-
     names = [name for house in houses for name in expand_houses(house)]
     for name in _unique(names):
         resolve_house(name, data_dir or None)

@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING, Any
 
 from gvdn.experiments.grid.plan import _last_evaluation
 from gvdn.experiments.layout import CONFIG_FILE, DONE_FILE, METRICS_FILE
+from gvdn.experiments.locks import LockedError, directory_locks
+from gvdn.experiments.runner import train_group
 from gvdn.world.files import METRICS_LIMIT, read_text
 
 if TYPE_CHECKING:
@@ -41,9 +43,6 @@ def run_group(
         run_dirs: their directories.
         collect: also return each run's small result files (`COLLECTED_FILES`) for the driver.
     """
-    from gvdn.experiments.locks import LockedError, directory_locks
-    from gvdn.experiments.runner import train_group
-
     paths = [Path(d) for d in run_dirs]
     started = time.perf_counter()
     status, error, trace = "trained", "", ""

@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from gvdn.experiments.config import default_dialog_dqn, read_config
 from gvdn.experiments.results.curves import (
     area_mean,
     budget,
@@ -119,10 +120,6 @@ def caveats_of(records: Sequence[RunRecord], borrowed: Sequence[RunRecord] = ())
     paper's setup, read from the runs' config.toml: the dialog DQN's departures from paper A.2
     (the replay refresh, with the extra dialogs it plays; the warm start; a learning rate or
     minibatch other than the paper's), and runs borrowed from another world."""
-    from dataclasses import asdict
-
-    from gvdn.experiments.config import default_dialog_dqn, read_config
-
     out: list[tuple[tuple[str, ...], str]] = []
     lent = {r.path for r in borrowed}
     learners = sorted({r.path for r in records if r.method in ("gvdn-d", "gvdn-a") and r.path not in lent})
