@@ -25,6 +25,7 @@ group (`load_policy_group`) to get the metrics.csv's numbers to the last digit.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +42,7 @@ from gvdn.dialog.session import OperatorFactory
 from gvdn.dialog.state import state_dim
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.batched import BatchedNavigation
+from gvdn.envs.rules import World
 from gvdn.errors import CheckpointError, ConfigError, first_line
 from gvdn.experiments.config import ExperimentConfig, read_config, same_group
 from gvdn.experiments.evaluation import (
@@ -92,6 +94,58 @@ def read_policy(path: Path) -> dict[str, Any]:
     return policy
 
 
+@dataclass
+class RunAgents:
+    """A seed group's world and freshly built agents (rows seed-major): the trainer trains
+    them, a `Policy` loads their networks."""
+
+    world: World
+    vocabulary: tuple[str, ...]
+    """the dialog vocabulary: the union of the houses' (docs/design.md §9)"""
+    obs_dim: int
+    """the central agent's observation: visual feature ⊕ target word (⊕ dialog memory)"""
+    central: Agent
+    dialog_agent: Agent | None
+    """the learned dialog DQN, the rule script, or None (a method without dialog)"""
+
+    @property
+    def houses(self) -> list[House]:
+        return list(self.world.houses)
+
+    @property
+    def house(self) -> House:
+        return self.world.houses[0]
+
+    @property
+    def targets(self) -> list[Target]:
+        return [t for ts in self.world.targets for t in ts]
+
+    @property
+    def visual(self) -> NDArray[np.float32]:
+        return self.world.visuals[0]
+
+
+def build_agents(configs: Sequence[ExperimentConfig]) -> RunAgents:
+    """The world and the agents of a seed group's configs (each seed's agents from its own
+    streams, `gvdn.experiments.streams.seed_streams`)."""
+    config = configs[0]
+    spec = config.spec
+    world = build_world(config, expand_houses(config.house))
+    vocabulary = dialog_vocabulary(world.houses, config.operator.vocabulary)
+    streams = [seed_streams(c.seed) for c in configs]
+    probe = BatchedNavigation(world, None, None, 1, perception=config.task.perception)
+    obs_dim = probe.obs_dim + (MEMORY_DIM if spec.memory else 0)
+    central = build_central(spec.central, config, obs_dim, spec.n_actions, [s[1] for s in streams])
+    dialog: Agent | None = None
+    if spec.dialog == "learned":
+        dim = state_dim(len(vocabulary), config.operator.max_turns)
+        dialog = build_learned_dialog(config.dialog_dqn, dim, len(robot_actions(vocabulary)), [s[2] for s in streams])
+    elif spec.dialog == "rule":
+        dialog = RuleDialogAgent(list(world.houses), len(configs), config.rule_dialog, vocabulary=vocabulary,
+                                 perception=config.task.perception)  # fmt: skip
+    return RunAgents(world, vocabulary, obs_dim, central, dialog)
+
+
 class Policy:
     """The acting agents of one run, or of a group of runs that differ only in their seed
     (rows seed-major, as in training): the central agent, the dialog agent (the learned
@@ -103,30 +157,11 @@ class Policy:
         self.configs = list(configs)
         self.config = config = self.configs[0]
         self.run_dirs = [Path(f).parent for f in files]
-        spec = config.spec
         self.n_seeds = len(self.configs)
-        self.world = build_world(config, expand_houses(config.house))
-        self.houses: list[House] = list(self.world.houses)
-        self.house = self.houses[0]
-        self.vocabulary = dialog_vocabulary(self.houses, config.operator.vocabulary)
-        """the dialog vocabulary: the union of the houses' (docs/design.md §9)"""
-        self.targets: list[Target] = [t for ts in self.world.targets for t in ts]
-        self.visual = self.world.visuals[0]
-        streams = [seed_streams(c.seed) for c in self.configs]
-        probe = BatchedNavigation(self.world, None, None, 1, perception=config.task.perception)
-        self.obs_dim = probe.obs_dim + (MEMORY_DIM if spec.memory else 0)
-        """the central agent's observation: visual feature ⊕ target word (⊕ dialog memory)"""
-        self.central: Agent = build_central(spec.central, config, self.obs_dim, spec.n_actions,
-                                            [s[1] for s in streams])  # fmt: skip
-        self.dialog_agent: Agent | None = None
-        if spec.dialog == "learned":
-            n_dialog = len(robot_actions(self.vocabulary))
-            dim = state_dim(len(self.vocabulary), config.operator.max_turns)
-            self.dialog_agent = build_learned_dialog(config.dialog_dqn, dim, n_dialog, [s[2] for s in streams])
-        elif spec.dialog == "rule":
-            self.dialog_agent = RuleDialogAgent(self.houses, self.n_seeds, config.rule_dialog,
-                                                vocabulary=self.vocabulary,
-                                                perception=config.task.perception)  # fmt: skip
+        parts = build_agents(self.configs)
+        self.world, self.vocabulary, self.obs_dim = parts.world, parts.vocabulary, parts.obs_dim
+        self.houses, self.house, self.targets, self.visual = parts.houses, parts.house, parts.targets, parts.visual
+        self.central, self.dialog_agent = parts.central, parts.dialog_agent
         self.agents = [a for a in (self.central, self.dialog_agent) if a is not None]
         self.frames = _load_networks(self.agents, networks, files)
         self.eval_episodes = evaluation_set(self.world, config.eval_seed, config.eval_episodes)

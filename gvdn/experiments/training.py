@@ -25,25 +25,18 @@ from numpy.typing import NDArray
 from gvdn.agents.base import Agent, Logs, Transitions
 from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.hierarchy import Coordinator
-from gvdn.agents.memory import MEMORY_DIM
-from gvdn.agents.registry import build_central, build_learned_dialog
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.agents.torch_setup import set_torch_determinism
-from gvdn.dialog.acts import robot_actions
 from gvdn.dialog.session import OperatorFactory
-from gvdn.dialog.state import state_dim
-from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig, same_group, to_dict
 from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs
 from gvdn.experiments.evaluation import EvalResult, evaluate_seeds, evaluation_set
-from gvdn.experiments.houses import build_world
 from gvdn.experiments.metrics import LEARNING_COLUMNS, total_cost
+from gvdn.experiments.policies import build_agents
 from gvdn.experiments.streams import dialog_streams, seed_streams
-from gvdn.world.house import N_VIEWS, House
-from gvdn.world.house_sets import expand_houses
-from gvdn.world.task import Target
+from gvdn.world.house import N_VIEWS
 
 
 @dataclass
@@ -92,31 +85,18 @@ class GroupTrainer:
         self.config = config = configs[0]
         spec = config.spec
         self.n_seeds = len(configs)
-        self.world = build_world(config, expand_houses(config.house))
-        self.houses: list[House] = list(self.world.houses)
-        self.house = self.houses[0]
-        self.vocabulary = dialog_vocabulary(self.houses, config.operator.vocabulary)
-        """the dialog vocabulary: the union of the houses' (docs/design.md §9, `gvdn.dialog.vocabulary`)"""
-        self.targets: list[Target] = [t for ts in self.world.targets for t in ts]
-        self.visual = self.world.visuals[0]
+        parts = build_agents(configs)
+        self.world, self.vocabulary = parts.world, parts.vocabulary
+        self.houses, self.house, self.targets, self.visual = parts.houses, parts.house, parts.targets, parts.visual
         streams = [seed_streams(c.seed) for c in configs]
         self.envs = BatchedNavigation(
             self.world, None, None, config.n_envs, noise=config.task.noise,
             rewards=config.rewards, max_steps=config.task.max_steps, seed=[s[0] for s in streams],
             perception=config.task.perception,
         )  # fmt: skip
-        obs_dim = self.envs.obs_dim + (MEMORY_DIM if spec.memory else 0)
-        self.central: Agent = build_central(spec.central, config, obs_dim, spec.n_actions, [s[1] for s in streams])
-        self.dialog_agent: Agent | None = None
+        self.central: Agent = parts.central
+        self.dialog_agent: Agent | None = parts.dialog_agent
         self.learns_dialog = spec.dialog == "learned"
-        if self.learns_dialog:
-            n_dialog = len(robot_actions(self.vocabulary))
-            dim = state_dim(len(self.vocabulary), config.operator.max_turns)
-            self.dialog_agent = build_learned_dialog(config.dialog_dqn, dim, n_dialog, [s[2] for s in streams])
-        elif spec.dialog == "rule":
-            self.dialog_agent = RuleDialogAgent(self.houses, self.n_seeds, config.rule_dialog,
-                                                vocabulary=self.vocabulary,
-                                                perception=config.task.perception)  # fmt: skip
         hearing_seeds, offline_seeds = zip(*(dialog_streams(c.seed) for c in configs), strict=True)
         self.hearing: list[np.random.Generator] | None = (
             [np.random.default_rng(h) for h in hearing_seeds] if config.operator.mishears else None
