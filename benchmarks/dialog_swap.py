@@ -21,9 +21,9 @@ from typing import Any
 
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.agents.scripted import FORWARD_MOVES, RandomMoves
-from gvdn.benchmark import set_episodes, world_episodes
+from gvdn.benchmark import set_episodes
 from gvdn.dialog.ceiling import best_informs
-from gvdn.experiments.evaluation import run_episodes
+from gvdn.experiments.evaluation import run_episodes, world_episodes
 from gvdn.experiments.houses import build_world
 from gvdn.experiments.policies import load_policy_group
 from gvdn.experiments.storage import atomic_write_text

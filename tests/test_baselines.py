@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gvdn.benchmark import SET_EPISODES, set_episodes, world_episodes
+from gvdn.benchmark import SET_EPISODES, set_episodes
 from gvdn.benchmark.baselines import baseline, score_baseline
 from gvdn.errors import ConfigError
+from gvdn.experiments.evaluation import world_episodes
 
 from .conftest import requires_data
 

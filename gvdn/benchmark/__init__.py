@@ -34,7 +34,7 @@ from gvdn.experiments.evaluation import evaluation_set
 from gvdn.experiments.metrics import navigation_metrics, total_cost, wilson_interval
 from gvdn.experiments.storage import atomic_write_text
 from gvdn.world.house_sets import house_set
-from gvdn.world.navigation import pose_index, pose_parts
+from gvdn.world.navigation import pose_parts
 from gvdn.world.task import choose_targets
 
 EPISODES_FORMAT = "gvdn-episodes"
@@ -241,27 +241,6 @@ def summarize(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
         half = float(stats.t.ppf(0.975, n - 1) * values.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
         out[key] = {"mean": mean, "ci95": [mean - half, mean + half]}
     return out
-
-
-def world_episodes(world: Any, sets: Sequence[EpisodeSet]) -> tuple[np.ndarray, np.ndarray]:
-    """The episodes of ``sets`` (one per house of ``world``, in its order) as the batched
-    evaluation's (global target indices, global start poses), for
-    `gvdn.experiments.evaluation.run_episodes`; the world's targets must hold each episode's."""
-    if len(sets) != len(world.houses):
-        raise ConfigError(f"{len(sets)} episode files for {len(world.houses)} houses")
-    first = np.concatenate([[0], np.cumsum([len(ts) for ts in world.targets])[:-1]])
-    targets, poses = [], []
-    for h, (house, episode_set) in enumerate(zip(world.houses, sets, strict=True)):
-        if episode_set.scan != house.scan:
-            raise ConfigError(f"episode file of {episode_set.house} given for {house.name}")
-        index = {t.category: i for i, t in enumerate(world.targets[h])}
-        for e in episode_set.episodes:
-            if e.target not in index:
-                raise ConfigError(f"target {e.target!r} is not a target of {house.name}")
-            v, heading, elevation = e.start_pose
-            targets.append(int(first[h]) + index[e.target])
-            poses.append(int(world.pose_offset[h]) + pose_index(house.viewpoint_index[v], heading, elevation))
-    return np.array(targets, dtype=np.int64), np.array(poses, dtype=np.int64)
 
 
 def evaluate_set(policy: Any, name: str, **env_kwargs: Any) -> dict[str, Any]:

@@ -22,12 +22,12 @@ from typing import Any
 
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.agents.scripted import FORWARD_MOVES, UNIFORM_MOVES, RandomMoves
-from gvdn.benchmark import SET_SPLITS, set_episodes, world_episodes
+from gvdn.benchmark import SET_SPLITS, set_episodes
 from gvdn.dialog.ceiling import best_informs
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig
-from gvdn.experiments.evaluation import evaluation_set, run_episodes
+from gvdn.experiments.evaluation import evaluation_set, run_episodes, world_episodes
 from gvdn.experiments.houses import build_world
 from gvdn.world.house_sets import expand_houses
 

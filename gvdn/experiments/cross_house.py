@@ -155,7 +155,10 @@ def write_baselines(out: Path, spec: CrossHouseSpec, seeds: int = 3) -> dict[str
     episodes and write ``baselines.json``: seen = the train houses' evaluation set (what the
     runs' final seen success is measured on), unseen = the unseen houses' episodes (a named
     set's committed files, else the runs' drawn unseen episodes), with the runs' config."""
-    from gvdn.benchmark.baselines import BASELINES, score_baseline  # deferred: gvdn.benchmark sits above
+    from gvdn.benchmark.baselines import (  # deferred: gvdn.benchmark sits above
+        BASELINES,
+        score_baseline,
+    )
 
     config = build_config(spec.config or None, eval_episodes=spec.eval_episodes)
     record: dict[str, Any] = {"seeds": seeds, "baselines": {}}

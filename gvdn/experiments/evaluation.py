@@ -27,7 +27,7 @@ from gvdn.experiments.houses import build_world
 from gvdn.experiments.metrics import NAVIGATION_METRICS, batch_navigation_metrics
 from gvdn.experiments.streams import dialog_streams
 from gvdn.world.house import N_VIEWS
-from gvdn.world.navigation import N_MOVES, pose_parts
+from gvdn.world.navigation import N_MOVES, pose_index, pose_parts
 from gvdn.world.task import draw_start
 
 
@@ -151,6 +151,27 @@ def evaluation_set(world: World, seed: int, n: int) -> tuple[NDArray[np.int64], 
     return targets, poses
 
 
+def world_episodes(world: World, sets: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
+    """The episodes of ``sets`` (`gvdn.benchmark.EpisodeSet`, one per house of ``world``, in its
+    order: a named set's committed files) as the batched evaluation's (global target indices,
+    global start poses), for `run_episodes`; the world's targets must hold each episode's."""
+    if len(sets) != len(world.houses):
+        raise ConfigError(f"{len(sets)} episode files for {len(world.houses)} houses")
+    first = np.concatenate([[0], np.cumsum([len(ts) for ts in world.targets])[:-1]])
+    targets, poses = [], []
+    for h, (house, episode_set) in enumerate(zip(world.houses, sets, strict=True)):
+        if episode_set.scan != house.scan:
+            raise ConfigError(f"episode file of {episode_set.house} given for {house.name}")
+        index = {t.category: i for i, t in enumerate(world.targets[h])}
+        for e in episode_set.episodes:
+            if e.target not in index:
+                raise ConfigError(f"target {e.target!r} is not a target of {house.name}")
+            v, heading, elevation = e.start_pose
+            targets.append(int(first[h]) + index[e.target])
+            poses.append(int(world.pose_offset[h]) + pose_index(house.viewpoint_index[v], heading, elevation))
+    return np.array(targets, dtype=np.int64), np.array(poses, dtype=np.int64)
+
+
 def evaluate_seeds(
     world: World,
     config: ExperimentConfig,
@@ -201,8 +222,6 @@ def evaluate_on_houses(
         dialog = RuleDialogAgent(list(world.houses), n_seeds, config.rule_dialog, vocabulary=vocabulary,
                                  perception=config.task.perception)  # fmt: skip
     if episode_sets is not None:
-        from gvdn.benchmark import world_episodes  # deferred: gvdn.benchmark imports this module
-
         episodes = world_episodes(world, episode_sets)
     else:
         episodes = evaluation_set(world, config.eval_seed, n_episodes or config.eval_episodes)
