@@ -125,16 +125,20 @@ class RunAgents:
         return self.world.visuals[0]
 
 
-def build_agents(configs: Sequence[ExperimentConfig]) -> RunAgents:
+def build_agents(configs: Sequence[ExperimentConfig], world: World | None = None,
+                 navigation_dim: int | None = None) -> RunAgents:  # fmt: skip
     """The world and the agents of a seed group's configs (each seed's agents from its own
-    streams, `gvdn.experiments.streams.seed_streams`)."""
+    streams, `gvdn.experiments.streams.seed_streams`). A trainer that has built the world and
+    its robots passes them (``navigation_dim``: their observation size), so that neither is
+    built twice."""
     config = configs[0]
     spec = config.spec
-    world = build_world(config, expand_houses(config.house))
+    world = world or build_world(config, expand_houses(config.house))
     vocabulary = dialog_vocabulary(world.houses, config.operator.vocabulary)
     streams = [seed_streams(c.seed) for c in configs]
-    probe = BatchedNavigation(world, None, None, 1, perception=config.task.perception)
-    obs_dim = probe.obs_dim + (MEMORY_DIM if spec.memory else 0)
+    if navigation_dim is None:
+        navigation_dim = BatchedNavigation(world, None, None, 1, perception=config.task.perception).obs_dim
+    obs_dim = navigation_dim + (MEMORY_DIM if spec.memory else 0)
     central = build_central(spec.central, config, obs_dim, spec.n_actions, [s[1] for s in streams])
     dialog: Agent | None = None
     if spec.dialog == "learned":

@@ -33,10 +33,12 @@ from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig, same_group, to_dict
 from gvdn.experiments.dialog_schedule import DialogSchedule, OfflineDialogs
 from gvdn.experiments.evaluation import EvalResult, evaluate_seeds, evaluation_set
+from gvdn.experiments.houses import build_world
 from gvdn.experiments.metrics import LEARNING_COLUMNS, total_cost
 from gvdn.experiments.policies import build_agents
 from gvdn.experiments.streams import dialog_streams, seed_streams
 from gvdn.world.house import N_VIEWS
+from gvdn.world.house_sets import expand_houses
 
 
 @dataclass
@@ -85,15 +87,16 @@ class GroupTrainer:
         self.config = config = configs[0]
         spec = config.spec
         self.n_seeds = len(configs)
-        parts = build_agents(configs)
-        self.world, self.vocabulary = parts.world, parts.vocabulary
-        self.houses, self.house, self.targets, self.visual = parts.houses, parts.house, parts.targets, parts.visual
+        self.world = build_world(config, expand_houses(config.house))
         streams = [seed_streams(c.seed) for c in configs]
         self.envs = BatchedNavigation(
             self.world, None, None, config.n_envs, noise=config.task.noise,
             rewards=config.rewards, max_steps=config.task.max_steps, seed=[s[0] for s in streams],
             perception=config.task.perception,
         )  # fmt: skip
+        parts = build_agents(configs, self.world, self.envs.obs_dim)
+        self.vocabulary = parts.vocabulary
+        self.houses, self.house, self.targets, self.visual = parts.houses, parts.house, parts.targets, parts.visual
         self.central: Agent = parts.central
         self.dialog_agent: Agent | None = parts.dialog_agent
         self.learns_dialog = spec.dialog == "learned"
