@@ -7,8 +7,12 @@ script's rule dialog or the best possible dialog (`gvdn.dialog.ceiling`), and th
 central policy (ask wherever no dialog has failed yet, else a forward-biased random move)
 with the learned dialog. Every cell plays the same episodes with the runs' dialog vocabulary,
 seeds as the runs' (the script's moves seeded 0..n-1, as `gvdn evaluate --baseline`).
+``--houses HOUSE`` scores runs of one house instead on a fresh set of ``--episodes`` episodes
+of it (``eval_seed + 1``, as `Policy.evaluate`), and ``--operator`` plays every cell with the
+simulated or the person-like operator (TC-Bot's noise on, as ``gvdn evaluate --operator``).
 
-    python benchmarks/dialog_swap.py RUN_DIR... [--out FILE.json]
+    python benchmarks/dialog_swap.py RUN_DIR... [--houses r2r-val-unseen|HOUSE] [--episodes N]
+        [--operator simulated|person] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -23,7 +27,8 @@ from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.agents.scripted import FORWARD_MOVES, RandomMoves
 from gvdn.benchmark import set_episodes
 from gvdn.dialog.ceiling import best_informs
-from gvdn.experiments.evaluation import run_episodes, world_episodes
+from gvdn.cli.common import operator_overrides
+from gvdn.experiments.evaluation import evaluation_set, run_episodes, world_episodes
 from gvdn.experiments.houses import build_world
 from gvdn.experiments.policies import load_policy_group
 from gvdn.experiments.storage import atomic_write_text
@@ -41,7 +46,7 @@ def summary(result: Any, n_seeds: int) -> dict[str, Any]:
         d = r.dialog_summary()
         seeds.append({"success_rate": round(r.success_rate, 4), "spl": round(r.mean("spl"), 4),
                       **{k: round(d[k], 4) for k in ("dialogs_per_episode", "dialog_success", "misled_share",
-                                                     "turns_per_dialog")}})  # fmt: skip
+                                                     "turns_per_dialog", "repeated_share")}})  # fmt: skip
     mean = {k: round(sum(s[k] for s in seeds) / n_seeds, 4) for k in seeds[0]}
     return {"mean": mean, "seeds": seeds}
 
@@ -49,12 +54,20 @@ def summary(result: Any, n_seeds: int) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument("--houses", default=SET, help=f"a house set with committed episodes (default {SET}) or one house")
+    parser.add_argument("--episodes", type=int, default=500, help="episodes of a single house (default 500)")
+    parser.add_argument("--operator", choices=("simulated", "person"))
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     policy = load_policy_group(args.runs)
     config, n = policy.config, policy.n_seeds
-    world = build_world(config, expand_houses(SET))
-    episodes = world_episodes(world, set_episodes(SET))
+    config = replace(config, operator=replace(config.operator, **operator_overrides(args)))
+    if args.houses == SET or args.houses == "r2r-test":
+        world = build_world(config, expand_houses(args.houses))
+        episodes = world_episodes(world, set_episodes(args.houses))
+    else:
+        world = build_world(config, expand_houses(args.houses))
+        episodes = evaluation_set(world, config.eval_seed + 1, args.episodes)
     houses, vocabulary, perception = list(world.houses), policy.vocabulary, config.task.perception
 
     def ceiling(house: Any, v: int) -> list[str]:
@@ -70,7 +83,8 @@ def main() -> None:
         "script central, learned dialog": (script, RandomMoves(range(n), FORWARD_MOVES), policy.dialog_agent),
         "script central, rule dialog": (script, RandomMoves(range(n), FORWARD_MOVES), rule),
     }
-    out: dict[str, Any] = {"runs": [str(r) for r in args.runs], "houses": SET, "method": config.method,
+    out: dict[str, Any] = {"runs": [str(r) for r in args.runs], "houses": args.houses, "method": config.method,
+                           "operator": config.operator.mode, "slot_error": config.operator.slot_error,
                            "commit": source_commit(), "cells": {}}  # fmt: skip
     for name, (c, central, dialog) in cells.items():
         result = run_episodes(world, c, central, dialog, episodes, n_seeds=n, vocabulary=vocabulary)
@@ -78,7 +92,7 @@ def main() -> None:
         m = out["cells"][name]["mean"]
         print(f"{name}: SR {m['success_rate']:.3f}, SPL {m['spl']:.3f}, dialogs/episode "
               f"{m['dialogs_per_episode']:.2f}, dialog success {m['dialog_success']:.3f}, misled "
-              f"{m['misled_share']:.3f}, turns {m['turns_per_dialog']:.2f}", flush=True)  # fmt: skip
+              f"{m['misled_share']:.3f}, turns {m['turns_per_dialog']:.2f}, repeated {m['repeated_share']:.3f}", flush=True)  # fmt: skip
     if args.out:
         atomic_write_text(args.out, json.dumps(out, indent=1) + "\n")
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 import shutil
 import tomllib
 from pathlib import Path
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.config import ExperimentConfig, dumps_toml
+from gvdn.experiments.config import ExperimentConfig, dumps_toml, load_config
 from gvdn.experiments.results.runs import load_run_set
 from gvdn.experiments.results.worlds import UNRECORDED_WORLD, World, world_of_config
 
@@ -39,6 +40,24 @@ def test_world_of_a_config() -> None:
     assert world_of_config({"method": "gvdn-a"}) == World("annotated", "semantic")
 
 
+def test_the_objects_vocabulary_is_a_world_of_its_own() -> None:
+    """Runs that say only objects (today's default) are never mixed with the runs published
+    before the objects rule, which said REVERIE's every label (no vocabulary key)."""
+    los = {"task": {"visual": "scene", "perception": {"mode": "line-of-sight"}}}
+    assert world_of_config({**los, "operator": {"max_turns": 20}}) == World("line-of-sight", "scene")
+    assert world_of_config({**los, "operator": {"vocabulary": "reverie"}}) == World("line-of-sight", "scene")
+    objects = World("line-of-sight", "scene", "objects-vocabulary")
+    assert world_of_config({**los, "operator": {"vocabulary": "objects"}}) == objects
+    assert objects.name == "line-of-sight_scene_objects-vocabulary"
+    assert objects.base == World("line-of-sight", "scene")
+    # a named variant keeps its name, whatever its vocabulary
+    named = {**los, "variant": "person-dialog", "operator": {"vocabulary": "objects"}}
+    assert world_of_config(named) == World("line-of-sight", "scene", "person-dialog")
+    # the variant's config file names the same settings as the default config
+    variant = load_config(Path(__file__).parents[2] / "configs" / "objects-vocabulary.toml")
+    assert replace(variant, variant="") == ExperimentConfig()
+
+
 def test_the_packages_own_config_gives_its_world() -> None:
     """The world read from a config.toml the package writes is the config's own."""
     config = ExperimentConfig()
@@ -46,6 +65,7 @@ def test_the_packages_own_config_gives_its_world() -> None:
     mode = getattr(config.task, "perception", None)
     assert world.visual == config.task.visual
     assert world.perception == (mode.mode if mode is not None else "annotated")
+    assert world.variant == ("objects-vocabulary" if config.operator.vocabulary == "objects" else "")
 
 
 def test_world_folder_names_read_back() -> None:

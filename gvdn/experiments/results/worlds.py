@@ -18,6 +18,14 @@ a file under configs/) is in the *variant world* ``<perception>_<features>_<vari
 it lacks are taken from its base world (same perception and features, no variant), because a
 variant changes what those methods do not use (the dialog DQN's training, say). Its title says
 that it is ours.
+
+The dialog vocabulary is part of a world too. The paper's grid was published before the objects
+rule of docs/dialog.md §11, when the robot said REVERIE's every label: those runs' config.toml
+have no ``[operator] vocabulary`` and form the base world. A run of the default config today
+says only objects (``vocabulary = "objects"``, no variant): it is read into the variant world
+``<perception>_<features>_objects-vocabulary`` (configs/objects-vocabulary.toml, which names the
+same settings), so that a fresh ``make reproduce`` is never mixed with the runs published
+before the rule. A named variant keeps its name (its config says its vocabulary).
 """
 
 from __future__ import annotations
@@ -33,6 +41,8 @@ LEGACY_VISUAL = "semantic"
 PERCEPTION_ORDER = ("line-of-sight", "annotated")
 """the new default world first, then the previous one, then any other"""
 UNRECORDED = "unrecorded"
+OBJECTS_VOCABULARY = "objects-vocabulary"
+"""the variant of a run with the objects vocabulary and no variant of its own (docstring above)"""
 
 
 @dataclass(frozen=True, order=True)
@@ -91,7 +101,11 @@ def world_of_config(config: dict[str, Any]) -> World:
     perception = task.get("perception", LEGACY_PERCEPTION)
     if isinstance(perception, dict):
         perception = perception.get("mode", LEGACY_PERCEPTION)
-    return World(str(perception), str(task.get("visual", LEGACY_VISUAL)), str(config.get("variant", "")))
+    variant = str(config.get("variant", ""))
+    operator = config.get("operator")
+    if not variant and isinstance(operator, dict) and operator.get("vocabulary") == "objects":
+        variant = OBJECTS_VOCABULARY
+    return World(str(perception), str(task.get("visual", LEGACY_VISUAL)), variant)
 
 
 def _features_slug(visual: str) -> str:
