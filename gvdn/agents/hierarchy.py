@@ -13,6 +13,7 @@ by `DialogBatch`, with the operator's rules of `gvdn.dialog.operator`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -248,12 +249,15 @@ class Coordinator:
             for r in robots
         }
         active = [int(r) for r in robots]
+        dialog = self.dialog
+        if dialog is None:
+            raise ConfigError("a dialog with a logged operator needs a dialog agent")
         while active:
             states = np.stack([sessions[r].observation() for r in active])
             rows = np.array(active)
             context = {"viewpoints": envs.poses[rows] // N_VIEWS,
                        "turns": np.array([sessions[r].state.turn for r in active])}  # fmt: skip
-            acts = self.dialog.act(states, self.seeds[rows], explore, progress, context)  # type: ignore[union-attr]
+            acts = dialog.act(states, self.seeds[rows], explore, progress, context)
             for r, a in zip(active, acts.tolist(), strict=True):
                 sessions[r].step(int(a))
             active = [r for r in active if not sessions[r].done]
@@ -274,23 +278,23 @@ class Coordinator:
         if self.memory is not None:
             self.memory.reset(done)
 
-    def state_dict(self, stream: int) -> dict[str, object]:
+    def state_dict(self, stream: int) -> dict[str, Any]:
         """One seed's queues and trigger memory."""
         rows = self.seeds == stream
-        state: dict[str, object] = {k: v[rows] for k, v in self.queues.state_dict().items()}
+        state: dict[str, Any] = {k: v[rows] for k, v in self.queues.state_dict().items()}
         if self.trigger is not None:
             state["trigger"] = {k: v[rows] for k, v in self.trigger.state_dict().items()}
         if self.memory is not None:
             state["memory"] = self.memory.state_dict(rows)
         return state
 
-    def load_state_dict(self, stream: int, state: dict[str, object]) -> None:
+    def load_state_dict(self, stream: int, state: dict[str, Any]) -> None:
         """Restore one seed's queues and trigger memory."""
         rows = self.seeds == stream
         for name in CommandQueues._state_fields:
             getattr(self.queues, name)[rows] = np.asarray(state[name])
         if self.trigger is not None:
-            for name, value in state["trigger"].items():  # type: ignore[attr-defined]
+            for name, value in state["trigger"].items():
                 getattr(self.trigger, name)[rows] = np.asarray(value)
         if self.memory is not None:
-            self.memory.load_state_dict(rows, state["memory"])  # type: ignore[arg-type]
+            self.memory.load_state_dict(rows, state["memory"])

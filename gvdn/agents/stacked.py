@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import torch
@@ -169,10 +170,10 @@ class StackedRMSprop:
         """Seed ``i``'s running averages and step count."""
         return {"square_avg": self.square_avg[i].clone(), "steps": int(self.steps[i])}
 
-    def load_seed_state(self, i: int, state: dict[str, object]) -> None:
+    def load_seed_state(self, i: int, state: dict[str, Any]) -> None:
         """Restore seed ``i``'s optimizer state."""
-        self.square_avg[i] = state["square_avg"]  # type: ignore[assignment]
-        self.steps[i] = int(state["steps"])  # type: ignore[arg-type]
+        self.square_avg[i] = state["square_avg"]
+        self.steps[i] = int(state["steps"])
 
 
 def trainable(net: StackedMLP, seeds: Tensor | None) -> tuple[Tensor, Params]:

@@ -51,7 +51,10 @@ class Answer:
     @property
     def key(self) -> str | int:
         """The act name or the room id (how logs and replays compare answers)."""
-        return self.act if self.act is not None else int(self.room)  # type: ignore[arg-type]
+        if self.act is not None:
+            return self.act
+        assert self.room is not None  # __post_init__: an act or a room
+        return self.room
 
 
 class HumanOperator(Operator):

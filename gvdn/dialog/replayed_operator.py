@@ -98,9 +98,10 @@ class ReplayOperators:
     def __init__(self, dialogs: Sequence[LoggedDialog], seed: int = 0) -> None:
         self.scripts: dict[tuple[str, str], list[Script]] = {}
         for d in dialogs:
-            script = tuple((t.robot_act, t.answer) for t in d.answered_turns)
+            answered = d.answered_turns
+            script = tuple((t.robot_act, t.answer) for t in answered if t.answer is not None)
             if script:
-                self.scripts.setdefault((d.scan, d.target), []).append(script)  # type: ignore[arg-type]
+                self.scripts.setdefault((d.scan, d.target), []).append(script)
         self.rng = np.random.default_rng(seed)
         self.stats = ReplayStats()
 

@@ -147,8 +147,8 @@ class DialogSession:
             raise RuntimeError("the dialog is over; start a new session")
         robot_act = self.actions[action]
         heard = robot_act
-        if self.config.mishears:
-            heard = hear_act(robot_act, self.vocabulary, self.config, self.rng)  # type: ignore[arg-type]
+        if self.rng is not None and self.config.mishears:  # __init__: no rng, no errors
+            heard = hear_act(robot_act, self.vocabulary, self.config, self.rng)
         self.heard.append(heard)
         answer = self.operator.reply(heard)
         self.state.update(robot_act, answer)

@@ -27,6 +27,8 @@ from gvdn.world.navigation import (
     MOVE_NAMES,
     N_MOVES,
     Float32Uniforms,
+    elevation_deg,
+    heading_deg,
     pose_parts,
     step_poses,
 )
@@ -299,8 +301,8 @@ class NavigationEnv(gym.Env[NDArray[np.float32], np.int64]):
         room = self.house.room_of(vp)
         target = self.targets[self._target_index]
         return (
-            f"{self.house.name} | {room.name} | viewpoint {vp[:8]} heading {30 * h}° "
-            f"elevation {30 * (e - 1):+d}° | target {target.category} "
+            f"{self.house.name} | {room.name} | viewpoint {vp[:8]} heading {heading_deg(h)}° "
+            f"elevation {elevation_deg(e):+d}° | target {target.category} "
             f"({self.rules.distance_lists[self._target_index][self._pose]} actions away)"
         )
 

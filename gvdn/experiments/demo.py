@@ -12,9 +12,13 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from gvdn.dialog.nlg import describe_commands, render_transcript
 from gvdn.dialog.session import DialogResult
@@ -26,14 +30,19 @@ from gvdn.experiments.methods import METHODS
 from gvdn.experiments.runner import train
 from gvdn.experiments.storage import atomic_write_text
 from gvdn.world.house import N_VIEWS, House
-from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts, transitions
+from gvdn.world.navigation import (
+    MOVE_NAMES,
+    N_MOVES,
+    TransitionTable,
+    elevation_deg,
+    heading_deg,
+    pose_parts,
+    transitions,
+)
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, sightings
-from gvdn.world.task import Target
+from gvdn.world.task import Target, draw_start
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-    from matplotlib.lines import Line2D
-
     from gvdn.experiments.policies import Policy
 
 log = logging.getLogger(__name__)
@@ -89,7 +98,7 @@ class DemoEpisode:
         return 2 * moves + sum(s.dialog.turns for s in self.dialogs if s.dialog is not None)
 
 
-def choose_episode(targets: list[Target], target: str | None, seed: int) -> tuple[int, int]:
+def choose_episode(targets: list[Target], target: str | None, seed: int, house: str = "the house") -> tuple[int, int]:
     """(target index, start pose): the named target (or one drawn by ``seed``), a seeded start."""
     rng = np.random.default_rng(seed)
     if target is None:
@@ -102,8 +111,7 @@ def choose_episode(targets: list[Target], target: str | None, seed: int) -> tupl
         if not matches:
             raise ConfigError(f"unknown target {target!r}: this house's targets are {', '.join(names)}")
         index = matches[0]
-    starts = targets[index].start_poses
-    return index, int(starts[rng.integers(starts.size)])
+    return index, draw_start(targets[index], rng, house)
 
 
 def run_episode(policy: Policy, target: str | None = None, seed: int = 0) -> DemoEpisode:
@@ -111,11 +119,11 @@ def run_episode(policy: Policy, target: str | None = None, seed: int = 0) -> Dem
     (`gvdn.experiments.evaluation.run_episodes`), recording every step and dialog."""
     t = policy
     config = t.config
-    index, start = choose_episode(t.targets, target, seed)
+    index, start = choose_episode(t.targets, target, seed, t.house.name)
     optimal = int(t.targets[index].distance[start])
     episode = DemoEpisode(t.house, config.method, t.frames, t.targets[index], start, optimal,
                           perception=config.task.perception)  # fmt: skip
-    table = transitions(t.house).flat
+    table = transitions(t.house)
 
     def record(step: StepRecord) -> None:
         if not step.live[0]:
@@ -154,8 +162,8 @@ def pick_episode(policy: Policy, target: str | None = None) -> tuple[DemoEpisode
     return episodes[0], 0, f"seed 0: no episode of seeds 0-{SEED_SEARCH - 1} succeeds"
 
 
-def _move_note(next_flat: np.ndarray, before: int, after: int, action: int) -> str:
-    expected = int(next_flat[before * N_MOVES + action])
+def _move_note(table: TransitionTable, before: int, after: int, action: int) -> str:
+    expected = table.next(before, action)
     if expected == before:
         return "no effect: " + ("no viewpoint ahead" if MOVE_NAMES[action] == "forward" else "elevation at its limit")
     if after == before:
@@ -177,7 +185,7 @@ def describe_pose(house: House, pose: int) -> str:
     v, heading, elevation = pose_parts(pose)
     vp = house.viewpoints[v]
     room = house.rooms[vp.region].name
-    return f"viewpoint {v} ({room}, floor {vp.floor + 1}), heading {heading * 30}°, elevation {_signed((elevation - 1) * 30)}°"
+    return f"viewpoint {v} ({room}, floor {vp.floor + 1}), heading {heading_deg(heading)}°, elevation {_signed(elevation_deg(elevation))}°"
 
 
 def narrate(episode: DemoEpisode) -> str:
@@ -231,10 +239,6 @@ def room_labels(house: House) -> dict[int, str]:
 
 def plot_map(episode: DemoEpisode) -> Figure:
     """Top-down map: floors side by side, rooms coloured, edges, path, dialogs, start, target."""
-    from matplotlib import colormaps
-    from matplotlib.figure import Figure
-    from matplotlib.lines import Line2D
-
     house = episode.house
     floors = sorted({vp.floor for vp in house.viewpoints})
     fig = Figure(figsize=(6.0 * len(floors), 6.4), layout="constrained")
@@ -269,7 +273,7 @@ def plot_map(episode: DemoEpisode) -> Figure:
     return fig
 
 
-def _draw_edges(ax: object, house: House, xy: np.ndarray, floor: int) -> None:
+def _draw_edges(ax: Axes, house: House, xy: np.ndarray, floor: int) -> None:
     index = house.viewpoint_index
     for i, vp in enumerate(house.viewpoints):
         if vp.floor != floor:
@@ -278,28 +282,28 @@ def _draw_edges(ax: object, house: House, xy: np.ndarray, floor: int) -> None:
             j = index[nb]
             other = house.viewpoints[j]
             if other.floor == floor and j > i:
-                ax.plot(xy[[i, j], 0], xy[[i, j], 1], color="#bbbbbb", linewidth=0.8, zorder=1)  # type: ignore[attr-defined]
+                ax.plot(xy[[i, j], 0], xy[[i, j], 1], color="#bbbbbb", linewidth=0.8, zorder=1)
             elif other.floor != floor:  # stairs: the edge leaves this panel
-                ax.scatter(*xy[i], marker="^", s=140, facecolors="none", edgecolors="#7f3fbf",  # type: ignore[attr-defined]
+                ax.scatter(xy[i, 0], xy[i, 1], marker="^", s=140, facecolors="none", edgecolors="#7f3fbf",
                            linewidths=1.2, zorder=2)  # fmt: skip
 
 
-def _draw_path(ax: object, house: House, xy: np.ndarray, path: list[int], floor: int) -> None:
+def _draw_path(ax: Axes, house: House, xy: np.ndarray, path: list[int], floor: int) -> None:
     for a, b in zip(path, path[1:], strict=False):
         if a == b or house.viewpoints[a].floor != floor or house.viewpoints[b].floor != floor:
             continue
-        ax.annotate("", xy=xy[b], xytext=xy[a], zorder=4,  # type: ignore[attr-defined]
+        ax.annotate("", xy=xy[b], xytext=xy[a], zorder=4,
                     arrowprops={"arrowstyle": "-|>", "color": "black", "linewidth": 1.8,
                                 "shrinkA": 6, "shrinkB": 6})  # fmt: skip
 
 
-def _draw_markers(ax: object, house: House, xy: np.ndarray, episode: DemoEpisode, targets: list[int], floor: int) -> None:
+def _draw_markers(ax: Axes, house: House, xy: np.ndarray, episode: DemoEpisode, targets: list[int], floor: int) -> None:
     start = episode.start_pose // N_VIEWS
     if house.viewpoints[start].floor == floor:
-        ax.scatter(*xy[start], marker="o", s=340, facecolors="none", edgecolors="black", linewidths=2.5, zorder=5)  # type: ignore[attr-defined]
+        ax.scatter(xy[start, 0], xy[start, 1], marker="o", s=340, facecolors="none", edgecolors="black", linewidths=2.5, zorder=5)
     for t in targets:
         if house.viewpoints[t].floor == floor:
-            ax.scatter(*xy[t], marker="*", s=560, color="#ffd700", edgecolors="black", linewidths=0.8, zorder=2.5)  # type: ignore[attr-defined]
+            ax.scatter(xy[t, 0], xy[t, 1], marker="*", s=560, color="#ffd700", edgecolors="black", linewidths=0.8, zorder=2.5)
     at: dict[int, list[tuple[int, bool]]] = {}  # viewpoint -> (step, success) of its dialogs
     for s in episode.dialogs:
         v = s.pose_before // N_VIEWS
@@ -310,13 +314,13 @@ def _draw_markers(ax: object, house: House, xy: np.ndarray, episode: DemoEpisode
         color = "#1f77b4" if dialogs[-1][1] else "#ff7f0e"
         for _, ok in dialogs:
             edge = "#1f77b4" if ok else "#ff7f0e"
-            ax.scatter(*xy[v], marker="s", s=200, facecolors="none", edgecolors=edge, linewidths=2, zorder=5)  # type: ignore[attr-defined]
+            ax.scatter(xy[v, 0], xy[v, 1], marker="s", s=200, facecolors="none", edgecolors=edge, linewidths=2, zorder=5)
         steps = [str(n) for n, _ in dialogs]
         text = f"dialog{'s' if len(steps) > 1 else ''} at step{'s' if len(steps) > 1 else ''} {', '.join(steps)}"
         slot = _label_slot(xy[v], placed, np.ptp(xy, axis=0))
         placed.append((xy[v], slot))
         dx, dy, ha, va = LABEL_SLOTS[slot]
-        ax.annotate(text, xy[v], xytext=(dx, dy), textcoords="offset points", ha=ha, va=va,  # type: ignore[attr-defined]
+        ax.annotate(text, xy[v], xytext=(dx, dy), textcoords="offset points", ha=ha, va=va,
                     fontsize="small", color=color, zorder=7,
                     bbox={"facecolor": "white", "alpha": 0.75, "edgecolor": "none", "pad": 1})  # fmt: skip
 
@@ -336,10 +340,8 @@ def _label_slot(point: np.ndarray, placed: list[tuple[np.ndarray, int]], extent:
 
 
 def _marker_handles() -> list[Line2D]:
-    from matplotlib.lines import Line2D
-
-    def h(**kw: object) -> Line2D:
-        return Line2D([], [], linestyle="", **kw)  # type: ignore[arg-type]
+    def h(**kw: Any) -> Line2D:
+        return Line2D([], [], linestyle="", **kw)
 
     return [
         Line2D([], [], color="#bbbbbb", linewidth=0.8, label="unobstructed edge"),

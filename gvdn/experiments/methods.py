@@ -7,6 +7,7 @@ they carry their own names and the paper's six keep the paper's definition (docs
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 
 from gvdn.errors import ConfigError
@@ -74,8 +75,8 @@ def is_method(name: str) -> bool:
     return True
 
 
-def method_order(names: object) -> list[str]:
+def method_order(names: Iterable[object]) -> list[str]:
     """The methods among ``names``: the paper's order, each base method followed by its
     extensions (sorted)."""
-    present = {n for n in names if isinstance(n, str) and is_method(n)}  # type: ignore[attr-defined]
+    present = {n for n in names if isinstance(n, str) and is_method(n)}
     return [m for base in METHODS for m in sorted(present) if m.split("+")[0] == base]

@@ -42,7 +42,7 @@ from gvdn.experiments.results.runs import (
 from gvdn.experiments.storage import atomic_write_text
 
 FIGURES_DIR = "figures"
-STYLES: dict[str, dict[str, object]] = {
+STYLES: dict[str, dict[str, Any]] = {
     "nav-dqn": {"color": "#8c8c8c", "linestyle": ":", "linewidth": 2.2},
     "nav-a2c": {"color": "#2ca02c", "linestyle": "-", "linewidth": 1.6},
     "nav-rbd-dqn": {"color": "#e0a100", "linestyle": "-", "linewidth": 1.6},
@@ -61,7 +61,7 @@ MISLED_SHARE = "misled_share"
 """a derived column: misled_dialogs_in_window / dialogs_in_window"""
 
 
-def style(method: str) -> dict[str, object]:
+def style(method: str) -> dict[str, Any]:
     """Colour, line style and width of a method (grey for an unknown one)."""
     return STYLES.get(method, {"color": "#999999", "linestyle": "--", "linewidth": 1.4})
 
@@ -112,7 +112,7 @@ def draw_curves(ax: Axes, records: Sequence[RunRecord], methods: Sequence[str], 
             warnings.simplefilter("ignore", RuntimeWarning)
             mean, low, high = (np.nanmean(smoothed, axis=0), np.nanmin(smoothed, axis=0),
                                np.nanmax(smoothed, axis=0))  # fmt: skip
-        ax.plot(frames, mean, label=label(method), **look)  # type: ignore[arg-type]
+        ax.plot(frames, mean, label=label(method), **look)
         if len(recs) > 1:
             ax.fill_between(frames, low, high, color=look["color"], alpha=0.15, linewidth=0)
     return window
@@ -127,7 +127,7 @@ def _seeds_text(records: Sequence[RunRecord], methods: Sequence[str]) -> str:
 
 def _legend(fig: Figure, axes: np.ndarray, records: Sequence[RunRecord], methods: Sequence[str], window: int,
             every: float, extra: Sequence[Line2D] = ()) -> None:  # fmt: skip
-    handles = [Line2D([], [], label=label(m), **style(m)) for m in methods]  # type: ignore[arg-type]
+    handles = [Line2D([], [], label=label(m), **style(m)) for m in methods]
     note = _seeds_text(records, methods)
     if window > 1:
         note += ";\n" if fig.get_figwidth() < 2 * PANEL_SIZE_IN[0] else "; "

@@ -212,7 +212,7 @@ def _train_part(
     boards = [TensorBoardLog(d, enabled=tensorboard) for d in dirs]
     try:
         if states[0] is not None:
-            restore(trainer, states, dirs)  # type: ignore[arg-type]
+            restore(trainer, [s for s in states if s is not None], dirs)  # a part: all or none
             for d, rows in zip(dirs, trainer.rows, strict=True):
                 write_csv(d / METRICS_FILE, METRIC_COLUMNS, rows)
             log.info("resumed %s at %d frames", ", ".join(map(str, dirs)), trainer.frames)

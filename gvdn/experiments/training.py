@@ -177,7 +177,7 @@ class GroupTrainer:
                 for i, w in enumerate(self.windows):
                     w.add_logs(logs, i)
         if self.schedule is not None and dialogs.any():
-            self.schedule.dialogs_ended(dialogs, self.dialog_agent.dialogs, self.progress)  # type: ignore[union-attr]
+            self.schedule.dialogs_ended(dialogs, self.schedule.agent.dialogs, self.progress)
 
     def _count(self, done: NDArray[np.bool_], terminated: NDArray[np.bool_],
                asked: NDArray[np.bool_], outcome: Any, poses: NDArray[np.int64]) -> None:  # fmt: skip

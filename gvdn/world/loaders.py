@@ -526,6 +526,7 @@ def _read_bbox_file(
             raise DataError(f"{path}: object {key} has a view index outside 0..35")
         names.setdefault(oid, name)
         if indices:
-            views.setdefault(oid, {})[viewpoint] = ObjectViews(indices, boxes)  # type: ignore[arg-type]
+            four = tuple((b[0], b[1], b[2], b[3]) for b in boxes)  # each of 4, checked above
+            views.setdefault(oid, {})[viewpoint] = ObjectViews(indices, four)
         else:
             listed.setdefault(oid, []).append(viewpoint)

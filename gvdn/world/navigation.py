@@ -39,7 +39,9 @@ from gvdn.world.house import (
 
 ACTION_NOISE = 0.1
 """probability that a locomotive action fails and the robot stays still (paper §3)"""
-HEADING_STEP_RAD = math.pi / 6
+VIEW_STEP_DEG = 30
+"""degrees between neighbouring headings, and between elevations (MatterSim's discrete views)"""
+HEADING_STEP_RAD = math.radians(VIEW_STEP_DEG)
 COS_HALF_HFOV = math.cos(math.radians(VFOV_DEG) * IMAGE_WIDTH_PX / IMAGE_HEIGHT_PX / 2)
 
 
@@ -71,6 +73,16 @@ def pose_parts(pose: int) -> tuple[int, int, int]:
     viewpoint, view = divmod(int(pose), N_VIEWS)
     elevation, heading = divmod(view, N_HEADINGS)
     return viewpoint, heading, elevation
+
+
+def heading_deg(heading_index: int) -> int:
+    """Heading in degrees, clockwise from +y (what a person is told: ``heading 90°``)."""
+    return VIEW_STEP_DEG * heading_index
+
+
+def elevation_deg(elevation_index: int) -> int:
+    """Elevation in degrees (index 1 = level, 0°)."""
+    return VIEW_STEP_DEG * (elevation_index - 1)
 
 
 def heading_rad(heading_index: int) -> float:
@@ -128,6 +140,11 @@ class TransitionTable:
     def n_poses(self) -> int:
         """Number of poses."""
         return int(self.next_pose.shape[0])
+
+    def next(self, pose: int, move: int) -> int:
+        """The pose one noise-free move leads to from ``pose`` (``pose`` itself where the move
+        has no effect): the one lookup of a move, for whoever steps one robot by hand."""
+        return int(self.next_pose[pose, move])
 
     @property
     def flat(self) -> NDArray[np.int32]:
@@ -309,7 +326,9 @@ def step_poses(
             if type(rngs) is Float32Uniforms:
                 if rngs.fails(noise):
                     return poses
-            elif float(rngs.random(dtype=np.float32)) < float(np.float32(noise)):  # type: ignore[union-attr]
+            elif not isinstance(rngs, np.random.Generator):
+                raise TypeError("one robot draws its noise from one generator")
+            elif float(rngs.random(dtype=np.float32)) < float(np.float32(noise)):
                 return poses
         if moving is not None and not moving:
             return poses

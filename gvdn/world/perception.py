@@ -176,6 +176,11 @@ def in_image(u: NDArray[np.floating], v: NDArray[np.floating]) -> NDArray[np.boo
 # -- the sightings of a house -----------------------------------------------------------------
 
 
+def _box(row: NDArray[np.integer]) -> Box:
+    """A box ``(x, y, w, h)`` of plain ints from a row of a box array."""
+    return (int(row[0]), int(row[1]), int(row[2]), int(row[3]))
+
+
 @dataclass(frozen=True, eq=False)
 class Sightings:
     """Every sighting of a house under one perception, as columns sorted by (pose, object).
@@ -205,7 +210,7 @@ class Sightings:
             Sighting(
                 int(self.object_id[i]),
                 str(cats[int(self.object_id[i])].category),
-                tuple(int(x) for x in self.box[i]),  # type: ignore[arg-type]
+                _box(self.box[i]),
                 float(self.distance_m[i]),
                 SOURCES[0] if self.annotated[i] else SOURCES[1],
             )
@@ -326,10 +331,10 @@ def _line_of_sight_rows(
     big = np.minimum(x1 - x0, y1 - y0) >= perception.min_box_px
     out: dict[tuple[int, int], tuple[Box, float, bool]] = {}
     for p, view in zip(*np.nonzero(seen & big), strict=True):
-        box = (int(x0[p, view]), int(y0[p, view]))
-        box += (int(x1[p, view]) - box[0], int(y1[p, view]) - box[1])
+        x, y = int(x0[p, view]), int(y0[p, view])
+        box = (x, y, int(x1[p, view]) - x, int(y1[p, view]) - y)
         pose = int(vi[p]) * N_VIEWS + int(view)
-        out[(pose, named[oi[p]].id)] = (box, float(distance[vi[p], oi[p]]), False)  # type: ignore[assignment]
+        out[(pose, named[oi[p]].id)] = (box, float(distance[vi[p], oi[p]]), False)
     return out
 
 

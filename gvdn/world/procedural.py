@@ -29,6 +29,7 @@ from gvdn.world.house import (
     Room,
     Viewpoint,
 )
+from gvdn.world.navigation import elevation_deg, heading_deg
 from gvdn.world.rooms import LABEL_TO_CODE
 
 CAMERA_HEIGHT_M = 1.5
@@ -301,8 +302,8 @@ def project_box(
 ) -> tuple[int, int, int, int] | None:
     """The 640×480 box of a sphere seen from a discrete view, or None if out of view."""
     dx, dy, dz = (centre[i] - camera[i] for i in range(3))
-    heading = math.radians(30 * heading_index)
-    elevation = math.radians(30 * (elevation_index - 1))
+    heading = math.radians(heading_deg(heading_index))
+    elevation = math.radians(elevation_deg(elevation_index))
     # camera frame: forward f, right r, up u (heading clockwise from +y)
     fx, fy = math.sin(heading), math.cos(heading)
     forward = (fx * math.cos(elevation), fy * math.cos(elevation), math.sin(elevation))

@@ -209,7 +209,7 @@ def _number(text: str | None) -> float:
     if text in ("", None):
         return math.nan
     try:
-        return float(text)  # type: ignore[arg-type]
+        return float(text)
     except ValueError:
         raise ConfigError(f"metrics.csv: {text!r} is not a number") from None
 
