@@ -24,7 +24,8 @@ from gvdn.agents.memory import DialogMemory
 from gvdn.dialog.batch import DialogBatch, play_lockstep
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
-from gvdn.dialog.session import DialogResult, DialogRewards, DialogSession, OperatorFactory, misled
+from gvdn.dialog.session import DialogResult, DialogRewards, OperatorFactory, misled
+from gvdn.dialog.session_batch import SessionBatch
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.commands import CommandQueues, decide
@@ -123,21 +124,28 @@ class Coordinator:
             raise ConfigError("other operators (logged people) play dialogs of one house in its own vocabulary")
         self.pose_offset = envs.rules.pose_offset
         offsets = envs.rules.viewpoint_offset()
-        self.dialog_batches = [
-            DialogBatch(h, envs.targets, envs.n_envs, self.operator, self.dialog_rewards,
-                        record=record_dialogs, vocabulary=vocabulary, viewpoint_offset=int(offsets[i]),
-                        perception=envs.perception)
-            for i, h in enumerate(envs.houses)
-        ]  # fmt: skip
-        for batch in self.dialog_batches:
-            batch.objs_by_size = reads_size_rank(dialog)
-        self.dialogs = self.dialog_batches[0]
         if self.operator.mishears and hearing is None:
             raise ConfigError("the operator mishears (slot_error/intent_error > 0): give one generator per seed")
         self.hearing = hearing
+        self.dialog_batches: list[DialogBatch] | list[SessionBatch]
+        if operator_factory is None:
+            self.dialog_batches = [
+                DialogBatch(h, envs.targets, envs.n_envs, self.operator, self.dialog_rewards,
+                            record=record_dialogs, vocabulary=vocabulary, viewpoint_offset=int(offsets[i]),
+                            perception=envs.perception)
+                for i, h in enumerate(envs.houses)
+            ]  # fmt: skip
+            for batch in self.dialog_batches:
+                batch.objs_by_size = reads_size_rank(dialog)
+                batch.hearing.rngs = list(hearing or [])
+        else:  # operators that are objects (logged people): one session per dialog, same loop
+            self.dialog_batches = [
+                SessionBatch(envs.house, envs.targets, envs.n_envs, self.operator, self.dialog_rewards,
+                             operator_factory, perception=envs.perception, objs_by_size=reads_size_rank(dialog),
+                             hearing=hearing or [])
+            ]  # fmt: skip
+        self.dialogs = self.dialog_batches[0]
         self.memory = DialogMemory(envs.n_envs, envs.world.n_viewpoints, envs.max_steps) if memory else None
-        for batch in self.dialog_batches:
-            batch.hearing.rngs = list(hearing or [])
 
     def observation(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """What the central agent sees of the envs' observations ``obs``: as they are, or with
@@ -193,9 +201,6 @@ class Coordinator:
             return outcome
         if self.dialog is None:
             raise RuntimeError("a dialog was requested but the method has no dialog agent")
-        if self.operator_factory is not None:
-            self._talk_in_sessions(robots, outcome, explore, progress)
-            return outcome
         self._play(robots, outcome, explore, progress, learn)
         return outcome
 
@@ -234,41 +239,6 @@ class Coordinator:
                     self.queues.push(r, batch.commands[r, : batch.n_commands[r]])
                 if batch.record:
                     outcome.results[r] = batch.result(r)
-
-    def _talk_in_sessions(self, robots: NDArray[np.int64], outcome: DialogOutcome,
-                          explore: bool, progress: float) -> None:  # fmt: skip
-        """The dialogs of ``robots`` with operators from ``operator_factory`` (any `Operator`,
-        e.g. logged people), one `DialogSession` each; nothing is learned from them."""
-        envs = self.envs
-        sessions = {
-            int(r): DialogSession(envs.house, envs.targets[int(envs.target_index[r])],
-                                  int(envs.poses[r]), self.operator, self.dialog_rewards,
-                                  self.operator_factory, perception=envs.perception,
-                                  objs_by_size=reads_size_rank(self.dialog),
-                                  rng=None if self.hearing is None else self.hearing[int(self.seeds[r])])  # fmt: skip
-            for r in robots
-        }
-        active = [int(r) for r in robots]
-        dialog = self.dialog
-        if dialog is None:
-            raise ConfigError("a dialog with a logged operator needs a dialog agent")
-        while active:
-            states = np.stack([sessions[r].observation() for r in active])
-            rows = np.array(active)
-            context = {"viewpoints": envs.poses[rows] // N_VIEWS,
-                       "turns": np.array([sessions[r].state.turn for r in active])}  # fmt: skip
-            acts = dialog.act(states, self.seeds[rows], explore, progress, context)
-            for r, a in zip(active, acts.tolist(), strict=True):
-                sessions[r].step(int(a))
-            active = [r for r in active if not sessions[r].done]
-        for r, session in sessions.items():
-            result = session.result()
-            outcome.success[r], outcome.turns[r] = result.success, result.turns
-            outcome.misled[r] = result.misled
-            outcome.repeats[r] = result.repeated_turns
-            if result.commands:
-                self.queues.push(r, result.commands)
-            outcome.results[r] = result
 
     def episodes_ended(self, done: NDArray[np.bool_]) -> None:
         """Forget the commands and trigger memory of robots whose episode ended."""

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -397,8 +397,20 @@ class PlayedTurn:
     done: NDArray[np.bool_]
 
 
+class LockstepRows(Protocol):
+    """What `play_lockstep` reads of a batch: a `DialogBatch`, or the sessions of operators that
+    are objects (`gvdn.dialog.session_batch.SessionBatch`)."""
+
+    vectors: NDArray[np.float32]
+    done: NDArray[np.bool_]
+
+    def context(self, rows: NDArray[np.int64]) -> dict[str, Any]: ...
+
+    def step(self, rows: NDArray[np.int64], actions: NDArray[np.int64]) -> NDArray[np.float64]: ...
+
+
 def play_lockstep(
-    parts: Sequence[tuple[DialogBatch, NDArray[np.int64], NDArray[np.int64]]],
+    parts: Sequence[tuple[LockstepRows, NDArray[np.int64], NDArray[np.int64]]],
     act: Callable[[NDArray[np.float32], NDArray[np.int64], dict[str, Any]], NDArray[np.int64]],
 ) -> list[PlayedTurn]:
     """The one batched dialog loop: the started dialogs of every ``(batch, rows, seeds)`` part
