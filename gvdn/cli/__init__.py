@@ -1,7 +1,16 @@
 """The ``gvdn`` command line: the one place that parses argv and configures logging.
 
-Every command is a module of this package with ``add_parser(subparsers)`` and ``run(args)``;
-a `GvdnError` becomes a one-line message on stderr and exit status 2.
+Each command has two modules. ``gvdn.cli.parsers.<name>`` holds its ``add_parser(subparsers)``:
+its options, help texts and argparse checks, importing argparse and light helpers only
+(`gvdn.cli.common`, `gvdn.cli.parsers.defaults`), since every ``gvdn`` call, ``--help``
+included, builds the whole parser. ``gvdn.cli.<name>_cmd`` holds its body, ``run(args)``, with
+its imports (torch, the trainer, ...) at the top. A parser names its body by a string,
+``set_defaults(run="gvdn.cli.<name>_cmd:run")`` (an action of ``gvdn data`` names
+``run_download`` or ``run_where``), and `main` imports that module only after parsing, so
+only the command that runs pays for its imports (tests/test_cli_imports.py checks that
+building the parser imports no torch, matplotlib, FastAPI nor the trainer).
+
+A `GvdnError` becomes a one-line message on stderr and exit status 2.
 """
 
 from __future__ import annotations
@@ -11,24 +20,34 @@ import importlib
 import logging
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 
+from gvdn import __version__
+from gvdn.cli.parsers import (
+    bench,
+    data,
+    demo,
+    dialog,
+    episodes,
+    evaluate,
+    houses,
+    operator,
+    perception,
+    plot,
+    reproduce,
+    train,
+)
 from gvdn.errors import GvdnError
 
-COMMANDS = (
-    "houses",
-    "perception",
-    "data",
-    "bench",
-    "dialog",
-    "operator",
-    "train",
-    "evaluate",
-    "episodes",
-    "reproduce",
-    "plot",
-    "demo",
-)
+PARSERS = (houses, perception, data, bench, dialog, operator, train, evaluate, episodes,
+           reproduce, plot, demo)  # fmt: skip
+"""the commands' parser modules, in the order ``gvdn --help`` lists them"""
+
+COMMANDS = tuple(p.__name__.rpartition(".")[2] for p in PARSERS)
+"""the commands' names"""
+
+Run = Callable[[argparse.Namespace], int | None]
+"""a command's body: the exit status (None: 0)"""
 
 
 class OneLineUsage(argparse.HelpFormatter):
@@ -36,20 +55,25 @@ class OneLineUsage(argparse.HelpFormatter):
     ``[options]`` (``--help`` lists them all). argparse's own lists every option and wraps it
     over several lines."""
 
-    def _format_usage(self, usage, actions, groups, prefix):  # type: ignore[no-untyped-def]
+    def _format_usage(
+        self,
+        usage: str | None,
+        actions: Iterable[argparse.Action],
+        groups: Iterable[argparse._MutuallyExclusiveGroup],
+        prefix: str | None,
+    ) -> str:
         if usage is not None:
             return super()._format_usage(usage, actions, groups, prefix)
-        shown = [a for a in actions if not a.option_strings or a.required]
+        every = list(actions)
+        shown = [a for a in every if not a.option_strings or a.required]
         text = super()._format_usage(None, shown, [], prefix).rstrip("\n")
-        if len(shown) < len(actions):
+        if len(shown) < len(every):
             text += " [options]"
         return " ".join(text.split()) + "\n\n"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
-    from gvdn import __version__
-
+    """The argument parser with every subcommand (light: see the module docstring)."""
     parser = argparse.ArgumentParser(
         prog="gvdn",
         formatter_class=OneLineUsage,
@@ -59,8 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"gvdn {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMANDS:
-        importlib.import_module(f"gvdn.cli.{name}_cmd").add_parser(sub)
+    for command in PARSERS:
+        command.add_parser(sub)
     _one_line_usage(parser)
     return parser
 
@@ -74,6 +98,13 @@ def _one_line_usage(parser: argparse.ArgumentParser) -> None:
                 _one_line_usage(child)
 
 
+def resolve(target: str) -> Run:
+    """The body a parser names, ``"gvdn.cli.train_cmd:run"``: its module is imported now."""
+    module, _, name = target.partition(":")
+    run: Run = getattr(importlib.import_module(module), name)
+    return run
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status."""
     parser = build_parser()
@@ -83,7 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     try:
-        return int(args.run(args) or 0)
+        return int(resolve(args.run)(args) or 0)
     except GvdnError as exc:
         message = " ".join(str(exc).split())  # one line, whatever the message held
         # a path from non-UTF-8 argv holds surrogates: escape them rather than fail to print

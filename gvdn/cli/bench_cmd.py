@@ -3,7 +3,7 @@
 Each measurement is one function returning a JSON-ready dict section (`_navigation` today);
 `run` pins the process to one core, collects the sections and prints them. A further
 measurement (e.g. training throughput behind ``--train``) is one more option, one more section
-function and one more table printer.
+function and one more table printer. Options: `gvdn.cli.parsers.bench`.
 """
 
 from __future__ import annotations
@@ -12,83 +12,16 @@ import argparse
 import sys
 from typing import Any
 
-from gvdn.cli.common import add_data_dir, int_in, print_json
+from gvdn.cli.common import print_json
+from gvdn.envs.step_throughput import DEFAULT_HOUSE, navigation_benchmark, pin_to_one_core
+from gvdn.errors import ConfigError
+from gvdn.experiments.methods import METHODS
+from gvdn.experiments.train_throughput import DEFAULT_TRAIN_HOUSE, training_benchmark
 from gvdn.provenance import with_commit
-
-
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register the command."""
-    from gvdn.envs.step_throughput import DEFAULT_HOUSE, DEFAULT_N_ENVS, DEFAULT_SECONDS
-
-    p = sub.add_parser(
-        "bench",
-        help="measure navigation throughput (steps per second)",
-        description="Navigation throughput on one core: one env through gymnasium.make "
-        "(random actions, resets included) and BatchedNavigation with 1, 64, 1024 and 65536 "
-        "envs (pose transitions with noise, rewards, done flags and resets; and the same with "
-        "the observation features gathered). The process pins itself to one CPU.",
-    )
-    p.add_argument(
-        "--house",
-        help=f"house name or scan id (default {DEFAULT_HOUSE}; house-I with --train)",
-    )
-    p.add_argument(
-        "--seconds",
-        type=_positive_float,
-        default=DEFAULT_SECONDS,
-        help=f"duration of each measurement in seconds (default {DEFAULT_SECONDS})",
-    )
-    p.add_argument(
-        "--n-envs",
-        type=int_in(1, 1024),
-        nargs="+",
-        default=list(DEFAULT_N_ENVS),
-        metavar="N",
-        help=f"batch sizes (default {' '.join(map(str, DEFAULT_N_ENVS))})",
-    )
-    p.add_argument(
-        "--train",
-        action="store_true",
-        help="measure training frames/s per method instead (default house house-I)",
-    )
-    p.add_argument(
-        "--frames",
-        type=int_in(1, 10**12),
-        default=100_000,
-        help="with --train: frames trained per method (default 100000)",
-    )
-    p.add_argument(
-        "--methods", nargs="+", metavar="M", help="with --train: methods (default all six)"
-    )
-    p.add_argument(
-        "--seeds",
-        type=int_in(1, 1000),
-        default=1,
-        help="with --train: also train this many seeds as one seed group right after each single "
-        "seed, and report group_frames_per_s (frames summed over the seeds) and the ratio",
-    )
-    p.add_argument(
-        "--limit",
-        action="store_true",
-        help="with --train: also time the core's float32 GEMM rate at each update's shapes (before "
-        "and after each run) and report frames/s as a share of the limit the update arithmetic "
-        "implies (the formula is printed)",
-    )
-    add_data_dir(p)
-    p.add_argument(
-        "--json",
-        action="store_true",
-        help='print {"house", "single_env_steps_per_s", "batched": [{"n_envs", "steps_per_s", '
-        '"with_features_steps_per_s"}], "commit"} as JSON (with --train, the training figures '
-        'and "commit")',
-    )
-    p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Measure and print."""
-    from gvdn.envs.step_throughput import pin_to_one_core
-
     pin_to_one_core()
     if args.train:
         result = _training(args)
@@ -104,10 +37,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _training(args: argparse.Namespace) -> dict[str, Any]:
     """The training section: frames/s of each method's training loop."""
-    from gvdn.errors import ConfigError
-    from gvdn.experiments.methods import METHODS
-    from gvdn.experiments.train_throughput import DEFAULT_TRAIN_HOUSE, training_benchmark
-
     unknown = [m for m in args.methods or () if m not in METHODS]
     if unknown:
         raise ConfigError(f"unknown method {unknown[0]!r}: use {', '.join(METHODS)}")
@@ -159,8 +88,6 @@ def _share(value: float | None) -> str:
 
 def _navigation(args: argparse.Namespace) -> dict[str, Any]:
     """The navigation section (the whole ``--json`` document without ``--train``)."""
-    from gvdn.envs.step_throughput import DEFAULT_HOUSE, navigation_benchmark
-
     return navigation_benchmark(
         args.house or DEFAULT_HOUSE, args.seconds, args.n_envs, args.data_dir, progress=_progress
     )
@@ -186,14 +113,3 @@ def navigation_table(result: dict[str, Any]) -> str:
         with_features = "-" if features is None else f"{features:,.0f}"
         lines.append(f"{label:<{width}}  {plain:>14,.0f}  {with_features:>14}")
     return "\n".join(lines)
-
-
-def _positive_float(text: str) -> float:
-    """argparse type: a number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {value}")
-    return value

@@ -1,4 +1,9 @@
-"""Options and helpers shared by several commands."""
+"""Options and helpers shared by several commands.
+
+The parsers (`gvdn.cli.parsers`) import this module, so it stays light: argparse, the json and
+math modules and the light `gvdn.world.loaders` and `gvdn.dialog.operator`, nothing that
+imports torch or the training code (tests/test_cli_imports.py).
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
+from gvdn.dialog.operator import MODES, PERSON, PERSON_NOISE
 from gvdn.world.loaders import HOUSE_SCANS
 
 
@@ -189,8 +195,6 @@ def add_tcbot_options(parser: Any) -> None:
 
 def add_operator_option(parser: Any, purpose: str) -> None:
     """``--operator simulated|person`` (docs/dialog.md §11)."""
-    from gvdn.dialog.operator import MODES, PERSON_NOISE
-
     parser.add_argument("--operator", choices=MODES, metavar="|".join(MODES),
                         help=f"{purpose}: the paper's simulated operator (no noise), or a person-like one that "
                         "answers a repeated sentence with you_just_said and mishears objects and acts "
@@ -201,8 +205,6 @@ def operator_overrides(args: Any) -> dict[str, Any]:
     """The ``[operator]`` fields of ``--operator`` (simulated: the paper's, no noise; person:
     TC-Bot's noise, `PERSON_NOISE`) and of ``--slot-error``/``--intent-error`` where the parser
     has them (they win)."""
-    from gvdn.dialog.operator import PERSON, PERSON_NOISE
-
     out: dict[str, Any] = {}
     mode = getattr(args, "operator", None)
     if mode is not None:  # the paper's operator hears exactly; a person mishears

@@ -19,6 +19,8 @@ Two modes:
 
 What the robot lists (and informs, in the script) is what ``--perception`` sees
 (line-of-sight by default, or annotated: REVERIE's boxes only).
+
+Options: `gvdn.cli.parsers.dialog`.
 """
 
 from __future__ import annotations
@@ -26,83 +28,31 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable
-from typing import TYPE_CHECKING, TextIO
+from typing import TextIO
 
 import numpy as np
 
-from gvdn.cli.common import (
-    add_data_dir,
-    add_perception,
-    add_tcbot_options,
-    int_in,
-    positive_int,
-    print_json,
-    seed,
-    tcbot_overrides,
-)
+from gvdn.cli.common import print_json, tcbot_overrides
+from gvdn.dialog.nlg import render, render_transcript
+from gvdn.dialog.rule_policy import RuleDialogPolicy
+from gvdn.dialog.session import DialogResult, DialogSession, run_dialog
+from gvdn.dialog.state import visible_categories
+from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
-
-if TYPE_CHECKING:
-    from gvdn.dialog.session import DialogResult
-    from gvdn.world.house import House
-    from gvdn.world.perception import Perception
-    from gvdn.world.task import Target
+from gvdn.experiments.config import build_config, perception_override
+from gvdn.experiments.dialog_alone import train_dialog_alone
+from gvdn.provenance import with_commit
+from gvdn.world.house import N_ELEVATIONS, N_HEADINGS, House
+from gvdn.world.navigation import pose_index, pose_parts
+from gvdn.world.perception import Perception, make_perception
+from gvdn.world.task import Target, choose_targets, draw_start, make_target
 
 QUIT_WORDS = ("quit", "exit", "q")
 MENU_WORDS = ("menu", "help", "?")
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register the command."""
-    p = sub.add_parser(
-        "dialog",
-        help="play one dialog with the simulated operator (rule-based or typed by you)",
-        description="Play one dialog between the robot and the simulated remote operator and "
-        "print it in natural language. Without --interactive the robot follows the rule-based "
-        "dialog script; with it you choose the robot's dialog acts yourself.",
-    )
-    p.add_argument(
-        "--house",
-        default="house-I",
-        help="house-I, house-II, a scan id or procedural-<seed> (default: house-I)",
-    )
-    p.add_argument(
-        "--pose",
-        metavar="VIEWPOINT,H,E",
-        help="robot pose: viewpoint id (or a unique prefix), heading 0..11, elevation 0..2 "
-        "(default: drawn at random; `gvdn houses --house H --viewpoints` lists the viewpoints)",
-    )
-    p.add_argument("--target", metavar="CATEGORY",
-                   help="target object category, e.g. fireplace (default: one of the house's targets, drawn)")
-    p.add_argument(
-        "--interactive", action="store_true", help="type the robot's dialog acts yourself"
-    )
-    p.add_argument(
-        "--seed", type=seed, default=None,
-        help="seed of the drawn start and target (without --pose / --target); with --train the run "
-        "seed (default 0)",
-    )
-    train = p.add_argument_group("training the dialog agent alone (--train)")
-    train.add_argument("--train", action="store_true",
-                       help="train the dialog DQN on gvdn/Dialog-v0, then probe every viewpoint")
-    train.add_argument("--turns", type=int_in(1, 10**12), default=100_000,
-                       help="dialog turns to train (default 100000)")
-    train.add_argument("--config", metavar="FILE",
-                       help="a TOML config: its [dialog_dqn], [operator], [dialog_rewards], [task]")
-    train.add_argument("--probe-every", type=positive_int, metavar="TURNS",
-                       help="also probe every this many turns (a 'probes' list)")
-    add_tcbot_options(train)
-    train.add_argument("--json", action="store_true", help="print the result as JSON")
-    add_perception(p, "what the robot lists and informs")
-    add_data_dir(p)
-    p.set_defaults(run=run)
-
-
 def run(args: argparse.Namespace) -> int:
     """Play the dialog (see the module docstring)."""
-    from gvdn.envs.setup import resolve_house
-    from gvdn.world.perception import make_perception
-
     perception = make_perception(args.perception)
     house = resolve_house(args.house, args.data_dir)
     if args.train:
@@ -111,8 +61,6 @@ def run(args: argparse.Namespace) -> int:
     target = _target(house, args.target, rng)
     pose = parse_pose(house, args.pose) if args.pose else _random_start(house, target, rng)
     if not args.interactive and not (args.pose and args.target):
-        from gvdn.world.navigation import pose_parts
-
         v, h, e = pose_parts(pose)
         how = f"seed {args.seed}" if args.seed is not None else "at random; --seed S repeats a draw"
         print(f"drawn ({how}): --target {target.category!r} --pose "
@@ -128,9 +76,6 @@ def run(args: argparse.Namespace) -> int:
 
 def train(args: argparse.Namespace, house: House) -> int:
     """``--train``: the dialog DQN on gvdn/Dialog-v0 alone, then the probe (module docstring)."""
-    from gvdn.experiments.config import build_config, perception_override
-    from gvdn.experiments.dialog_alone import train_dialog_alone
-
     if args.interactive:
         raise ConfigError("--train and --interactive exclude each other")
     config = build_config(args.config, seed=0 if args.seed is None else args.seed,
@@ -139,8 +84,6 @@ def train(args: argparse.Namespace, house: House) -> int:
     at = tuple(range(every, args.turns + 1, every)) if every else ()
     result = train_dialog_alone(house, config, args.turns, probe_at=at)
     if args.json:
-        from gvdn.provenance import with_commit
-
         print_json(with_commit(result))
         return 0
     print(f"{house.name}: dialog DQN trained alone for {args.turns} turns ({result['dialogs']} dialogs), "
@@ -158,9 +101,6 @@ def train(args: argparse.Namespace, house: House) -> int:
 
 def parse_pose(house: House, text: str) -> int:
     """``VIEWPOINT,H,E`` → pose integer; the viewpoint may be a unique prefix of its id."""
-    from gvdn.world.house import N_ELEVATIONS, N_HEADINGS
-    from gvdn.world.navigation import pose_index
-
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != 3 or not all(parts):
         raise ConfigError(f"--pose must be VIEWPOINT,HEADING,ELEVATION, got {text!r}")
@@ -189,8 +129,6 @@ def _viewpoint(house: House, text: str) -> int:
 
 
 def _target(house: House, category: str | None, rng: np.random.Generator) -> Target:
-    from gvdn.world.task import choose_targets, make_target
-
     targets = choose_targets(house)
     if category is None:
         return targets[int(rng.integers(len(targets)))]
@@ -205,8 +143,6 @@ def _target(house: House, category: str | None, rng: np.random.Generator) -> Tar
 
 
 def _random_start(house: House, target: Target, rng: np.random.Generator) -> int:
-    from gvdn.world.task import draw_start
-
     return draw_start(target, rng, house.name)
 
 
@@ -217,10 +153,6 @@ def describe_start(
     house: House, target: Target, pose: int, perception: Perception | str | None = None
 ) -> str:
     """Where the robot stands and what it sees (not its room: the operator must find that)."""
-    from gvdn.dialog.state import visible_categories
-    from gvdn.world.navigation import pose_parts
-    from gvdn.world.perception import make_perception
-
     v, h, e = pose_parts(pose)
     perception = make_perception(perception)
     seen = visible_categories(house, v, perception)
@@ -270,10 +202,6 @@ def play(
     perception: Perception | str | None = None,
 ) -> int:
     """The rule-based dialog from a pose, printed."""
-    from gvdn.dialog.nlg import render_transcript
-    from gvdn.dialog.rule_policy import RuleDialogPolicy
-    from gvdn.dialog.session import run_dialog
-
     result = run_dialog(house, target, pose, RuleDialogPolicy(), perception=perception)
     out.write(describe_start(house, target, pose, perception) + "\n\n")
     out.write(render_transcript(result.transcript) + "\n\n")
@@ -322,9 +250,6 @@ def interactive(
     perception: Perception | str | None = None,
 ) -> int:
     """A person plays the robot: one typed act per turn until the dialog ends or they quit."""
-    from gvdn.dialog.nlg import render
-    from gvdn.dialog.session import DialogSession
-
     session = DialogSession(house, target, pose, perception=perception)
     names = session.action_names
     say = _writer(out)

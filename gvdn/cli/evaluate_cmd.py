@@ -1,58 +1,31 @@
-"""``gvdn evaluate``: re-evaluate a run's saved checkpoint."""
+"""``gvdn evaluate``: re-evaluate a run's saved checkpoint (or score a scripted baseline).
+
+Options: `gvdn.cli.parsers.evaluate`.
+"""
 
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
+from dataclasses import replace
+from typing import Any
 
-from gvdn.cli.common import add_operator_option, int_in, positive_int, print_json, seed
+from gvdn.benchmark import read_episodes
+from gvdn.benchmark.baselines import baseline_record, score_baseline
+from gvdn.benchmark.run_policy import evaluate_run
+from gvdn.cli.common import operator_overrides, print_json
+from gvdn.dialog.operator_log import read_log
+from gvdn.dialog.replayed_operator import ReplayOperators
+from gvdn.errors import ConfigError
+from gvdn.experiments.config import ExperimentConfig
+from gvdn.experiments.evaluation import EvalResult
+from gvdn.experiments.metrics import total_cost, wilson_interval
+from gvdn.experiments.policies import Policy, load_policy
 from gvdn.provenance import source_commit
-
-if TYPE_CHECKING:
-    from gvdn.dialog.replayed_operator import ReplayOperators
-    from gvdn.experiments.evaluation import EvalResult
-    from gvdn.experiments.policies import Policy
-
-
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register the command."""
-    p = sub.add_parser(
-        "evaluate",
-        help="re-evaluate a saved checkpoint",
-        description="Load DIR/checkpoint.pt (or a published DIR/policy.pt) and evaluate the "
-        "greedy policy (noise on) on the run's fixed evaluation episodes, on N freshly seeded "
-        "ones, or on the episodes of a benchmark file (gvdn episodes; gvdn/benchmark/episodes/); "
-        "print success with a 95 %% Wilson interval and SPL, navigation error and oracle success "
-        "(docs/navigation.md §9); --json prints {\"episodes\": [...], \"summary\": {...}}.",
-    )
-    p.add_argument("run_dir", metavar="DIR", nargs="?", help="a run directory written by gvdn train")
-    p.add_argument("--baseline", metavar="NAME", help="a scripted baseline instead of a run: random, "
-                   "ask-new-viewpoint or oracle-dialog (gvdn.benchmark.baselines), on --house "
-                   "(a named set such as r2r-val-unseen plays its committed episodes)")
-    p.add_argument("--seeds", type=positive_int, default=3, help="with --baseline: seeds 0..N-1 (default 3)")
-    p.add_argument("--episodes", type=_episodes, metavar="N|FILE",
-                   help="N fresh episodes, or an episode file (default: the run's own episodes)")
-    p.add_argument("--house", metavar="H[,H...]",
-                   help="evaluate on these houses instead of the run's (houses it never saw: "
-                   "the run's features must have a fixed size)")  # fmt: skip
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.add_argument(
-        "--operator-log",
-        metavar="FILE",
-        help="replay the human operators logged by `gvdn operator` as the operator "
-        "(docs/operator.md, 'Replay'); the simulated operator answers what the log cannot",
-    )
-    p.add_argument("--replay-seed", type=seed, default=0, help="seed of the replay's draws")
-    add_operator_option(p, "who answers the robot (default: the operator the run trained with)")
-    p.set_defaults(run=run)
+from gvdn.world.house_sets import expand_houses
 
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate."""
-    from gvdn.errors import ConfigError
-    from gvdn.experiments.metrics import total_cost, wilson_interval
-    from gvdn.experiments.policies import load_policy
-
     if (args.run_dir is None) == (args.baseline is None):
         raise ConfigError("give a run directory or --baseline NAME")
     if args.baseline is not None:
@@ -63,9 +36,6 @@ def run(args: argparse.Namespace) -> int:
     if isinstance(args.episodes, str):
         return _benchmark(args, policy, replay)
     if args.house:
-        from gvdn.errors import ConfigError
-        from gvdn.world.house_sets import expand_houses
-
         if replay is not None:
             raise ConfigError("--operator-log replays the run's own house; drop --house")
         houses = expand_houses(args.house)
@@ -76,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     n = len(result.success)
     k = int(result.success.sum())
     low, high = wilson_interval(k, n)
-    summary = {
+    summary: dict[str, Any] = {
         "run": str(args.run_dir),
         "method": policy.config.method,
         "house": ",".join(houses),
@@ -121,11 +91,6 @@ def run(args: argparse.Namespace) -> int:
 def _answer_with(policy: Policy, args: argparse.Namespace) -> None:
     """``--operator``: the run's agents face that operator (its mode and, for ``person``,
     TC-Bot's noise); the run's vocabulary stays, since its dialog agent was built on it."""
-    from dataclasses import replace
-
-    from gvdn.cli.common import operator_overrides
-    from gvdn.errors import ConfigError
-
     fields = operator_overrides(args)
     if not fields:
         return
@@ -145,12 +110,6 @@ def _dialog_words(summary: dict[str, float]) -> str:
 
 def _baseline(args: argparse.Namespace) -> int:
     """``--baseline NAME``: a scripted policy on ``--house`` by the evaluation path of runs."""
-    from gvdn.benchmark.baselines import baseline_record, score_baseline
-    from gvdn.cli.common import operator_overrides
-    from gvdn.errors import ConfigError
-    from gvdn.experiments.metrics import wilson_interval
-    from gvdn.world.house_sets import expand_houses
-
     if not args.house:
         raise ConfigError("--baseline needs --house (a house, houses joined by commas, or a set: r2r-val-unseen)")
     if args.operator_log or isinstance(args.episodes, str):
@@ -158,10 +117,6 @@ def _baseline(args: argparse.Namespace) -> int:
     config = None
     fields = operator_overrides(args)
     if fields:  # --operator person: the script faces the person-like operator
-        from dataclasses import replace
-
-        from gvdn.experiments.config import ExperimentConfig
-
         config = ExperimentConfig()
         config = replace(config, operator=replace(config.operator, **fields))
     result = score_baseline(args.baseline, args.house, seeds=range(args.seeds), episodes=args.episodes,
@@ -187,10 +142,6 @@ def _replay(args: argparse.Namespace, policy: Policy) -> ReplayOperators | None:
     """The replay operator factory of ``--operator-log`` (None without it)."""
     if args.operator_log is None:
         return None
-    from gvdn.dialog.operator_log import read_log
-    from gvdn.dialog.replayed_operator import ReplayOperators
-    from gvdn.errors import ConfigError
-
     config = policy.config
     if config.spec.dialog == "none":
         raise ConfigError(f"--operator-log: {args.run_dir} is a {config.method} run; it never asks")
@@ -204,20 +155,9 @@ def _replay(args: argparse.Namespace, policy: Policy) -> ReplayOperators | None:
     return replay
 
 
-def _episodes(text: str) -> int | str:
-    """``--episodes``: a whole number of fresh episodes, or an episode file's path."""
-    if text.strip().isdigit():
-        from gvdn.experiments.config import MAX_EVAL_EPISODES
-
-        return int_in(1, MAX_EVAL_EPISODES)(text)
-    return text
-
-
 def _records(result: EvalResult) -> list[dict[str, object]]:
     """One record per episode of an `EvalResult` (the fields of `gvdn.benchmark.EpisodeRecord`
     but the noise seed: these episodes share the evaluation's noise stream)."""
-    from gvdn.experiments.metrics import total_cost
-
     r = result
     cost = total_cost(r.nav_steps, r.dialog_turns)
     nav = r.navigation
@@ -233,10 +173,6 @@ def _records(result: EvalResult) -> list[dict[str, object]]:
 
 def _benchmark(args: argparse.Namespace, policy: Policy, replay: object) -> int:
     """``--episodes FILE``: the run's agents on a benchmark file (`gvdn.benchmark.run_policy`)."""
-    from gvdn.benchmark import read_episodes
-    from gvdn.benchmark.run_policy import evaluate_run
-    from gvdn.errors import ConfigError
-
     if replay is not None or args.house:
         raise ConfigError("--episodes FILE fixes the house and the operator: drop --house and --operator-log")
     episodes = read_episodes(args.episodes)

@@ -1,58 +1,21 @@
-"""``gvdn houses``: the houses' statistics."""
+"""``gvdn houses``: the houses' statistics. Options: `gvdn.cli.parsers.houses`."""
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
 
-from gvdn.cli.common import add_data_dir, add_houses, houses_of, print_json
-
-
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register the command."""
-    p = sub.add_parser(
-        "houses",
-        help="print the houses' statistics",
-        description="Viewpoints, floors, rooms (labels and viewpoints), objects, categories, "
-        "targets with their target poses, mean optimal start distance and graph diameter, "
-        "for house-I and house-II, any scan (--house SCAN) or all 90 scans (--all); and, but "
-        "for --all, per perception mode what the robot sees and how the rule-based dialog does "
-        "with it (the counts of `gvdn perception`).",
-    )
-    add_houses(p)
-    p.add_argument(
-        "--all",
-        action="store_true",
-        help="every one of the 90 Matterport3D scans (text: one line per scan)",
-    )
-    p.add_argument(
-        "--viewpoints",
-        action="store_true",
-        help="list each viewpoint of the house(s): id, floor, room, neighbours and a pose to "
-        "give `gvdn dialog --pose`",
-    )
-    p.add_argument(
-        "--vocabulary",
-        action="store_true",
-        help="the dialog vocabulary of the house(s) (or --all): the labels kept as objects a "
-        "person can place and those left out, with why (docs/dialog.md §11)",
-    )
-    add_data_dir(p)
-    p.add_argument("--json", action="store_true", help='print {"houses": [...]} as JSON')
-    p.add_argument(
-        "--no-verify",
-        action="store_true",
-        help="skip the sha256 check of the files against the manifest (for data edited on purpose)",
-    )
-    p.set_defaults(run=run)
+from gvdn.cli.common import houses_of, print_json
+from gvdn.dialog.rbd_stats import perception_summary
+from gvdn.dialog.vocabulary import excluded_because, house_vocabulary
+from gvdn.errors import ConfigError
+from gvdn.world.house_stats import house_summary
+from gvdn.world.loaders import load_houses
+from gvdn.world.perception import MODES
 
 
 def run(args: argparse.Namespace) -> int:
     """Print the statistics."""
-    from gvdn.errors import ConfigError
-    from gvdn.world.house_stats import house_summary
-    from gvdn.world.loaders import load_houses
-
     if args.all and args.houses:
         raise ConfigError("give either --all or --house, not both")
     if args.all and args.viewpoints:
@@ -81,8 +44,6 @@ def run(args: argparse.Namespace) -> int:
 
 def vocabulary_list(house: Any) -> dict[str, Any]:
     """A house's dialog vocabulary (the objects rule) and the labels it leaves out, with why."""
-    from gvdn.dialog.vocabulary import excluded_because, house_vocabulary
-
     return {"house": house.name, "scan": house.scan, "labels": len(house.vocabulary),
             "vocabulary": list(house_vocabulary(house)),
             "left_out": {c: why for c in house.vocabulary if (why := excluded_because(c))}}  # fmt: skip
@@ -151,9 +112,6 @@ def _table(summaries: list[dict[str, Any]]) -> str:
 
 def _perception(house: Any) -> dict[str, Any]:
     """Per perception mode: what is seen and the rule-based dialog's figures."""
-    from gvdn.dialog.rbd_stats import perception_summary
-    from gvdn.world.perception import MODES
-
     return {mode: perception_summary(house, mode) for mode in MODES}
 
 

@@ -12,6 +12,8 @@
   the house's first target): ``{"viewpoints", "success", "script_success", "script_misled"}``,
   where the best dialog possible succeeds and where the RBD script succeeds and misleads
   (`gvdn.dialog.ceiling`, docs/dialog.md §10).
+
+Options: `gvdn.cli.parsers.perception`.
 """
 
 from __future__ import annotations
@@ -19,35 +21,16 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from gvdn.cli.common import add_data_dir, add_perception, print_json
-
-
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register the command."""
-    p = sub.add_parser(
-        "perception",
-        help="what the robot sees in a house, per perception mode",
-        description="Without --json: a table of both perception modes side by side (named "
-        "objects seen, (viewpoint, object) pairs, pairs in another room than the viewpoint, "
-        "viewpoints that see nothing, rule-based dialog success and wrong-room rate). With "
-        "--json: every sighting (viewpoint, view 0..35, object, category, box [x, y, w, h] in "
-        "the 640x480 image, distance in metres, source annotated or line-of-sight) under "
-        "--perception.",
-    )
-    p.add_argument(
-        "--house", required=True, help="house-I, house-II, a scan id or procedural-<seed>"
-    )
-    add_perception(p, "with --json")
-    p.add_argument("--json", action="store_true", help="print every sighting as JSON")
-    add_data_dir(p)
-    p.set_defaults(run=run)
+from gvdn.cli.common import print_json
+from gvdn.dialog.ceiling import ceiling_summary
+from gvdn.dialog.rbd_stats import perception_summary
+from gvdn.envs.setup import resolve_house
+from gvdn.world.perception import MODES, make_perception, sightings
+from gvdn.world.task import choose_targets
 
 
 def run(args: argparse.Namespace) -> int:
     """Print the table or the sightings."""
-    from gvdn.envs.setup import resolve_house
-    from gvdn.world.perception import make_perception
-
     perception = make_perception(args.perception)
     house = resolve_house(args.house, args.data_dir)
     if args.json:
@@ -59,10 +42,6 @@ def run(args: argparse.Namespace) -> int:
 
 def sightings_document(house: Any, perception: Any) -> dict[str, Any]:
     """The ``--json`` document."""
-    from gvdn.dialog.ceiling import ceiling_summary
-    from gvdn.world.perception import sightings
-    from gvdn.world.task import choose_targets
-
     seen = sightings(house, perception)
     return {
         "house": house.name,
@@ -86,9 +65,6 @@ ROWS = (
 
 def comparison_table(house: Any) -> str:
     """Both modes side by side."""
-    from gvdn.dialog.rbd_stats import perception_summary
-    from gvdn.world.perception import MODES
-
     columns = {mode: perception_summary(house, mode) for mode in MODES}
     named = next(iter(columns.values()))["named_objects"]
     width = max(len(label) for label, _, _ in ROWS) + 2

@@ -1,41 +1,21 @@
-"""``gvdn plot``: redraw every figure and RESULTS.md of one or more grids from their run files."""
+"""``gvdn plot``: redraw every figure and RESULTS.md of one or more grids from their run files.
+
+Options: `gvdn.cli.parsers.plot`.
+"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register the command."""
-    p = sub.add_parser(
-        "plot",
-        help="redraw the figures and RESULTS.md of grids of runs",
-        description="Read the runs' metrics.csv, config.toml and dialogs.json files and draw "
-        "Fig. 2 "
-        "(success rate), Fig. 4 (successful dialogs), Figs. 5-6 (total cost), dialogs per episode, "
-        "dialog turns, dialogs that name a wrong room and the final-success table as PNG and PDF "
-        "into OUT/figures/ (OUT/figures/<world>/ per world), then write OUT/RESULTS.md. Each PATH "
-        "is a grid directory (gvdn reproduce --out: run directories <method>__<house>__<seed> "
-        "beside reproduce.json) or a results tree (runs under PATH/runs/<world>/, as docs/results/ "
-        "commits them). A world is the runs' perception and features, from their config.toml. "
-        "Several PATHs make one report covering every world (give --out or --publish). With "
-        "--publish TREE, each grid's evidence (each run's metrics.csv, config.toml and "
-        "dialogs.json, and reproduce.json; no checkpoints) is copied into TREE/runs/<world>/ "
-        "and the report drawn there; each grid must hold one world.",
-    )
-    p.add_argument("paths", nargs="+", metavar="PATH", help="grid directories or results trees")
-    p.add_argument("--out", metavar="DIR", help="where figures/ and RESULTS.md go (default PATH)")
-    p.add_argument("--publish", metavar="TREE", help="copy the evidence into TREE and draw there")
-    p.set_defaults(run=run)
+from gvdn.errors import ConfigError
+from gvdn.experiments.evidence import publish
+from gvdn.experiments.locks import directory_lock
+from gvdn.experiments.report import REPORT_FILE, draw, load
 
 
 def run(args: argparse.Namespace) -> int:
     """Plot and report."""
-    from gvdn.errors import ConfigError
-    from gvdn.experiments.evidence import publish
-    from gvdn.experiments.report import REPORT_FILE, draw, load
-
     paths = [Path(p) for p in args.paths]
     for path in paths:
         if not path.is_dir():
@@ -47,8 +27,6 @@ def run(args: argparse.Namespace) -> int:
             "several grids make one report: say where it goes (--out DIR or --publish TREE)"
         )
     if args.publish:
-        from gvdn.experiments.locks import directory_lock
-
         out = Path(args.publish)
         with directory_lock(out, "publishing"):  # two publishers would mix their copies
             figures = publish(paths, out)

@@ -1,4 +1,7 @@
-"""``gvdn reproduce``: run the paper's grid (or a quick one), then draw the figures and RESULTS.md."""
+"""``gvdn reproduce``: run the paper's grid (or a quick one), then draw the figures and RESULTS.md.
+
+Options: `gvdn.cli.parsers.reproduce`.
+"""
 
 from __future__ import annotations
 
@@ -12,80 +15,38 @@ import time
 from pathlib import Path
 from typing import Any
 
-from gvdn.cli.common import (
-    add_data_dir,
-    add_perception,
-    int_in,
-    seed_list,
-    seed_text,
+import torch
+from tqdm import tqdm
+
+from gvdn.cli.common import seed_text
+from gvdn.errors import ConfigError
+from gvdn.experiments.cross_house import (
+    BASELINES_FILE,
+    DEFAULT_FILE,
+    EXPERIMENT,
+    EXPERIMENT_FILE,
+    UNSEEN_FILE,
+    load_spec,
+    write_baselines,
+    write_unseen,
 )
-
-
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register the command."""
-    from gvdn.experiments.config import MAX_EVAL_EPISODES, MAX_FRAMES
-    from gvdn.experiments.grid import (
-        BACKENDS,
-        PAPER_FRAMES,
-        QUICK_EVAL_EPISODES,
-        QUICK_EVAL_EVERY,
-        QUICK_FRAMES,
-    )
-    from gvdn.experiments.methods import METHODS
-
-    p = sub.add_parser(
-        "reproduce",
-        help="run the paper's experiment grid, then plot and write RESULTS.md",
-        description="Train every method × house × seed of the paper's grid (6 methods × house-I, "
-        f"house-II × seeds 0 1 2 × {PAPER_FRAMES:,} frames) into OUT/<method>__<house>__<seed>/, "
-        "the seeds of a method and house as one seed group in one process, "
-        "skipping complete runs and resuming interrupted ones, then draw the figures into "
-        "OUT/figures/ and write OUT/RESULTS.md. The command line and wall time go to "
-        "OUT/reproduce.json. Exit status 1 if a run failed (the others still run).",
-    )
-    p.add_argument("--out", metavar="DIR",
-                   help="grid directory (default runs/reproduce, or runs/reproduce-quick with --quick)")  # fmt: skip
-    p.add_argument("--experiment", metavar="NAME|FILE",
-                   help="another experiment than the paper's grid: cross-house (configs/cross-house.toml: "
-                   "train on train-split scans, test on val-split scans) or a TOML file of that form")  # fmt: skip
-    p.add_argument("--quick", action="store_true",
-                   help=f"a first look in a few minutes: seeds 0 1, {QUICK_FRAMES:,} frames, evaluation "
-                   f"every {QUICK_EVAL_EVERY:,} frames on {QUICK_EVAL_EPISODES} episodes")  # fmt: skip
-    p.add_argument("--methods", nargs="+", type=_method, metavar="METHOD",
-                   help=f"methods (default all: {' '.join(METHODS)}; ours: e.g. gvdn-a+memory)")  # fmt: skip
-    p.add_argument("--houses", nargs="+", metavar="HOUSE",
-                   help="houses: house-I, house-II, a scan id or procedural-<seed>[-FxRxV] (default house-I house-II)")  # fmt: skip
-    p.add_argument("--seeds", type=seed_list, metavar="SEEDS",
-                   help="N (seeds 0..N-1), A-B or A,B,C (default 3; --quick 2); the seeds of each "
-                   "method and house train together as one seed group")  # fmt: skip
-    p.add_argument("--frames", type=int_in(1, MAX_FRAMES), help="frames per run (overrides --quick's too)")
-    p.add_argument("--eval-every", type=int_in(1, MAX_FRAMES), help="frames between evaluations (default 5000)")
-    p.add_argument("--eval-episodes", type=int_in(1, MAX_EVAL_EPISODES), help="episodes per evaluation (default 100; --quick 50)")
-    p.add_argument("--config", metavar="FILE", help="a TOML config applied to every run before the grid's settings")
-    add_perception(p, "every run's features and dialogs; default: the config's, line-of-sight")
-    p.add_argument("--backend", choices=BACKENDS, default="local",
-                   help="local: a process pool on this machine (default); ray: one Ray task per run")  # fmt: skip
-    p.add_argument("--address", metavar="ADDR",
-                   help="Ray cluster address (e.g. auto or ray://host:10001); default: a local Ray instance")  # fmt: skip
-    p.add_argument("--workers", type=int_in(1, 1024),
-                   help="parallel runs (local) or CPUs of the local Ray instance (default: the cores)")  # fmt: skip
-    p.add_argument("--no-progress", action="store_true", help="no progress bar (per-run lines still print)")
-    add_data_dir(p)
-    p.set_defaults(run=run)
+from gvdn.experiments.grid import (
+    GridSpec,
+    check_backend,
+    check_houses,
+    default_workers,
+    paper_grid,
+    plan_grid,
+    quick_grid,
+    run_grid,
+)
+from gvdn.experiments.report import draw, load_runs, read_invocations
+from gvdn.experiments.storage import atomic_write_text
+from gvdn.provenance import source_commit
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the grid, plot, report."""
-    from gvdn.errors import ConfigError
-    from gvdn.experiments.grid import (
-        check_backend,
-        check_houses,
-        paper_grid,
-        plan_grid,
-        quick_grid,
-        run_grid,
-    )
-
     if args.address and args.backend != "ray":
         raise ConfigError("--address needs --backend ray")
     check_backend(args.backend, args.address)
@@ -130,9 +91,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _experiment(args: argparse.Namespace) -> Any:
     """The cross-house spec of ``--experiment`` (None for the paper's grid)."""
-    from gvdn.errors import ConfigError
-    from gvdn.experiments.cross_house import DEFAULT_FILE, EXPERIMENT, load_spec
-
     if args.experiment is None:
         return None
     if args.experiment == EXPERIMENT:
@@ -149,8 +107,6 @@ def _experiment(args: argparse.Namespace) -> Any:
 
 def experiment_grid(experiment: Any, args: argparse.Namespace) -> Any:
     """The grid of a cross-house experiment: every method and seed on the train houses."""
-    from gvdn.experiments.grid import GridSpec
-
     seeds = tuple(args.seeds) if args.seeds else tuple(range(experiment.seeds))
     return GridSpec(methods=experiment.methods, houses=(experiment.house,), seeds=seeds,
                     frames=args.frames or experiment.frames,
@@ -161,16 +117,6 @@ def experiment_grid(experiment: Any, args: argparse.Namespace) -> Any:
 
 def _test_unseen(out: Path, experiment: Any, result: Any) -> None:
     """Write experiment.json and each complete run's unseen.json (the test on val houses)."""
-    from gvdn.experiments.cross_house import (
-        BASELINES_FILE,
-        EXPERIMENT,
-        EXPERIMENT_FILE,
-        UNSEEN_FILE,
-        write_baselines,
-        write_unseen,
-    )
-    from gvdn.experiments.storage import atomic_write_text
-
     atomic_write_text(out / EXPERIMENT_FILE, json.dumps({"experiment": EXPERIMENT, **experiment.as_dict()}, indent=1) + "\n")
     if not (out / BASELINES_FILE).exists():  # the scripted rows of the report, on the same episodes
         write_baselines(out, experiment, seeds=experiment.seeds)
@@ -184,8 +130,6 @@ def _test_unseen(out: Path, experiment: Any, result: Any) -> None:
 def _header(spec: Any, out: Path, plan: Any, args: argparse.Namespace) -> str:
     resumed = sum(1 for job in plan.jobs if job.frames_done > 0)
     skipped = sum(1 for o in plan.finished if o.status == "skipped")
-    from gvdn.experiments.grid import default_workers
-
     where = args.address or "local"
     workers = f"{args.workers or default_workers()} workers"
     backend = f"ray ({where})" if args.address else f"{args.backend} ({workers})"
@@ -200,12 +144,6 @@ def _header(spec: Any, out: Path, plan: Any, args: argparse.Namespace) -> str:
 
 def _record(out: Path, args: argparse.Namespace, spec: Any, result: Any, started_at: str) -> None:
     """Append this invocation (command line, wall time, grid, machine) to OUT/reproduce.json."""
-    import torch
-
-    from gvdn.experiments.report import read_invocations
-    from gvdn.experiments.storage import atomic_write_text
-    from gvdn.provenance import source_commit
-
     entry = {
         "command": command_line(args),
         "commit": source_commit(),
@@ -245,14 +183,10 @@ def command_line(args: argparse.Namespace) -> str:
 
 
 def _cpus() -> int:
-    from gvdn.experiments.grid import default_workers
-
     return default_workers()
 
 
 def _plot_and_report(out: Path) -> list[Path]:
-    from gvdn.experiments.report import draw, load_runs
-
     if not load_runs(out):
         print(f"no run of {out} has metrics yet: no figures, no report", file=sys.stderr)
         return []
@@ -273,8 +207,6 @@ class GridDisplay:
 
     def __enter__(self) -> GridDisplay:
         if self.enabled:
-            from tqdm import tqdm
-
             self.bar = tqdm(total=self.plan.total_frames, initial=self.plan.frames_done, unit="frame",
                             unit_scale=True, mininterval=0.5, file=sys.stderr, dynamic_ncols=True,
                             smoothing=0.05)  # fmt: skip
@@ -323,15 +255,3 @@ def _run_line(o: Any, i: int, n: int) -> str:
     if o.status == "skipped":
         return f"{head} complete already (final success rate {success})"
     return f"{head} final success rate {success}, {o.wall_seconds:.0f} s"
-
-
-def _method(text: str) -> str:
-    """``--methods``: one of the paper's six, or one with our extensions (``gvdn-a+memory``)."""
-    from gvdn.errors import ConfigError
-    from gvdn.experiments.methods import method_spec
-
-    try:
-        method_spec(text)
-    except ConfigError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
