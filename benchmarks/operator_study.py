@@ -16,6 +16,8 @@ Two measurements per robot:
 Usage: ``python benchmarks/operator_study.py --out docs/results/person-dialog --robot LABEL=RUN_DIR ...``
 (``--page-episodes 20``; the rule robot is always measured). Writes ``operators.json`` and
 ``operators.md`` (the Markdown tables of docs/dialog.md §11) and prints the tables.
+``--by-seed FILE RUN_DIR...`` measures step 2 alone, simulated and person-like, for every run
+directory given (every seed of a grid), into FILE (e.g. ``operators_by_seed.json``).
 """
 
 from __future__ import annotations
@@ -162,6 +164,27 @@ def tables(study: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def by_seed(out: Path, run_dirs: list[str], episodes: int) -> dict[str, Any]:
+    """Each run against the simulated and the person-like operator (``--by-seed``)."""
+    from gvdn.cli.common import operator_overrides
+    from gvdn.experiments.policies import load_policy
+    from gvdn.experiments.storage import atomic_write_text
+
+    study: dict[str, Any] = {"command": f"python benchmarks/operator_study.py --out {out.parent} --by-seed "
+                                        f"{out} --episodes {episodes} RUN_DIR...", "runs": {}}  # fmt: skip
+    for run_dir in run_dirs:
+        row: dict[str, Any] = {}
+        for mode in ("simulated", "person"):
+            policy = load_policy(run_dir)
+            fields = operator_overrides(argparse.Namespace(operator=mode))
+            policy.config = replace(policy.config, operator=replace(policy.config.operator, **fields))
+            row[mode] = {k: round(v, 4) for k, v in _summary(policy.evaluate(episodes)).items()}
+        study["runs"][Path(run_dir).name] = row
+        print(f"{run_dir}: done", file=sys.stderr)
+    atomic_write_text(out, json.dumps(study, indent=1) + "\n")
+    return study
+
+
 def rewrite_tables(out: Path) -> None:
     """``operators.md`` again from ``operators.json`` (``--table-only``)."""
     (out / "operators.md").write_text(tables(json.loads((out / "operators.json").read_text())) + "\n")
@@ -174,7 +197,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--page-episodes", type=int, default=20)
     parser.add_argument("--episodes", type=int, default=500, help="evaluation episodes (drawn as a run's are)")
     parser.add_argument("--table-only", action="store_true", help="rewrite operators.md from operators.json")
+    parser.add_argument("--by-seed", type=Path, metavar="FILE", help="step 2 for each RUN_DIR into FILE")
+    parser.add_argument("runs", nargs="*", metavar="RUN_DIR", help="with --by-seed: the run directories")
     args = parser.parse_args(argv)
+    if args.by_seed:
+        print(json.dumps(by_seed(args.by_seed, args.runs, args.episodes), indent=1))
+        return 0
     if args.table_only:
         rewrite_tables(args.out)
         print((args.out / "operators.md").read_text(), end="")

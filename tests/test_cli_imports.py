@@ -8,7 +8,6 @@ matplotlib or FastAPI at their top, and `gvdn.cli.main` imports the one that run
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import importlib
 import json
 import subprocess
@@ -73,24 +72,24 @@ def test_every_command_names_a_body_that_exists() -> None:
         assert callable(getattr(importlib.import_module(module), name)), target
 
 
-def test_the_parsers_copies_of_defaults_and_bounds_equal_their_owners() -> None:
-    """`gvdn.cli.parsers.defaults` copies figures whose modules import torch or the trainer."""
-    config = gvdn.experiments.config
+def test_the_parsers_copies_of_defaults_equal_their_owners() -> None:
+    """`gvdn.cli.parsers.defaults` copies the four figures whose modules import the trainer or
+    torch; every other figure a parser reads it imports from its owner."""
     owners = {
-        "MAX_FRAMES": config.MAX_FRAMES,
-        "MAX_EVAL_EPISODES": config.MAX_EVAL_EPISODES,
-        "MAX_N_ENVS": config.MAX_N_ENVS,
-        "BACKENDS": gvdn.experiments.grid.BACKENDS,
-        "PAPER_FRAMES": gvdn.experiments.grid.PAPER_FRAMES,
-        "QUICK_FRAMES": gvdn.experiments.grid.QUICK_FRAMES,
-        "QUICK_EVAL_EVERY": gvdn.experiments.grid.QUICK_EVAL_EVERY,
-        "QUICK_EVAL_EPISODES": gvdn.experiments.grid.QUICK_EVAL_EPISODES,
         "DEMO_METHOD": gvdn.experiments.demo.DEMO_METHOD,
         "DEMO_FRAMES": gvdn.experiments.demo.DEMO_FRAMES,
         "SPLIT_SEEDS": gvdn.benchmark.SPLIT_SEEDS,
         "DEFAULT_EPISODES": gvdn.benchmark.DEFAULT_EPISODES,
     }
     assert {name: getattr(defaults, name) for name in owners} == owners
-    experiment = config.ExperimentConfig()
-    copied = dataclasses.asdict(defaults.CONFIG)
-    assert copied == {name: getattr(experiment, name) for name in copied}
+    copied = {n for n in vars(defaults) if n.isupper()}
+    assert copied == set(owners)
+
+
+def test_reading_a_config_imports_no_torch() -> None:
+    """The agents' hyper-parameters live apart from their torch code, so the parser (and anyone
+    reading a config.toml) reads `ExperimentConfig` and the grid's figures without torch."""
+    modules = _imported("import gvdn.experiments.config, gvdn.experiments.grid.spec\n"
+                        "import gvdn.agents; gvdn.agents.DQNConfig")["modules"]  # fmt: skip
+    assert "torch" not in modules
+    assert gvdn.experiments.grid.run_grid is gvdn.experiments.grid.run.run_grid  # loaded on first use

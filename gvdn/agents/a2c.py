@@ -19,7 +19,6 @@ gradient norm clipped per seed.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -28,6 +27,7 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import Arithmetic, Logs, Transitions, nan_logs
 from gvdn.agents.fused import a2c_gradients, rmsprop
+from gvdn.agents.hyperparameters import A2CConfig
 from gvdn.agents.stacked import (
     StackedMLP,
     StackedRMSprop,
@@ -36,7 +36,6 @@ from gvdn.agents.stacked import (
     seed_generators,
     trainable,
 )
-from gvdn.errors import ConfigError, check_ranges
 
 LOG_KEYS = ("policy_loss", "value_loss", "entropy")
 """what an update logs, per seed"""
@@ -65,50 +64,6 @@ def a2c_loss(
     assert actor_leaf.grad is not None and critic_leaf.grad is not None
     terms = {"policy_loss": policy_loss.detach(), "value_loss": value_loss.detach(), "entropy": entropy.detach()}
     return actor_leaf.grad, critic_leaf.grad, terms
-
-
-@dataclass(frozen=True)
-class A2CConfig:
-    """Hyper-parameters of the A2C central agent."""
-
-    hidden: int = 64
-    """hidden units of actor and critic ("a hidden layer of 64 units", A.2)"""
-    n_steps: int = 5
-    """forward steps per update ("the number of forward steps in A2C is 5", A.2)"""
-    lr: float = 1e-3
-    """RMSProp learning rate. DEVIATION from the paper's 0.00005 (A.2): with it nav-a2c stays
-    at the random policy's success (the measurement: docs/agents.md, "Where we depart from
-    the paper"). Set ``a2c.lr = 5e-5`` for the paper's value."""
-    critic_lr: float = 0.0
-    """RMSProp learning rate of the critic, 0 = the same as ``lr`` (our choice: one rate)"""
-    gamma: float = 0.9
-    """discount factor (our choice: the paper's γ for its DQNs)"""
-    entropy_coef: float = 0.01
-    """entropy bonus weight (our choice)"""
-    value_coef: float = 0.5
-    """value-loss weight (our choice, as in Mnih et al. 2016)"""
-    max_grad_norm: float = 0.5
-    """gradient-norm clip (our choice, as in OpenAI baselines' A2C)"""
-    rmsprop_alpha: float = 0.99
-    """RMSProp smoothing (our choice, as in OpenAI baselines' A2C)"""
-    rmsprop_eps: float = 1e-5
-    """RMSProp epsilon (our choice)"""
-    imitate_commands: bool = False
-    """whether the actor's loss includes the operator's commands the robot executed (our
-    choice: no; the critic learns from them either way). They were not drawn from π, so an
-    on-policy gradient on them is biased (measured: docs/agents.md)"""
-    gradients: str = "fused"
-    """how the loss's gradients are computed: ``autograd`` (`a2c_loss`, read top to bottom) or
-    ``fused`` (`gvdn.agents.fused.a2c_gradients`, the same gradients written out in closed
-    form, equal up to float rounding: tests/agents/test_a2c.py). The published runs used
-    ``fused``; docs/benchmarks.md ("A2C's update") measures what it saves"""
-
-    def __post_init__(self) -> None:
-        if self.gradients not in ("fused", "autograd"):
-            raise ConfigError(f"a2c.gradients must be 'fused' or 'autograd', got {self.gradients!r}")
-        check_ranges(self, hidden=">= 1", n_steps=">= 1", lr="> 0", critic_lr=">= 0",
-                     gamma="[0, 1]", entropy_coef=">= 0", value_coef=">= 0",
-                     max_grad_norm=">= 0", rmsprop_alpha="[0, 1)", rmsprop_eps="> 0")  # fmt: skip
 
 
 class A2CGroup:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from gvdn.agents.dqn import DQNConfig
+from gvdn.agents.hyperparameters import DQNConfig
 from gvdn.errors import ConfigError
 
 

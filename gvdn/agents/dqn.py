@@ -25,73 +25,12 @@ from numpy.typing import NDArray
 
 from gvdn.agents.base import Arithmetic, Logs, Transitions, nan_logs, seed_rows
 from gvdn.agents.fused import FusedTD
+from gvdn.agents.hyperparameters import DQNConfig
 from gvdn.agents.replay_buffer import GroupReplay
 from gvdn.agents.stacked import StackedMLP, StackedRMSprop, seed_generators
-from gvdn.errors import check_ranges
 
 LOG_KEYS = ("td_loss", "mean_q")
 """what an update logs, per seed: mean TD loss and mean Q of the minibatches' actions"""
-
-
-@dataclass(frozen=True)
-class DQNConfig:
-    """Hyper-parameters of one DQN (defaults: the paper's central agent)."""
-
-    hidden: int = 100
-    """hidden units ("one hidden layer with 100 hidden nodes", A.2)"""
-    gamma: float = 0.9
-    """discount factor (A.2)"""
-    buffer_size: int = 8000
-    """replay capacity ("the experience buffer size is 8000", A.2)"""
-    lr: float = 5e-4
-    """RMSProp learning rate (our choice: the paper gives none for the central DQN; measured:
-    docs/agents.md)"""
-    rmsprop_alpha: float = 0.95
-    """RMSProp smoothing (our choice, as in Mnih et al. 2015)"""
-    rmsprop_eps: float = 1e-5
-    """RMSProp epsilon (our choice)"""
-    batch_size: int = 256
-    """minibatch size (our choice for the central agent; the paper states 16 for the dialog DQN)"""
-    gradient_steps: int = 0
-    """minibatch steps per network update; 0 = ``steps_per_frame`` × the frames collected since
-    the previous update (our choice: the paper leaves the number open)"""
-    steps_per_frame: float = 0.05
-    """with ``gradient_steps = 0``: minibatch steps per collected frame (our choice: one step of
-    256 per 20 frames keeps the cost per frame constant while episodes shorten; measured:
-    docs/agents.md)"""
-    max_gradient_steps: int = 0
-    """cap on minibatch steps per update, 0 = none (our choice for the dialog DQN: 20, so that
-    long dialog loops early in training do not multiply its cost)"""
-    update_every_episodes: int = 20
-    """network update period ("updated every 20 navigation episodes", A.2)"""
-    target_every_episodes: int = 200
-    """target-network period ("every 200 navigation episodes", A.2)"""
-    learning_starts: int = 500
-    """transitions in the buffer before the first update (our choice)"""
-    eps_start: float = 1.0
-    """initial ε (our choice)"""
-    eps_end: float = 0.05
-    """final ε (our choice)"""
-    eps_decay_fraction: float = 0.3
-    """fraction of the training budget over which ε decays linearly (our choice)"""
-    max_grad_norm: float = 0.0
-    """gradient-norm clip, 0 = none (our choice: the paper clips nothing, and clipping costs
-    as much as the rest of a minibatch step on these tiny networks)"""
-
-    def __post_init__(self) -> None:
-        check_ranges(self, hidden=">= 1", gamma="[0, 1]", buffer_size=">= 1", lr="> 0",
-                     rmsprop_alpha="[0, 1)", rmsprop_eps="> 0", batch_size=">= 1",
-                     gradient_steps=">= 0", steps_per_frame=">= 0", max_gradient_steps=">= 0",
-                     update_every_episodes=">= 1", target_every_episodes=">= 1",
-                     learning_starts=">= 0", eps_start="[0, 1]", eps_end="[0, 1]",
-                     eps_decay_fraction=">= 0", max_grad_norm=">= 0")  # fmt: skip
-
-    def epsilon(self, progress: float) -> float:
-        """ε after a fraction ``progress`` of the budget (linear decay, then constant)."""
-        if self.eps_decay_fraction <= 0:
-            return self.eps_end
-        t = min(1.0, progress / self.eps_decay_fraction)
-        return self.eps_start + t * (self.eps_end - self.eps_start)
 
 
 @dataclass(frozen=True)

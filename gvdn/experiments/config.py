@@ -16,9 +16,8 @@ from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from gvdn.agents.a2c import A2CConfig
 from gvdn.agents.dialog_dqn import DialogDQNConfig
-from gvdn.agents.dqn import DQNConfig
+from gvdn.agents.hyperparameters import A2CConfig, DQNConfig
 from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleDialogPolicy, TriggerConfig
 from gvdn.dialog.session import DialogRewards
@@ -33,6 +32,8 @@ from gvdn.world.task import MAX_START_DISTANCE, MAX_STEPS
 
 MAX_SEED = 2**63 - 1
 """seeds are TOML integers (signed 64-bit); a negative one seeds nothing (numpy refuses it)"""
+PAPER_FRAMES = 1_750_000
+"""the paper's training budget per run (Fig. 2's 1.75 M frames), `ExperimentConfig.frames`'s default"""
 MAX_FRAMES = 10**12
 """a bound on frames and eval_every, far above any run (the paper's: 1.75 M), so the saved
 config.toml stays a valid TOML integer and a typo fails at once"""
@@ -103,7 +104,7 @@ class ExperimentConfig:
     """the name of a configuration that departs from the paper's (a named file under
     configs/, e.g. ``tcbot-dialog``); reports show its runs as a world of their own, labelled
     as ours. Empty: the paper's settings (and our documented defaults where it is silent)"""
-    frames: int = 1_750_000
+    frames: int = PAPER_FRAMES
     """navigation frames = central environment steps ("1,750,000 navigation frames", §3.3)"""
     eval_every: int = 5000
     """frames between evaluations ("after every 5000 training frames", §3.3)"""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from gvdn.cli.common import add_operator_option, int_in, positive_int, seed
-from gvdn.cli.parsers.defaults import MAX_EVAL_EPISODES
+from gvdn.experiments.config import MAX_EVAL_EPISODES
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

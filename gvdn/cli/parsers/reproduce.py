@@ -5,16 +5,9 @@ from __future__ import annotations
 import argparse
 
 from gvdn.cli.common import add_data_dir, add_perception, int_in, seed_list
-from gvdn.cli.parsers.defaults import (
-    BACKENDS,
-    MAX_EVAL_EPISODES,
-    MAX_FRAMES,
-    PAPER_FRAMES,
-    QUICK_EVAL_EPISODES,
-    QUICK_EVAL_EVERY,
-    QUICK_FRAMES,
-)
 from gvdn.errors import ConfigError
+from gvdn.experiments.config import MAX_EVAL_EPISODES, MAX_FRAMES, PAPER_FRAMES
+from gvdn.experiments.grid.spec import BACKENDS, QUICK_EVAL_EPISODES, QUICK_EVAL_EVERY, QUICK_FRAMES
 from gvdn.experiments.methods import METHODS, method_spec
 
 

@@ -5,13 +5,13 @@ from __future__ import annotations
 import argparse
 
 from gvdn.cli.common import add_data_dir, add_perception, add_tcbot_options, int_in, seed_list
-from gvdn.cli.parsers.defaults import CONFIG as D  # ExperimentConfig's defaults (a tested copy)
-from gvdn.cli.parsers.defaults import MAX_EVAL_EPISODES, MAX_FRAMES, MAX_N_ENVS
+from gvdn.experiments.config import MAX_EVAL_EPISODES, MAX_FRAMES, MAX_N_ENVS, ExperimentConfig
 from gvdn.experiments.methods import METHODS
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the command."""
+    defaults = ExperimentConfig()  # what the help prints
     p = sub.add_parser(
         "train",
         help="train one method (resumes an interrupted run)",
@@ -19,31 +19,31 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "once in one process (--seeds: a seed group, every seed's robots stepped and networks "
         "computed as one batch, each seed with its own random streams and its own run directory "
         "OUT/<method>__<house>__<seed>). Every --eval-every frames the greedy policy is "
-        f"evaluated on {D.eval_episodes} fixed episodes (noise on), a row is appended to "
+        f"evaluated on {defaults.eval_episodes} fixed episodes (noise on), a row is appended to "
         "metrics.csv and a checkpoint written; re-running the same command resumes.",
     )
     p.add_argument("--method", metavar="METHOD", help=f"{', '.join(sorted(METHODS))}, or one with our "
-                   f"extensions, e.g. gvdn-a+memory (default {D.method})")  # fmt: skip
+                   f"extensions, e.g. gvdn-a+memory (default {defaults.method})")  # fmt: skip
     p.add_argument(
-        "--house", help=f"house-I, house-II, a scan id or procedural-<seed> (default {D.house})"
+        "--house", help=f"house-I, house-II, a scan id or procedural-<seed> (default {defaults.house})"
     )
     seeds = p.add_mutually_exclusive_group()
-    seeds.add_argument("--seed", type=int, help=f"random seed (default {D.seed})")
+    seeds.add_argument("--seed", type=int, help=f"random seed (default {defaults.seed})")
     seeds.add_argument("--seeds", type=seed_list, metavar="SEEDS",
                        help="a seed group: N (seeds 0..N-1), A-B or A,B,C; needs --out")  # fmt: skip
-    p.add_argument("--frames", type=int_in(1, MAX_FRAMES), help=f"navigation frames (default {D.frames})")
+    p.add_argument("--frames", type=int_in(1, MAX_FRAMES), help=f"navigation frames (default {defaults.frames})")
     p.add_argument(
         "--eval-every",
         type=int_in(1, MAX_FRAMES),
-        help=f"frames between evaluations (default {D.eval_every})",
+        help=f"frames between evaluations (default {defaults.eval_every})",
     )
     p.add_argument(
         "--eval-episodes",
         type=int_in(1, MAX_EVAL_EPISODES),
-        help=f"episodes per evaluation (default {D.eval_episodes})",
+        help=f"episodes per evaluation (default {defaults.eval_episodes})",
     )
     p.add_argument(
-        "--n-envs", type=int_in(1, MAX_N_ENVS), help=f"robots per seed stepped together (default {D.n_envs})"
+        "--n-envs", type=int_in(1, MAX_N_ENVS), help=f"robots per seed stepped together (default {defaults.n_envs})"
     )
     add_perception(p, "features and dialogs; default: the config's, line-of-sight")
     add_tcbot_options(p.add_argument_group("TC-Bot's training of the dialog agent (gvdn-d, gvdn-a)"))

@@ -25,45 +25,36 @@ One job per module, each using only the ones above it:
 * `ray_backend` — one Ray task per seed group, its result files sent back;
 * `run` — `check_backend` and `run_grid`, the entry point that picks the backend.
 
-Everything callers use is re-exported here: ``from gvdn.experiments.grid import run_grid``.
-No module of the grid imports torch at the top: spawned workers set their thread limits first.
+Everything callers use is re-exported here: ``from gvdn.experiments.grid import run_grid``,
+each name loaded from its module on first use (PEP 562), so that the command line's parser can
+read `spec`'s figures without loading the runner. No module of the grid imports torch at the
+top: spawned workers set their thread limits first.
 """
 
-from gvdn.errors import DependencyNotInstalled
-from gvdn.experiments.grid.plan import (
-    EventCallback,
-    GridEvent,
-    GridPlan,
-    GridResult,
-    RunOutcome,
-    config_run_name,
-    group_jobs,
-    plan_grid,
-    same_experiment,
-)
-from gvdn.experiments.grid.poller import POLL_INTERVAL_S
-from gvdn.experiments.grid.ray_backend import import_ray
-from gvdn.experiments.grid.run import BACKENDS, check_backend, default_workers, run_grid
-from gvdn.experiments.grid.spec import (
-    PAPER_FRAMES,
-    PAPER_HOUSES,
-    PAPER_SEEDS,
-    QUICK_EVAL_EPISODES,
-    QUICK_EVAL_EVERY,
-    QUICK_FRAMES,
-    QUICK_SEEDS,
-    GridSpec,
-    check_houses,
-    paper_grid,
-    quick_grid,
-)
-from gvdn.experiments.grid.worker import (
-    COLLECTED_FILES,
-    ERROR_FILE,
-    MAX_CRASHES,
-    RUNNING_FILE,
-    run_group,
-)
+import importlib
+from typing import Any
+
+_MODULES = {
+    "DependencyNotInstalled": "gvdn.errors",
+    **dict.fromkeys(("EventCallback", "GridEvent", "GridPlan", "GridResult", "RunOutcome", "config_run_name",
+                     "group_jobs", "plan_grid", "same_experiment"), "gvdn.experiments.grid.plan"),
+    "POLL_INTERVAL_S": "gvdn.experiments.grid.poller",
+    "import_ray": "gvdn.experiments.grid.ray_backend",
+    **dict.fromkeys(("check_backend", "default_workers", "run_grid"), "gvdn.experiments.grid.run"),
+    **dict.fromkeys(("BACKENDS", "PAPER_FRAMES", "PAPER_HOUSES", "PAPER_SEEDS", "QUICK_EVAL_EPISODES",
+                     "QUICK_EVAL_EVERY", "QUICK_FRAMES", "QUICK_SEEDS", "GridSpec", "check_houses",
+                     "paper_grid", "quick_grid"), "gvdn.experiments.grid.spec"),
+    **dict.fromkeys(("COLLECTED_FILES", "ERROR_FILE", "MAX_CRASHES", "RUNNING_FILE", "run_group"),
+                    "gvdn.experiments.grid.worker"),
+}  # fmt: skip
+"""each re-exported name → the module that owns it"""
+
+
+def __getattr__(name: str) -> Any:
+    if name in _MODULES:
+        return getattr(importlib.import_module(_MODULES[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "BACKENDS",

@@ -25,6 +25,7 @@ from gvdn.experiments.grid.plan import (
     plan_grid,
 )
 from gvdn.experiments.grid.ray_backend import _check_reachable, _run_ray, import_ray
+from gvdn.experiments.grid.spec import BACKENDS
 
 if TYPE_CHECKING:
     from gvdn.experiments.config import ExperimentConfig
@@ -32,7 +33,6 @@ if TYPE_CHECKING:
 log = logging.getLogger("gvdn.experiments.grid")
 """the grid's logger, named as before the grid was split into modules"""
 
-BACKENDS = ("local", "ray")
 
 
 def default_workers() -> int:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
-from gvdn.experiments.config import build_config, perception_override
+from gvdn.experiments.config import PAPER_FRAMES, build_config, perception_override
 from gvdn.experiments.methods import METHODS, method_spec
 from gvdn.world.house_sets import expand_houses
 from gvdn.world.loaders import HOUSE_SCANS
@@ -20,7 +20,6 @@ if TYPE_CHECKING:
 PAPER_HOUSES: tuple[str, ...] = tuple(HOUSE_SCANS)
 """house-I, house-II (`gvdn.world.loaders.HOUSE_SCANS`)"""
 PAPER_SEEDS: tuple[int, ...] = (0, 1, 2)
-PAPER_FRAMES = 1_750_000
 """navigation frames per run (paper §3.3)"""
 QUICK_SEEDS: tuple[int, ...] = (0, 1)
 QUICK_FRAMES = 100_000
@@ -28,6 +27,8 @@ QUICK_FRAMES = 100_000
 QUICK_EVAL_EVERY = 5000
 QUICK_EVAL_EPISODES = 50
 """half the paper's 100: evaluation is a third of a short run's time"""
+BACKENDS = ("local", "ray")
+"""where a grid's seed groups train: a local process pool or a Ray cluster"""
 
 
 @dataclass(frozen=True)

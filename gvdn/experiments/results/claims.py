@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from gvdn.experiments.config import default_dialog_dqn, read_config
+from gvdn.experiments.config import PAPER_FRAMES, default_dialog_dqn, read_config
 from gvdn.experiments.results.curves import (
     area_mean,
     budget,
@@ -39,7 +39,6 @@ from gvdn.experiments.results.stats import (
     paired,
 )
 
-PAPER_FRAMES = 1_750_000
 DECLINE_FRAMES = 750_000
 """paper §3.3: "After 750,000 training frames, the successful dialogs decrease" """
 DECLINE_WINDOW = 100_000
