@@ -22,7 +22,7 @@ __all__ = ["Policy", "__version__", "load_policy", "register_envs"]
 def __getattr__(name: str) -> Any:
     """``gvdn.load_policy`` and ``gvdn.Policy``, imported on first use (they import torch)."""
     if name in ("load_policy", "Policy"):
-        from gvdn.experiments import policies
+        from gvdn.experiments import policies  # deferred: it imports torch
 
         return getattr(policies, name)
     raise AttributeError(f"module 'gvdn' has no attribute {name!r}")

@@ -46,10 +46,11 @@ def test_building_the_parser_imports_no_torch_plotting_web_nor_trainer() -> None
 
 def test_building_the_parser_imports_no_package_that_import_gvdn_does_not() -> None:
     """``import gvdn`` registers the Gymnasium environments, so gymnasium and numpy come with
-    any ``gvdn`` module; the parser adds no third-party package to them."""
+    any ``gvdn`` module; the parser adds no third-party package to them but tomli-w, the
+    config's writer (pure Python, a millisecond), which `gvdn.experiments.config` imports."""
     package = _imported("import gvdn")
     parser = _imported("import gvdn.cli\ngvdn.cli.build_parser()")
-    assert set(parser["third_party"]) - set(package["third_party"]) == set()
+    assert set(parser["third_party"]) - set(package["third_party"]) == {"tomli_w"}
 
 
 def _parsers(p: argparse.ArgumentParser) -> Iterator[argparse.ArgumentParser]:

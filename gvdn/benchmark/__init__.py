@@ -26,13 +26,16 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from scipy import stats
 
 from gvdn.envs.rules import World
 from gvdn.errors import ConfigError
 from gvdn.experiments.evaluation import evaluation_set
 from gvdn.experiments.metrics import navigation_metrics, total_cost, wilson_interval
 from gvdn.experiments.storage import atomic_write_text
+from gvdn.world.files import EPISODES_LIMIT, read_text
 from gvdn.world.house_sets import house_set
 from gvdn.world.navigation import pose_parts
 from gvdn.world.task import choose_targets
@@ -96,8 +99,6 @@ def read_episodes(path: str | Path) -> EpisodeSet:
     """An episode file; a missing or malformed one is a one-line error naming it."""
     path = Path(path)
     try:
-        from gvdn.world.files import EPISODES_LIMIT, read_text
-
         data = json.loads(read_text(path, EPISODES_LIMIT, "episode file"))
         if data.get("format") != EPISODES_FORMAT:
             raise ValueError(f"not a {EPISODES_FORMAT} file")
@@ -191,8 +192,6 @@ def evaluate(
             `NavigationEnv` of the house.
         env_kwargs: passed to ``gvdn/Navigation-v0`` (``dialog``, ``dialog_policy``, ...).
     """
-    import gymnasium as gym
-
 
     if isinstance(episodes, str | Path):
         episodes = read_episodes(episodes)
@@ -225,8 +224,6 @@ def evaluate(
 
 def summarize(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
     """Means with 95 % intervals: Wilson for the rates, Student-t for the others."""
-    from scipy import stats
-
 
     n = len(records)
     out: dict[str, Any] = {"episodes": n}

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+import gymnasium as gym
+
 from gvdn.benchmark import EpisodeSet, evaluate
 from gvdn.envs.wrappers import AskByRule, FollowCommands
 from gvdn.errors import ConfigError
@@ -21,8 +23,6 @@ if TYPE_CHECKING:
 
 def evaluate_run(policy: Policy, episodes: EpisodeSet) -> dict[str, Any]:
     """Evaluate seed 0 of a run's `Policy` on ``episodes`` (of its one house)."""
-    import gymnasium as gym
-
 
     config = policy.config
     house = policy.house

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import tomli_w
+
 from gvdn.agents.dialog_dqn import DialogDQNConfig
 from gvdn.agents.hyperparameters import A2CConfig, DQNConfig
 from gvdn.dialog.operator import OperatorConfig
@@ -313,8 +315,6 @@ def config_differences(saved: ExperimentConfig, given: ExperimentConfig) -> list
 
 def dumps_toml(config: ExperimentConfig) -> str:
     """The config as TOML (tomli-w; None values are left out, as TOML has no null)."""
-    import tomli_w
-
     data = _without_none(to_dict(config))
     text = tomli_w.dumps(data)
     if tomllib.loads(text) != data:  # never write a config.toml that does not read back

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import build_config, read_toml
@@ -186,8 +187,6 @@ def write_baselines(out: Path, spec: CrossHouseSpec, seeds: int = 3) -> dict[str
 def _interval(values: list[float], digits: int | None = None, rate: bool = True) -> str:
     """``52 % [44, 60]`` (or with ``digits``, ``0.52 [0.44, 0.60]``): the mean over seeds with
     a 95 % Student-t interval, clipped to [0, 1] for a ``rate`` (else at 0); — without values."""
-    from scipy import stats
-
     if not values:
         return "—"
     mean = float(np.mean(values))

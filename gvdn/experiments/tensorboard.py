@@ -44,7 +44,7 @@ class TensorBoardLog:
         if not enabled:
             return
         try:
-            from torch.utils.tensorboard import SummaryWriter
+            from torch.utils.tensorboard import SummaryWriter  # deferred: an optional extra
         except ImportError:  # tensorboard is an optional extra
             log.debug("tensorboard not installed: no TensorBoard logs")
             return

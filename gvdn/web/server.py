@@ -27,6 +27,8 @@ import time
 from collections.abc import Callable
 from http import HTTPStatus
 
+import h11
+import uvicorn
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from gvdn.errors import ConfigError
@@ -100,8 +102,6 @@ class JsonErrorsH11(H11Protocol):
         super().handle_events()
         if self._draining or self.transport.is_closing():
             return
-        import h11
-
         state = self.conn.their_state
         if state is h11.SEND_BODY:
             if self._waiting_for != "body":
@@ -144,8 +144,6 @@ class JsonErrorsH11(H11Protocol):
 
     def send_400_response(self, msg: str) -> None:
         """Called by uvicorn inside its ``except h11.RemoteProtocolError``."""
-        import h11
-
         exc = sys.exc_info()[1]
         status, error = 400, "invalid HTTP request"
         if getattr(exc, "error_status_hint", 400) == 431:  # h11's buffer limit was hit
@@ -185,8 +183,6 @@ def uvicorn_config(
 ) -> object:
     """The uvicorn configuration the server runs with (the tests' servers too): our protocol
     with these limits, and uvicorn's and asyncio's messages `RateLimited`."""
-    import uvicorn
-
     protocol = type("LimitedH11", (JsonErrorsH11,), {"HEADER_TIMEOUT": header_timeout,
                     "BODY_TIMEOUT": body_timeout, "MAX_CONNECTIONS": max_connections})  # fmt: skip
     config = uvicorn.Config(app, http=protocol, **options)  # type: ignore[arg-type]
@@ -251,8 +247,6 @@ def serve(app: object, sock: socket.socket, on_ready: Callable[[str], None] | No
           **limits: float) -> None:  # fmt: skip
     """Serve ``app`` on ``sock`` until interrupted (Ctrl-C stops it cleanly); ``limits``:
     `uvicorn_config`'s ``header_timeout``, ``body_timeout``, ``max_connections``."""
-    import uvicorn
-
     raise_fd_limit(4 * int(limits.get("max_connections", MAX_CONNECTIONS)))
     config = uvicorn_config(app, log_level="warning", lifespan="on", timeout_graceful_shutdown=3,
                             **limits)  # fmt: skip

@@ -188,7 +188,7 @@ def _no_target_reason(
 
 def graph_diameter(house: House) -> int:
     """Largest shortest-path length in hops over connected viewpoint pairs."""
-    import networkx as nx
+    import networkx as nx  # deferred: 0.2 s to load, and only the statistics need it (not the parser)
 
     graph = nx.Graph()
     graph.add_nodes_from(vp.id for vp in house.viewpoints)

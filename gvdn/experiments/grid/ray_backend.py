@@ -24,7 +24,7 @@ from gvdn.world.files import METRICS_LIMIT, read_text
 def import_ray() -> Any:
     """The ``ray`` module, or a one-line error with the install hint."""
     try:
-        import ray
+        import ray  # deferred: Ray is an optional extra
     except ImportError:
         raise DependencyNotInstalled(
             "the ray backend needs Ray, which is not installed: pip install 'gvdn[ray]' "
