@@ -26,8 +26,8 @@ from typing import Any
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.agents.scripted import FORWARD_MOVES, RandomMoves
 from gvdn.benchmark import set_episodes
-from gvdn.dialog.ceiling import best_informs
 from gvdn.cli.common import operator_overrides
+from gvdn.dialog.ceiling import best_informs
 from gvdn.experiments.evaluation import evaluation_set, run_episodes, world_episodes
 from gvdn.experiments.houses import build_world
 from gvdn.experiments.policies import load_policy_group
