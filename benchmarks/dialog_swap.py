@@ -25,7 +25,7 @@ from typing import Any
 
 from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.agents.scripted import FORWARD_MOVES, RandomMoves
-from gvdn.benchmark import set_episodes
+from gvdn.benchmark import SET_SPLITS, set_episodes
 from gvdn.cli.common import operator_overrides
 from gvdn.dialog.ceiling import best_informs
 from gvdn.experiments.evaluation import evaluation_set, run_episodes, world_episodes
@@ -62,11 +62,10 @@ def main() -> None:
     policy = load_policy_group(args.runs)
     config, n = policy.config, policy.n_seeds
     config = replace(config, operator=replace(config.operator, **operator_overrides(args)))
-    if args.houses == SET or args.houses == "r2r-test":
-        world = build_world(config, expand_houses(args.houses))
+    world = build_world(config, expand_houses(args.houses))
+    if args.houses in SET_SPLITS:  # a named set's committed episode files
         episodes = world_episodes(world, set_episodes(args.houses))
     else:
-        world = build_world(config, expand_houses(args.houses))
         episodes = evaluation_set(world, config.eval_seed + 1, args.episodes)
     houses, vocabulary, perception = list(world.houses), policy.vocabulary, config.task.perception
 

@@ -58,6 +58,7 @@ class SessionBatch:
         self.success = np.zeros(capacity, dtype=bool)
         self.believed = np.full(capacity, -1, dtype=np.int64)
         self.true_room = np.zeros(capacity, dtype=np.int64)
+        """each row's true room, kept with the outcome when its dialog ends"""
         self.repeats = np.zeros(capacity, dtype=np.int64)
         self.commands = np.full((capacity, config.max_commands), -1, dtype=np.int64)
         self.n_commands = np.zeros(capacity, dtype=np.int64)
@@ -78,7 +79,6 @@ class SessionBatch:
             self.vectors[r] = state
             self.done[r], self.turn[r], self.viewpoints[r] = False, 0, int(pose) // N_VIEWS
             self.success[r], self.believed[r], self.repeats[r], self.n_commands[r] = False, -1, 0, 0
-            self.true_room[r] = self.house.viewpoints[int(pose) // N_VIEWS].region
             self.commands[r] = -1
 
     def context(self, rows: NDArray[np.int64]) -> dict[str, Any]:
