@@ -1,7 +1,7 @@
 """The ``gvdn`` command line: the one place that parses argv and configures logging.
 
-Each command has two modules. ``gvdn.cli.parsers.<name>`` holds its ``add_parser(subparsers)``:
-its options, help texts and argparse checks, importing argparse and light helpers only
+Each command has two modules. ``gvdn.cli.parsers.<name>_args`` holds its
+``add_parser(subparsers)``: its options, help texts and argparse checks, importing argparse and light helpers only
 (`gvdn.cli.common`, `gvdn.cli.parsers.defaults`), since every ``gvdn`` call, ``--help``
 included, builds the whole parser. ``gvdn.cli.<name>_cmd`` holds its body, ``run(args)``, with
 its imports (torch, the trainer, ...) at the top. A parser names its body by a string,
@@ -24,26 +24,26 @@ from collections.abc import Callable, Iterable, Sequence
 
 from gvdn import __version__
 from gvdn.cli.parsers import (
-    bench,
-    data,
-    demo,
-    dialog,
-    episodes,
-    evaluate,
-    houses,
-    operator,
-    perception,
-    plot,
-    reproduce,
-    train,
+    bench_args,
+    data_args,
+    demo_args,
+    dialog_args,
+    episodes_args,
+    evaluate_args,
+    houses_args,
+    operator_args,
+    perception_args,
+    plot_args,
+    reproduce_args,
+    train_args,
 )
 from gvdn.errors import GvdnError
 
-PARSERS = (houses, perception, data, bench, dialog, operator, train, evaluate, episodes,
-           reproduce, plot, demo)  # fmt: skip
+PARSERS = (houses_args, perception_args, data_args, bench_args, dialog_args, operator_args,
+           train_args, evaluate_args, episodes_args, reproduce_args, plot_args, demo_args)  # fmt: skip
 """the commands' parser modules, in the order ``gvdn --help`` lists them"""
 
-COMMANDS = tuple(p.__name__.rpartition(".")[2] for p in PARSERS)
+COMMANDS = tuple(p.__name__.rpartition(".")[2].removesuffix("_args") for p in PARSERS)
 """the commands' names"""
 
 Run = Callable[[argparse.Namespace], int | None]

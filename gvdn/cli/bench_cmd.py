@@ -3,7 +3,7 @@
 Each measurement is one function returning a JSON-ready dict section (`_navigation` today);
 `run` pins the process to one core, collects the sections and prints them. A further
 measurement (e.g. training throughput behind ``--train``) is one more option, one more section
-function and one more table printer. Options: `gvdn.cli.parsers.bench`.
+function and one more table printer. Options: `gvdn.cli.parsers.bench_args`.
 """
 
 from __future__ import annotations

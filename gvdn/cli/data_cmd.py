@@ -1,5 +1,5 @@
 """``gvdn data download``: fetch the public house files into the cache; ``gvdn data where``:
-the data directory in use. Options: `gvdn.cli.parsers.data`."""
+the data directory in use. Options: `gvdn.cli.parsers.data_args`."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """``gvdn demo``: one narrated episode of a trained agent and a top-down map (the paper's Fig. 3).
 
-Options: `gvdn.cli.parsers.demo`.
+Options: `gvdn.cli.parsers.demo_args`.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ Two modes:
 What the robot lists (and informs, in the script) is what ``--perception`` sees
 (line-of-sight by default, or annotated: REVERIE's boxes only).
 
-Options: `gvdn.cli.parsers.dialog`.
+Options: `gvdn.cli.parsers.dialog_args`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """``gvdn episodes``: write a benchmark episode file of a house (`gvdn.benchmark`).
 
-Options: `gvdn.cli.parsers.episodes`.
+Options: `gvdn.cli.parsers.episodes_args`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """``gvdn evaluate``: re-evaluate a run's saved checkpoint (or score a scripted baseline).
 
-Options: `gvdn.cli.parsers.evaluate`.
+Options: `gvdn.cli.parsers.evaluate_args`.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``gvdn houses``: the houses' statistics. Options: `gvdn.cli.parsers.houses`."""
+"""``gvdn houses``: the houses' statistics. Options: `gvdn.cli.parsers.houses_args`."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 The robot is a trained run (``--robot RUN_DIR``), the rule-based robot (``rule``, the default)
 or a person at this terminal (``terminal``); the ``rule`` robot is always offered besides.
 Every dialog is appended to ``--log`` as one JSON line. See docs/operator.md. Options:
-`gvdn.cli.parsers.operator`.
+`gvdn.cli.parsers.operator_args`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 
 from platformdirs import user_data_dir
 
-from gvdn.cli.parsers.operator import LOG_NAME
+from gvdn.cli.parsers.operator_args import LOG_NAME
 from gvdn.cli.terminal_robot import TerminalRobot
 from gvdn.dialog.operator_log import LogWriter
 from gvdn.envs.setup import resolve_house

@@ -13,7 +13,7 @@
   where the best dialog possible succeeds and where the RBD script succeeds and misleads
   (`gvdn.dialog.ceiling`, docs/dialog.md §10).
 
-Options: `gvdn.cli.parsers.perception`.
+Options: `gvdn.cli.parsers.perception_args`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """``gvdn plot``: redraw every figure and RESULTS.md of one or more grids from their run files.
 
-Options: `gvdn.cli.parsers.plot`.
+Options: `gvdn.cli.parsers.plot_args`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """``gvdn reproduce``: run the paper's grid (or a quick one), then draw the figures and RESULTS.md.
 
-Options: `gvdn.cli.parsers.reproduce`.
+Options: `gvdn.cli.parsers.reproduce_args`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """``gvdn train``: train one method on one house, one seed or a seed group (resumes).
 
-Options: `gvdn.cli.parsers.train`.
+Options: `gvdn.cli.parsers.train_args`.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The commands' options: one module per command, ``add_parser(subparsers)`` (see `gvdn.cli`).
+"""The commands' options: one module per command, ``<name>_args.py``, with ``add_parser(subparsers)``
+(see `gvdn.cli`).
 
 A parser module imports argparse, `gvdn.cli.common`'s option helpers and argparse types,
 `gvdn.cli.parsers.defaults` (copies of figures whose owners import torch) and light modules
