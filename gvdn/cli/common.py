@@ -11,6 +11,7 @@ import argparse
 import json
 import math
 import sys
+import tomllib
 from collections.abc import Callable
 from typing import Any
 
@@ -175,22 +176,34 @@ def seed_text(seeds: list[int]) -> str:
     return ",".join(map(str, seeds))
 
 
-def add_tcbot_options(parser: Any) -> None:
-    """TC-Bot's training of the dialog agent (docs/dialog.md §10): flags over the config's
-    ``[dialog_dqn]`` and ``[operator]`` fields."""
-    parser.add_argument("--warm-start", type=_non_negative_int, metavar="DIALOGS",
-                        help="dialog_dqn.warm_start_dialogs: RBD-script dialogs in the dialog replay "
-                        "before learning (0: off, the default)")
-    parser.add_argument("--refresh-every", type=_non_negative_int, metavar="DIALOGS",
-                        help="dialog_dqn.refresh_every_dialogs: TC-Bot's replay refresh after every "
-                        "this many training dialogs (0: off, the default)")
-    parser.add_argument("--slot-error", type=_probability, metavar="P",
-                        help="operator.slot_error: probability that the operator mishears an "
-                        "informed object (default 0)")
-    parser.add_argument("--intent-error", type=_probability, metavar="P",
-                        help="operator.intent_error: probability that the operator mishears the act "
-                        "(default 0)")
+def add_config_setters(parser: Any) -> None:
+    """``--operator`` and ``--set KEY=VALUE``: the config fields a command's flags do not name.
+
+    One flag per field would be ~180 flags (issue 31); ``--set`` reaches every field of
+    `gvdn.experiments.config.ExperimentConfig` by its dotted TOML name, checked as a config
+    file's keys are (an unknown key or a wrong type: exit status 2)."""
     add_operator_option(parser, "operator.mode: who answers the robot's dialogs in training")
+    parser.add_argument("--set", action="append", type=config_assignment, default=[],
+                        dest="assignments", metavar="KEY=VALUE",
+                        help="set a config field by its dotted TOML name, e.g. --set "
+                        "dialog_dqn.warm_start_dialogs=2000 or --set operator.slot_error=0.05 "
+                        "(VALUE is read as TOML, a bare word as a string; repeatable; applied "
+                        "after --config and the other flags)")  # fmt: skip
+
+
+def config_assignment(text: str) -> tuple[tuple[str, ...], Any]:
+    """``KEY=VALUE`` of ``--set``: the dotted key's parts and the value read as TOML (``2000``,
+    ``0.05``, ``true``, ``"a"``, ``[1, 2]``), or as a string when it is no TOML value
+    (``person``)."""
+    key, sep, raw = text.partition("=")
+    parts = tuple(key.strip().split("."))
+    if not sep or not all(parts):
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE with a dotted KEY, got {text!r}")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return parts, value
 
 
 def add_operator_option(parser: Any, purpose: str) -> None:
@@ -198,43 +211,38 @@ def add_operator_option(parser: Any, purpose: str) -> None:
     parser.add_argument("--operator", choices=MODES, metavar="|".join(MODES),
                         help=f"{purpose}: the paper's simulated operator (no noise), or a person-like one that "
                         "answers a repeated sentence with you_just_said and mishears objects and acts "
-                        f"at {PERSON_NOISE:g} unless --slot-error/--intent-error say otherwise")  # fmt: skip
+                        f"at {PERSON_NOISE:g} (--set operator.slot_error=P and operator.intent_error=P "
+                        "say otherwise)")  # fmt: skip
 
 
 def operator_overrides(args: Any) -> dict[str, Any]:
-    """The ``[operator]`` fields of ``--operator`` (simulated: the paper's, no noise; person:
-    TC-Bot's noise, `PERSON_NOISE`) and of ``--slot-error``/``--intent-error`` where the parser
-    has them (they win)."""
-    out: dict[str, Any] = {}
+    """The ``[operator]`` fields of ``--operator``: simulated is the paper's operator, no noise;
+    person mishears at TC-Bot's rate, `PERSON_NOISE`."""
     mode = getattr(args, "operator", None)
-    if mode is not None:  # the paper's operator hears exactly; a person mishears
-        noise = PERSON_NOISE if mode == PERSON else 0.0
-        out.update(mode=mode, slot_error=noise, intent_error=noise)
-    for key, flag in (("slot_error", "slot_error"), ("intent_error", "intent_error")):
-        if getattr(args, flag, None) is not None:
-            out[key] = getattr(args, flag)
+    if mode is None:
+        return {}
+    noise = PERSON_NOISE if mode == PERSON else 0.0  # the paper's operator hears exactly
+    return {"mode": mode, "slot_error": noise, "intent_error": noise}
+
+
+def config_overrides(args: Any, **flags: Any) -> dict[str, Any]:
+    """The overrides of `gvdn.experiments.config.build_config`: the command's ``flags`` (None:
+    not given), then ``--operator``, then every ``--set`` in order (the last word wins)."""
+    out: dict[str, Any] = dict(flags)
+    for key, value in operator_overrides(args).items():
+        out = _put(out, ("operator", key), value)
+    for parts, value in getattr(args, "assignments", None) or ():
+        out = _put(out, parts, value)
     return out
 
 
-def tcbot_overrides(args: Any) -> dict[str, Any]:
-    """The ``dialog_dqn`` and ``operator`` overrides of `add_tcbot_options`'s flags."""
-    dialog = {k: v for k, v in (("warm_start_dialogs", args.warm_start),
-                                ("refresh_every_dialogs", args.refresh_every)) if v is not None}
-    return {"dialog_dqn": dialog or None, "operator": operator_overrides(args) or None}
-
-
-def _non_negative_int(text: str) -> int:
-    value = _whole_number(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value}")
-    return value
-
-
-def _probability(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a probability, got {text!r}") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {value}")
-    return value
+def _put(tree: dict[str, Any], parts: tuple[str, ...], value: Any) -> dict[str, Any]:
+    """``tree`` with ``value`` at the dotted path ``parts`` (copied along it: the flags' own
+    dicts are never changed)."""
+    out = dict(tree)
+    if len(parts) == 1:
+        out[parts[0]] = value
+        return out
+    inner = out.get(parts[0])
+    out[parts[0]] = _put(inner if isinstance(inner, dict) else {}, parts[1:], value)
+    return out

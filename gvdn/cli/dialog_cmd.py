@@ -32,7 +32,7 @@ from typing import TextIO
 
 import numpy as np
 
-from gvdn.cli.common import print_json, tcbot_overrides
+from gvdn.cli.common import config_overrides, print_json
 from gvdn.dialog.nlg import render, render_transcript
 from gvdn.dialog.rule_policy import RuleDialogPolicy
 from gvdn.dialog.session import DialogResult, DialogSession, run_dialog
@@ -78,8 +78,8 @@ def train(args: argparse.Namespace, house: House) -> int:
     """``--train``: the dialog DQN on gvdn/Dialog-v0 alone, then the probe (module docstring)."""
     if args.interactive:
         raise ConfigError("--train and --interactive exclude each other")
-    config = build_config(args.config, seed=0 if args.seed is None else args.seed,
-                          task=perception_override(args.perception), **tcbot_overrides(args))  # fmt: skip
+    config = build_config(args.config, **config_overrides(
+        args, seed=0 if args.seed is None else args.seed, task=perception_override(args.perception)))
     every = args.probe_every
     at = tuple(range(every, args.turns + 1, every)) if every else ()
     result = train_dialog_alone(house, config, args.turns, probe_at=at)

@@ -8,9 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gvdn.cli.common import (
-    tcbot_overrides,
-)
+from gvdn.cli.common import config_overrides
 from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig, build_config, perception_override
@@ -24,11 +22,10 @@ def run(args: argparse.Namespace) -> int:
     """Train."""
 
     def config(seed: int | None) -> ExperimentConfig:
-        return build_config(args.config, method=args.method, house=args.house, seed=seed,
-                            frames=args.frames, eval_every=args.eval_every,
-                            eval_episodes=args.eval_episodes, n_envs=args.n_envs,
-                            data_dir=args.data_dir, task=perception_override(args.perception),
-                            **tcbot_overrides(args))  # fmt: skip
+        return build_config(args.config, **config_overrides(
+            args, method=args.method, house=args.house, seed=seed, frames=args.frames,
+            eval_every=args.eval_every, eval_episodes=args.eval_episodes, n_envs=args.n_envs,
+            data_dir=args.data_dir, task=perception_override(args.perception)))
 
     if args.seeds:
         if not args.out:

@@ -306,7 +306,7 @@ def test_dialog_train_alone_prints_the_probe_beside_script_and_ceiling(
     """gvdn dialog --train: the dialog DQN on gvdn/Dialog-v0 alone, probed at every viewpoint
     with neighbours; the same seed gives the same numbers."""
     args = ["dialog", "--train", "--house", "house-II", "--turns", "3000", "--seed", "3",
-            "--warm-start", "200", "--json", "--data-dir", str(data_dir)]  # fmt: skip
+            "--set", "dialog_dqn.warm_start_dialogs=200", "--json", "--data-dir", str(data_dir)]  # fmt: skip
     assert main(args) == 0
     first = json.loads(capsys.readouterr().out)
     required = {"house", "turns", "seed", "viewpoints", "success", "misled", "script", "ceiling"}

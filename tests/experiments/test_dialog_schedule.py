@@ -127,11 +127,11 @@ def test_tcbot_options_are_saved_and_resume_exactly(tmp_path: Path) -> None:
 
 
 @requires_data
-def test_the_options_have_flags_and_a_seed_trains_alike_alone_and_in_a_group(tmp_path: Path) -> None:
+def test_the_options_are_set_from_the_cli_and_a_seed_trains_alike_alone_and_in_a_group(tmp_path: Path) -> None:
     args = ["train", "--method", "gvdn-d", "--frames", "2000", "--eval-every", "1000",
             "--eval-episodes", "20", "--data-dir", str(DATA_DIR), "--no-progress",
-            "--warm-start", "60", "--refresh-every", "40", "--slot-error", "0.1",
-            "--intent-error", "0.05"]  # fmt: skip
+            "--set", "dialog_dqn.warm_start_dialogs=60", "--set", "dialog_dqn.refresh_every_dialogs=40",
+            "--set", "operator.slot_error=0.1", "--set", "operator.intent_error=0.05"]  # fmt: skip
     assert main([*args, "--seed", "1", "--out", str(tmp_path / "alone")]) == 0
     assert main([*args, "--seeds", "0-1", "--out", str(tmp_path / "group")]) == 0
     alone = tmp_path / "alone"

@@ -7,7 +7,7 @@ import argparse
 from gvdn.cli.common import (
     add_data_dir,
     add_perception,
-    add_tcbot_options,
+    add_config_setters,
     int_in,
     positive_int,
     seed,
@@ -53,7 +53,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        help="a TOML config: its [dialog_dqn], [operator], [dialog_rewards], [task]")
     train.add_argument("--probe-every", type=positive_int, metavar="TURNS",
                        help="also probe every this many turns (a 'probes' list)")
-    add_tcbot_options(train)
+    add_config_setters(train)
     train.add_argument("--json", action="store_true", help="print the result as JSON")
     add_perception(p, "what the robot lists and informs")
     add_data_dir(p)

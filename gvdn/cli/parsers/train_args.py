@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from gvdn.cli.common import add_data_dir, add_perception, add_tcbot_options, int_in, seed_list
+from gvdn.cli.common import add_data_dir, add_perception, add_config_setters, int_in, seed_list
 from gvdn.experiments.config import MAX_EVAL_EPISODES, MAX_FRAMES, MAX_N_ENVS, ExperimentConfig
 from gvdn.experiments.methods import METHODS
 
@@ -46,8 +46,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--n-envs", type=int_in(1, MAX_N_ENVS), help=f"robots per seed stepped together (default {defaults.n_envs})"
     )
     add_perception(p, "features and dialogs; default: the config's, line-of-sight")
-    add_tcbot_options(p.add_argument_group("TC-Bot's training of the dialog agent (gvdn-d, gvdn-a)"))
     p.add_argument("--config", metavar="FILE", help="a TOML config; flags override it")
+    add_config_setters(p)
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/METHOD__HOUSE__SEED); "
                    "with --seeds the directory that holds one run directory per seed")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
