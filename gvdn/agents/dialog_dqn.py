@@ -20,7 +20,21 @@ from gvdn.errors import ConfigError
 
 @dataclass(frozen=True)
 class DialogDQNConfig(DQNConfig):
-    """A dialog DQN: `DQNConfig`'s hyper-parameters and TC-Bot's warm start and refresh."""
+    """A dialog DQN: `DQNConfig`'s hyper-parameters with the defaults of paper A.2 (the one
+    place they live), and TC-Bot's warm start and refresh."""
+
+    hidden: int = 60
+    """hidden units (A.2: 60 for the dialog DQN)"""
+    lr: float = 1e-4
+    """RMSProp learning rate (A.2)"""
+    batch_size: int = 16
+    """minibatch size (A.2)"""
+    steps_per_frame: float = 0.5
+    """gradient steps per navigation frame, over the dialogs' turns"""
+    max_gradient_steps: int = 20
+    """at most this many gradient steps per update"""
+    learning_starts: int = 100
+    """turns in the replay before the first update"""
 
     warm_start_dialogs: int = 0
     """before any training, this many dialogs of the RBD script from the run's own start-pose

@@ -73,23 +73,6 @@ class TaskConfig:
             raise FieldError("targets", f"must be category names, got {list(self.targets)!r}")
 
 
-def default_dialog_dqn() -> DialogDQNConfig:
-    """The dialog DQN of paper A.2 (TC-Bot's warm start and refresh off)."""
-    return DialogDQNConfig(
-        hidden=60,
-        gamma=0.9,
-        buffer_size=8000,
-        lr=1e-4,
-        batch_size=16,
-        gradient_steps=0,
-        steps_per_frame=0.5,
-        max_gradient_steps=20,
-        update_every_episodes=20,
-        target_every_episodes=200,
-        learning_starts=100,
-    )
-
-
 @dataclass(frozen=True)
 class ExperimentConfig:
     """A run: one method × one house × one seed (paper §3.3, docs/design.md §7)."""
@@ -126,7 +109,7 @@ class ExperimentConfig:
     """the central DQN (paper A.2)"""
     a2c: A2CConfig = field(default_factory=A2CConfig)
     """the central A2C (paper A.2)"""
-    dialog_dqn: DialogDQNConfig = field(default_factory=default_dialog_dqn)
+    dialog_dqn: DialogDQNConfig = field(default_factory=DialogDQNConfig)
     """the dialog DQN (paper A.2: 60 units, batch 16, lr 1e-4, target every 200 dialogs);
     it is updated on its own period, every ``update_every_episodes`` (20) navigation episodes
     (Algorithm 1 updates both agents at the end of navigation episodes), with

@@ -18,7 +18,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from gvdn.experiments.config import PAPER_FRAMES, default_dialog_dqn, read_config
+from gvdn.agents.dialog_dqn import DialogDQNConfig
+from gvdn.experiments.config import PAPER_FRAMES, read_config
 from gvdn.experiments.results.curves import (
     area_mean,
     budget,
@@ -124,7 +125,7 @@ def caveats_of(records: Sequence[RunRecord], borrowed: Sequence[RunRecord] = ())
     learners = sorted({r.path for r in records if r.method in ("gvdn-d", "gvdn-a") and r.path not in lent})
     configs = [read_config(p / "config.toml").dialog_dqn for p in learners if (p / "config.toml").is_file()]
     if configs:
-        dq, paper = configs[0], default_dialog_dqn()
+        dq, paper = configs[0], DialogDQNConfig()
         if any(c != dq for c in configs[1:]):
             out.append((LEARNING_CLAIMS, "the learned-dialog runs of this world differ in their dialog DQN"))
         if dq.refresh_every_dialogs:
