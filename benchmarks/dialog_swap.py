@@ -10,9 +10,13 @@ seeds as the runs' (the script's moves seeded 0..n-1, as `gvdn evaluate --baseli
 ``--houses HOUSE`` scores runs of one house instead on a fresh set of ``--episodes`` episodes
 of it (``eval_seed + 1``, as `Policy.evaluate`), and ``--operator`` plays every cell with the
 simulated or the person-like operator (TC-Bot's noise on, as ``gvdn evaluate --operator``).
+``--vocabulary objects|reverie`` plays the cells without the learned dialog (the rule and the
+best possible dialog) with that vocabulary instead of the runs': what any dialog of it could
+reach where the learned central agent asks (the learned dialog's cells keep the runs' own, the
+one its network speaks).
 
     python benchmarks/dialog_swap.py RUN_DIR... [--houses r2r-val-unseen|HOUSE] [--episodes N]
-        [--operator simulated|person] [--out FILE.json]
+        [--operator simulated|person] [--vocabulary objects|reverie] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ from gvdn.agents.scripted import FORWARD_MOVES, RandomMoves
 from gvdn.benchmark import SET_SPLITS, set_episodes
 from gvdn.cli.common import operator_overrides
 from gvdn.dialog.ceiling import best_informs
+from gvdn.dialog.vocabulary import RULES as VOCABULARY_RULES
+from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.experiments.evaluation import evaluation_set, run_episodes, world_episodes
 from gvdn.experiments.houses import build_world
 from gvdn.experiments.policies import load_policy_group
@@ -57,6 +63,8 @@ def main() -> None:
     parser.add_argument("--houses", default=SET, help=f"a house set with committed episodes (default {SET}) or one house")
     parser.add_argument("--episodes", type=int, default=500, help="episodes of a single house (default 500)")
     parser.add_argument("--operator", choices=("simulated", "person"))
+    parser.add_argument("--vocabulary", choices=VOCABULARY_RULES,
+                        help="the rule and best dialogs' vocabulary (default: the runs')")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     policy = load_policy_group(args.runs)
@@ -68,25 +76,27 @@ def main() -> None:
     else:
         episodes = evaluation_set(world, config.eval_seed + 1, args.episodes)
     houses, vocabulary, perception = list(world.houses), policy.vocabulary, config.task.perception
+    said = dialog_vocabulary(houses, args.vocabulary) if args.vocabulary else vocabulary
 
     def ceiling(house: Any, v: int) -> list[str]:
-        return best_informs(house, v, perception, vocabulary) or []
+        return best_informs(house, v, perception, said) or []
 
-    rule = RuleDialogAgent(houses, n, config.rule_dialog, vocabulary=vocabulary, perception=perception)
-    best = RuleDialogAgent(houses, n, config.rule_dialog, visible=ceiling, vocabulary=vocabulary, perception=perception)
+    rule = RuleDialogAgent(houses, n, config.rule_dialog, vocabulary=said, perception=perception)
+    best = RuleDialogAgent(houses, n, config.rule_dialog, visible=ceiling, vocabulary=said, perception=perception)
     script = replace(config, method="nav-rbd-a2c", trigger=replace(config.trigger, again_after_success=True))
     cells = {
-        "learned central, learned dialog": (config, policy.central, policy.dialog_agent),
-        "learned central, rule dialog": (config, policy.central, rule),
-        "learned central, best dialog": (config, policy.central, best),
-        "script central, learned dialog": (script, RandomMoves(range(n), FORWARD_MOVES), policy.dialog_agent),
-        "script central, rule dialog": (script, RandomMoves(range(n), FORWARD_MOVES), rule),
+        "learned central, learned dialog": (config, policy.central, policy.dialog_agent, vocabulary),
+        "learned central, rule dialog": (config, policy.central, rule, said),
+        "learned central, best dialog": (config, policy.central, best, said),
+        "script central, learned dialog": (script, RandomMoves(range(n), FORWARD_MOVES), policy.dialog_agent, vocabulary),
+        "script central, rule dialog": (script, RandomMoves(range(n), FORWARD_MOVES), rule, said),
     }
     out: dict[str, Any] = {"runs": [str(r) for r in args.runs], "houses": args.houses, "method": config.method,
                            "operator": config.operator.mode, "slot_error": config.operator.slot_error,
+                           "vocabulary": args.vocabulary or config.operator.vocabulary,
                            "commit": source_commit(), "cells": {}}  # fmt: skip
-    for name, (c, central, dialog) in cells.items():
-        result = run_episodes(world, c, central, dialog, episodes, n_seeds=n, vocabulary=vocabulary)
+    for name, (c, central, dialog, words) in cells.items():
+        result = run_episodes(world, c, central, dialog, episodes, n_seeds=n, vocabulary=words)
         out["cells"][name] = summary(result, n)
         m = out["cells"][name]["mean"]
         print(f"{name}: SR {m['success_rate']:.3f}, SPL {m['spl']:.3f}, dialogs/episode "
