@@ -219,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     for spec in args.robot:
         label, run_dir = spec.split("=", 1)
         log = args.out / "page_logs" / Path(run_dir).parent.name / (Path(run_dir).name + ".jsonl")
-        log.parent.mkdir(parents=True, exist_ok=True)  # runs of two worlds share run names
+        log.parent.mkdir(parents=True, exist_ok=True)  # runs of two conditions share run names
         page = page_study(run_dir, args.page_episodes, log)
         study["robots"][label] = {"run": run_dir, "page": page,
                                   "eval": evaluate_run(run_dir, rule_log, args.episodes)}  # fmt: skip

@@ -40,7 +40,7 @@ def evaluate_tree(root: Path, split: str) -> list[dict[str, Any]]:
         episodes = read_episodes(EPISODES / f"{policy.config.house}_{split}.json")
         started = time.perf_counter()
         summary = evaluate_run(policy, episodes)["summary"]
-        rows.append({"world": run.parent.name, "run": run.name, "method": policy.config.method,
+        rows.append({"condition": run.parent.name, "run": run.name, "method": policy.config.method,
                      "house": episodes.house, "split": split, "frames": policy.frames,
                      "seconds": round(time.perf_counter() - started, 1), **summary})  # fmt: skip
         print(f"{run.parent.name}/{run.name}: success {summary['success']['mean']:.3f}, "
@@ -48,24 +48,30 @@ def evaluate_tree(root: Path, split: str) -> list[dict[str, Any]]:
     return rows
 
 
+def condition_of(row: dict[str, Any]) -> str:
+    """A row's condition (the runs' folder); rows written before the rename call it "world"."""
+    return str(row["condition"] if "condition" in row else row["world"])
+
+
 def table(rows: list[dict[str, Any]]) -> str:
-    """Markdown: one row per world and method, the two houses side by side."""
+    """Markdown: one row per condition and method, the two houses side by side."""
     houses = sorted({r["house"] for r in rows})
-    head = ["world", "method"] + [f"{h} {q}" for h in houses for q in ("success", "SPL", "cost")]
+    measures = ("success", "SPL", "cost")
+    head = ["condition", "method"] + [f"{h} {q}" for h in houses for q in measures]
     lines = ["| " + " | ".join(head) + " |", "|---|---|" + "---:|" * (len(head) - 2)]
-    by_key = {(r["world"], r["method"], r["house"]): r for r in rows}
-    for world in sorted({r["world"] for r in rows}):
-        for method in (m for m in METHODS if any((world, m, h) in by_key for h in houses)):
+    by_key = {(condition_of(r), r["method"], r["house"]): r for r in rows}
+    for condition in sorted({condition_of(r) for r in rows}):
+        for method in (m for m in METHODS if any((condition, m, h) in by_key for h in houses)):
             cells = []
             for h in houses:
-                r = by_key.get((world, method, h))
+                r = by_key.get((condition, method, h))
                 if r is None:
                     cells += ["—"] * 3
                     continue
                 s, (low, high) = r["success"]["mean"], r["success"]["ci95"]
                 cells += [f"{s:.3f} [{low:.3f}, {high:.3f}]", f"{r['spl']['mean']:.3f}",
                           f"{r['cost']['mean']:.1f}"]  # fmt: skip
-            lines.append(f"| `{world}` | {method} | " + " | ".join(cells) + " |")
+            lines.append(f"| `{condition}` | {method} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

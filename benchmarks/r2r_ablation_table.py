@@ -1,5 +1,5 @@
 """The ablation table of docs/experiments.md ("Across houses on R2R's split") from published
-cross-house trees: one row per (world, method), the scripted baselines last, every unseen
+cross-house trees: one row per (condition, method), the scripted baselines last, every unseen
 figure on the trees' unseen houses (their unseen.json and baselines.json alone); the scripts
 are the last tree's.
 
@@ -31,15 +31,15 @@ def main() -> None:
         runs = load_run_set(tree).runs
         cells: dict[tuple[str, str], list] = {}
         for r in sorted(runs, key=lambda r: r.seed):
-            cells.setdefault((r.world.name, r.method), []).append(r)
-        for (world, method), recs in cells.items():
+            cells.setdefault((r.condition.name, r.method), []).append(r)
+        for (condition, method), recs in cells.items():
             unseen = [json.loads((r.path / "unseen.json").read_text()) for r in recs]
 
             def values(key: str) -> list[float]:
                 return [v for u in unseen if (v := u.get(key)) is not None]
 
             frames = int(recs[0].frames[-1])
-            print(f"| {label(method)} (`{world}`) | {n_train} | {frames:,} | {_interval([final_value(r) for r in recs])} | "
+            print(f"| {label(method)} (`{condition}`) | {n_train} | {frames:,} | {_interval([final_value(r) for r in recs])} | "
                   f"{_interval(values('success_rate'))} | {_interval(values('spl'), 2)} | "
                   f"{_interval(values('dialogs_per_episode'), 1, rate=False)} | {_interval(values('dialog_success'))} | "
                   f"{_interval(values('misled_share'))} | {_interval(values('turns_per_dialog'), 1, rate=False)} |")

@@ -5,8 +5,8 @@ R2R's ``r2r-val-unseen`` (its committed episodes), without retraining:
         --houses r2r-val-unseen --out docs/results/cross-house/r2r-rescored
 
 Each run's record (unseen.json's fields: SR, SPL, per house, the dialogs' success, misled share
-and turns) goes to ``OUT/<world>/<run name>/unseen.json`` beside a copy of its config.toml and
-metrics.csv, so the cross-house report (`gvdn plot`) reads the folder as a grid.
+and turns) goes to ``OUT/<condition>/<run name>/unseen.json`` beside a copy of its config.toml
+and metrics.csv, so the cross-house report (`gvdn plot`) reads the folder as a grid.
 """
 
 from __future__ import annotations

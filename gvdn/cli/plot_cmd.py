@@ -36,10 +36,10 @@ def run(args: argparse.Namespace) -> int:
         figures = draw(paths, out)
         run_set = load(paths)
     print(f"{len(figures)} figures (PNG + PDF) in {out / 'figures'}; {out / REPORT_FILE}")
-    for world in run_set.worlds:
-        if not run_set.invocations.get(world.name) and not run_set.invocations.get(""):
+    for condition in run_set.conditions:
+        if not run_set.invocations.get(condition.name) and not run_set.invocations.get(""):
             print(
-                f"(no reproduce.json for world {world.name}: "
+                f"(no reproduce.json for condition {condition.name}: "
                 "the report has no command line or wall time)"
             )
     return 0

@@ -104,7 +104,7 @@ class ExperimentConfig:
     """seeds every random choice of the run"""
     variant: str = ""
     """the name of a configuration that departs from the paper's (a named file under
-    configs/, e.g. ``tcbot-dialog``); reports show its runs as a world of their own, labelled
+    configs/, e.g. ``tcbot-dialog``); reports show its runs as a condition of their own, labelled
     as ours. Empty: the paper's settings (and our documented defaults where it is silent)"""
     frames: int = PAPER_FRAMES
     """navigation frames = central environment steps ("1,750,000 navigation frames", §3.3)"""

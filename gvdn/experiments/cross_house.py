@@ -36,10 +36,10 @@ from gvdn.errors import ConfigError
 from gvdn.experiments.config import build_config, read_toml
 from gvdn.experiments.methods import METHODS, is_method, method_order, method_spec
 from gvdn.experiments.policies import load_policy
+from gvdn.experiments.results.conditions import Condition
 from gvdn.experiments.results.curves import FINAL_EVALS, final_value
 from gvdn.experiments.results.markdown import invocation_line, training_seconds
 from gvdn.experiments.results.runs import label, load_run_set
-from gvdn.experiments.results.worlds import World
 from gvdn.experiments.storage import atomic_write_text
 from gvdn.provenance import source_commit
 from gvdn.world.files import SMALL_JSON_LIMIT, read_json
@@ -204,11 +204,11 @@ def _interval(values: list[float], digits: int | None = None, rate: bool = True)
 
 def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any]]) -> str:
     """RESULTS.md of a cross-house grid or tree: success (SR) and SPL on the seen and the unseen
-    houses per method, with intervals, for each world (features) its runs were trained in."""
+    houses per method, with intervals, for each condition (features) its runs were trained in."""
     run_set = load_run_set(runs_dir)
     if not run_set.runs:
         raise ConfigError(f"{runs_dir}: no runs with a metrics.csv to report on")
-    worlds = sorted({r.world for r in run_set.runs}, key=World.sort_key)
+    conditions = sorted({r.condition for r in run_set.runs}, key=Condition.sort_key)
     lines = [
         "# Results: learning across houses",
         "",
@@ -221,12 +221,12 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
         + ", ".join(f"`{h}`" for h in spec["train_houses"]),
         f"- tested on {len(spec['eval_houses'])} val-split scans the runs never saw: "
         + ", ".join(f"`{h}`" for h in spec["eval_houses"]),
-        f"- {_frames_text(run_set.runs, worlds)} frames per run; seen = mean of the last {FINAL_EVALS} "
-        f"evaluations on the training houses ({spec['eval_episodes']} episodes each); unseen = "
-        f"over {spec['unseen_episodes']} episodes on the unseen houses, greedy, noise on; SR = "
-        "success rate, SPL = success weighted by path length (docs/navigation.md §9; — for runs "
-        "trained before it was recorded)",
-        f"- worlds (features): {', '.join(f'`{w.name}`' for w in worlds)}",
+        f"- {_frames_text(run_set.runs, conditions)} frames per run; seen = mean of the last "
+        f"{FINAL_EVALS} evaluations on the training houses ({spec['eval_episodes']} episodes "
+        f"each); unseen = over {spec['unseen_episodes']} episodes on the unseen houses, greedy, "
+        "noise on; SR = success rate, SPL = success weighted by path length "
+        "(docs/navigation.md §9; — for runs trained before it was recorded)",
+        f"- conditions (features): {', '.join(f'`{cond.name}`' for cond in conditions)}",
     ]
     train_s, processes = training_seconds(run_set.runs)
     lines.append(f"- training wall time: {train_s / 3600:.2f} h summed over {processes} training "
@@ -234,9 +234,9 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
     lines += [invocation_line(inv) for inv in invocations]
     baselines = (_read_json(runs_dir / BASELINES_FILE, "baselines record")  # a grid's, or a tree's
                  or _read_json(runs_dir.parent / BASELINES_FILE, "baselines record"))
-    for world in worlds:
-        lines += _world_section(world, [r for r in run_set.runs if r.world == world], spec,
-                                len(worlds) > 1, baselines)  # fmt: skip
+    for condition in conditions:
+        records = [r for r in run_set.runs if r.condition == condition]
+        lines += _condition_section(condition, records, spec, len(conditions) > 1, baselines)
     return "\n".join(lines) + "\n"
 
 
@@ -256,24 +256,29 @@ def _seen_dialogs(record: Any) -> dict[str, float]:
             "turns_per_dialog": float(np.nansum(turns * weights) / dialogs) if turns is not None else float("nan")}  # fmt: skip
 
 
-def _frames_text(runs: list[Any], worlds: list[Any]) -> str:
-    """The frames the runs trained: one figure, or one per world (``1,000,000 (ask-again), …``)."""
-    per_world = {w: sorted({int(r.frames[-1]) for r in runs if r.world == w and len(r.frames)}) for w in worlds}
-    figures = {f for v in per_world.values() for f in v}
+def _frames_text(runs: list[Any], conditions: list[Any]) -> str:
+    """The frames the runs trained: one figure, or one per condition (``1,000,000
+    (ask-again), …``)."""
+    per_condition = {
+        cond: sorted({int(r.frames[-1]) for r in runs if r.condition == cond and len(r.frames)})
+        for cond in conditions
+    }
+    figures = {f for v in per_condition.values() for f in v}
     if len(figures) <= 1:
         return f"{next(iter(figures), 0):,}"
-    return "; ".join(f"{'/'.join(f'{f:,}' for f in v)} (`{w.name}`)" for w, v in per_world.items())
+    return "; ".join(f"{'/'.join(f'{f:,}' for f in v)} (`{cond.name}`)"
+                     for cond, v in per_condition.items())  # fmt: skip
 
 
-def _world_section(world: Any, records: list[Any], spec: dict[str, Any], titled: bool,
-                   baselines: dict[str, Any] | None = None) -> list[str]:  # fmt: skip
-    """The tables of one world: SR and SPL seen and unseen per method and scripted baseline
+def _condition_section(condition: Any, records: list[Any], spec: dict[str, Any], titled: bool,
+                       baselines: dict[str, Any] | None = None) -> list[str]:  # fmt: skip
+    """The tables of one condition: SR and SPL seen and unseen per method and scripted baseline
     (``baselines.json``: the same houses and episodes), the dialogs on the unseen houses, then
     SR and SPL per unseen house."""
     by_method: dict[str, list[Any]] = {}
     for r in sorted(records, key=lambda r: r.seed):
         by_method.setdefault(r.method, []).append(r)
-    head = f" ({world.title})" if titled else ""
+    head = f" ({condition.title})" if titled else ""
     lines = [
         "",
         f"## Success on seen and unseen houses{head}",

@@ -2,19 +2,19 @@
 
 A *results tree* is what a repository commits to back a report (``docs/results/``)::
 
-    TREE/RESULTS.md                                 the report, written by `gvdn plot`
-    TREE/figures/<world>/                           every figure (PNG, PDF), final_success.md
-    TREE/runs/<world>/reproduce.json                the world's exact commands and wall times
-    TREE/runs/<world>/<method>__<house>__<seed>/    metrics.csv, config.toml, dialogs.json
+    TREE/RESULTS.md                                     the report, written by `gvdn plot`
+    TREE/figures/<condition>/                           every figure (PNG, PDF), final_success.md
+    TREE/runs/<condition>/reproduce.json                the condition's commands and wall times
+    TREE/runs/<condition>/<method>__<house>__<seed>/    metrics.csv, config.toml, dialogs.json
 
-``<world>`` is the run's perception and features (`gvdn.experiments.results.worlds`, e.g.
-``line-of-sight_scene``, ``annotated_semantic``). The first edition's layout, one world with
-``TREE/runs/<run>/``, ``TREE/reproduce.json`` and ``TREE/figures/``, is still read. A
-cross-house tree also holds ``TREE/experiment.json`` and each run's ``unseen.json``
+``<condition>`` is the run's perception and features (`gvdn.experiments.results.conditions`,
+e.g. ``line-of-sight_scene``, ``annotated_semantic``). The first edition's layout, one
+condition with ``TREE/runs/<run>/``, ``TREE/reproduce.json`` and ``TREE/figures/``, is still
+read. A cross-house tree also holds ``TREE/experiment.json`` and each run's ``unseen.json``
 (`gvdn.experiments.cross_house`), and is published from its one grid.
 
 `publish` copies the evidence of one or more grids (never checkpoints) into a tree, each grid
-into its world's folder, and draws the report from the copy, so that what is published is
+into its condition's folder, and draws the report from the copy, so that what is published is
 exactly what the copy regenerates. `check_tree` regenerates a tree into a scratch folder and
 lists every difference from what was committed; the test suite runs it on every tree, so a
 report can never drift from its evidence.
@@ -71,13 +71,14 @@ def evidence_files(tree: Path) -> list[Path]:
 
 
 def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
-    """Copy the evidence of ``grids`` into ``tree``, each into its world, and draw from the copy.
+    """Copy the evidence of ``grids`` into ``tree``, each into its condition, and draw from the
+    copy.
 
-    Each grid must hold runs of one world. Its runs go to ``tree/runs/<world>/`` and its
-    reproduce.json invocations to ``tree/runs/<world>/reproduce.json`` (the invocations of
-    several grids of one world are kept in order). Refuses a tree that holds runs not in the
-    grids, so a published report never mixes in runs unnoticed. A world folder of the tree
-    itself may be one of the grids (to add a world to a published tree: give its world
+    Each grid must hold runs of one condition. Its runs go to ``tree/runs/<condition>/`` and its
+    reproduce.json invocations to ``tree/runs/<condition>/reproduce.json`` (the invocations of
+    several grids of one condition are kept in order). Refuses a tree that holds runs not in the
+    grids, so a published report never mixes in runs unnoticed. A condition folder of the tree
+    itself may be one of the grids (to add a condition to a published tree: give its condition
     folders and the new grid). Returns the figure paths.
     """
     if not grids:
@@ -94,41 +95,44 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
         run_set = load_run_set(grid)
         if not run_set.runs:
             raise ConfigError(f"{grid}: no run directories with a metrics.csv to publish")
-        worlds = run_set.worlds
-        if len(worlds) != 1:
-            names = ", ".join(w.name for w in worlds)
+        conditions = run_set.conditions
+        if len(conditions) != 1:
+            names = ", ".join(cond.name for cond in conditions)
             raise ConfigError(
-                f"{grid} holds runs of {len(worlds)} worlds ({names}); publish one grid per world"
+                f"{grid} holds runs of {len(conditions)} conditions ({names}); "
+                "publish one grid per condition"
             )
-        world = worlds[0].name
+        condition = conditions[0].name
         for run in run_set.runs:
-            if (world, run.path.name) in plan:
-                raise ConfigError(f"run {run.path.name} of world {world} is in two of the grids")
-            plan[(world, run.path.name)] = run.path
+            if (condition, run.path.name) in plan:
+                raise ConfigError(
+                    f"run {run.path.name} of condition {condition} is in two of the grids"
+                )
+            plan[(condition, run.path.name)] = run.path
         for recorded in run_set.invocations.values():
-            invocations.setdefault(world, []).extend(recorded)
+            invocations.setdefault(condition, []).extend(recorded)
     target = tree / RUNS_DIR
     present = (
         {p.parent.relative_to(target) for p in target.rglob(METRICS_FILE)}
         if target.is_dir()
         else set()
     )
-    stale = sorted(str(p) for p in present - {Path(w) / name for w, name in plan})
+    stale = sorted(str(p) for p in present - {Path(cond) / name for cond, name in plan})
     if stale:
         raise ConfigError(
             f"{target} holds runs not in the grids (e.g. {stale[0]}); publish every grid of the "
             "tree at once, or into an empty tree"
         )
-    for (world, name), run in sorted(plan.items()):
+    for (condition, name), run in sorted(plan.items()):
         for file in EVIDENCE_FILES:
-            destination = target / world / name / file
+            destination = target / condition / name / file
             if (run / file).is_file() and not (destination.exists() and destination.samefile(run / file)):
                 destination.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(run / file, destination)
-    for world, recorded in invocations.items():
+    for condition, recorded in invocations.items():
         if recorded:
             text = json.dumps({"invocations": recorded}, indent=2) + "\n"
-            atomic_write_text(target / world / REPRODUCE_FILE, text)
+            atomic_write_text(target / condition / REPRODUCE_FILE, text)
     if experiments:
         atomic_write_text(tree / EXPERIMENT_FILE, _tree_experiment(experiments))
         scored = [g / BASELINES_FILE for g in grids if (g / BASELINES_FILE).is_file()]
@@ -140,10 +144,10 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
 
 def _same_experiment(path: Path) -> str:
     """A cross-house grid's spec without its runs' config, methods and frames (several grids of
-    one experiment may differ in their features or variant, each a world of the published tree,
-    a world may hold some of the methods only, and train for its own budget)."""
+    one experiment may differ in their features or variant, each a condition of the published
+    tree, a condition may hold some of the methods only, and train for its own budget)."""
     spec = read_json(path, SMALL_JSON_LIMIT, "experiment record")
-    for key in ("config", "methods", "frames"):  # the report gives each world's frames
+    for key in ("config", "methods", "frames"):  # the report gives each condition's frames
         spec.pop(key, None)
     return json.dumps(spec, sort_keys=True)
 
@@ -171,7 +175,7 @@ def check_tree(tree: Path, scratch: Path) -> list[Difference]:
     """Regenerate ``tree`` into ``scratch`` and list what differs from the committed files.
 
     Checked: every run directory has its evidence files; RESULTS.md matches line for line
-    except lines that record dates or wall times; the figure files (in every world's folder)
+    except lines that record dates or wall times; the figure files (in every condition's folder)
     are the same set, each regenerated and non-empty; every ``final_success.md`` matches exactly.
     """
     out: list[Difference] = []

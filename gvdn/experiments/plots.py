@@ -2,9 +2,9 @@
 
 Functions, not scripts: each ``plot_*`` returns a matplotlib `Figure` (built without pyplot,
 so importing this module changes no global backend), `save` writes it as PNG and PDF, and
-`plot_all` draws everything for a grid or a results tree, one set of figures per world
-(``figures/<world>/`` when the runs are filed by world). Every method has one colour, line style
-and name (the paper's, `MethodSpec.label`) in every figure; the colours follow the paper's
+`plot_all` draws everything for a grid or a results tree, one set of figures per condition
+(``figures/<condition>/`` when the runs are filed by condition). Every method has one colour, line
+style and name (the paper's, `MethodSpec.label`) in every figure; the colours follow the paper's
 (GVDN-A blue, GVDN-D red, Nav-RBD-DQN yellow, Nav-RBD-A2C grey solid, Nav-DQN grey dotted,
 Nav-A2C green). Curves are the mean over seeds with a min–max band, after a trailing moving
 average over `smoothing_window` evaluations (stated in each legend).
@@ -364,8 +364,8 @@ def with_ratio(record: RunRecord, name: str, numerator: str, denominator: str) -
     return replace(record, data={**record.data, name: ratio})
 
 
-def world_figures(records: Sequence[RunRecord]) -> list[tuple[str, Figure]]:
-    """(file stem, figure) of every figure of one world's runs."""
+def condition_figures(records: Sequence[RunRecord]) -> list[tuple[str, Figure]]:
+    """(file stem, figure) of every figure of one condition's runs."""
     houses = houses_of(records)
     figures: list[tuple[str, Figure]] = [("fig2_success_rate", plot_success(records, houses))]
     if any(r.has("spl") and np.isfinite(r.column("spl")).any() for r in records):
@@ -389,7 +389,8 @@ def plot_all(path: str | Path, out_dir: str | Path | None = None) -> list[Path]:
     """Draw every figure of the runs under ``path`` (a grid or a results tree); PNG paths.
 
     The figures go to ``out_dir/figures/`` (default: ``path``), or to
-    ``out_dir/figures/<world>/`` when the runs are filed by world or span several worlds.
+    ``out_dir/figures/<condition>/`` when the runs are filed by condition or span several
+    conditions.
     """
     run_set = load_run_set(path)
     return plot_run_set(run_set, Path(out_dir if out_dir is not None else path))
@@ -400,14 +401,14 @@ def plot_run_set(run_set: RunSet, out: Path) -> list[Path]:
     if not run_set.runs:
         raise ConfigError(f"{out}: no run directories with a metrics.csv")
     pngs = []
-    for world in run_set.worlds:
-        records = run_set.of(world)
+    for condition in run_set.conditions:
+        records = run_set.of(condition)
         target = out / FIGURES_DIR
-        if run_set.figures_by_world:
-            target = target / world.name
-        for name, fig in world_figures(records):
-            if run_set.figures_by_world:
-                _suptitle(fig, f"{fig.get_suptitle()}\n{world.title}")
+        if run_set.figures_by_condition:
+            target = target / condition.name
+        for name, fig in condition_figures(records):
+            if run_set.figures_by_condition:
+                _suptitle(fig, f"{fig.get_suptitle()}\n{condition.title}")
             pngs.append(save(fig, target, name)[0])
         atomic_write_text(target / "final_success.md", success_table(records) + "\n")
     return pngs

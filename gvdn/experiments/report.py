@@ -3,7 +3,7 @@
 The parts live in `gvdn.experiments.results` (runs, curves, stats, claims, dialogs, markdown)
 and `gvdn.experiments.plots`; this module puts them together for `gvdn plot` and
 `gvdn reproduce`. Its input is one or more grids (``gvdn reproduce --out``) or results trees;
-several are merged into one report that covers every world they hold.
+several are merged into one report that covers every condition they hold.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".md")
 
 
 def load(paths: Sequence[Path]) -> RunSet:
-    """The runs of every path in one set (a run may appear once per world)."""
+    """The runs of every path in one set (a run may appear once per condition)."""
     if not paths:
         raise ConfigError("no grid or results tree given")
     run_set = load_run_set(paths[0])
@@ -70,7 +70,7 @@ def draw(paths: Sequence[Path], out: Path | None = None) -> list[Path]:
     relative = [str(p.relative_to(out)) for p in figures]
     experiment = cross_house.read_spec(paths[0]) if len(paths) == 1 else None
     if experiment is not None:  # a cross-house grid or tree: its own report
-        invocations = [inv for world in run_set.invocations.values() for inv in world]
+        invocations = [inv for condition in run_set.invocations.values() for inv in condition]
         text = cross_house.render(runs_root(paths[0]), experiment, invocations)
     else:
         text = render_report(run_set, relative)

@@ -2,7 +2,7 @@
 
 Curves are chosen to reproduce every claim of the paper (`paper_like`), to contradict every
 one (`contrary`), or to leave GVDN-A within seed noise of the baselines (`noisy_tie`). A grid
-can be given a world (written into each run's config.toml) and dialogs.json files for the
+can be given a condition (written into each run's config.toml) and dialogs.json files for the
 methods that talk (`dialog_record`).
 """
 
@@ -23,8 +23,8 @@ METHODS6 = ("nav-dqn", "nav-a2c", "nav-rbd-dqn", "nav-rbd-a2c", "gvdn-d", "gvdn-
 TALKING = ("nav-rbd-dqn", "nav-rbd-a2c", "gvdn-d", "gvdn-a")
 LINE_OF_SIGHT = ("line-of-sight", "scene")
 ANNOTATED = ("annotated", "semantic")
-# final success and learning time constant (frames) per method, house-I; the "paper" world
-PAPER_WORLD = {
+# final success and learning time constant (frames) per method, house-I; the "paper" condition
+PAPER_CONDITION = {
     "nav-dqn": (0.35, 500_000),
     "nav-a2c": (0.30, 500_000),
     "nav-rbd-dqn": (0.45, 400_000),
@@ -42,7 +42,7 @@ Curve = Callable[[str, str, int, np.ndarray], dict[str, np.ndarray]]
 def paper_like(method: str, house: str, seed: int, f: np.ndarray) -> dict[str, np.ndarray]:
     """Metrics that reproduce every claim: GVDN best and fastest, house-II harder, successful
     dialogs peaking around 400k then falling, GVDN cheapest."""
-    final, tau = PAPER_WORLD[method]
+    final, tau = PAPER_CONDITION[method]
     if house == "house-II":
         final, tau = final * 0.7, tau * 1.5
     rng = np.random.default_rng(zlib.crc32(f"{method} {house} {seed}".encode()))
@@ -61,7 +61,7 @@ def paper_like(method: str, house: str, seed: int, f: np.ndarray) -> dict[str, n
 def contrary(method: str, house: str, seed: int, f: np.ndarray) -> dict[str, np.ndarray]:
     """Metrics that contradict every claim: GVDN worst and slowest, house-II easier,
     successful dialogs rising to the end, GVDN most expensive."""
-    final, tau = PAPER_WORLD[method]
+    final, tau = PAPER_CONDITION[method]
     if method.startswith("gvdn"):
         final, tau = 0.2, 900_000
     if house == "house-II":
@@ -153,11 +153,12 @@ def dialog_record(method: str, house: str, seed: int, perception: str) -> dict:
     }
 
 
-def config_text(method: str, house: str, seed: int, world: tuple[str, str] | None) -> str:
+def config_text(method: str, house: str, seed: int, condition: tuple[str, str] | None) -> str:
     """A config.toml with the fields the report reads (no perception = a pre-§4a run)."""
     text = f'method = "{method}"\nhouse = "{house}"\nseed = {seed}\n'
-    if world is not None:
-        text += f'\n[task]\nvisual = "{world[1]}"\n\n[task.perception]\nmode = "{world[0]}"\n'
+    if condition is not None:
+        mode, visual = condition
+        text += f'\n[task]\nvisual = "{visual}"\n\n[task.perception]\nmode = "{mode}"\n'
     return text
 
 
@@ -168,11 +169,11 @@ def write_grid(
     houses: tuple[str, ...] = ("house-I", "house-II"),
     seeds: tuple[int, ...] = (0, 1, 2),
     frames: np.ndarray = FRAMES,
-    world: tuple[str, str] | None = None,
+    condition: tuple[str, str] | None = None,
     dialogs: bool = False,
 ) -> Path:
     """Write run directories like `gvdn reproduce` does: root/<method>__<house>__<seed>/ with
-    metrics.csv, and with a ``world`` a config.toml, with ``dialogs`` a dialogs.json."""
+    metrics.csv, and with a ``condition`` a config.toml, with ``dialogs`` a dialogs.json."""
     for method in methods:
         for house in houses:
             for seed in seeds:
@@ -183,10 +184,10 @@ def write_grid(
                     for i in range(frames.size)
                 ]
                 write_csv(run / "metrics.csv", METRIC_COLUMNS, rows)
-                if world is not None:
-                    (run / "config.toml").write_text(config_text(method, house, seed, world))
+                if condition is not None:
+                    (run / "config.toml").write_text(config_text(method, house, seed, condition))
                 if dialogs and method in TALKING:
-                    record = dialog_record(method, house, seed, (world or ANNOTATED)[0])
+                    record = dialog_record(method, house, seed, (condition or ANNOTATED)[0])
                     (run / "dialogs.json").write_text(json.dumps(record, indent=1) + "\n")
     return root
 

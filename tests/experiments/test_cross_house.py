@@ -72,7 +72,7 @@ def test_quick_cross_house_reports_seen_and_unseen_success(tmp_path: Path) -> No
     tree = tmp_path / "tree"
     assert main(["plot", str(out), "--publish", str(tree)]) == 0
     assert (tree / "experiment.json").is_file() and (tree / BASELINES_FILE).is_file()
-    assert all(any(tree.glob(f"runs/*/{r.name}/{UNSEEN_FILE}")) for r in runs)  # runs/<world>/
+    assert all(any(tree.glob(f"runs/*/{r.name}/{UNSEEN_FILE}")) for r in runs)  # runs/<condition>/
     assert check_tree(tree, tmp_path / "fresh") == []
 
 

@@ -100,27 +100,31 @@ def test_gvdn_plot_of_an_empty_or_missing_dir_is_a_one_line_error(
     assert err.count("\n") == 2 and "Traceback" not in err and "no run directories" in err
 
 
-def test_two_worlds_get_a_figure_folder_each(tmp_path: Path) -> None:
+def test_two_conditions_get_a_figure_folder_each(tmp_path: Path) -> None:
     tree = tmp_path / "tree"
     write_grid(
         tree / "runs" / "line-of-sight_scene",
         paper_like,
         seeds=(0, 1),
         frames=FRAMES,
-        world=LINE_OF_SIGHT,
+        condition=LINE_OF_SIGHT,
     )
     write_grid(
-        tree / "runs" / "annotated_semantic", contrary, seeds=(0,), frames=FRAMES, world=ANNOTATED
+        tree / "runs" / "annotated_semantic",
+        contrary,
+        seeds=(0,),
+        frames=FRAMES,
+        condition=ANNOTATED,
     )
     pngs = plot_all(tree)
-    by_world = {
-        w: {p.stem for p in pngs if p.parent.name == w}
-        for w in ("line-of-sight_scene", "annotated_semantic")
+    by_condition = {
+        name: {p.stem for p in pngs if p.parent.name == name}
+        for name in ("line-of-sight_scene", "annotated_semantic")
     }
-    assert by_world == {"line-of-sight_scene": EXPECTED, "annotated_semantic": EXPECTED}
+    assert by_condition == {"line-of-sight_scene": EXPECTED, "annotated_semantic": EXPECTED}
     assert len(pngs) == 2 * len(EXPECTED)
-    for world in by_world:
-        table = (tree / "figures" / world / "final_success.md").read_text()
+    for condition in by_condition:
+        table = (tree / "figures" / condition / "final_success.md").read_text()
         assert "| GVDN-A |" in table
 
 

@@ -20,7 +20,7 @@ BUDGET = 27_000_000
 
 
 def _groups() -> dict[tuple[str, str], list[Path]]:
-    """Runs by (world folder, method and house): the seeds that trained as one group."""
+    """Runs by (condition folder, method and house): the seeds that trained as one group."""
     groups: dict[tuple[str, str], list[Path]] = defaultdict(list)
     for path in POLICIES:
         run = path.parent
@@ -29,22 +29,22 @@ def _groups() -> dict[tuple[str, str], list[Path]]:
     return {k: sorted(v, key=lambda r: int(r.name.rsplit("__", 1)[1])) for k, v in groups.items()}
 
 
-def _cells(world: Path) -> set[tuple[str, str]]:
-    """The (method, house) cells of a published world folder."""
-    return {tuple(p.name.split("__")[:2]) for p in world.iterdir() if p.is_dir()}  # type: ignore[misc]
+def _cells(path: Path) -> set[tuple[str, str]]:
+    """The (method, house) cells of a published condition folder."""
+    return {tuple(p.name.split("__")[:2]) for p in path.iterdir() if p.is_dir()}  # type: ignore[misc]
 
 
 def test_policies_are_published() -> None:
     """Every run of the TC-Bot rerun has its policy, and so does seed 0 of every cell of both
-    worlds of the paper's grid, retrained for it (docs/results/README.md: the published grid's
+    conditions of the paper's grid, retrained for it (docs/results/README.md: the published grid's
     own checkpoints were not kept); all within the size budget."""
     rerun = RESULTS / "runs" / "line-of-sight_scene_tcbot-dialog"
     runs = [p for p in rerun.iterdir() if p.is_dir()]
     assert len(runs) == 40 and all((run / POLICY_FILE).is_file() for run in runs)
-    for world in ("line-of-sight_scene", "annotated_semantic"):
-        grid = _cells(RESULTS / "runs" / world)
-        retrained = RESULTS / "policies" / "runs" / world
-        assert len(grid) == 12 and _cells(retrained) == grid, world
+    for condition in ("line-of-sight_scene", "annotated_semantic"):
+        grid = _cells(RESULTS / "runs" / condition)
+        retrained = RESULTS / "policies" / "runs" / condition
+        assert len(grid) == 12 and _cells(retrained) == grid, condition
         for method, house in grid:
             assert (retrained / f"{method}__{house}__0" / POLICY_FILE).is_file()
     total = sum(p.stat().st_size for p in POLICIES)

@@ -150,11 +150,12 @@ def test_claim_verdicts_match_an_independent_welch_test(tmp_path: Path, measure:
 
 
 @pytest.fixture(scope="module")
-def two_worlds(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A tree by world: the line-of-sight world paper-like, the annotated one contrary."""
+def two_conditions(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A tree by condition: the line-of-sight condition paper-like, the annotated one contrary."""
     tree = tmp_path_factory.mktemp("tree")
-    write_grid(tree / "runs" / "line-of-sight_scene", paper_like, world=LINE_OF_SIGHT, dialogs=True)
-    write_grid(tree / "runs" / "annotated_semantic", contrary, world=ANNOTATED, dialogs=True)
+    write_grid(tree / "runs" / "line-of-sight_scene", paper_like, condition=LINE_OF_SIGHT,
+               dialogs=True)  # fmt: skip
+    write_grid(tree / "runs" / "annotated_semantic", contrary, condition=ANNOTATED, dialogs=True)
     write_reproduce(tree / "runs" / "line-of-sight_scene", "gvdn reproduce --out los")
     write_reproduce(
         tree / "runs" / "annotated_semantic", "gvdn reproduce --out ann", wall_seconds=600
@@ -162,8 +163,8 @@ def two_worlds(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return tree
 
 
-def test_report_puts_both_worlds_side_by_side(two_worlds: Path) -> None:
-    text = render_report(load_run_set(two_worlds))
+def test_report_puts_both_conditions_side_by_side(two_conditions: Path) -> None:
+    text = render_report(load_run_set(two_conditions))
     for needle in (
         "| line-of-sight perception, scene features | `line-of-sight_scene` | 36 | 6 × 2 × 3 |",
         "| annotated perception, semantic features | `annotated_semantic` | 36 |",
@@ -175,10 +176,11 @@ def test_report_puts_both_worlds_side_by_side(two_worlds: Path) -> None:
         "4.2 %",
         "95 % Student-t",
         "## Dialogs",
-        "## Per-world detail",
+        "## Per-condition detail",
     ):
         assert needle in text, needle
-    table = text.split("## The paper's claims, checked, world by world")[1].split("## Dialogs")[0]
+    heading = "## The paper's claims, checked, condition by condition"
+    table = text.split(heading)[1].split("## Dialogs")[0]
     header = f"| claim | {LOS_TITLE} | {ANNOTATED_TITLE} |"
     assert header in table
     short, full = table.split("Every comparison:")
@@ -208,27 +210,27 @@ def test_report_puts_both_worlds_side_by_side(two_worlds: Path) -> None:
     assert headings == ["### line-of-sight perception, scene features"] * 2 + [
         "#### line-of-sight perception, scene features"
     ] * 4 + ["### line-of-sight perception, scene features"]
-    # setup, success table; the four dialog analyses; the per-world detail
+    # setup, success table; the four dialog analyses; the per-condition detail
 
 
-def test_report_numbers_equal_the_metrics_files(two_worlds: Path) -> None:
+def test_report_numbers_equal_the_metrics_files(two_conditions: Path) -> None:
     """Every final/AUC cell of the success table, recomputed here from metrics.csv."""
-    text = render_report(load_run_set(two_worlds))
+    text = render_report(load_run_set(two_conditions))
     block = text.split("## Final success rate")[1].split("## The paper's claims")[0]
-    world_tables = block.split("### ")[1:]
-    assert [t.splitlines()[0] for t in world_tables] == [
+    condition_tables = block.split("### ")[1:]
+    assert [t.splitlines()[0] for t in condition_tables] == [
         "line-of-sight perception, scene features",
         "annotated perception, semantic features",
     ]
     for folder, table in zip(
-        ("line-of-sight_scene", "annotated_semantic"), world_tables, strict=True
+        ("line-of-sight_scene", "annotated_semantic"), condition_tables, strict=True
     ):
         row = next(line for line in table.splitlines() if line.startswith("| GVDN-A |"))
         cells = [c.strip() for c in row.strip("|").split("|")]
         finals, aucs = [], []
         for seed in (0, 1, 2):
             with (
-                two_worlds / "runs" / folder / f"gvdn-a__house-I__{seed}" / "metrics.csv"
+                two_conditions / "runs" / folder / f"gvdn-a__house-I__{seed}" / "metrics.csv"
             ).open() as f:
                 rows = list(csv.DictReader(f))
             x = np.array([float(r["frames"]) for r in rows])
@@ -243,13 +245,13 @@ def test_report_numbers_equal_the_metrics_files(two_worlds: Path) -> None:
             assert cell == expected
 
 
-def test_a_single_world_grid_still_reports(tmp_path: Path) -> None:
+def test_a_single_condition_grid_still_reports(tmp_path: Path) -> None:
     root = write_grid(tmp_path / "grid", paper_like)
     write_reproduce(root, "gvdn reproduce --out grid")
     path = write_report(root, figures=["figures/fig2_success_rate.png"])
     text = path.read_text()
     assert path == root / "RESULTS.md"
-    assert "| world not recorded (runs without config.toml) | `unrecorded` | 36 |" in text
+    assert "| condition not recorded (runs without config.toml) | `unrecorded` | 36 |" in text
     assert "![fig2_success_rate](figures/fig2_success_rate.png)" in text
     claims = text.split("## The paper's claims")[1].split("## Dialogs")[0]
     assert "**not reproduced**" not in claims.split("| claim |")[1]
@@ -290,8 +292,8 @@ def test_the_tcbot_reruns_caveats_stand_beside_the_claims_they_bear_on() -> None
     from gvdn.experiments.results.runs import load_run_set
 
     run_set = load_run_set(Path(__file__).resolve().parents[2] / "docs" / "results")
-    [world] = [w for w in run_set.worlds if w.variant == "tcbot-dialog"]
-    claims = {c.key: c for c in check_claims(run_set.of(world), run_set.borrowed(world))}
+    [condition] = [cond for cond in run_set.conditions if cond.variant == "tcbot-dialog"]
+    claims = {c.key: c for c in check_claims(run_set.of(condition), run_set.borrowed(condition))}
     a, b = " ".join(claims["a"].caveats), " ".join(claims["b"].caveats)
     for text in (a, b):
         assert "100 greedy dialogs after every 500 training dialogs, 20 % more dialogs" in text
@@ -299,5 +301,7 @@ def test_the_tcbot_reruns_caveats_stand_beside_the_claims_they_bear_on() -> None
     assert any("not rerun" in c for c in claims["e"].caveats)
     assert claims["c"].caveats == []
     assert claims["a"].verdict == REPRODUCED  # on the AUC: 8 of 8
-    base = {c.key: c for c in check_claims(run_set.of(world.base), run_set.borrowed(world.base))}
+    base_condition = condition.base
+    base = {c.key: c for c in check_claims(run_set.of(base_condition),
+                                           run_set.borrowed(base_condition))}  # fmt: skip
     assert base["a"].verdict == NOT_REPRODUCED and not base["a"].caveats

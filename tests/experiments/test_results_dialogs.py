@@ -24,7 +24,7 @@ FRAMES = np.arange(0, 200_001, 10_000)
 def grid(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_grid(tmp_path_factory.mktemp("grid"), paper_like,
                       methods=("nav-rbd-a2c", "gvdn-a"),
-                      houses=("house-I",), seeds=(0, 1, 2), frames=FRAMES, world=LINE_OF_SIGHT,
+                      houses=("house-I",), seeds=(0, 1, 2), frames=FRAMES, condition=LINE_OF_SIGHT,
                       dialogs=True)  # fmt: skip
 
 
@@ -111,16 +111,16 @@ def test_contexts_count_first_informs_by_room(grid: Path) -> None:
     assert by_room["lounge"].policy[0].first_inform != NO_INFORM
 
 
-def test_the_report_has_every_dialog_analysis_for_both_worlds(tmp_path: Path) -> None:
+def test_the_report_has_every_dialog_analysis_for_both_conditions(tmp_path: Path) -> None:
     tree = tmp_path / "tree"
     write_grid(tree / "runs" / "line-of-sight_scene", paper_like, methods=("nav-rbd-a2c", "gvdn-a"),
-               houses=("house-I",), seeds=(0, 1), frames=FRAMES, world=LINE_OF_SIGHT,
+               houses=("house-I",), seeds=(0, 1), frames=FRAMES, condition=LINE_OF_SIGHT,
                dialogs=True)  # fmt: skip
     write_grid(tree / "runs" / "annotated_semantic", contrary, methods=("nav-rbd-a2c", "gvdn-a"),
-               houses=("house-I",), seeds=(0, 1), frames=FRAMES, world=ANNOTATED,
+               houses=("house-I",), seeds=(0, 1), frames=FRAMES, condition=ANNOTATED,
                dialogs=True)  # fmt: skip
     text = render_report(load_run_set(tree))
-    dialogs = text.split("\n## Dialogs\n")[1].split("\n## Per-world detail")[0]
+    dialogs = text.split("\n## Dialogs\n")[1].split("\n## Per-condition detail")[0]
     sections = dialogs.split("\n### ")[1:]
     assert [s.splitlines()[0] for s in sections] == [
         "Dialogs that name a wrong room",
@@ -129,8 +129,8 @@ def test_the_report_has_every_dialog_analysis_for_both_worlds(tmp_path: Path) ->
         "What the learned dialog says that the script does not",
     ]
     for section in sections:
-        worlds = [line for line in section.splitlines() if line.startswith("#### ")]
-        assert worlds == ["#### line-of-sight perception, scene features",
+        conditions = [line for line in section.splitlines() if line.startswith("#### ")]
+        assert conditions == ["#### line-of-sight perception, scene features",
                           "#### annotated perception, semantic features"]  # fmt: skip
     learned = sections[3]
     assert "| kitchen | 6 |" not in learned  # two seeds: 2 kitchen viewpoints × 2

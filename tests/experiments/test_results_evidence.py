@@ -107,11 +107,11 @@ def test_scratch_folders_at_the_root_stay_ignored() -> None:
 FRAMES = np.arange(0, 100_001, 10_000)
 
 
-def _grid(root: Path, curve, world: tuple[str, str], command: str) -> Path:
-    """A grid of one world as `gvdn reproduce --out` leaves it, checkpoints included."""
+def _grid(root: Path, curve, condition: tuple[str, str], command: str) -> Path:
+    """A grid of one condition as `gvdn reproduce --out` leaves it, checkpoints included."""
     grid = write_grid(root, curve, methods=("nav-rbd-a2c", "gvdn-a"), houses=("house-I",),
                       seeds=(0, 1),
-                      frames=FRAMES, world=world, dialogs=True)  # fmt: skip
+                      frames=FRAMES, condition=condition, dialogs=True)  # fmt: skip
     for run in grid.iterdir():
         (run / "checkpoint.pt").write_bytes(b"not evidence")
     invocation = {"command": command, "started": "2026-12-16T08:00:00+00:00",
@@ -123,7 +123,7 @@ def _grid(root: Path, curve, world: tuple[str, str], command: str) -> Path:
 
 @pytest.fixture(scope="module")
 def grids(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    """Two grids, one per world."""
+    """Two grids, one per condition."""
     root = tmp_path_factory.mktemp("grids")
     return (
         _grid(root / "los", paper_like, LINE_OF_SIGHT, "gvdn reproduce --out runs/los"),
@@ -143,7 +143,7 @@ def published(grids: tuple[Path, Path], tmp_path_factory: pytest.TempPathFactory
 def quick_figures(monkeypatch: pytest.MonkeyPatch) -> None:
     """Figures written as placeholders, not rendered (a second each): for the tests of the
     report's text and of the file sets. Rendering is tested in test_plots.py and by
-    `test_a_published_tree_holds_the_evidence_of_both_worlds_and_regenerates`."""
+    `test_a_published_tree_holds_the_evidence_of_both_conditions_and_regenerates`."""
     from gvdn.experiments import plots
 
     def save(fig: object, out_dir: Path, name: str) -> list[Path]:
@@ -162,20 +162,20 @@ def _copy(tree: Path, tmp_path: Path) -> Path:
     return copy
 
 
-def test_a_published_tree_holds_the_evidence_of_both_worlds_and_regenerates(
+def test_a_published_tree_holds_the_evidence_of_both_conditions_and_regenerates(
     published: Path, tmp_path: Path
 ) -> None:
-    worlds = sorted(p.name for p in (published / "runs").iterdir())
-    assert worlds == ["annotated_semantic", "line-of-sight_scene"]
-    for world in worlds:
-        runs = sorted(p.name for p in (published / "runs" / world).iterdir() if p.is_dir())
+    conditions = sorted(p.name for p in (published / "runs").iterdir())
+    assert conditions == ["annotated_semantic", "line-of-sight_scene"]
+    for condition in conditions:
+        runs = sorted(p.name for p in (published / "runs" / condition).iterdir() if p.is_dir())
         assert runs == ["gvdn-a__house-I__0", "gvdn-a__house-I__1",
                         "nav-rbd-a2c__house-I__0", "nav-rbd-a2c__house-I__1"]  # fmt: skip
         for run in runs:
-            files = sorted(p.name for p in (published / "runs" / world / run).iterdir())
+            files = sorted(p.name for p in (published / "runs" / condition / run).iterdir())
             assert files == ["config.toml", "dialogs.json", "metrics.csv"]
-        assert (published / "runs" / world / "reproduce.json").is_file()
-        figures = {p.name for p in (published / "figures" / world).iterdir()}
+        assert (published / "runs" / condition / "reproduce.json").is_file()
+        figures = {p.name for p in (published / "figures" / condition).iterdir()}
         assert {
             "fig2_success_rate.png",
             "fig4_successful_dialogs.pdf",
@@ -206,7 +206,7 @@ def test_gvdn_plot_redraws_a_tree_in_place(
     assert check_tree(tree, tmp_path / "fresh") == []
 
 
-def test_a_tree_of_one_world_in_the_old_layout_still_regenerates(
+def test_a_tree_of_one_condition_in_the_old_layout_still_regenerates(
     grids: tuple[Path, Path], tmp_path: Path, quick_figures: None
 ) -> None:
     tree = tmp_path / "old"
@@ -222,7 +222,7 @@ def test_a_tree_of_one_world_in_the_old_layout_still_regenerates(
     assert check_tree(tree, tmp_path / "fresh") == []
 
 
-def test_publishing_one_world_into_a_tree_of_two_is_refused(
+def test_publishing_one_condition_into_a_tree_of_two_is_refused(
     grids: tuple[Path, Path],
     published: Path,
     tmp_path: Path,
@@ -237,7 +237,7 @@ def test_publishing_one_world_into_a_tree_of_two_is_refused(
     )  # both again: fine
 
 
-def test_a_grid_of_two_worlds_cannot_be_published(
+def test_a_grid_of_two_conditions_cannot_be_published(
     grids: tuple[Path, Path], tmp_path: Path, quick_figures: None
 ) -> None:
     mixed = tmp_path / "mixed"
@@ -253,7 +253,7 @@ def test_a_grid_of_two_worlds_cannot_be_published(
     ).is_file()
 
 
-def test_a_run_moved_to_the_other_world_is_found(published: Path, tmp_path: Path) -> None:
+def test_a_run_moved_to_the_other_condition_is_found(published: Path, tmp_path: Path) -> None:
     tree = _copy(published, tmp_path)
     shutil.move(tree / "runs" / "annotated_semantic" / "gvdn-a__house-I__1",
                 tree / "runs" / "line-of-sight_scene" / "gvdn-a__house-I__9")  # fmt: skip
@@ -340,7 +340,7 @@ def test_publish_refuses_to_mix_grids(published: Path, tmp_path: Path) -> None:
     tree = _copy(published, tmp_path)
     other = write_grid(tmp_path / "other", paper_like, methods=("nav-dqn",), houses=("house-I",),
                        seeds=(0,), frames=np.arange(0, 50_001, 10_000),
-                       world=LINE_OF_SIGHT)  # fmt: skip
+                       condition=LINE_OF_SIGHT)  # fmt: skip
     assert main(["plot", str(other), "--publish", str(tree)]) == 2
 
 
@@ -363,7 +363,8 @@ def test_readme_table_check(published: Path, tmp_path: Path) -> None:
 def test_a_cross_house_grid_publishes_and_regenerates(tmp_path: Path, quick_figures: None) -> None:
     """A grid with an experiment.json keeps its own report, its unseen.json files and spec."""
     grid = write_grid(tmp_path / "cross", paper_like, methods=("nav-dqn", "gvdn-a"), houses=("a,b",),
-                      seeds=(0, 1), frames=np.arange(0, 50_001, 10_000), world=LINE_OF_SIGHT)  # fmt: skip
+                      seeds=(0, 1), frames=np.arange(0, 50_001, 10_000),
+                      condition=LINE_OF_SIGHT)  # fmt: skip
     spec = {"experiment": "cross-house", "train_houses": ["a", "b"], "eval_houses": ["c"],
             "frames": 50_000, "eval_episodes": 10, "unseen_episodes": 20}  # fmt: skip
     (grid / "experiment.json").write_text(json.dumps(spec))
@@ -381,19 +382,20 @@ def test_a_cross_house_grid_publishes_and_regenerates(tmp_path: Path, quick_figu
     assert main(["plot", str(grid), str(grid), "--publish", str(tmp_path / "two")]) == 2
 
 
-def test_a_variant_world_is_added_to_a_published_tree_and_borrows_its_baselines(
+def test_a_variant_condition_is_added_to_a_published_tree_and_borrows_its_baselines(
     published: Path, tmp_path: Path, quick_figures: None
 ) -> None:
-    """A rerun of the methods that talk under a config of ours (``variant``) is its own world:
-    the methods it did not rerun come from its base world, so its claims are decided."""
+    """A rerun of the methods that talk under a config of ours (``variant``) is its own
+    condition: the methods it did not rerun come from its base condition, so its claims are
+    decided."""
     tree = _copy(published, tmp_path)
     variant = write_grid(tmp_path / "tcbot", paper_like, methods=("gvdn-d", "gvdn-a"),
-                         world=LINE_OF_SIGHT, dialogs=True)  # fmt: skip
+                         condition=LINE_OF_SIGHT, dialogs=True)  # fmt: skip
     for config in variant.glob("*/config.toml"):
         config.write_text('variant = "tcbot-dialog"\n' + config.read_text())
     write_reproduce(variant, "gvdn reproduce --config configs/tcbot-dialog.toml", runs=12)
-    worlds = [str(p) for p in sorted((tree / "runs").iterdir()) if p.is_dir()]
-    assert main(["plot", *worlds, str(variant), "--publish", str(tree)]) == 0
+    conditions = [str(p) for p in sorted((tree / "runs").iterdir()) if p.is_dir()]
+    assert main(["plot", *conditions, str(variant), "--publish", str(tree)]) == 0
     assert sorted(p.name for p in (tree / "runs").iterdir()) == [
         "annotated_semantic", "line-of-sight_scene", "line-of-sight_scene_tcbot-dialog"]  # fmt: skip
     report = (tree / "RESULTS.md").read_text()
@@ -405,7 +407,7 @@ def test_a_variant_world_is_added_to_a_published_tree_and_borrows_its_baselines(
     lent = ", ".join(label(m) for m in sorted({n.split("__")[0] for n in borrowed}, key=list(METHODS).index))
     assert f"- {lent}: the runs of `line-of-sight_scene`" in report
     claims = next(line for line in report.splitlines() if line.startswith("| claim |"))
-    assert title in claims  # the claims are decided for the variant world too
+    assert title in claims  # the claims are decided for the variant condition too
     assert not check_tree(tree, tmp_path / "scratch")
 
 
@@ -414,14 +416,14 @@ def test_cross_house_grids_of_two_feature_sets_and_some_methods_publish_as_one_t
 ) -> None:
     """A second feature set may be trained for some of the methods only: the tree's spec lists
     every grid's methods, and a features option whose folder name is lossy
-    (``scene:no-appearance`` → ``scene-no-appearance``) reads back as its own world."""
+    (``scene:no-appearance`` → ``scene-no-appearance``) reads back as its own condition."""
     spec = {"experiment": "cross-house", "train_houses": ["a", "b"], "eval_houses": ["c"],
             "frames": 50_000, "eval_episodes": 10, "unseen_episodes": 20}  # fmt: skip
     grids = []
-    for name, world, methods in (("scene", LINE_OF_SIGHT, ("nav-dqn", "gvdn-a")),
+    for name, condition, methods in (("scene", LINE_OF_SIGHT, ("nav-dqn", "gvdn-a")),
                                  ("plain", ("line-of-sight", "scene:no-appearance"), ("nav-dqn",))):  # fmt: skip
         grid = write_grid(tmp_path / name, paper_like, methods=methods, houses=("a,b",), seeds=(0, 1),
-                          frames=np.arange(0, 50_001, 10_000), world=world)  # fmt: skip
+                          frames=np.arange(0, 50_001, 10_000), condition=condition)  # fmt: skip
         (grid / "experiment.json").write_text(json.dumps(dict(spec, methods=list(methods))))
         for run in grid.iterdir():
             if run.is_dir():

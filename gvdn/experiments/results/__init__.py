@@ -2,9 +2,9 @@
 
 One job per module, each reading only the one before it:
 
-* `worlds` — which perception and features a run saw (its config.toml), and the folder name
-  that world gets in a results tree;
-* `runs` — loading run directories (a grid, a results tree with or without world folders) and
+* `conditions` — which perception and features a run saw (its config.toml), and the folder name
+  that condition gets in a results tree;
+* `runs` — loading run directories (a grid, a results tree with or without condition folders) and
   the grid's ``reproduce.json`` invocations;
 * `curves` — per-run summaries of a metric curve: final value, area under it, smoothing;
 * `stats` — across seeds: means with Student-t intervals, Welch intervals of differences and

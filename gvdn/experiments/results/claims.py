@@ -1,7 +1,7 @@
-"""The paper's five claims (a)–(e), checked per house on one world's runs with `stats`.
+"""The paper's five claims (a)–(e), checked per house on one condition's runs with `stats`.
 
 (a) GVDN-A's AUC above each of the four baselines' (its final success beside: every method
-ends at 97–100 % in the line-of-sight worlds, a ceiling at which final success cannot separate
+ends at 97–100 % in the line-of-sight conditions, a ceiling at which final success cannot separate
 them, so the verdict rests on the area under the curve, which can); (b) GVDN-D's AUC above
 Nav-RBD-DQN's and GVDN-A's above Nav-RBD-A2C's, with the frames each needs to reach half the
 pair's best final success; (c) every method's AUC lower in house-II than in house-I;
@@ -88,8 +88,8 @@ def estimate(
 
 
 def check_claims(records: Sequence[RunRecord], borrowed: Sequence[RunRecord] = ()) -> list[Claim]:
-    """The five claims (a)–(e) on the runs of one world (``borrowed``: those of its runs a
-    variant world takes from its base world), each with the caveats that bear on it."""
+    """The five claims (a)–(e) on the runs of one condition (``borrowed``: those of its runs a
+    variant condition takes from its base condition), each with the caveats that bear on it."""
     runs = group(records)
     houses = houses_of(records)
     claims = [
@@ -115,10 +115,10 @@ DQN learns from bears on"""
 
 
 def caveats_of(records: Sequence[RunRecord], borrowed: Sequence[RunRecord] = ()) -> list[tuple[tuple[str, ...], str]]:
-    """(the claims it bears on, the caveat) for each way the world's runs depart from the
+    """(the claims it bears on, the caveat) for each way the condition's runs depart from the
     paper's setup, read from the runs' config.toml: the dialog DQN's departures from paper A.2
     (the replay refresh, with the extra dialogs it plays; the warm start; a learning rate or
-    minibatch other than the paper's), and runs borrowed from another world."""
+    minibatch other than the paper's), and runs borrowed from another condition."""
     out: list[tuple[tuple[str, ...], str]] = []
     lent = {r.path for r in borrowed}
     learners = sorted({r.path for r in records if r.method in ("gvdn-d", "gvdn-a") and r.path not in lent})
@@ -126,7 +126,8 @@ def caveats_of(records: Sequence[RunRecord], borrowed: Sequence[RunRecord] = ())
     if configs:
         dq, paper = configs[0], default_dialog_dqn()
         if any(c != dq for c in configs[1:]):
-            out.append((LEARNING_CLAIMS, "the learned-dialog runs of this world differ in their dialog DQN"))
+            out.append((LEARNING_CLAIMS,
+                        "the learned-dialog runs of this condition differ in their dialog DQN"))
         if dq.refresh_every_dialogs:
             share = dq.refresh_dialogs / dq.refresh_every_dialogs
             out.append((LEARNING_CLAIMS, (
@@ -153,10 +154,11 @@ def caveats_of(records: Sequence[RunRecord], borrowed: Sequence[RunRecord] = ())
         names = sorted({r.method for r in borrowed}, key=lambda m: list(CLAIM_METHODS["e"]).index(m)
                        if m in CLAIM_METHODS["e"] else 99)  # fmt: skip
         keys = tuple(k for k, ms in CLAIM_METHODS.items() if set(ms) & set(names))
-        base = borrowed[0].world.name
+        base = borrowed[0].condition.name
         out.append((keys, (
             f"{', '.join(label(m) for m in names)}: the runs of `{base}`, not rerun: trained by other "
-            f"invocations (its reproduce.json), with the code of their day, not this world's")))  # fmt: skip
+            f"invocations (its reproduce.json), with the code of their day, "
+            "not this condition's")))  # fmt: skip
     return out
 
 
@@ -168,7 +170,7 @@ def claim_gvdn_a_best(runs: Runs, houses: list[str]) -> Claim:
     """(a) GVDN-A's AUC is above every baseline's, in each house; final success beside.
 
     Fig. 2's curves are what the claim reads, and final success cannot separate methods that
-    all end at 97–100 % (the line-of-sight worlds): the verdict is the AUC's."""
+    all end at 97–100 % (the line-of-sight conditions): the verdict is the AUC's."""
     claim = Claim(
         "a",
         "GVDN-A performed consistently better than the four baselines (Fig. 2)",

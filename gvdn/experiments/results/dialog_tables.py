@@ -1,5 +1,5 @@
 """The dialog part of RESULTS.md: wrong rooms, dialogs per episode, successful dialogs, and
-what the learned dialog says that the script does not, each per world."""
+what the learned dialog says that the script does not, each per condition."""
 
 from __future__ import annotations
 
@@ -242,10 +242,10 @@ SECTIONS: tuple[tuple[str, str, Table], ...] = (
 
 
 def dialogs_section(run_set: RunSet) -> str:
-    """Markdown: the four dialog analyses, each with one block per world."""
+    """Markdown: the four dialog analyses, each with one block per condition."""
     parts = ["## Dialogs"]
     for title, intro, table in SECTIONS:
         parts += ["", f"### {title}", "", intro]
-        for w in run_set.worlds:
-            parts += ["", f"#### {w.title}", "", table(run_set.of(w))]
+        for cond in run_set.conditions:
+            parts += ["", f"#### {cond.title}", "", table(run_set.of(cond))]
     return "\n".join(parts)

@@ -1,4 +1,4 @@
-"""RESULTS.md: every world's numbers, the paper's claims side by side, the dialogs, the figures.
+"""RESULTS.md: every condition's numbers, the paper's claims side by side, the dialogs, the figures.
 
 The text is a function of the run files alone (`RunSet`), so that regenerating it from the
 committed evidence gives the committed report line for line; only lines that record a date
@@ -15,6 +15,7 @@ import numpy as np
 
 from gvdn.errors import ConfigError
 from gvdn.experiments.results.claims import Claim, check_claims, estimate
+from gvdn.experiments.results.conditions import Condition
 from gvdn.experiments.results.dialog_tables import dialogs_section
 from gvdn.experiments.results.runs import (
     RANDOM_SUCCESS,
@@ -28,7 +29,6 @@ from gvdn.experiments.results.runs import (
     methods_of,
 )
 from gvdn.experiments.results.stats import NOT_REPRODUCED, REPRODUCED
-from gvdn.experiments.results.worlds import World
 from gvdn.experiments.storage import atomic_write_text
 
 RULE = (
@@ -72,37 +72,39 @@ def success_table(records: Sequence[RunRecord]) -> str:
     return "\n".join(lines)
 
 
-def worlds_table(run_set: RunSet) -> str:
-    """Markdown: each world, its folder name and what was run in it."""
+def conditions_table(run_set: RunSet) -> str:
+    """Markdown: each condition, its folder name and what was run in it."""
     lines = [
-        "| world | folder | runs | methods × houses × seeds | frames per run |",
+        "| condition | folder | runs | methods × houses × seeds | frames per run |",
         "|---|---|---:|---|---:|",
     ]
-    for world in run_set.worlds:
-        recs = run_set.of(world)
-        borrowed = run_set.borrowed(world)
+    for condition in run_set.conditions:
+        recs = run_set.of(condition)
+        borrowed = run_set.borrowed(condition)
         seeds = sorted({r.seed for r in recs})
         frames = ", ".join(f"{f:,}" for f in sorted({int(r.frames[-1]) for r in recs}))
-        runs = f"{len(recs) - len(borrowed)} (+ {len(borrowed)} of `{world.base.name}`)" if borrowed else len(recs)
+        base = condition.base.name
+        own = len(recs) - len(borrowed)
+        runs = f"{own} (+ {len(borrowed)} of `{base}`)" if borrowed else len(recs)
         lines.append(
-            f"| {world.title} | `{world.name}` | {runs} | {len(methods_of(recs))} × "
+            f"| {condition.title} | `{condition.name}` | {runs} | {len(methods_of(recs))} × "
             f"{len(houses_of(recs))} × {len(seeds)} | {frames} |"
         )
     return "\n".join(lines)
 
 
-def borrowed_line(run_set: RunSet, world: Any) -> list[str]:
-    """The setup line of a variant world that takes methods from its base world."""
-    borrowed = run_set.borrowed(world)
+def borrowed_line(run_set: RunSet, condition: Any) -> list[str]:
+    """The setup line of a variant condition that takes methods from its base condition."""
+    borrowed = run_set.borrowed(condition)
     if not borrowed:
         return []
     names = ", ".join(label(m) for m in methods_of(borrowed))
-    return [f"- {names}: the runs of `{world.base.name}` (not rerun: the variant changes only "
+    return [f"- {names}: the runs of `{condition.base.name}` (not rerun: the variant changes only "
             "what these methods do not use)"]  # fmt: skip
 
 
 def setup_section(records: Sequence[RunRecord], invocations: Sequence[dict[str, Any]]) -> str:
-    """Markdown: what was run in one world, how long it took, and the reference points."""
+    """Markdown: what was run in one condition, how long it took, and the reference points."""
     runs = group(records)
     frames = sorted({int(r.frames[-1]) for r in records})
     steps = sorted({int(np.median(np.diff(r.frames))) for r in records if len(r.frames) > 1})
@@ -149,8 +151,9 @@ def _tally(claim: Claim) -> str:
     return f"{good} reproduced, {bad} not, {len(verdicts) - good - bad} inconclusive"
 
 
-def _claims_header(worlds: Sequence[World]) -> list[str]:
-    return ["| claim | " + " | ".join(w.title for w in worlds) + " |", "|---|" + "---|" * len(worlds)]
+def _claims_header(conditions: Sequence[Condition]) -> list[str]:
+    return ["| claim | " + " | ".join(cond.title for cond in conditions) + " |",
+            "|---|" + "---|" * len(conditions)]  # fmt: skip
 
 
 def _beside_tally(claim: Claim) -> str:
@@ -159,11 +162,11 @@ def _beside_tally(claim: Claim) -> str:
     return f"{good} reproduced, {bad} not, {len(verdicts) - good - bad} inconclusive"
 
 
-def _claim_row(claim: Claim, per_world: Sequence[Claim]) -> str:
-    """A claim's bold row: its verdict and tally in each world (and the tally on the measure
+def _claim_row(claim: Claim, per_condition: Sequence[Claim]) -> str:
+    """A claim's bold row: its verdict and tally in each condition (and the tally on the measure
     reported beside, and how many caveats bear on it)."""
     cells = []
-    for c in per_world:
+    for c in per_condition:
         cell = f"**{c.verdict}** ({_tally(c)})"
         if c.beside:
             cell += f"; on {c.beside_measure}: {_beside_tally(c)}"
@@ -173,54 +176,58 @@ def _claim_row(claim: Claim, per_world: Sequence[Claim]) -> str:
     return f"| **({claim.key})** {claim.statement} | " + " | ".join(cells) + " |"
 
 
-def caveats_section(worlds: Sequence[World], claims: dict[World, list[Claim]]) -> list[str]:
-    """Markdown lines: each world's caveats, with the claims they bear on (none: no lines)."""
+def caveats_section(
+    conditions: Sequence[Condition], claims: dict[Condition, list[Claim]]
+) -> list[str]:
+    """Markdown lines: each condition's caveats, with the claims they bear on (none: no lines)."""
     out: list[str] = []
-    for w in worlds:
+    for cond in conditions:
         texts: dict[str, list[str]] = {}
-        for c in claims[w]:
+        for c in claims[cond]:
             for text in c.caveats:
                 texts.setdefault(text, []).append(c.key)
         if texts:
-            out += ["", f"Caveats of {w.title} (read from its runs' config.toml), beside the claims they bear on:", ""]
+            out += ["", f"Caveats of {cond.title} (read from its runs' config.toml), "
+                    "beside the claims they bear on:", ""]  # fmt: skip
             out += [f"- ({', '.join(keys)}) {text}" for text, keys in texts.items()]
     return out
 
 
-def claims_summary(claims: dict[World, list[Claim]]) -> str:
-    """Markdown: the claims' verdicts alone, a column per world (the table's bold rows)."""
-    worlds = list(claims)
-    rows = [_claim_row(claim, [claims[w][i] for w in worlds])
+def claims_summary(claims: dict[Condition, list[Claim]]) -> str:
+    """Markdown: the claims' verdicts alone, a column per condition (the table's bold rows)."""
+    conditions = list(claims)
+    rows = [_claim_row(claim, [claims[cond][i] for cond in conditions])
             for i, claim in enumerate(next(iter(claims.values())))]  # fmt: skip
-    return "\n".join(_claims_header(worlds) + rows)
+    return "\n".join(_claims_header(conditions) + rows)
 
 
-def claims_table(claims: dict[World, list[Claim]]) -> str:
-    """Markdown: one table of the claims and their comparisons, a column per world."""
-    worlds = list(claims)
-    lines = _claims_header(worlds)
+def claims_table(claims: dict[Condition, list[Claim]]) -> str:
+    """Markdown: one table of the claims and their comparisons, a column per condition."""
+    conditions = list(claims)
+    lines = _claims_header(conditions)
     for i, claim in enumerate(next(iter(claims.values()))):
-        per_world = [claims[w][i] for w in worlds]
-        lines.append(_claim_row(claim, per_world))
-        labels = list(dict.fromkeys(x.label for c in per_world for x in c.checks))
+        per_condition = [claims[cond][i] for cond in conditions]
+        lines.append(_claim_row(claim, per_condition))
+        labels = list(dict.fromkeys(x.label for c in per_condition for x in c.checks))
         for name in labels:
             cells = []
-            for c in per_world:
+            for c in per_condition:
                 check = next((x for x in c.checks if x.label == name), None)
                 cells.append("—" if check is None else f"{check.verdict}: {check.numbers}")
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
-        beside = list(dict.fromkeys(x.label for c in per_world for x in c.beside))
+        beside = list(dict.fromkeys(x.label for c in per_condition for x in c.beside))
         for name in beside:
             cells = []
-            for c in per_world:
+            for c in per_condition:
                 check = next((x for x in c.beside if x.label == name), None)
                 cells.append("—" if check is None else f"{check.verdict}: {check.numbers}")
-            lines.append(f"| {name} (on {per_world[0].beside_measure}, not deciding) | " + " | ".join(cells) + " |")
+            measure = per_condition[0].beside_measure
+            lines.append(f"| {name} (on {measure}, not deciding) | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
 def claims_detail(claims: Sequence[Claim]) -> str:
-    """Markdown: each claim's measure, comparisons and notes, for one world."""
+    """Markdown: each claim's measure, comparisons and notes, for one condition."""
     lines: list[str] = []
     for c in claims:
         lines += [
@@ -238,15 +245,15 @@ def claims_detail(claims: Sequence[Claim]) -> str:
 
 
 def figures_section(run_set: RunSet, figures: Sequence[str]) -> list[str]:
-    """Markdown lines: the figures, under their world's heading when filed by world."""
-    names = {w.name: w for w in run_set.worlds}
+    """Markdown lines: the figures, under their condition's heading when filed by condition."""
+    names = {cond.name: cond for cond in run_set.conditions}
     out: list[str] = []
     loose = [f for f in figures if Path(f).parent.name not in names]
     out += [f"![{Path(f).stem}]({f})" for f in loose]
-    for name, world in names.items():
+    for name, condition in names.items():
         mine = [f for f in figures if Path(f).parent.name == name]
         if mine:
-            out += ["", f"### {world.title}", ""] + [f"![{Path(f).stem}]({f})" for f in mine]
+            out += ["", f"### {condition.title}", ""] + [f"![{Path(f).stem}]({f})" for f in mine]
     return out[1:] if out and out[0] == "" else out
 
 
@@ -254,23 +261,23 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
     """The whole RESULTS.md text."""
     if not run_set.runs:
         raise ConfigError("no runs with a metrics.csv to report on")
-    worlds = run_set.worlds
-    claims = {w: check_claims(run_set.of(w), run_set.borrowed(w)) for w in worlds}
+    conditions = run_set.conditions
+    claims = {cond: check_claims(run_set.of(cond), run_set.borrowed(cond)) for cond in conditions}
     parts = [
         "# Results",
         "",
         "Generated by `gvdn reproduce` / `gvdn plot` from the runs' metrics.csv, config.toml, "
         "dialogs.json and reproduce.json files alone.",
         "",
-        "## Worlds",
+        "## Conditions",
         "",
-        "A world is what the robot saw: its perception (docs/design.md §4a) and visual features, read "
-        "from each run's config.toml (a config without perception is `annotated`), and for a "
-        "variant a configuration of ours that departs from the paper's (its config's `variant`, "
-        "a file under configs/), whose world takes the methods it did not rerun from its base "
-        "world.",
+        "A condition is what the robot saw: its perception (docs/design.md §4a) and visual "
+        "features, read from each run's config.toml (a config without perception is "
+        "`annotated`), and for a variant a configuration of ours that departs from the paper's "
+        "(its config's `variant`, a file under configs/), whose condition takes the methods it "
+        "did not rerun from its base condition.",
         "",
-        worlds_table(run_set),
+        conditions_table(run_set),
         "",
         "## Setup",
         "",
@@ -282,13 +289,14 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
         "the optimal policy 100 %"
     ]
     parts += [invocation_line(inv) for inv in run_set.invocations.get("", [])]
-    for w in worlds:
+    for cond in conditions:
         parts += [
             "",
-            f"### {w.title}",
+            f"### {cond.title}",
             "",
-            setup_section([r for r in run_set.of(w) if r.world == w], run_set.invocations.get(w.name, [])),
-            *borrowed_line(run_set, w),
+            setup_section([r for r in run_set.of(cond) if r.condition == cond],
+                          run_set.invocations.get(cond.name, [])),
+            *borrowed_line(run_set, cond),
         ]
     parts += [
         "",
@@ -298,15 +306,15 @@ def render_report(run_set: RunSet, figures: Sequence[str] = ()) -> str:
         "curve over the frames it spans, divided by that span (its mean success over training). "
         "Each cell: mean over seeds [95 % Student-t interval over seeds; none with one seed].",
     ]
-    for w in worlds:
-        parts += ["", f"### {w.title}", "", success_table(run_set.of(w))]
-    parts += ["", "## The paper's claims, checked, world by world", "", RULE]
-    parts += ["", "In short:", "", claims_summary(claims), *caveats_section(worlds, claims)]
+    for cond in conditions:
+        parts += ["", f"### {cond.title}", "", success_table(run_set.of(cond))]
+    parts += ["", "## The paper's claims, checked, condition by condition", "", RULE]
+    parts += ["", "In short:", "", claims_summary(claims), *caveats_section(conditions, claims)]
     parts += ["", "Every comparison:", "", claims_table(claims)]
     parts += ["", dialogs_section(run_set)]
-    parts += ["", "## Per-world detail: the evidence behind each claim"]
-    for w in worlds:
-        parts += ["", f"### {w.title}", "", claims_detail(claims[w])]
+    parts += ["", "## Per-condition detail: the evidence behind each claim"]
+    for cond in conditions:
+        parts += ["", f"### {cond.title}", "", claims_detail(claims[cond])]
     if figures:
         parts += ["", "## Figures", "", *figures_section(run_set, figures)]
     return "\n".join(parts) + "\n"

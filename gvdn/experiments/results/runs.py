@@ -1,17 +1,19 @@
-"""Run directories as data: each run's metrics.csv, its method, house, seed and world.
+"""Run directories as data: each run's metrics.csv, its method, house, seed and condition.
 
 Three layouts are read, all by `load_run_set`:
 
 * a grid (``gvdn reproduce --out DIR``): ``DIR/<method>__<house>__<seed>/`` beside
   ``DIR/reproduce.json``;
-* a results tree of one world, the first edition's layout: ``TREE/runs/<run>/`` and
+* a results tree of one condition, the first edition's layout: ``TREE/runs/<run>/`` and
   ``TREE/reproduce.json``;
-* a results tree by world: ``TREE/runs/<world>/<run>/`` with ``TREE/runs/<world>/reproduce.json``
-  (each world folder is a grid's evidence, see `gvdn.experiments.evidence`); a
-  ``TREE/reproduce.json`` there is reported as not tied to a world.
+* a results tree by condition: ``TREE/runs/<condition>/<run>/`` with
+  ``TREE/runs/<condition>/reproduce.json`` (each condition folder is a grid's evidence, see
+  `gvdn.experiments.evidence`); a ``TREE/reproduce.json`` there is reported as not tied to a
+  condition.
 
-A run's world comes from its config.toml (`world_of_config`); in a world folder it must agree
-with the folder's name, so a run filed under the wrong world is an error, not a wrong table.
+A run's condition comes from its config.toml (`condition_of_config`); in a condition folder it
+must agree with the folder's name, so a run filed under the wrong condition is an error, not a
+wrong table.
 """
 
 from __future__ import annotations
@@ -30,7 +32,11 @@ from numpy.typing import NDArray
 from gvdn.errors import ConfigError, DataError
 from gvdn.experiments.layout import CONFIG_FILE, DIALOGS_FILE, METRICS_FILE
 from gvdn.experiments.methods import is_method, method_order, method_spec
-from gvdn.experiments.results.worlds import UNRECORDED_WORLD, World, world_of_config
+from gvdn.experiments.results.conditions import (
+    UNRECORDED_CONDITION,
+    Condition,
+    condition_of_config,
+)
 from gvdn.experiments.storage import read_csv
 from gvdn.world.files import CONFIG_LIMIT, SMALL_JSON_LIMIT, read_json, read_text
 from gvdn.world.loaders import HOUSE_SCANS
@@ -56,7 +62,7 @@ class RunRecord:
     seed: int
     path: Path
     data: dict[str, NDArray[np.float64]]
-    world: World = UNRECORDED_WORLD
+    condition: Condition = UNRECORDED_CONDITION
 
     @property
     def frames(self) -> NDArray[np.float64]:
@@ -83,54 +89,60 @@ class RunRecord:
 
 @dataclass
 class RunSet:
-    """Runs of one or more worlds and the ``gvdn reproduce`` invocations that made them."""
+    """Runs of one or more conditions and the ``gvdn reproduce`` invocations that made them."""
 
     runs: list[RunRecord]
     invocations: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
-    """world name → its invocations (key ``""``: a grid's, when it holds several worlds)"""
-    by_world: bool = False
-    """whether the runs sit in world folders (then figures go to one folder per world too)"""
+    """condition name → its invocations (key ``""``: a grid's, when it holds several
+    conditions)"""
+    by_condition: bool = False
+    """whether the runs sit in condition folders (then figures go to one folder per condition
+    too)"""
 
     @property
-    def worlds(self) -> list[World]:
-        """The worlds present, line-of-sight first."""
-        return sorted({r.world for r in self.runs}, key=World.sort_key)
+    def conditions(self) -> list[Condition]:
+        """The conditions present, line-of-sight first."""
+        return sorted({r.condition for r in self.runs}, key=Condition.sort_key)
 
-    def of(self, world: World) -> list[RunRecord]:
-        """The runs of one world; a variant world's include its base world's runs of the
-        methods it did not rerun (`gvdn.experiments.results.worlds`)."""
-        own = [r for r in self.runs if r.world == world]
-        if not world.variant:
+    def of(self, condition: Condition) -> list[RunRecord]:
+        """The runs of one condition; a variant condition's include its base condition's runs of
+        the methods it did not rerun (`gvdn.experiments.results.conditions`)."""
+        own = [r for r in self.runs if r.condition == condition]
+        if not condition.variant:
             return own
         rerun = {r.method for r in own}
-        return own + [r for r in self.runs if r.world == world.base and r.method not in rerun]
+        base = condition.base
+        return own + [r for r in self.runs if r.condition == base and r.method not in rerun]
 
-    def borrowed(self, world: World) -> list[RunRecord]:
-        """The runs a variant world takes from its base world (none for another world)."""
-        return [r for r in self.of(world) if r.world != world]
+    def borrowed(self, condition: Condition) -> list[RunRecord]:
+        """The runs a variant condition takes from its base condition (none for another
+        condition)."""
+        return [r for r in self.of(condition) if r.condition != condition]
 
     @property
-    def figures_by_world(self) -> bool:
-        """One figure folder per world: with world folders or with several worlds."""
-        return self.by_world or len(self.worlds) > 1
+    def figures_by_condition(self) -> bool:
+        """One figure folder per condition: with condition folders or with several conditions."""
+        return self.by_condition or len(self.conditions) > 1
 
     def merged(self, other: RunSet) -> RunSet:
-        """Both sets in one (a run directory may appear once per world)."""
+        """Both sets in one (a run directory may appear once per condition)."""
         runs = self.runs + other.runs
         seen: set[tuple[str, str]] = set()
         for r in runs:
-            key = (r.world.name, r.path.name)
+            key = (r.condition.name, r.path.name)
             if key in seen:
-                raise ConfigError(f"run {r.path.name} of world {r.world.name} is given twice")
+                raise ConfigError(
+                    f"run {r.path.name} of condition {r.condition.name} is given twice"
+                )
             seen.add(key)
         invocations = {k: list(v) for k, v in self.invocations.items()}
         for k, v in other.invocations.items():
             invocations.setdefault(k, []).extend(v)
-        return RunSet(runs, invocations, self.by_world or other.by_world)
+        return RunSet(runs, invocations, self.by_condition or other.by_condition)
 
 
 def runs_root(path: Path) -> Path:
-    """The folder holding the run (or world) directories: ``path/runs`` of a tree, else path."""
+    """The folder holding the run (or condition) directories: ``path/runs`` of a tree, else path."""
     return path / RUNS_DIR if (path / RUNS_DIR).is_dir() else path
 
 
@@ -148,36 +160,36 @@ def load_run_set(path: str | Path) -> RunSet:
     )
     if flat and folders:
         raise ConfigError(
-            f"{root} holds both run directories ({flat[0].name}) and world folders "
+            f"{root} holds both run directories ({flat[0].name}) and condition folders "
             f"({folders[0].name}); keep one layout"
         )
     if folders:
         runs, invocations = [], {}
         for folder in folders:
-            world = World.from_name(folder.name)
+            condition = Condition.from_name(folder.name)
             found = [r for r in map(_load_run, _run_dirs(folder)) if r is not None]
             for r in found:
                 if not (r.path / CONFIG_FILE).is_file():
-                    r.world = world
-                elif r.world.name != world.name:  # by name: a folder name is lossy
+                    r.condition = condition
+                elif r.condition.name != condition.name:  # by name: a folder name is lossy
                     raise ConfigError(  # (features scene:no-appearance → scene-no-appearance)
-                        f"{r.path}: its config.toml is world {r.world.name}, but it is "
+                        f"{r.path}: its config.toml is condition {r.condition.name}, but it is "
                         f"filed under {folder.name}"
                     )
             runs += found
-            invocations[world.name] = read_invocations(folder)
+            invocations[condition.name] = read_invocations(folder)
         general = read_invocations(path)
-        if general:  # a tree's own reproduce.json, beside its world folders
+        if general:  # a tree's own reproduce.json, beside its condition folders
             invocations[""] = general
-        return RunSet(runs, invocations, by_world=True)
+        return RunSet(runs, invocations, by_condition=True)
     runs = [r for r in map(_load_run, flat) if r is not None]
-    worlds = {r.world.name for r in runs}
-    key = worlds.pop() if len(worlds) == 1 else ""
+    conditions = {r.condition.name for r in runs}
+    key = conditions.pop() if len(conditions) == 1 else ""
     return RunSet(runs, {key: read_invocations(path)})
 
 
 def load_runs(path: str | Path) -> list[RunRecord]:
-    """The runs of `load_run_set`, all worlds together."""
+    """The runs of `load_run_set`, all conditions together."""
     return load_run_set(path).runs
 
 
@@ -201,8 +213,8 @@ def _load_run(run_dir: Path) -> RunRecord | None:
     data = {k: np.array([_number(r[k]) for r in rows]) for k in rows[0] if k is not None}
     if "frames" not in data or "success_rate" not in data:
         raise ConfigError(f"{run_dir / METRICS_FILE}: needs the columns frames and success_rate")
-    world = world_of_config(config) if config is not None else UNRECORDED_WORLD
-    return RunRecord(*ident, run_dir, data, world)
+    condition = condition_of_config(config) if config is not None else UNRECORDED_CONDITION
+    return RunRecord(*ident, run_dir, data, condition)
 
 
 def _number(text: str | None) -> float:

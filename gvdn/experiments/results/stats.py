@@ -171,7 +171,7 @@ class Comparison:
 
     @property
     def evidence(self) -> str:
-        """A sentence for the per-world detail."""
+        """A sentence for the per-condition detail."""
         if self.missing:
             return self.missing
         d = self.digits
