@@ -1,6 +1,6 @@
 """Whether two sets of runs of the same cells agree: final success and AUC, seed against seed.
 
-Seeds are the units (`gvdn.experiments.results.stats`): each run gives its final success (mean
+Seeds are the units (`gvdn.reporting.stats`): each run gives its final success (mean
 of its last 5 evaluations) and its AUC (mean success over training).
 
 * Several seeds on both sides: the two means are compared by the Welch 95 % interval of their
@@ -25,10 +25,10 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from gvdn.experiments.results.curves import area_mean, final_value
-from gvdn.experiments.results.runs import load_runs
-from gvdn.experiments.results.stats import Estimate, prediction_interval, welch_interval
 from gvdn.provenance import source_commit
+from gvdn.reporting.curves import area_mean, final_value
+from gvdn.reporting.runs import load_runs
+from gvdn.reporting.stats import Estimate, prediction_interval, welch_interval
 
 QUANTITIES = (("final_success", final_value), ("auc", area_mean))
 

@@ -12,9 +12,9 @@ import argparse
 import json
 from pathlib import Path
 
-from gvdn.experiments.cross_house import _interval
-from gvdn.experiments.results.curves import final_value
-from gvdn.experiments.results.runs import label, load_run_set
+from gvdn.reporting.cross_house_report import _interval
+from gvdn.reporting.curves import final_value
+from gvdn.reporting.runs import label, load_run_set
 from gvdn.world.house_sets import expand_houses
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from gvdn.benchmark import set_episodes
 from gvdn.benchmark.baselines import score_baseline
-from gvdn.experiments.cross_house import _rounded, spl_per_house
+from gvdn.experiments.cross_house import rounded_json, spl_per_house
 from gvdn.experiments.policies import load_policy
 from gvdn.experiments.storage import atomic_write_text
 from gvdn.provenance import source_commit
@@ -26,7 +26,7 @@ def record(result: object, names: list[str]) -> dict[str, object]:
     r = result
     return {"success_rate": round(r.success_rate, 6), "spl": round(r.mean("spl"), 6),  # type: ignore[attr-defined]
             "per_house": {h: None if v is None else round(v, 6) for h, v in r.per_house(names).items()},  # type: ignore[attr-defined]
-            "spl_per_house": spl_per_house(r, names), **_rounded(r.dialog_summary())}  # type: ignore[attr-defined]  # fmt: skip
+            "spl_per_house": spl_per_house(r, names), **rounded_json(r.dialog_summary())}  # type: ignore[attr-defined]  # fmt: skip
 
 
 def main() -> None:

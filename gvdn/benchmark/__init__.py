@@ -6,7 +6,10 @@ house-I and house-II, ``val`` and ``test``, 500 episodes each) are drawn as the 
 evaluation set is drawn (a target, then one of its start poses) from the evaluation seed 20240
 (``val``) and 20241 (``test``, never seen during training or model selection): the published
 curves are evaluated on ``val``'s seed. Each episode's action noise comes from its own seed,
-so an episode plays the same whatever else is evaluated with it.
+so an episode plays the same whatever else is evaluated with it. Reading the files (`Episode`,
+`EpisodeSet`, `read_episodes`, `committed_episodes`, `set_episodes`) is
+`gvdn.world.episode_sets`, re-exported here, so that the training side below this package
+(the cross-house experiment's unseen evaluation) plays them without importing it.
 
 `evaluate` runs any policy on them through ``gvdn/Navigation-v0`` (one episode at a time,
 greedy is the policy's business) and returns one record per episode with the metrics of
@@ -22,7 +25,6 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -35,38 +37,22 @@ from gvdn.errors import ConfigError
 from gvdn.experiments.evaluation import evaluation_set
 from gvdn.experiments.metrics import navigation_metrics, total_cost, wilson_interval
 from gvdn.experiments.storage import atomic_write_text
-from gvdn.world.files import EPISODES_LIMIT, read_text
-from gvdn.world.house_sets import house_set
+from gvdn.world.episode_sets import (  # noqa: F401  (re-exported: the benchmark's public API)
+    EPISODES_FORMAT,
+    SET_EPISODES,
+    SET_SPLITS,
+    Episode,
+    EpisodeSet,
+    committed_episodes,
+    read_episodes,
+    set_episodes,
+)
 from gvdn.world.navigation import pose_parts
 from gvdn.world.task import choose_targets
 
-EPISODES_FORMAT = "gvdn-episodes"
 SPLIT_SEEDS = {"val": 20240, "test": 20241}
 """the seed each committed split is drawn from (val: the training's evaluation seed)"""
 DEFAULT_EPISODES = 500
-
-
-@dataclass(frozen=True)
-class Episode:
-    """One benchmark episode."""
-
-    target: str
-    """the target category"""
-    start_pose: tuple[str, int, int]
-    """(viewpoint id, heading index, elevation index)"""
-    noise_seed: int
-    """seeds the episode's action noise (`reset(seed=...)` of the environment)"""
-
-
-@dataclass(frozen=True)
-class EpisodeSet:
-    """An episode file's contents."""
-
-    house: str
-    scan: str
-    split: str
-    seed: int
-    episodes: tuple[Episode, ...]
 
 
 def draw_episodes(house: Any, n: int = DEFAULT_EPISODES, seed: int = SPLIT_SEEDS["val"],
@@ -93,52 +79,6 @@ def write_episodes(episodes: EpisodeSet, path: str | Path) -> Path:
     path = Path(path)
     atomic_write_text(path, json.dumps(data, indent=1) + "\n")
     return path
-
-
-def read_episodes(path: str | Path) -> EpisodeSet:
-    """An episode file; a missing or malformed one is a one-line error naming it."""
-    path = Path(path)
-    try:
-        data = json.loads(read_text(path, EPISODES_LIMIT, "episode file"))
-        if data.get("format") != EPISODES_FORMAT:
-            raise ValueError(f"not a {EPISODES_FORMAT} file")
-        episodes = tuple(Episode(str(e["target"]), (str(e["start_pose"][0]), int(e["start_pose"][1]),
-                                                    int(e["start_pose"][2])), int(e["noise_seed"]))
-                         for e in data["episodes"])  # fmt: skip
-        return EpisodeSet(str(data["house"]), str(data["scan"]), str(data["split"]), int(data["seed"]),
-                          episodes)  # fmt: skip
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except (ValueError, KeyError, TypeError, IndexError, AttributeError) as exc:
-        raise ConfigError(f"{path}: not an episode file ({exc})") from None
-
-
-def committed_episodes(house: str, split: str = "val") -> EpisodeSet:
-    """One of the committed episode files: house-I or house-II, ``val`` or ``test`` (500
-    episodes), or a scan of ``r2r-val-unseen`` (``val``) or ``r2r-test`` (``test``; 100
-    episodes, the file named by the scan id)."""
-    name = f"{house}_{split}.json"
-    source = resources.files("gvdn.benchmark") / "episodes" / name
-    if not source.is_file():
-        raise ConfigError(f"no committed episode file {name}: houses house-I, house-II, the scans of "
-                          f"{', '.join(SET_SPLITS)}; splits val, test")  # fmt: skip
-    with resources.as_file(source) as path:
-        return read_episodes(path)
-
-
-SET_SPLITS = {"r2r-val-unseen": "val", "r2r-test": "test"}
-"""the named house sets with committed episode files, and the split of their files"""
-SET_EPISODES = 100
-"""episodes per scan in a set's files (11 + 18 scans; the issue's script measurements used 100)"""
-
-
-def set_episodes(name: str) -> list[EpisodeSet]:
-    """The committed episode files of every scan of a named house set (``r2r-val-unseen``:
-    split ``val``, seed 20240; ``r2r-test``: split ``test``, seed 20241), in the set's order."""
-    scans = house_set(name).scans
-    if name not in SET_SPLITS:
-        raise ConfigError(f"house set {name!r} has no committed episodes: {', '.join(SET_SPLITS)} have")
-    return [committed_episodes(scan, SET_SPLITS[name]) for scan in scans]
 
 
 @dataclass

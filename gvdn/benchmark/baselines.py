@@ -12,12 +12,16 @@ They are scored by the evaluation path of trained runs (`run_episodes`: the batc
 step, greedy, noise on) on the same episodes: a named set's committed files
 (`gvdn.benchmark.set_episodes`) or the draw of a run's evaluation set. Their dialog vocabulary
 is the union of the scored houses' categories (a script has nothing to learn the words from).
+`write_baselines` scores them on a cross-house experiment's houses and episodes
+(``baselines.json``, the scripted rows of its report).
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 from gvdn.agents.rule_dialog import RuleDialogAgent
@@ -26,9 +30,17 @@ from gvdn.benchmark import SET_SPLITS, set_episodes
 from gvdn.dialog.ceiling import best_informs
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.errors import ConfigError
-from gvdn.experiments.config import ExperimentConfig
+from gvdn.experiments.config import ExperimentConfig, build_config
+from gvdn.experiments.cross_house import (
+    BASELINES_FILE,
+    CrossHouseSpec,
+    eval_episodes,
+    rounded_json,
+    spl_per_house,
+)
 from gvdn.experiments.evaluation import evaluation_set, run_episodes, world_episodes
 from gvdn.experiments.houses import build_world
+from gvdn.experiments.storage import atomic_write_text
 from gvdn.world.house_sets import expand_houses
 
 
@@ -118,3 +130,29 @@ def baseline_record(result: Any, n_seeds: int, houses: Sequence[str]) -> dict[st
                     "per_house": {h: None if v is None else round(v, 6) for h, v in r.per_house(list(houses)).items()},
                     **{k: round(v, 6) for k, v in r.dialog_summary().items()}})  # fmt: skip
     return {"episodes": len(result.success) // n_seeds, "seeds": out}
+
+
+def write_baselines(out: Path, spec: CrossHouseSpec, seeds: int = 3) -> dict[str, Any]:
+    """Score the scripted baselines on the houses and episodes of a cross-house experiment
+    (`gvdn.experiments.cross_house`) and write ``baselines.json``: seen = the train houses'
+    evaluation set (what the runs' final seen success is measured on), unseen = the unseen
+    houses' episodes (a named set's committed files, else the runs' drawn unseen episodes),
+    with the runs' config."""
+    config = build_config(spec.config or None, eval_episodes=spec.eval_episodes)
+    record: dict[str, Any] = {"seeds": seeds, "baselines": {}}
+    for name in BASELINES:
+        entry = {}
+        for side, houses, n in (("seen", spec.train_houses, spec.eval_episodes),
+                                ("unseen", spec.eval_houses, spec.unseen_episodes)):  # fmt: skip
+            field = ",".join(houses)
+            files = side == "unseen" and eval_episodes(houses) is not None
+            result = score_baseline(name, field, seeds=range(seeds), episodes=None if files else n, config=config)
+            names = expand_houses(field)
+            entry[side] = [{"success_rate": round(r.success_rate, 6), "spl": round(r.mean("spl"), 6),
+                            "per_house": {h: None if v is None else round(v, 6)
+                                          for h, v in r.per_house(names).items()},
+                            "spl_per_house": spl_per_house(r, names), **rounded_json(r.dialog_summary())}
+                           for r in (result.seed(i, seeds) for i in range(seeds))]  # fmt: skip
+        record["baselines"][name] = entry
+    atomic_write_text(out / BASELINES_FILE, json.dumps(record, indent=1) + "\n")
+    return record

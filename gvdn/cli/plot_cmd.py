@@ -9,9 +9,9 @@ import argparse
 from pathlib import Path
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.evidence import publish
 from gvdn.experiments.locks import directory_lock
-from gvdn.experiments.report import REPORT_FILE, draw, load
+from gvdn.reporting.evidence import publish
+from gvdn.reporting.report import REPORT_FILE, draw, load
 
 
 def run(args: argparse.Namespace) -> int:

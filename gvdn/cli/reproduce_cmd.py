@@ -18,6 +18,7 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
+from gvdn.benchmark.baselines import write_baselines
 from gvdn.cli.common import seed_text
 from gvdn.errors import ConfigError
 from gvdn.experiments.cross_house import (
@@ -27,7 +28,6 @@ from gvdn.experiments.cross_house import (
     EXPERIMENT_FILE,
     UNSEEN_FILE,
     load_spec,
-    write_baselines,
     write_unseen,
 )
 from gvdn.experiments.grid import (
@@ -40,9 +40,9 @@ from gvdn.experiments.grid import (
     quick_grid,
     run_grid,
 )
-from gvdn.experiments.report import draw, load_runs, read_invocations
 from gvdn.experiments.storage import atomic_write_text
 from gvdn.provenance import source_commit
+from gvdn.reporting.report import draw, load_runs, read_invocations
 
 
 def run(args: argparse.Namespace) -> int:

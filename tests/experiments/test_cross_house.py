@@ -12,8 +12,8 @@ import pytest
 from gvdn.cli import main
 from gvdn.errors import ConfigError
 from gvdn.experiments.cross_house import BASELINES_FILE, UNSEEN_FILE, load_spec
-from gvdn.experiments.evidence import check_tree
 from gvdn.provenance import source_commit
+from gvdn.reporting.evidence import check_tree
 
 from ..conftest import DATA_DIR, REPO, requires_all_scans, requires_data
 

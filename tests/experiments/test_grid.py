@@ -25,10 +25,10 @@ from gvdn.experiments.grid import (
     quick_grid,
     run_grid,
 )
-from gvdn.experiments.plots import plot_all
-from gvdn.experiments.report import write_report
 from gvdn.experiments.runner import DONE_FILE, METRICS_FILE, train
 from gvdn.provenance import source_commit
+from gvdn.reporting.plots import plot_all
+from gvdn.reporting.report import write_report
 
 SEED = 0
 HOUSE = "procedural-1-1x2x2"

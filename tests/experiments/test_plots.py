@@ -10,8 +10,8 @@ from matplotlib.figure import Figure
 
 from gvdn.cli import main
 from gvdn.experiments.methods import METHODS
-from gvdn.experiments.plots import STYLES, plot_all, plot_misled_dialogs, plot_success, save
-from gvdn.experiments.results.runs import load_runs
+from gvdn.reporting.plots import STYLES, plot_all, plot_misled_dialogs, plot_success, save
+from gvdn.reporting.runs import load_runs
 
 from .synthetic_runs import ANNOTATED, LINE_OF_SIGHT, contrary, paper_like, write_grid
 
@@ -71,7 +71,7 @@ def test_random_policy_line_is_drawn_for_the_papers_houses_only(tmp_path: Path) 
 
 def test_the_final_success_legend_sits_below_the_panels(tmp_path: Path) -> None:
     """Inside a panel it covered the labels of bars near 100 %."""
-    from gvdn.experiments.plots import plot_final_success
+    from gvdn.reporting.plots import plot_final_success
 
     root = write_grid(tmp_path, paper_like, methods=("nav-dqn", "gvdn-a"), houses=("house-I", "house-II"),
                       seeds=(0, 1), frames=FRAMES)  # fmt: skip

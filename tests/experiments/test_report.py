@@ -13,11 +13,11 @@ import pytest
 from scipy import stats
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.results.claims import check_claims
-from gvdn.experiments.results.curves import area_mean, smooth
-from gvdn.experiments.results.markdown import render_report, write_report
-from gvdn.experiments.results.runs import load_run_set, load_runs
-from gvdn.experiments.results.stats import INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED
+from gvdn.reporting.claims import check_claims
+from gvdn.reporting.curves import area_mean, smooth
+from gvdn.reporting.markdown import render_report, write_report
+from gvdn.reporting.runs import load_run_set, load_runs
+from gvdn.reporting.stats import INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED
 
 from .synthetic_runs import (
     ANNOTATED,
@@ -289,7 +289,7 @@ def test_runs_that_record_spl_get_it_beside_success_and_a_figure(tmp_path: Path)
 def test_the_tcbot_reruns_caveats_stand_beside_the_claims_they_bear_on() -> None:
     """The published TC-Bot rerun: its refresh dialogs off the frame budget, its warm start from
     the script, its 10× learning rate and its borrowed baselines, read from the runs' configs."""
-    from gvdn.experiments.results.runs import load_run_set
+    from gvdn.reporting.runs import load_run_set
 
     run_set = load_run_set(Path(__file__).resolve().parents[2] / "docs" / "results")
     [condition] = [cond for cond in run_set.conditions if cond.variant == "tcbot-dialog"]

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from gvdn.experiments.dialog_record import DIALOGS_FILE
-from gvdn.experiments.results import runs as runs_module
-from gvdn.experiments.results.dialogs import NO_INFORM, contexts, greedy_rates, misled_rates
-from gvdn.experiments.results.markdown import render_report
-from gvdn.experiments.results.runs import group, load_run_set, load_runs
+from gvdn.reporting import runs as runs_module
+from gvdn.reporting.dialogs import NO_INFORM, contexts, greedy_rates, misled_rates
+from gvdn.reporting.markdown import render_report
+from gvdn.reporting.runs import group, load_run_set, load_runs
 
 from .synthetic_runs import ANNOTATED, LINE_OF_SIGHT, contrary, paper_like, write_grid
 

@@ -19,18 +19,24 @@ import pytest
 
 from gvdn.cli import main
 from gvdn.errors import ConfigError
-from gvdn.experiments.evidence import (
+from gvdn.experiments.methods import METHODS
+from gvdn.reporting.evidence import (
     check_readme_table,
     check_tree,
     evidence_files,
     find_trees,
     readme_tables,
 )
+from gvdn.reporting.runs import label
 
-from gvdn.experiments.methods import METHODS
-from gvdn.experiments.results.runs import label
-
-from .synthetic_runs import ANNOTATED, LINE_OF_SIGHT, contrary, paper_like, write_grid, write_reproduce
+from .synthetic_runs import (
+    ANNOTATED,
+    LINE_OF_SIGHT,
+    contrary,
+    paper_like,
+    write_grid,
+    write_reproduce,
+)
 
 REPO = Path(__file__).resolve().parents[2]
 DOCS = REPO / "docs"
@@ -144,7 +150,7 @@ def quick_figures(monkeypatch: pytest.MonkeyPatch) -> None:
     """Figures written as placeholders, not rendered (a second each): for the tests of the
     report's text and of the file sets. Rendering is tested in test_plots.py and by
     `test_a_published_tree_holds_the_evidence_of_both_conditions_and_regenerates`."""
-    from gvdn.experiments import plots
+    from gvdn.reporting import plots
 
     def save(fig: object, out_dir: Path, name: str) -> list[Path]:
         Path(out_dir).mkdir(parents=True, exist_ok=True)

@@ -13,12 +13,12 @@ import pytest
 
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig, dumps_toml, load_config
-from gvdn.experiments.results.conditions import (
+from gvdn.reporting.conditions import (
     UNRECORDED_CONDITION,
     Condition,
     condition_of_config,
 )
-from gvdn.experiments.results.runs import load_run_set
+from gvdn.reporting.runs import load_run_set
 
 from .synthetic_runs import (
     ANNOTATED,
@@ -232,8 +232,8 @@ def test_merging_two_grids_refuses_a_run_twice(tmp_path: Path) -> None:
 
 def test_a_seed_groups_wall_time_counts_once() -> None:
     """Runs trained as one group share a clock; summing them would count the process 10 times."""
-    from gvdn.experiments.results.markdown import training_seconds
-    from gvdn.experiments.results.runs import RunRecord
+    from gvdn.reporting.markdown import training_seconds
+    from gvdn.reporting.runs import RunRecord
 
     def run(method: str, seed: int, wall: float) -> RunRecord:
         data = {"frames": FRAMES.astype(float), "wall_seconds": np.linspace(0, wall, len(FRAMES))}

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from gvdn.experiments.results.stats import (
+from gvdn.reporting.stats import (
     INCONCLUSIVE,
     NOT_REPRODUCED,
     REPRODUCED,

@@ -7,11 +7,12 @@ A *results tree* is what a repository commits to back a report (``docs/results/`
     TREE/runs/<condition>/reproduce.json                the condition's commands and wall times
     TREE/runs/<condition>/<method>__<house>__<seed>/    metrics.csv, config.toml, dialogs.json
 
-``<condition>`` is the run's perception and features (`gvdn.experiments.results.conditions`,
+``<condition>`` is the run's perception and features (`gvdn.reporting.conditions`,
 e.g. ``line-of-sight_scene``, ``annotated_semantic``). The first edition's layout, one
 condition with ``TREE/runs/<run>/``, ``TREE/reproduce.json`` and ``TREE/figures/``, is still
 read. A cross-house tree also holds ``TREE/experiment.json`` and each run's ``unseen.json``
-(`gvdn.experiments.cross_house`), and is published from its one grid.
+(`gvdn.experiments.cross_house`; its report is `gvdn.reporting.cross_house_report`), and is
+published from its one grid.
 
 `publish` copies the evidence of one or more grids (never checkpoints) into a tree, each grid
 into its condition's folder, and draws the report from the copy, so that what is published is
@@ -33,8 +34,9 @@ from gvdn.errors import ConfigError
 from gvdn.experiments.cross_house import BASELINES_FILE, EXPERIMENT_FILE, UNSEEN_FILE
 from gvdn.experiments.methods import method_order
 from gvdn.experiments.policies import POLICY_FILE
-from gvdn.experiments.report import draw
-from gvdn.experiments.results.runs import (
+from gvdn.experiments.storage import atomic_write_text
+from gvdn.reporting.report import draw
+from gvdn.reporting.runs import (
     CONFIG_FILE,
     DIALOGS_FILE,
     METRICS_FILE,
@@ -43,7 +45,6 @@ from gvdn.experiments.results.runs import (
     RUNS_DIR,
     load_run_set,
 )
-from gvdn.experiments.storage import atomic_write_text
 from gvdn.world.files import SMALL_JSON_LIMIT, read_bytes, read_json, read_text
 
 FIGURES_DIR = "figures"

@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.results.curves import early_span, late_span, window_ratio
-from gvdn.experiments.results.runs import RunRecord
-from gvdn.experiments.results.stats import Estimate, finite
+from gvdn.reporting.curves import early_span, late_span, window_ratio
+from gvdn.reporting.runs import RunRecord
+from gvdn.reporting.stats import Estimate, finite
 
 DIALOG_METHODS = ("nav-rbd-dqn", "nav-rbd-a2c", "gvdn-d", "gvdn-a")
 LEARNED_DIALOG_METHODS = ("gvdn-d", "gvdn-a")

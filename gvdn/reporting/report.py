@@ -1,9 +1,10 @@
 """The report of a set of runs: every figure and RESULTS.md, drawn from the run files alone.
 
-The parts live in `gvdn.experiments.results` (runs, curves, stats, claims, dialogs, markdown)
-and `gvdn.experiments.plots`; this module puts them together for `gvdn plot` and
-`gvdn reproduce`. Its input is one or more grids (``gvdn reproduce --out``) or results trees;
-several are merged into one report that covers every condition they hold.
+The parts live beside it in `gvdn.reporting` (runs, curves, stats, claims, dialogs,
+dialog_tables, markdown, plots; a cross-house grid's report is `cross_house_report`); this
+module puts them together for `gvdn plot` and `gvdn reproduce`. Its input is one or more grids
+(``gvdn reproduce --out``) or results trees; several are merged into one report that covers
+every condition they hold.
 """
 
 from __future__ import annotations
@@ -14,10 +15,12 @@ from pathlib import Path
 
 from gvdn.errors import ConfigError
 from gvdn.experiments import cross_house
-from gvdn.experiments.plots import FIGURES_DIR, plot_run_set
-from gvdn.experiments.results.curves import FINAL_EVALS, final_value
-from gvdn.experiments.results.markdown import render_report, write_report
-from gvdn.experiments.results.runs import (
+from gvdn.experiments.storage import atomic_write_text
+from gvdn.reporting import cross_house_report
+from gvdn.reporting.curves import FINAL_EVALS, final_value
+from gvdn.reporting.markdown import render_report, write_report
+from gvdn.reporting.plots import FIGURES_DIR, plot_run_set
+from gvdn.reporting.runs import (
     REPORT_FILE,
     REPRODUCE_FILE,
     RunSet,
@@ -27,7 +30,6 @@ from gvdn.experiments.results.runs import (
     read_invocations,
     runs_root,
 )
-from gvdn.experiments.storage import atomic_write_text
 
 __all__ = ["FINAL_EVALS", "REPORT_FILE", "REPRODUCE_FILE", "draw", "final_value", "label", "load",
            "load_runs", "read_invocations", "render_report", "write_report"]  # fmt: skip
@@ -50,7 +52,7 @@ def draw(paths: Sequence[Path], out: Path | None = None) -> list[Path]:
     """Draw the figures and RESULTS.md of the runs under ``paths`` into ``out``; PNG paths.
 
     A cross-house grid or tree (one with an experiment.json) gets the cross-house report
-    (`gvdn.experiments.cross_house.render`) beside the same figures.
+    (`gvdn.reporting.cross_house_report.render`) beside the same figures.
 
     ``out`` defaults to the one path given. Figure files under ``out/figures`` that this
     drawing did not write (a layout or a method that is gone) are removed, so that a report
@@ -71,7 +73,7 @@ def draw(paths: Sequence[Path], out: Path | None = None) -> list[Path]:
     experiment = cross_house.read_spec(paths[0]) if len(paths) == 1 else None
     if experiment is not None:  # a cross-house grid or tree: its own report
         invocations = [inv for condition in run_set.invocations.values() for inv in condition]
-        text = cross_house.render(runs_root(paths[0]), experiment, invocations)
+        text = cross_house_report.render(runs_root(paths[0]), experiment, invocations)
     else:
         text = render_report(run_set, relative)
     atomic_write_text(out / REPORT_FILE, text)

@@ -8,7 +8,7 @@ Three layouts are read, all by `load_run_set`:
   ``TREE/reproduce.json``;
 * a results tree by condition: ``TREE/runs/<condition>/<run>/`` with
   ``TREE/runs/<condition>/reproduce.json`` (each condition folder is a grid's evidence, see
-  `gvdn.experiments.evidence`); a ``TREE/reproduce.json`` there is reported as not tied to a
+  `gvdn.reporting.evidence`); a ``TREE/reproduce.json`` there is reported as not tied to a
   condition.
 
 A run's condition comes from its config.toml (`condition_of_config`); in a condition folder it
@@ -32,12 +32,12 @@ from numpy.typing import NDArray
 from gvdn.errors import ConfigError, DataError
 from gvdn.experiments.layout import CONFIG_FILE, DIALOGS_FILE, METRICS_FILE
 from gvdn.experiments.methods import is_method, method_order, method_spec
-from gvdn.experiments.results.conditions import (
+from gvdn.experiments.storage import read_csv
+from gvdn.reporting.conditions import (
     UNRECORDED_CONDITION,
     Condition,
     condition_of_config,
 )
-from gvdn.experiments.storage import read_csv
 from gvdn.world.files import CONFIG_LIMIT, SMALL_JSON_LIMIT, read_json, read_text
 from gvdn.world.loaders import HOUSE_SCANS
 
@@ -106,7 +106,7 @@ class RunSet:
 
     def of(self, condition: Condition) -> list[RunRecord]:
         """The runs of one condition; a variant condition's include its base condition's runs of
-        the methods it did not rerun (`gvdn.experiments.results.conditions`)."""
+        the methods it did not rerun (`gvdn.reporting.conditions`)."""
         own = [r for r in self.runs if r.condition == condition]
         if not condition.variant:
             return own

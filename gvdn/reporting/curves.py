@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.experiments.results.runs import RunRecord
+from gvdn.reporting.runs import RunRecord
 
 FINAL_EVALS = 5
 """evaluations averaged into a run's final value"""

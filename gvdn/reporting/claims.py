@@ -20,7 +20,7 @@ import numpy as np
 
 from gvdn.agents.dialog_dqn import DialogDQNConfig
 from gvdn.experiments.config import PAPER_FRAMES, read_config
-from gvdn.experiments.results.curves import (
+from gvdn.reporting.curves import (
     area_mean,
     budget,
     final_value,
@@ -29,8 +29,8 @@ from gvdn.experiments.results.curves import (
     seed_mean_curve,
     window_mean,
 )
-from gvdn.experiments.results.runs import RunRecord, group, houses_of, label, methods_of
-from gvdn.experiments.results.stats import (
+from gvdn.reporting.runs import RunRecord, group, houses_of, label, methods_of
+from gvdn.reporting.stats import (
     INCONCLUSIVE,
     Comparison,
     Estimate,

@@ -25,11 +25,12 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import EngFormatter, PercentFormatter
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.results.claims import DECLINE_FRAMES, estimate
-from gvdn.experiments.results.curves import seed_matrix, smooth, smoothing_window
-from gvdn.experiments.results.dialogs import DIALOG_METHODS
-from gvdn.experiments.results.markdown import success_table
-from gvdn.experiments.results.runs import (
+from gvdn.experiments.storage import atomic_write_text
+from gvdn.reporting.claims import DECLINE_FRAMES, estimate
+from gvdn.reporting.curves import seed_matrix, smooth, smoothing_window
+from gvdn.reporting.dialogs import DIALOG_METHODS
+from gvdn.reporting.markdown import success_table
+from gvdn.reporting.runs import (
     RANDOM_SUCCESS,
     RunRecord,
     RunSet,
@@ -39,7 +40,6 @@ from gvdn.experiments.results.runs import (
     load_run_set,
     methods_of,
 )
-from gvdn.experiments.storage import atomic_write_text
 
 FIGURES_DIR = "figures"
 STYLES: dict[str, dict[str, Any]] = {

@@ -2,7 +2,7 @@
 
 The text is a function of the run files alone (`RunSet`), so that regenerating it from the
 committed evidence gives the committed report line for line; only lines that record a date
-or a wall time may differ (`gvdn.experiments.evidence.VOLATILE_LINE`).
+or a wall time may differ (`gvdn.reporting.evidence.VOLATILE_LINE`).
 """
 
 from __future__ import annotations
@@ -14,10 +14,11 @@ from typing import Any
 import numpy as np
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.results.claims import Claim, check_claims, estimate
-from gvdn.experiments.results.conditions import Condition
-from gvdn.experiments.results.dialog_tables import dialogs_section
-from gvdn.experiments.results.runs import (
+from gvdn.experiments.storage import atomic_write_text
+from gvdn.reporting.claims import Claim, check_claims, estimate
+from gvdn.reporting.conditions import Condition
+from gvdn.reporting.dialog_tables import dialogs_section
+from gvdn.reporting.runs import (
     RANDOM_SUCCESS,
     REPORT_FILE,
     RunRecord,
@@ -28,8 +29,7 @@ from gvdn.experiments.results.runs import (
     load_run_set,
     methods_of,
 )
-from gvdn.experiments.results.stats import NOT_REPRODUCED, REPRODUCED
-from gvdn.experiments.storage import atomic_write_text
+from gvdn.reporting.stats import NOT_REPRODUCED, REPRODUCED
 
 RULE = (
     'Rule (seeds are the units): a claimed direction "A > B" is **reproduced** when the 95 % '

@@ -7,9 +7,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from gvdn.experiments.results.claims import decline_levels, estimate
-from gvdn.experiments.results.curves import early_span, seed_matrix, seed_mean_curve, window_mean
-from gvdn.experiments.results.dialogs import (
+from gvdn.reporting.claims import decline_levels, estimate
+from gvdn.reporting.curves import early_span, seed_matrix, seed_mean_curve, window_mean
+from gvdn.reporting.dialogs import (
     DIALOG_METHODS,
     LEARNED_DIALOG_METHODS,
     Context,
@@ -18,8 +18,8 @@ from gvdn.experiments.results.dialogs import (
     misled_rates,
     successful_shares,
 )
-from gvdn.experiments.results.runs import PAPER_HOUSES, RunRecord, RunSet, group, houses_of, label
-from gvdn.experiments.results.stats import Estimate, finite
+from gvdn.reporting.runs import PAPER_HOUSES, RunRecord, RunSet, group, houses_of, label
+from gvdn.reporting.stats import Estimate, finite
 
 Table = Callable[[Sequence[RunRecord]], str]
 
