@@ -1,7 +1,8 @@
 """Options and helpers shared by several commands.
 
 The parsers (`gvdn.cli.parsers`) import this module, so it stays light: argparse, the json and
-math modules and the light `gvdn.world.loaders` and `gvdn.dialog.operator`, nothing that
+math modules and the light `gvdn.world.loaders`, `gvdn.dialog.operator` and
+`gvdn.experiments.config` (which the parsers read their defaults from anyway), nothing that
 imports torch or the training code (tests/test_cli_imports.py).
 """
 
@@ -16,6 +17,7 @@ from collections.abc import Callable
 from typing import Any
 
 from gvdn.dialog.operator import MODES, PERSON, PERSON_NOISE
+from gvdn.experiments.config import merge
 from gvdn.world.loaders import HOUSE_SCANS
 
 
@@ -228,21 +230,11 @@ def operator_overrides(args: Any) -> dict[str, Any]:
 def config_overrides(args: Any, **flags: Any) -> dict[str, Any]:
     """The overrides of `gvdn.experiments.config.build_config`: the command's ``flags`` (None:
     not given), then ``--operator``, then every ``--set`` in order (the last word wins)."""
-    out: dict[str, Any] = dict(flags)
-    for key, value in operator_overrides(args).items():
-        out = _put(out, ("operator", key), value)
+    operator = operator_overrides(args)
+    out = merge(flags, {"operator": operator}) if operator else dict(flags)
     for parts, value in getattr(args, "assignments", None) or ():
-        out = _put(out, parts, value)
-    return out
-
-
-def _put(tree: dict[str, Any], parts: tuple[str, ...], value: Any) -> dict[str, Any]:
-    """``tree`` with ``value`` at the dotted path ``parts`` (copied along it: the flags' own
-    dicts are never changed)."""
-    out = dict(tree)
-    if len(parts) == 1:
-        out[parts[0]] = value
-        return out
-    inner = out.get(parts[0])
-    out[parts[0]] = _put(inner if isinstance(inner, dict) else {}, parts[1:], value)
+        nested: Any = value
+        for part in reversed(parts):
+            nested = {part: nested}
+        out = merge(out, nested)
     return out
