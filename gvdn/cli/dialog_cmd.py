@@ -45,7 +45,7 @@ from gvdn.provenance import with_commit
 from gvdn.world.house import N_ELEVATIONS, N_HEADINGS, House
 from gvdn.world.navigation import pose_index, pose_parts
 from gvdn.world.perception import Perception, make_perception
-from gvdn.world.task import Target, choose_targets, draw_start, make_target
+from gvdn.world.task import Target, choose_targets, draw_fixed_episode, make_target
 
 QUIT_WORDS = ("quit", "exit", "q")
 MENU_WORDS = ("menu", "help", "?")
@@ -58,8 +58,10 @@ def run(args: argparse.Namespace) -> int:
     if args.train:
         return train(args, house)
     rng = np.random.default_rng(args.seed)
-    target = _target(house, args.target, rng)
-    pose = parse_pose(house, args.pose) if args.pose else _random_start(house, target, rng)
+    targets = choose_targets(house)
+    named = _named_target(house, targets, args.target)
+    start = parse_pose(house, args.pose) if args.pose else None
+    target, pose = draw_fixed_episode(targets, house.name, rng, named, start)
     if not args.interactive and not (args.pose and args.target):
         v, h, e = pose_parts(pose)
         how = f"seed {args.seed}" if args.seed is not None else "at random; --seed S repeats a draw"
@@ -128,10 +130,9 @@ def _viewpoint(house: House, text: str) -> int:
     raise ConfigError(f"viewpoint {text!r} is not in {house.name}")
 
 
-def _target(house: House, category: str | None, rng: np.random.Generator) -> Target:
-    targets = choose_targets(house)
+def _named_target(house: House, targets: list[Target], category: str | None) -> Target | None:
     if category is None:
-        return targets[int(rng.integers(len(targets)))]
+        return None
     for t in targets:
         if t.category == category:
             return t
@@ -140,10 +141,6 @@ def _target(house: House, category: str | None, rng: np.random.Generator) -> Tar
     except ConfigError as exc:
         names = ", ".join(t.category for t in targets)
         raise ConfigError(f"--target: {exc} (default targets: {names})") from None
-
-
-def _random_start(house: House, target: Target, rng: np.random.Generator) -> int:
-    return draw_start(target, rng, house.name)
 
 
 # -- printing -------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.setup import resolve_house, resolve_start_pose
 from gvdn.world.house import House
 from gvdn.world.perception import Perception, make_perception
-from gvdn.world.task import MAX_START_DISTANCE, choose_targets, draw_start, make_target
+from gvdn.world.task import MAX_START_DISTANCE, choose_targets, draw_fixed_episode, make_target
 
 
 class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
@@ -107,16 +107,15 @@ class DialogEnv(gym.Env[NDArray[np.float32], np.int64]):
         """Start a dialog; ``options`` may fix ``start_pose`` and ``target``."""
         super().reset(seed=seed)
         options = options or {}
+        target = None
         if "target" in options:
             category = str(options["target"])
             target = next((t for t in self.targets if t.category == category), None)
             target = target or make_target(self.house, category, self.max_start_distance)
-        else:
-            target = self.targets[int(self.np_random.integers(len(self.targets)))]
-        if options.get("start_pose") is not None:
-            pose = resolve_start_pose(self.house, options["start_pose"])
-        else:
-            pose = draw_start(target, self.np_random, self.house.name)
+        start = options.get("start_pose")
+        start = None if start is None else resolve_start_pose(self.house, start)
+        rng = self.np_random
+        target, pose = draw_fixed_episode(self.targets, self.house.name, rng, target, start)
         self._session = DialogSession(
             self.house, target, pose, self.operator_config, self.rewards, perception=self.perception,
             rng=self.np_random, objs_by_size=self.objs_by_size,

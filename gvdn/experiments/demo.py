@@ -40,7 +40,7 @@ from gvdn.world.navigation import (
     transitions,
 )
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, sightings
-from gvdn.world.task import Target, draw_start
+from gvdn.world.task import Target, draw_fixed_episode
 
 if TYPE_CHECKING:
     from gvdn.experiments.policies import Policy
@@ -101,17 +101,17 @@ class DemoEpisode:
 def choose_episode(targets: list[Target], target: str | None, seed: int, house: str = "the house") -> tuple[int, int]:
     """(target index, start pose): the named target (or one drawn by ``seed``), a seeded start."""
     rng = np.random.default_rng(seed)
-    if target is None:
-        index = int(rng.integers(len(targets)))
-    else:
+    chosen = None
+    if target is not None:
         names = [t.category for t in targets]
         matches = [i for i, name in enumerate(names) if name.lower() == target.lower()]
         if target.isdigit() and int(target) < len(targets):
             matches = [int(target)]
         if not matches:
             raise ConfigError(f"unknown target {target!r}: this house's targets are {', '.join(names)}")
-        index = matches[0]
-    return index, draw_start(targets[index], rng, house)
+        chosen = targets[matches[0]]
+    drawn, start = draw_fixed_episode(targets, house, rng, chosen)
+    return targets.index(drawn), start
 
 
 def run_episode(policy: Policy, target: str | None = None, seed: int = 0) -> DemoEpisode:

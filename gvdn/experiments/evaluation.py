@@ -28,7 +28,7 @@ from gvdn.experiments.metrics import NAVIGATION_METRICS, batch_navigation_metric
 from gvdn.experiments.streams import dialog_streams
 from gvdn.world.house import N_VIEWS
 from gvdn.world.navigation import N_MOVES, pose_index, pose_parts
-from gvdn.world.task import draw_start
+from gvdn.world.task import draw_fixed_episodes
 
 
 def _share(part: NDArray[np.int64], whole: NDArray[np.int64]) -> float:
@@ -132,22 +132,16 @@ class StepRecord:
 Recorder = Callable[[StepRecord], None]
 
 
-def evaluation_set(world: World, seed: int, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Fixed (target, start pose) pairs, drawn as training episodes are drawn (a house, then
-    one of its targets, then a start pose); targets are global indices, poses global."""
-    rng = np.random.default_rng(seed)
-    offsets = world.pose_offset
-    if len(world.houses) == 1:
-        picked = [(0, int(t)) for t in rng.integers(len(world.targets[0]), size=n)]
-    else:
-        picked = []
-        for _ in range(n):
-            h = int(rng.integers(len(world.houses)))
-            picked.append((h, int(rng.integers(len(world.targets[h])))))
+def evaluation_set(
+    world: World, seed: int | np.random.Generator, n: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """``n`` fixed episodes of ``world`` from ``seed`` (`gvdn.world.task.draw_fixed_episodes`)
+    as global (target indices, start poses), for `run_episodes`."""
+    names = [house.name for house in world.houses]
+    drawn = draw_fixed_episodes(world.targets, names, np.random.default_rng(seed), n)
     first = np.concatenate([[0], np.cumsum([len(ts) for ts in world.targets])[:-1]])
-    targets = np.array([first[h] + t for h, t in picked], dtype=np.int64)
-    poses = np.array([offsets[h] + draw_start(world.targets[h][t], rng, world.houses[h].name)
-                      for h, t in picked], dtype=np.int64)  # fmt: skip
+    targets = np.array([first[h] + t for h, t, _ in drawn], dtype=np.int64)
+    poses = np.array([world.pose_offset[h] + start for h, _, start in drawn], dtype=np.int64)
     return targets, poses
 
 

@@ -41,7 +41,7 @@ from gvdn.errors import ConfigError, GvdnError, first_line
 from gvdn.web.robots import DIALOG, Robot, RobotGone, RobotPlayer
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, N_MOVES, pose_parts, step_poses, transitions
-from gvdn.world.task import Target, draw_start
+from gvdn.world.task import Target, draw_fixed_episode
 
 log = logging.getLogger(__name__)
 _NO_CHOICE = np.zeros(1, dtype=np.int64)
@@ -69,16 +69,15 @@ class EpisodeSpec:
 def draw_episode(house: House, targets: list[Target], target: str | None, seed: int) -> EpisodeSpec:
     """The target (the named one, else drawn) and a uniform start pose, from ``seed``."""
     rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[0])
-    if target is None:
-        chosen = targets[int(rng.integers(len(targets)))]
-    else:
+    chosen = None
+    if target is not None:
         matches = [t for t in targets if t.category == target]
         if not matches:
             names = ", ".join(t.category for t in targets)
             shown = repr(target if len(target) <= 80 else target[:79] + "…")
             raise ConfigError(f"unknown target {shown} in {house.name}: use one of {names}")
         chosen = matches[0]
-    return EpisodeSpec(house, chosen, draw_start(chosen, rng, house.name), seed)
+    return EpisodeSpec(house, *draw_fixed_episode(targets, house.name, rng, chosen), seed)
 
 
 def act_label(act: DialogAct) -> str:

@@ -61,12 +61,54 @@ class Target:
 
 def draw_start(target: Target, rng: np.random.Generator, house: str) -> int:
     """A start pose drawn uniformly among ``target``'s (docs/design.md §3) with one
-    ``rng.integers`` call: the draw of fixed episodes (the evaluation set, the web episode,
-    `gvdn/Dialog-v0`, ``gvdn dialog``). Training episodes, the single env's and the vector
-    env's are drawn by `gvdn.envs.rules.EpisodeRules.draw_episodes`."""
+    ``rng.integers`` call: the start of `draw_fixed_episodes`, and of a fixed episode whose
+    target is given."""
     if target.start_poses.size == 0:
         raise ConfigError(f"target {target.category!r} has no start pose in {house}")
     return int(target.start_poses[int(rng.integers(target.start_poses.size))])
+
+
+def draw_fixed_episodes(
+    targets: Sequence[Sequence[Target]],
+    house_names: Sequence[str],
+    rng: np.random.Generator,
+    n: int,
+) -> list[tuple[int, int, int]]:
+    """The one draw of fixed episodes (docs/design.md §11): ``n`` (house, target, start pose)
+    triples, local indices, from ``rng``: a uniform house when there are several, a uniform
+    one of its ``targets``, then a uniform start pose among the target's (`draw_start`).
+
+    Every fixed episode comes from here: a run's evaluation set and the benchmark's episode
+    files (`gvdn.experiments.evaluation.evaluation_set`), the dialogs played away from
+    navigation, and, as a set of one (`draw_fixed_episode`), the web page's episode,
+    `gvdn/Dialog-v0`, ``gvdn dialog`` and ``gvdn demo``. Training episodes, drawn for every
+    robot at once, are `gvdn.envs.rules.EpisodeRules.draw_episodes`; the two differ in how
+    numbers come off the generator, and every published number rests on both (design.md
+    says what making them one would cost)."""
+    if len(targets) == 1:  # one call for the whole set
+        picked = [(0, int(t)) for t in rng.integers(len(targets[0]), size=n)]
+    else:
+        picked = []
+        for _ in range(n):
+            h = int(rng.integers(len(targets)))
+            picked.append((h, int(rng.integers(len(targets[h])))))
+    return [(h, t, draw_start(targets[h][t], rng, house_names[h])) for h, t in picked]
+
+
+def draw_fixed_episode(
+    targets: Sequence[Target],
+    house: str,
+    rng: np.random.Generator,
+    target: Target | None = None,
+    start: int | None = None,
+) -> tuple[Target, int]:
+    """One fixed episode of one house, what is not given drawn as `draw_fixed_episodes` draws
+    a set of one (a target by one ``rng.integers``, then its start pose; the same numbers,
+    tests/world/test_fixed_episodes.py): the web page's, `gvdn/Dialog-v0`'s, ``gvdn dialog``'s
+    and ``gvdn demo``'s episode, whose target or start pose a user may name."""
+    if target is None:
+        target = targets[int(rng.integers(len(targets)))]
+    return target, draw_start(target, rng, house) if start is None else start
 
 
 def box_contains_centre(box: Sequence[int]) -> bool:
