@@ -8,7 +8,13 @@ first use so that ``import gvdn`` stays light.
 
 from __future__ import annotations
 
+import os
 from typing import Any
+
+# MKL's strict reproducibility, before anything calls MKL: its matrix products then round alike
+# whatever their operands' memory alignment, so that a seed's numbers do not depend on the seeds
+# trained beside it (docs/design.md §11; `gvdn.agents.torch_setup` checks that it took effect).
+os.environ.setdefault("MKL_CBWR", "AUTO,STRICT")
 
 __version__ = "0.1.0"
 

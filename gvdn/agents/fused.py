@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 from torch import Tensor
 
 from gvdn.agents.replay_buffer import GroupReplay
-from gvdn.agents.stacked import StackedMLP, StackedRMSprop, clip_grad_norm
+from gvdn.agents.stacked import StackedMLP, StackedRMSprop, baddbmm, bmm, clip_grad_norm, per_row
 
 CHUNK_ROWS = 2048
 """samples per seed whose targets are computed together (our choice: 8 steps of 256)"""
@@ -223,8 +223,9 @@ class FusedTD:
             self._targets(chunk, group, seeds, rows)
             for step in chunk.steps:
                 self._step(group, *step)
-            torch.linalg.vecdot(chunk.delta_flat, chunk.delta_flat, out=torch.from_numpy(self._logs[0, :k]))
-            torch.linalg.vecdot(chunk.q_flat, chunk.one_hot_flat, out=torch.from_numpy(self._logs[1, :k]))
+            logs = torch.from_numpy(self._logs[:, :k])
+            logs[0].copy_(per_row(torch.linalg.vecdot, chunk.delta_flat, chunk.delta_flat))
+            logs[1].copy_(per_row(torch.linalg.vecdot, chunk.q_flat, chunk.one_hot_flat))
             # Σ over the chunk's steps of mean_b (Q − y)² = B/4 Σ δ², of mean_b Q(s, a) = ½ Σ Q ⊙ one-hot
             sums[0, seeds] += self._logs[0, :k] * (b / 4)
             sums[1, seeds] += self._logs[1, :k] * 0.5
@@ -240,8 +241,8 @@ class FusedTD:
         chunk.discount_np += np.float32(self.gamma)
         np.take(self._scaled_eye, chunk.action_np, axis=1, out=chunk.one_hot_np_t)
         t = group.target
-        torch.baddbmm(t.b1, chunk.next_obs, t.w1, out=chunk.next_hidden).relu_()
-        torch.baddbmm(t.b2_t, t.w2_t, chunk.next_hidden_t, out=chunk.next_q_t)
+        baddbmm(t.b1, chunk.next_obs, t.w1, out=chunk.next_hidden).relu_()
+        baddbmm(t.b2_t, t.w2_t, chunk.next_hidden_t, out=chunk.next_q_t)
         if self.action_mask is not None:
             allowed = self.action_mask.allowed(chunk.next_obs).transpose(1, 2)
             chunk.next_q_t.masked_fill_(~allowed, -torch.inf)
@@ -252,15 +253,15 @@ class FusedTD:
               delta_t: Tensor, delta: Tensor) -> None:  # fmt: skip
         """One minibatch step of the seeds ``g``: forward, δ, gradient, RMSProp."""
         net = g.online
-        torch.baddbmm(net.b1, x, net.w1, out=g.hidden).relu_()
-        torch.baddbmm(net.b2_t, net.w2_t, g.hidden_t, out=q_t)
+        baddbmm(net.b1, x, net.w1, out=g.hidden).relu_()
+        baddbmm(net.b2_t, net.w2_t, g.hidden_t, out=q_t)
         torch.sub(q_t, y, out=delta_t).mul_(one_hot)  # δ = 2 (Q(s, a) − y) / B at the actions
-        torch.bmm(delta_t, g.hidden, out=g.grad_w2_t)  # ∇w2 = hᵀ δ (transposed)
+        bmm(delta_t, g.hidden, out=g.grad_w2_t)  # ∇w2 = hᵀ δ (transposed)
         g.grad_w2.copy_(g.grad_w2_from_t)
         torch.sum(delta_t, dim=2, out=g.grad_b2)  # ∇b2 = Σ_b δ
-        torch.bmm(delta, net.w2_t, out=g.d_hidden)  # ∂L/∂h = δ w2ᵀ ⊙ [h > 0]
+        bmm(delta, net.w2_t, out=g.d_hidden)  # ∂L/∂h = δ w2ᵀ ⊙ [h > 0]
         _relu_backward(g.d_hidden, g.hidden, 0, grad_input=g.d_hidden)
-        torch.bmm(x_t, g.d_hidden, out=g.grad_w1)  # ∇w1 = sᵀ ∂L/∂h
+        bmm(x_t, g.d_hidden, out=g.grad_w1)  # ∇w1 = sᵀ ∂L/∂h
         torch.sum(g.d_hidden, dim=1, out=g.grad_b1)  # ∇b1 = Σ_b ∂L/∂h
         if self.max_grad_norm > 0:
             clip_grad_norm([g.grad], self.max_grad_norm)
@@ -292,13 +293,17 @@ def mlp_backward(net: StackedMLP, params: Tensor, x: Tensor, hidden: Tensor, d_o
     grad = torch.empty_like(params)
     g_w1, g_b1, g_w2, g_b2 = net.views(grad)
     w2 = net.views(params)[2]
-    torch.bmm(hidden.transpose(1, 2), d_out, out=g_w2)
+    bmm(hidden.transpose(1, 2), d_out, out=g_w2)
     torch.sum(d_out, dim=1, keepdim=True, out=g_b2)
-    d_hidden = torch.bmm(d_out, w2.transpose(1, 2))
+    d_hidden = bmm(d_out, w2.transpose(1, 2))
     _relu_backward(d_hidden, hidden, 0, grad_input=d_hidden)
-    torch.bmm(x.transpose(1, 2), d_hidden, out=g_w1)
+    bmm(x.transpose(1, 2), d_hidden, out=g_w1)
     torch.sum(d_hidden, dim=1, keepdim=True, out=g_b1)
     return grad
+
+
+def _row_sums(x: Tensor) -> Tensor:
+    return x.sum(dim=1)
 
 
 def a2c_gradients(
@@ -313,10 +318,10 @@ def a2c_gradients(
     and ``∂L/∂V = −2 c_v (R − V) m / n``; then `mlp_backward` through each network."""
     n = mask.sum(dim=1, keepdim=True).clamp_(min=1.0)
     n_actor = actor_mask.sum(dim=1, keepdim=True).clamp_(min=1.0)
-    a_hidden = torch.relu(torch.baddbmm(actor.params[1], obs, actor.params[0]))
-    logits = torch.baddbmm(actor.params[3], a_hidden, actor.params[2])
-    c_hidden = torch.relu(torch.baddbmm(critic.params[1], obs, critic.params[0]))
-    values = torch.baddbmm(critic.params[3], c_hidden, critic.params[2]).squeeze(2)
+    a_hidden = torch.relu(baddbmm(actor.params[1], obs, actor.params[0]))
+    logits = baddbmm(actor.params[3], a_hidden, actor.params[2])
+    c_hidden = torch.relu(baddbmm(critic.params[1], obs, critic.params[0]))
+    values = baddbmm(critic.params[3], c_hidden, critic.params[2]).squeeze(2)
     log_p = torch.log_softmax(logits, dim=2)
     p = log_p.exp()
     entropy = -(p * log_p).sum(dim=2)
@@ -326,10 +331,11 @@ def a2c_gradients(
     d_logits.scatter_add_(2, actions.unsqueeze(2), -error.unsqueeze(2))
     d_logits.add_(p * (log_p + entropy.unsqueeze(2)), alpha=entropy_coef).mul_(weight.unsqueeze(2))
     d_values = (error * mask).mul_(-2.0 * value_coef) / n
+    chosen = log_p.gather(2, actions.unsqueeze(2)).squeeze(2)
     terms = {
-        "policy_loss": -(error * log_p.gather(2, actions.unsqueeze(2)).squeeze(2) * weight).sum(dim=1),
-        "value_loss": (error * error * mask).sum(dim=1) / n.squeeze(1),
-        "entropy": (entropy * weight).sum(dim=1),
+        "policy_loss": -per_row(_row_sums, error * chosen * weight),
+        "value_loss": per_row(_row_sums, error * error * mask) / n.squeeze(1),
+        "entropy": per_row(_row_sums, entropy * weight),
     }
     return (mlp_backward(actor, actor.flat, obs, a_hidden, d_logits),
             mlp_backward(critic, critic.flat, obs, c_hidden, d_values.unsqueeze(2)), terms)  # fmt: skip

@@ -17,7 +17,9 @@ path.
 * `clip_grad_norm`: ``torch.nn.utils.clip_grad_norm_`` per seed.
 
 Seeds whose update is not due are left out of the computation (their rows are gathered out),
-so a seed's numbers are the same whichever group trains it, up to float rounding.
+so a seed's numbers are the same whichever group trains it; `baddbmm`, `bmm` and `per_row`
+keep a batch of one on the batched kernel's rounding, so that this holds to the bit, alone too
+(with MKL's strict reproducibility, `gvdn.agents.torch_setup`).
 """
 
 from __future__ import annotations
@@ -44,11 +46,45 @@ def init_linear(n_in: int, n_out: int, generator: torch.Generator) -> tuple[Tens
     return weight.t().contiguous(), bias
 
 
+def baddbmm(bias: Tensor, a: Tensor, b: Tensor, *, out: Tensor | None = None) -> Tensor:
+    """``torch.baddbmm`` whose numbers do not depend on the batch's size.
+
+    PyTorch's CPU kernel multiplies a batch of one as a single matrix product (``addmm``, or
+    ``addmv`` for one output column), which rounds otherwise than the batched product of a
+    batch of two or more. A seed trained alone, or the one seed of a group whose update is due,
+    would get other numbers than the same seed among others. A batch of one is therefore
+    computed as a stride-0 batch of two (no copy of the operands; the twin product is computed
+    and dropped). With MKL's strict reproducibility (`gvdn.agents.torch_setup`) each product
+    of a batch is then rounded alike whatever the batch (docs/design.md §11)."""
+    if a.shape[0] != 1:
+        return torch.baddbmm(bias, a, b, out=out)
+    bias, a, b = (t.expand(2, *t.shape[1:]) for t in (bias, a, b))
+    twin = torch.baddbmm(bias, a, b)
+    return twin[:1] if out is None else out.copy_(twin[:1])
+
+
+def per_row(reduce: Any, *rows: Tensor) -> Tensor:
+    """``reduce(*rows)`` of ``(S', n)`` tensors row by row (a per-seed sum, norm or dot), with
+    one row reduced as a stride-0 pair: PyTorch reduces a lone row as a whole tensor, which
+    rounds otherwise than the row of a batch (see `baddbmm`)."""
+    if rows[0].shape[0] != 1:
+        return reduce(*rows)
+    return reduce(*(t.expand(2, *t.shape[1:]) for t in rows))[:1]
+
+
+def bmm(a: Tensor, b: Tensor, *, out: Tensor | None = None) -> Tensor:
+    """``torch.bmm`` whose numbers do not depend on the batch's size (see `baddbmm`)."""
+    if a.shape[0] != 1:
+        return torch.bmm(a, b, out=out)
+    twin = torch.bmm(a.expand(2, *a.shape[1:]), b.expand(2, *b.shape[1:]))
+    return twin[:1] if out is None else out.copy_(twin[:1])
+
+
 def mlp_forward(params: Sequence[Tensor], x: Tensor) -> Tensor:
     """``(S, N, in) → (S, N, out)``: ReLU hidden layer, linear output, per seed."""
     w1, b1, w2, b2 = params
-    hidden = torch.relu(torch.baddbmm(b1, x, w1))
-    return torch.baddbmm(b2, hidden, w2)
+    hidden = torch.relu(baddbmm(b1, x, w1))
+    return baddbmm(b2, hidden, w2)
 
 
 class StackedMLP:
@@ -110,8 +146,8 @@ class StackedMLP:
         x, hidden, out, out_np = buffers
         np.copyto(x.view(len(obs), -1).numpy(), obs)
         w1, b1, w2, b2 = self.params
-        torch.baddbmm(b1, x, w1, out=hidden).relu_()
-        torch.baddbmm(b2, hidden, w2, out=out)
+        baddbmm(b1, x, w1, out=hidden).relu_()
+        baddbmm(b2, hidden, w2, out=out)
         return out_np
 
     def rebind(self, flat: Tensor) -> None:
@@ -186,7 +222,7 @@ def trainable(net: StackedMLP, seeds: Tensor | None) -> tuple[Tensor, Params]:
 def clip_grad_norm(grads: Sequence[Tensor], max_norm: float) -> Tensor:
     """``clip_grad_norm_`` per seed for flat ``(S', n)`` gradients (of one or more networks):
     scale each seed's so that their joint 2-norm is at most ``max_norm``; return the norms."""
-    norms = torch.stack([g.norm(dim=1) for g in grads], dim=1).norm(dim=1)
+    norms = per_row(lambda *gs: torch.stack([g.norm(dim=1) for g in gs], dim=1).norm(dim=1), *grads)
     scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)[:, None]
     for g in grads:
         g.mul_(scale)

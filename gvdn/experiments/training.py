@@ -4,8 +4,9 @@
 every seed are one `BatchedNavigation` (each seed its own streams), the agents hold every
 seed's networks stacked, and the loop only calls the `Agent` interface (`act`, `observe`,
 `end_episodes`, `update`). A single run is a group of one. Per seed, everything random comes
-from generators spawned from that seed alone, so a seed's numbers do not depend on the group
-(up to float rounding of the batched arithmetic).
+from generators spawned from that seed alone, and the batched arithmetic rounds a seed's
+products alike in any group (`gvdn.agents.torch_setup`), so a seed's numbers do not depend on
+the group.
 
 Jobs, each in its own place: agents are built by `gvdn.agents.registry`, episodes follow
 `gvdn.envs.rules`, dialogs are played by the `Coordinator`, evaluation is

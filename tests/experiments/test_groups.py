@@ -16,7 +16,6 @@ import pytest
 import torch
 
 from gvdn.experiments.config import build_config
-from gvdn.experiments.metrics import LEARNING_COLUMNS
 from gvdn.experiments.runner import (
     CHECKPOINT_FILE,
     DONE_FILE,
@@ -53,22 +52,35 @@ def _trained(method: str, seeds: list[int], frames: int) -> GroupTrainer:
 
 
 def _weights(trainer: GroupTrainer, i: int) -> list[torch.Tensor]:
-    state = trainer.central.state_dict()[i]
-    return [state[k] for k in ("q", "actor", "critic") if k in state]
+    agents = [a for a in (trainer.central, trainer.dialog_agent) if a is not None]
+    out = []
+    for agent in agents:
+        state = agent.state_dict()[i]  # type: ignore[attr-defined]
+        out += [state[k] for k in ("q", "actor", "critic") if k in state]
+    return out
+
+
+TD_LOGS = ("td_loss", "mean_q", "dialog_td_loss", "dialog_mean_q")
+"""the DQNs' logged means, summed over chunks of minibatch steps whose length follows the group's
+size (`gvdn.agents.fused`): these alone may round otherwise, in the 7th digit"""
 
 
 @requires_data
-@pytest.mark.parametrize("method", ["nav-dqn", "gvdn-a", "nav-rbd-a2c", "gvdn-d"])
+@pytest.mark.parametrize("method", ["nav-dqn", "gvdn-a", "nav-rbd-a2c", "gvdn-d", "gvdn-a+memory"])
 def test_a_seed_trained_in_a_group_equals_the_seed_trained_alone(method: str) -> None:
+    """To the bit: every network weight and every metric, the DQNs' loss logs to 1e-6. Fails
+    without MKL's strict reproducibility or with a batch of one multiplied by torch's own
+    kernel (`gvdn.agents.stacked.baddbmm`): A2C's weights then differ from the first update."""
     alone = _trained(method, [1], 2000)
     group = _trained(method, [0, 1, 2], 2000)
     assert alone.central.updates[0] > 0 and group.central.updates[1] == alone.central.updates[0]
     for a, g in zip(_weights(alone, 0), _weights(group, 1), strict=True):
-        torch.testing.assert_close(a, g, rtol=1e-4, atol=1e-5)
-    for a, g in zip(alone.rows[0][:2], group.rows[1][:2], strict=True):  # the first evaluations
+        assert torch.equal(a, g)
+    assert len(alone.rows[0]) == len(group.rows[1]) == 3
+    for a, g in zip(alone.rows[0], group.rows[1], strict=True):
         for k in a:
-            if k in LEARNING_COLUMNS and a[k] != "":
-                assert g[k] == pytest.approx(a[k], rel=1e-4, abs=1e-6), k  # float rounding
+            if k in TD_LOGS and a[k] != "":
+                assert g[k] == pytest.approx(a[k], rel=1e-6), k
             elif k != "wall_seconds":
                 assert g[k] == a[k], k
     assert group.rows[0] != group.rows[1]  # the other seeds are other runs
