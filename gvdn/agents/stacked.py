@@ -49,18 +49,22 @@ def init_linear(n_in: int, n_out: int, generator: torch.Generator) -> tuple[Tens
 def baddbmm(bias: Tensor, a: Tensor, b: Tensor, *, out: Tensor | None = None) -> Tensor:
     """``torch.baddbmm`` whose numbers do not depend on the batch's size.
 
-    PyTorch's CPU kernel multiplies a batch of one as a single matrix product (``addmm``, or
-    ``addmv`` for one output column), which rounds otherwise than the batched product of a
-    batch of two or more. A seed trained alone, or the one seed of a group whose update is due,
-    would get other numbers than the same seed among others. A batch of one is therefore
-    computed as a stride-0 batch of two (no copy of the operands; the twin product is computed
-    and dropped). With MKL's strict reproducibility (`gvdn.agents.torch_setup`) each product
-    of a batch is then rounded alike whatever the batch (docs/design.md §11)."""
-    if a.shape[0] != 1:
+    PyTorch's CPU kernel multiplies a batch of one as a single matrix product, which under
+    MKL's strict reproducibility (`gvdn.agents.torch_setup`) rounds as each product of a larger
+    batch does, except where it becomes a matrix-vector product (one row, or one output column:
+    ``addmv``), which rounds otherwise. A seed trained alone, or the one seed of a group whose
+    update is due, would then get other numbers than the same seed among others (a critic's
+    value, one output). Such a batch of one is computed as a stride-0 batch of two (no copy of
+    the operands; the twin product is computed and dropped; docs/design.md §11)."""
+    if a.shape[0] != 1 or not _is_vector_product(a, b):
         return torch.baddbmm(bias, a, b, out=out)
     bias, a, b = (t.expand(2, *t.shape[1:]) for t in (bias, a, b))
     twin = torch.baddbmm(bias, a, b)
     return twin[:1] if out is None else out.copy_(twin[:1])
+
+
+def _is_vector_product(a: Tensor, b: Tensor) -> bool:
+    return a.shape[1] == 1 or b.shape[2] == 1
 
 
 def per_row(reduce: Any, *rows: Tensor) -> Tensor:
@@ -74,7 +78,7 @@ def per_row(reduce: Any, *rows: Tensor) -> Tensor:
 
 def bmm(a: Tensor, b: Tensor, *, out: Tensor | None = None) -> Tensor:
     """``torch.bmm`` whose numbers do not depend on the batch's size (see `baddbmm`)."""
-    if a.shape[0] != 1:
+    if a.shape[0] != 1 or not _is_vector_product(a, b):
         return torch.bmm(a, b, out=out)
     twin = torch.bmm(a.expand(2, *a.shape[1:]), b.expand(2, *b.shape[1:]))
     return twin[:1] if out is None else out.copy_(twin[:1])

@@ -5,8 +5,8 @@ A seed's numbers must not depend on the seeds trained beside it (docs/design.md 
 things in CPU torch would make them depend on it: MKL rounds a matrix product according to
 its operands' memory alignment, which moves with a seed's row in a group, unless its strict
 reproducibility (``MKL_CBWR=AUTO,STRICT``) is on before its first call, which ``import gvdn``
-sees to; and torch multiplies a batch of one by another kernel, which
-`gvdn.agents.stacked.baddbmm` avoids.
+sees to; and torch multiplies a batch of one that is a matrix-vector product (a critic's one
+value) by another kernel, which `gvdn.agents.stacked.baddbmm` avoids.
 """
 
 from __future__ import annotations
@@ -23,9 +23,10 @@ def set_torch_determinism(threads: int = 1) -> None:
     torch.use_deterministic_algorithms(True)
     if not alignment_free_products():
         warnings.warn(
-            f"MKL_CBWR is {os.environ.get('MKL_CBWR', 'unset')!r} or MKL ran before gvdn was "
-            "imported: a seed's numbers may differ alone and in a group (set MKL_CBWR=AUTO,STRICT "
-            "before starting Python)",
+            "matrix products here round by their operands' memory alignment, so a seed's numbers "
+            f"may differ alone and in a group (MKL_CBWR is {os.environ.get('MKL_CBWR', 'unset')!r}; "
+            "with MKL, set MKL_CBWR=AUTO,STRICT before Python starts, or import gvdn before "
+            "anything multiplies)",
             RuntimeWarning,
             stacklevel=2,
         )
