@@ -130,8 +130,6 @@ class _Chunk:
         """``(k, A, c·B)``: Q(s) of each step, transposed"""
         self.delta_t = td._delta_t[: k * a * rows].view(k, a, rows)
         """``(k, A, c·B)``: δ of each step, transposed"""
-        self.delta_flat, self.q_flat = self.delta_t.view(k, -1), self.q_t.view(k, -1)
-        self.one_hot_flat = self.one_hot.view(k, -1)
         self.steps = [self._step(slice(i * b, (i + 1) * b)) for i in range(c)]
 
     def _step(self, cols: slice) -> tuple[Tensor, ...]:
@@ -184,7 +182,6 @@ class FusedTD:
         self._grad, self._grad_w2_t = torch.zeros(s, n), torch.zeros(s, a, h)
         self._online_rows, self._target_rows = torch.zeros(s, n), torch.zeros(s, n)
         self._square_avg, self._denom, self._scratch = torch.zeros(s, n), torch.zeros(s, n), torch.zeros(s, n)
-        self._logs = np.zeros((2, s), dtype=np.float32)
         self._seeds: dict[int, _Seeds] = {}
         self._chunks: dict[tuple[int, int], _Chunk] = {}
 
@@ -223,15 +220,20 @@ class FusedTD:
             self._targets(chunk, group, seeds, rows)
             for step in chunk.steps:
                 self._step(group, *step)
-            logs = torch.from_numpy(self._logs[:, :k])
-            logs[0].copy_(per_row(torch.linalg.vecdot, chunk.delta_flat, chunk.delta_flat))
-            logs[1].copy_(per_row(torch.linalg.vecdot, chunk.q_flat, chunk.one_hot_flat))
-            # Σ over the chunk's steps of mean_b (Q − y)² = B/4 Σ δ², of mean_b Q(s, a) = ½ Σ Q ⊙ one-hot
-            sums[0, seeds] += self._logs[0, :k] * (b / 4)
-            sums[1, seeds] += self._logs[1, :k] * 0.5
+                self._log(seeds, step[2], step[4], step[5], sums)
         if group.gathered:
             self.pair[0].index_copy_(0, index, group.online.flat)
             self.optimizer.square_avg.index_copy_(0, index, group.square_avg)
+
+    def _log(self, seeds: NDArray[np.int64], q_t: Tensor, one_hot: Tensor, delta_t: Tensor,
+             sums: NDArray[np.float64]) -> None:  # fmt: skip
+        """Add one step's mean_b (Q − y)² = B/4 Σ δ² and mean_b Q(s, a) = ½ Σ Q ⊙ one-hot to each
+        seed's sums. From the step's own rows (contiguous copies of the chunk's columns), one
+        step at a time: a step's logs then round alike in any chunk, and so in any group."""
+        k, b = len(seeds), self.batch_size
+        delta, q, hot = (t.reshape(k, -1) for t in (delta_t, q_t, one_hot))
+        sums[0, seeds] += per_row(torch.linalg.vecdot, delta, delta).numpy() * (b / 4)
+        sums[1, seeds] += per_row(torch.linalg.vecdot, q, hot).numpy() * 0.5
 
     def _targets(self, chunk: _Chunk, group: _Seeds, seeds: NDArray[np.int64], rows: NDArray[np.int64]) -> None:
         """Gather the chunk's samples and compute their TD targets with the target networks."""

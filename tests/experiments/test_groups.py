@@ -60,17 +60,13 @@ def _weights(trainer: GroupTrainer, i: int) -> list[torch.Tensor]:
     return out
 
 
-TD_LOGS = ("td_loss", "mean_q", "dialog_td_loss", "dialog_mean_q")
-"""the DQNs' logged means, summed over chunks of minibatch steps whose length follows the group's
-size (`gvdn.agents.fused`): these alone may round otherwise, in the 7th digit"""
-
-
 @requires_data
 @pytest.mark.parametrize("method", ["nav-dqn", "gvdn-a", "nav-rbd-a2c", "gvdn-d", "gvdn-a+memory"])
 def test_a_seed_trained_in_a_group_equals_the_seed_trained_alone(method: str) -> None:
-    """To the bit: every network weight and every metric, the DQNs' loss logs to 1e-6. Fails
-    without MKL's strict reproducibility or with a batch of one multiplied by torch's own
-    kernel (`gvdn.agents.stacked.baddbmm`): A2C's weights then differ from the first update."""
+    """To the bit: every network weight and every metric. Fails without MKL's strict
+    reproducibility or with a batch of one multiplied by torch's own kernel
+    (`gvdn.agents.stacked.baddbmm`): A2C's weights then differ from the first update; and with
+    the DQNs' loss logs summed over a chunk of steps, whose length follows the group's size."""
     alone = _trained(method, [1], 2000)
     group = _trained(method, [0, 1, 2], 2000)
     assert alone.central.updates[0] > 0 and group.central.updates[1] == alone.central.updates[0]
@@ -79,9 +75,7 @@ def test_a_seed_trained_in_a_group_equals_the_seed_trained_alone(method: str) ->
     assert len(alone.rows[0]) == len(group.rows[1]) == 3
     for a, g in zip(alone.rows[0], group.rows[1], strict=True):
         for k in a:
-            if k in TD_LOGS and a[k] != "":
-                assert g[k] == pytest.approx(a[k], rel=1e-6), k
-            elif k != "wall_seconds":
+            if k != "wall_seconds":
                 assert g[k] == a[k], k
     assert group.rows[0] != group.rows[1]  # the other seeds are other runs
 
