@@ -3,8 +3,11 @@
 A refactor must not change what a run trains (docs/design.md §14 moved every rule to one place
 and the numbers stayed). The rows in ``golden/metrics_procedural-0.json`` were written by the
 code before that refactor, the main it was merged with (commit 769b75d; before that merge
-the branch matched rows written by its branch point, 3d3a271, which had fewer columns);
-every column but ``wall_seconds`` must match exactly. A change that is meant to change the numbers regenerates the file and says so:
+the branch matched rows written by its branch point, 3d3a271, which had fewer columns), and
+regenerated on 2026-12-24, when a seed's products were made to round alike alone and in a
+group (docs/design.md §11): only learning logs moved, in the 6th digit (nav-rbd-a2c's entropy
+and policy loss, the dialog TD loss of gvdn-d and gvdn-a); every column but ``wall_seconds``
+must match exactly. A change that is meant to change the numbers regenerates the file and says so:
 
     PYTHONPATH=. python tests/experiments/test_golden_metrics.py --write
 """
