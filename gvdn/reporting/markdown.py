@@ -201,6 +201,17 @@ def claims_summary(claims: dict[Condition, list[Claim]]) -> str:
     return "\n".join(_claims_header(conditions) + rows)
 
 
+def _check_rows(per_condition: Sequence[Claim], field: str) -> list[tuple[str, list[str]]]:
+    """(label, one cell per condition) of each comparison of a claim's ``field`` (``checks``
+    or ``beside``), in first-seen order; a condition without it gets "—"."""
+    names = list(dict.fromkeys(x.label for c in per_condition for x in getattr(c, field)))
+    rows = []
+    for name in names:
+        found = [next((x for x in getattr(c, field) if x.label == name), None) for c in per_condition]
+        rows.append((name, ["—" if x is None else f"{x.verdict}: {x.numbers}" for x in found]))
+    return rows
+
+
 def claims_table(claims: dict[Condition, list[Claim]]) -> str:
     """Markdown: one table of the claims and their comparisons, a column per condition."""
     conditions = list(claims)
@@ -208,20 +219,10 @@ def claims_table(claims: dict[Condition, list[Claim]]) -> str:
     for i, claim in enumerate(next(iter(claims.values()))):
         per_condition = [claims[cond][i] for cond in conditions]
         lines.append(_claim_row(claim, per_condition))
-        labels = list(dict.fromkeys(x.label for c in per_condition for x in c.checks))
-        for name in labels:
-            cells = []
-            for c in per_condition:
-                check = next((x for x in c.checks if x.label == name), None)
-                cells.append("—" if check is None else f"{check.verdict}: {check.numbers}")
+        for name, cells in _check_rows(per_condition, "checks"):
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
-        beside = list(dict.fromkeys(x.label for c in per_condition for x in c.beside))
-        for name in beside:
-            cells = []
-            for c in per_condition:
-                check = next((x for x in c.beside if x.label == name), None)
-                cells.append("—" if check is None else f"{check.verdict}: {check.numbers}")
-            measure = per_condition[0].beside_measure
+        measure = per_condition[0].beside_measure
+        for name, cells in _check_rows(per_condition, "beside"):
             lines.append(f"| {name} (on {measure}, not deciding) | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
