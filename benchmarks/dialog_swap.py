@@ -83,7 +83,7 @@ def main() -> None:
 
     rule = RuleDialogAgent(houses, n, config.rule_dialog, vocabulary=said, perception=perception)
     best = RuleDialogAgent(houses, n, config.rule_dialog, visible=ceiling, vocabulary=said, perception=perception)
-    script = replace(config, method="nav-rbd-a2c", trigger=replace(config.trigger, again_after_success=True))
+    script = replace(config, method="nav-rbd-a2c", trigger=replace(config.trigger, again_after_help=True))
     cells = {
         "learned central, learned dialog": (config, policy.central, policy.dialog_agent, vocabulary),
         "learned central, rule dialog": (config, policy.central, rule, said),

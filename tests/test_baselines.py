@@ -14,7 +14,7 @@ from .conftest import requires_data
 
 
 def test_an_unknown_baseline_lists_them() -> None:
-    with pytest.raises(ConfigError, match="random, ask-new-viewpoint, oracle-dialog"):
+    with pytest.raises(ConfigError, match="random, ask-new-viewpoint, ask-new-viewpoint-oracle, oracle-dialog"):
         baseline("ask")
 
 
@@ -61,8 +61,9 @@ def test_set_episodes_play_as_written(tmp_path: object) -> None:
 
     world = build_world(ExperimentConfig(house="house-I"), ["house-I"])
     episodes = committed_episodes("8194nk5LbLH", "val")
-    targets, poses = world_episodes(world, [episodes])
+    targets, poses, noise = world_episodes(world, [episodes])
     assert [world.targets[0][t].category for t in targets] == [e.target for e in episodes.episodes]
+    assert noise.tolist() == [e.noise_seed for e in episodes.episodes]  # each episode's own noise
     house = world.houses[0]
     assert [house.viewpoints[p // 36].id for p in poses] == [e.start_pose[0] for e in episodes.episodes]
     result = score_baseline("random", "house-I", seeds=(0,), episodes=None)  # a name, not a set: drawn

@@ -26,6 +26,7 @@ from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
 from gvdn.dialog.session import DialogResult, DialogRewards, OperatorFactory, misled
 from gvdn.dialog.session_batch import SessionBatch
+from gvdn.dialog.visible import DialogHelp
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.commands import CommandQueues, decide
@@ -66,6 +67,8 @@ class DialogOutcome:
     """per robot: the operator settled on a room that is not the robot's (its commands mislead)"""
     repeats: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     """per robot: its turns that repeat an act it already said in the dialog"""
+    n_commands: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """per robot: the commands the operator gave (what the robot hears; `gvdn.dialog.visible`)"""
     results: dict[int, DialogResult] = field(default_factory=dict)
     """robot → its dialog, with the transcript (only when the coordinator records)"""
 
@@ -103,11 +106,14 @@ class Coordinator:
         vocabulary: tuple[str, ...] | None = None,
         hearing: list[np.random.Generator] | None = None,
         memory: bool = False,
+        help_rule: str | None = None,
     ) -> None:
         """``hearing``: one generator per seed for what the operator mishears (needed when the
         operator config's NLU errors are on, `gvdn.dialog.hearing`); ``memory``: keep each
         robot's `DialogMemory` and append it to the central agent's observation
-        (`observation`; the ``+memory`` methods)."""
+        (`observation`; the ``+memory`` methods); ``help_rule``: how the trigger and the memory
+        judge a dialog's help (`gvdn.dialog.visible`; default the trigger config's ``help``,
+        ``"oracle"`` only for the named upper references)."""
         self.envs = envs
         self.central = central
         self.dialog = dialog
@@ -146,6 +152,8 @@ class Coordinator:
             ]  # fmt: skip
         self.dialogs = self.dialog_batches[0]
         self.memory = DialogMemory(envs.n_envs, envs.world.n_viewpoints, envs.max_steps) if memory else None
+        self.help = DialogHelp(envs.n_envs, help_rule or (trigger or TriggerConfig()).help)
+        """what the robot can tell of its dialogs: the trigger and the memory read only this"""
 
     def observation(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """What the central agent sees of the envs' observations ``obs``: as they are, or with
@@ -179,12 +187,20 @@ class Coordinator:
         asked = actions == DIALOG
         outcome = self.talk(actions, explore, progress, learn=learn) if asked.any() else None
         before = self.envs.poses.copy()
-        if outcome is not None and self.trigger is not None:
-            self.trigger.succeeded(asked & outcome.success, before // N_VIEWS)
+        viewpoints = before // N_VIEWS
+        helped = np.zeros(len(asked), dtype=bool)
+        if outcome is not None:  # what the robot can tell: commands, not the true success
+            helped = self.help.after_dialog(asked, outcome.n_commands, viewpoints, outcome.success)
+            if self.trigger is not None:
+                self.trigger.helped(helped, viewpoints)
+        # the reward may read the truth: it trains, it does not act
         rewards, terminated, truncated = self.envs.step(actions, outcome.success if outcome else None)
+        failed_rows, failed_at = self.help.after_move(decision.commanded & ~asked, before, self.envs.poses)
+        if self.trigger is not None:
+            self.trigger.failed(failed_rows, failed_at)
         if self.memory is not None:
-            success = outcome.success if outcome is not None else np.zeros(len(asked), dtype=bool)
-            self.memory.record(before // N_VIEWS, self.envs.poses // N_VIEWS, asked, success)
+            self.memory.record(viewpoints, self.envs.poses // N_VIEWS, asked, helped)
+            self.memory.mark_failed(failed_rows, failed_at)
         return HierarchyStep(decision, actions, asked, outcome, before, rewards, terminated, truncated)
 
     def talk(self, actions: NDArray[np.int64], explore: bool, progress: float, learn: bool) -> DialogOutcome:
@@ -196,7 +212,8 @@ class Coordinator:
         robots = np.flatnonzero(asked)
         outcome = DialogOutcome(asked, np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64),
                                 np.bincount(self.seeds[robots], minlength=self.n_seeds),
-                                np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64))  # fmt: skip
+                                np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64),
+                                np.zeros(n, dtype=np.int64))  # fmt: skip
         if robots.size == 0:
             return outcome
         if self.dialog is None:
@@ -234,6 +251,7 @@ class Coordinator:
             outcome.turns[mine] = batch.turn[mine]
             outcome.misled[mine] = misled(batch.believed[mine], batch.true_room[mine])
             outcome.repeats[mine] = batch.repeats[mine]
+            outcome.n_commands[mine] = batch.n_commands[mine]
             for r in mine.tolist():
                 if batch.n_commands[r]:
                     self.queues.push(r, batch.commands[r, : batch.n_commands[r]])
@@ -247,6 +265,7 @@ class Coordinator:
             self.trigger.reset(done)
         if self.memory is not None:
             self.memory.reset(done)
+        self.help.reset(done)
 
     def state_dict(self, stream: int) -> dict[str, Any]:
         """One seed's queues and trigger memory."""
@@ -256,6 +275,7 @@ class Coordinator:
             state["trigger"] = {k: v[rows] for k, v in self.trigger.state_dict().items()}
         if self.memory is not None:
             state["memory"] = self.memory.state_dict(rows)
+        state["help"] = self.help.state_dict(rows)
         return state
 
     def load_state_dict(self, stream: int, state: dict[str, Any]) -> None:
@@ -268,3 +288,4 @@ class Coordinator:
                 getattr(self.trigger, name)[rows] = np.asarray(value)
         if self.memory is not None:
             self.memory.load_state_dict(rows, state["memory"])
+        self.help.load_state_dict(rows, state.get("help", {}))

@@ -8,7 +8,8 @@ appended to the observation the central agent sees:
 
 ==============  ==========================================================================
 asked_here      1 if the robot held a dialog at its viewpoint earlier in the episode
-failed_here     1 if a dialog failed at its viewpoint earlier in the episode
+failed_here     1 if a dialog at its viewpoint did not help, as the robot can tell
+                (`gvdn.dialog.visible`: no commands, or a command it could not execute)
 been_here       1 if it left this viewpoint before (it came back)
 since_dialog    central steps since its last dialog / the step limit (1: none yet)
 dialogs         dialogs held in the episode / 10, at most 1
@@ -55,17 +56,22 @@ class DialogMemory:
         return np.concatenate([obs, self.features(viewpoints)], axis=1)
 
     def record(self, before: NDArray[np.int64], after: NDArray[np.int64], asked: NDArray[np.bool_],
-               success: NDArray[np.bool_]) -> None:  # fmt: skip
-        """One central step: who asked at ``before`` (and whether it succeeded), who moved."""
+               helped: NDArray[np.bool_]) -> None:  # fmt: skip
+        """One central step: who asked at ``before`` (and whether the dialog helped, as the robot
+        can tell: `gvdn.dialog.visible.DialogHelp`, never the true success), who moved."""
         rows = np.flatnonzero(asked)
         self.asked[rows, before[rows]] = True
-        failed = rows[~success[rows]]
+        failed = rows[~helped[rows]]
         self.failed[failed, before[failed]] = True
         self.count[rows] += 1
         self.since += 1
         self.since[rows] = 0
         moved = np.flatnonzero(after != before)
         self.left[moved, before[moved]] = True
+
+    def mark_failed(self, rows: NDArray[np.int64], viewpoints: NDArray[np.int64]) -> None:
+        """An earlier dialog of ``rows`` at ``viewpoints`` is judged a failure after all."""
+        self.failed[rows, viewpoints] = True
 
     def reset(self, mask: NDArray[np.bool_]) -> None:
         """New episodes where ``mask`` is set."""

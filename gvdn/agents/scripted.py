@@ -28,7 +28,26 @@ class RandomMoves(LearnsNothing):
     def __init__(self, seeds: Sequence[int], choices: Sequence[int] = UNIFORM_MOVES) -> None:
         self.n_seeds = len(seeds)
         self.choices = np.asarray(choices, dtype=np.int64)
+        self.seeds = [int(s) for s in seeds]
         self.rngs = [np.random.default_rng([int(s), 0x5C81]) for s in seeds]
+        self.moves: NDArray[np.int64] | None = None
+        """(rows, steps) moves of each row's own episode (`per_episode`), else None"""
+        self.step = 0
+
+    def per_episode(self, noise_seeds: NDArray[np.int64] | None, steps: int) -> None:
+        """Draw each row's moves from its own episode (a file's episodes: its noise seed and the
+        row's seed), ``steps`` of them, so a row moves the same alone or in any batch; the
+        rows are seed-major, as the evaluation lays them out. None: the seeds' streams."""
+        self.step = 0
+        if noise_seeds is None:
+            self.moves = None
+            return
+        per_seed = len(noise_seeds) // self.n_seeds
+        self.moves = np.stack([
+            self.choices[np.random.default_rng([int(self.seeds[r // per_seed]), 0x5C81, int(s)])
+                         .integers(len(self.choices), size=steps)]
+            for r, s in enumerate(np.asarray(noise_seeds).tolist())
+        ])  # fmt: skip
 
     def act(
         self,
@@ -38,7 +57,11 @@ class RandomMoves(LearnsNothing):
         progress: float,
         context: dict[str, Any] | None = None,
     ) -> NDArray[np.int64]:
-        """One random move per row, drawn by the row's seed."""
+        """One random move per row, drawn by the row's seed (or its episode: `per_episode`)."""
+        if self.moves is not None and len(seeds) == len(self.moves):
+            out = self.moves[:, min(self.step, self.moves.shape[1] - 1)].copy()
+            self.step += 1
+            return out
         out = np.empty(len(seeds), dtype=np.int64)
         for i, rng in enumerate(self.rngs):
             rows = np.flatnonzero(seeds == i)

@@ -135,6 +135,16 @@ def evaluate(
 
     if isinstance(episodes, str | Path):
         episodes = read_episodes(episodes)
+    if _is_run_policy(policy):  # a trained run: the one evaluation of runs (run_policy.py)
+        from gvdn.benchmark.run_policy import evaluate_policy
+
+        if not isinstance(episodes, EpisodeSet):
+            raise ConfigError("a trained run plays an EpisodeSet or an episode file")
+        if env is not None or env_kwargs:
+            raise ConfigError("a trained run plays with its own settings: drop env and the env options")
+        out = evaluate_policy(policy, [episodes])
+        return {"episodes": [{k: v for k, v in r.items() if k != "house"} for r in out["episodes"]],
+                "summary": out["summary"]}  # fmt: skip
     items = episodes.episodes if isinstance(episodes, EpisodeSet) else tuple(episodes)
     act = as_policy(policy)
     env = env if env is not None else gym.make("gvdn/Navigation-v0", house=house, **env_kwargs)
@@ -180,10 +190,25 @@ def summarize(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
     return out
 
 
+def _is_run_policy(policy: Any) -> bool:
+    """A trained run's `gvdn.experiments.policies.Policy` (it plays on the batched engine)."""
+    from gvdn.experiments.policies import Policy as RunPolicy
+
+    return isinstance(policy, RunPolicy)
+
+
 def evaluate_set(policy: Any, name: str, **env_kwargs: Any) -> dict[str, Any]:
     """`evaluate` on every scan of a named house set (``r2r-val-unseen``, ``r2r-test``) with
     its committed episodes (`set_episodes`): ``{"episodes": [...], "summary": ...,
-    "per_house": {scan: summary}}``, each episode record naming its house."""
+    "per_house": {scan: summary}}``, each episode record naming its house. A trained run's
+    `Policy` plays all houses at once on the batched engine (`gvdn.benchmark.run_policy`),
+    every episode with its own noise seed: the figures of its ``unseen.json``."""
+    if _is_run_policy(policy):
+        from gvdn.benchmark.run_policy import evaluate_policy
+
+        if env_kwargs:
+            raise ConfigError("a trained run plays with its own settings: drop the env options")
+        return evaluate_policy(policy, set_episodes(name))
     records: list[dict[str, Any]] = []
     per_house: dict[str, Any] = {}
     for episode_set in set_episodes(name):

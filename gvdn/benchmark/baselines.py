@@ -1,12 +1,20 @@
 """Scripted baselines of the benchmark (docs/benchmark.md, "Scripted baselines").
 
 * ``random``: a move drawn uniformly from the five, never asks.
-* ``ask-new-viewpoint``: asks at every viewpoint where no dialog has failed yet (the rule
-  dialog, `gvdn.dialog.rule_policy.RuleDialogPolicy`), follows the operator's commands, else a
-  move drawn from [left, right, forward, forward, forward].
-* ``oracle-dialog``: asks once per viewpoint with the best possible dialog there
-  (`gvdn.dialog.ceiling.best_informs`: what ``gvdn perception`` calls the ceiling), follows
-  the commands, else the same forward-biased moves: an upper reference for any dialog.
+* ``ask-new-viewpoint``: asks at every viewpoint where no dialog has failed yet, as the robot
+  can tell (`gvdn.dialog.visible`: the operator gave no commands, or a command could not be
+  executed), with the rule dialog (`gvdn.dialog.rule_policy.RuleDialogPolicy`), follows the
+  operator's commands, else a move drawn from [left, right, forward, forward, forward].
+
+Two upper references read what no robot can know, and are never a baseline to beat:
+
+* ``ask-new-viewpoint-oracle``: the same script, but a viewpoint is marked only where the
+  dialog truly failed (the operator did not settle on the robot's true room): the script as
+  published before docs/design.md §17 drew the information boundary.
+* ``oracle-dialog``: the best possible dialog at every viewpoint
+  (`gvdn.dialog.ceiling.best_informs`: what ``gvdn perception`` calls the ceiling, chosen with
+  the true viewpoint), the oracle's ask-again, the same forward-biased moves: an upper
+  reference for any dialog.
 
 They are scored by the evaluation path of trained runs (`run_episodes`: the batched hierarchy
 step, greedy, noise on) on the same episodes: a named set's committed files
@@ -28,6 +36,7 @@ from gvdn.agents.rule_dialog import RuleDialogAgent
 from gvdn.agents.scripted import FORWARD_MOVES, UNIFORM_MOVES, RandomMoves
 from gvdn.benchmark import SET_SPLITS, set_episodes
 from gvdn.dialog.ceiling import best_informs
+from gvdn.dialog.visible import ORACLE
 from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig, build_config
@@ -52,22 +61,30 @@ class Baseline:
     moves: tuple[int, ...]
     dialog: str
     """``none``, ``script`` (the rule dialog) or ``ceiling`` (the best dialog there)"""
-    again_after_success: bool
-    """ask again where a dialog succeeded (only a failed dialog marks a viewpoint)"""
+    again: bool
+    """ask again where a dialog helped (only a failed dialog marks a viewpoint)"""
     description: str
+    oracle: bool = False
+    """an upper reference that reads the truth (the dialog's true success): never a baseline"""
 
 
 def _baselines() -> dict[str, Baseline]:
     return {b.name: b for b in (
         Baseline("random", UNIFORM_MOVES, "none", False, "uniform moves, never asks"),
         Baseline("ask-new-viewpoint", FORWARD_MOVES, "script", True,
-                 "asks wherever no dialog has failed yet (rule dialog), else a forward-biased random move"),
+                 "asks wherever no dialog has visibly failed yet (rule dialog), else a forward-biased random move"),
+        Baseline("ask-new-viewpoint-oracle", FORWARD_MOVES, "script", True,
+                 "upper reference: the same, but only a dialog that truly failed marks a viewpoint", oracle=True),
         Baseline("oracle-dialog", FORWARD_MOVES, "ceiling", True,
-                 "asks with the best possible dialog wherever no dialog has failed yet, else a forward-biased random move"),
+                 "upper reference: asks with the best possible dialog wherever no dialog has truly failed yet, "
+                 "else a forward-biased random move", oracle=True),
     )}  # fmt: skip
 
 
-BASELINES: tuple[str, ...] = ("random", "ask-new-viewpoint", "oracle-dialog")
+BASELINES: tuple[str, ...] = ("random", "ask-new-viewpoint", "ask-new-viewpoint-oracle", "oracle-dialog")
+"""every scripted policy scored beside the runs; those of `REFERENCES` read the truth"""
+REFERENCES: tuple[str, ...] = ("ask-new-viewpoint-oracle", "oracle-dialog")
+"""the upper references: they read what no robot can know (docs/design.md §17)"""
 
 
 def baseline(name: str) -> Baseline:
@@ -85,6 +102,8 @@ def score_baseline(
     seeds: Sequence[int] = (0, 1, 2),
     episodes: int | None = None,
     config: Any = None,
+    recorder: Any = None,
+    again: bool | None = None,
 ) -> Any:
     """The `EvalResult` of a baseline on ``houses`` (a ``house`` field: names joined by commas,
     set names allowed), every seed on the same episodes (rows seed-major).
@@ -93,14 +112,16 @@ def score_baseline(
     its files; otherwise ``episodes`` (default the config's ``eval_episodes``) are drawn as a
     run's evaluation set is (`evaluation_set`, the config's ``eval_seed``), so a baseline
     scored with a run's config plays that run's episodes. ``config``: an `ExperimentConfig`
-    whose task, rewards, operator and noise the baseline plays with (default: the defaults).
+    whose task, rewards, operator and noise the baseline plays with (default: the defaults);
+    ``recorder``: `run_episodes`'s, watching every step; ``again``: whether the script asks
+    again where a dialog helped (default the baseline's own rule).
     """
     spec = baseline(name)
     field = houses if isinstance(houses, str) else ",".join(houses)
     base = config or ExperimentConfig()
     method = "nav-a2c" if spec.dialog == "none" else "nav-rbd-a2c"  # the vehicle of the dialog kind
     config = replace(base, method=method, house=field,
-                     trigger=replace(base.trigger, again_after_success=spec.again_after_success))  # fmt: skip
+                     trigger=replace(base.trigger, again_after_help=spec.again if again is None else again))  # fmt: skip
     names = expand_houses(field)
     world = build_world(config, names)
     if field in SET_SPLITS and episodes is None:
@@ -118,7 +139,8 @@ def score_baseline(
         dialog = RuleDialogAgent(list(world.houses), len(seeds), config.rule_dialog, visible=visible,
                                  vocabulary=vocabulary, perception=config.task.perception)  # fmt: skip
     central = RandomMoves(list(seeds), spec.moves)
-    return run_episodes(world, config, central, dialog, chosen, n_seeds=len(seeds), vocabulary=vocabulary)
+    return run_episodes(world, config, central, dialog, chosen, n_seeds=len(seeds), vocabulary=vocabulary,
+                        help_rule=ORACLE if spec.oracle else None, recorder=recorder)
 
 
 def baseline_record(result: Any, n_seeds: int, houses: Sequence[str]) -> dict[str, Any]:

@@ -1,49 +1,48 @@
-"""A trained run's agents on benchmark episodes (``gvdn evaluate RUN --episodes FILE``).
+"""A trained run's agents on benchmark episodes: the one evaluation of runs.
 
-The run's central agent acts on ``gvdn/Navigation-v0`` built with the run's own settings
-(features, perception, targets, rewards, operator, step limit, noise); the operator's commands
-are followed (`FollowCommands`, Eq. 3), the RBD methods' dialogs are started by the rule
-trigger (`AskByRule`) and the learned dialog is the run's dialog DQN, greedy. Each episode is
-one environment episode seeded by its own noise seed, so the records are `gvdn.benchmark`'s.
+``gvdn evaluate RUN --episodes FILE``, ``gvdn evaluate RUN --house r2r-val-unseen``,
+`gvdn.benchmark.evaluate` / `evaluate_set` given a `Policy`, and every run's ``unseen.json``
+score a run the same way: the batched hierarchy engine (`gvdn.experiments.evaluation.run_episodes`:
+commands, trigger, policy, dialog, memory), greedy, each episode of a file with its own noise
+seed, so an episode gives the same result alone or among 1,100, and the same as a callable
+policy on ``gvdn/Navigation-v0`` reset with that seed (a test checks a method without memory
+both ways). Every method plays, ``+memory`` and multi-house runs included.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
-import gymnasium as gym
-
-from gvdn.benchmark import EpisodeSet, evaluate
-from gvdn.envs.wrappers import AskByRule, FollowCommands
 from gvdn.errors import ConfigError
+from gvdn.experiments.evaluation import episode_records
+from gvdn.world.episode_sets import EpisodeSet
 
 if TYPE_CHECKING:
     from gvdn.experiments.policies import Policy
 
 
-def evaluate_run(policy: Policy, episodes: EpisodeSet) -> dict[str, Any]:
-    """Evaluate seed 0 of a run's `Policy` on ``episodes`` (of its one house)."""
+def evaluate_policy(policy: Policy, sets: Sequence[EpisodeSet]) -> dict[str, Any]:
+    """Seed 0 … n−1 of a run's `Policy` on the episode files ``sets`` (one per house):
+    ``{"episodes": [...], "summary": ..., "per_house": {scan: summary}}``, records as
+    `gvdn.benchmark.evaluate`'s, each naming its house (rows seed-major)."""
+    from gvdn.benchmark import EpisodeRecord, summarize
 
-    config = policy.config
-    house = policy.house
-    if config.spec.memory:
-        raise ConfigError(f"a {config.method} run keeps its dialog memory in the batched evaluation only: "
-                          "gvdn evaluate RUN [--house H] (no --episodes FILE yet)")  # fmt: skip
-    if len(policy.houses) > 1 or episodes.scan != house.scan:
-        raise ConfigError(f"the episodes are of {episodes.house}; the run plays {config.house}")
-    kind = config.spec.dialog
-    kwargs: dict[str, Any] = {}
-    if kind == "rule":
-        kwargs["dialog_policy"] = config.rule_dialog
-    if kind == "learned":
-        kwargs["dialog_policy"] = lambda state, info: policy.say(state)
-    env = gym.make("gvdn/Navigation-v0", house=house, dialog=kind, visual=config.task.visual,
-                   perception=config.task.perception, noise=config.task.noise,
-                   targets=[t.category for t in policy.targets], rewards=config.rewards,
-                   dialog_rewards=config.dialog_rewards, operator=config.operator,
-                   max_steps=config.task.max_steps, max_start_distance=config.task.max_start_distance,
-                   **kwargs)  # fmt: skip
-    env = FollowCommands(env, config.operator.max_commands)
-    if kind == "rule":
-        env = AskByRule(env, config.trigger)
-    return evaluate(policy.act, house, episodes, env=env)
+    if not sets:
+        raise ConfigError("no episode file to evaluate on")
+    result = policy.evaluate_on([s.scan for s in sets], episode_sets=list(sets))
+    names = [s.scan for s in sets]
+    house = result.house if result.house is not None else [0] * len(result.success)
+    records = [{"house": names[int(h)], **r} for h, r in zip(house, episode_records(result), strict=True)]
+    fields = set(EpisodeRecord.__dataclass_fields__)
+
+    def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+        return summarize([EpisodeRecord(**{k: v for k, v in r.items() if k in fields}) for r in rows])
+
+    per_house = {n: summary([r for r in records if r["house"] == n]) for n in names}
+    return {"episodes": records, "summary": summary(records), "per_house": per_house}
+
+
+def evaluate_run(policy: Policy, episodes: EpisodeSet) -> dict[str, Any]:
+    """A run's `Policy` on one episode file (`evaluate_policy`)."""
+    return evaluate_policy(policy, [episodes])

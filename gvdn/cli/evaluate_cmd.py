@@ -11,16 +11,17 @@ from typing import Any
 
 from gvdn.benchmark import read_episodes
 from gvdn.benchmark.baselines import baseline_record, score_baseline
-from gvdn.benchmark.run_policy import evaluate_run
+from gvdn.benchmark.run_policy import evaluate_policy
 from gvdn.cli.common import operator_overrides, print_json
 from gvdn.dialog.operator_log import read_log
 from gvdn.dialog.replayed_operator import ReplayOperators
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig
-from gvdn.experiments.evaluation import EvalResult
+from gvdn.experiments.evaluation import EvalResult, episode_records
 from gvdn.experiments.metrics import total_cost, wilson_interval
 from gvdn.experiments.policies import Policy, load_policy
 from gvdn.provenance import source_commit
+from gvdn.world.episode_sets import SET_SPLITS
 from gvdn.world.house_sets import expand_houses
 
 
@@ -33,13 +34,17 @@ def run(args: argparse.Namespace) -> int:
     policy = load_policy(args.run_dir)
     _answer_with(policy, args)
     replay = _replay(args, policy)
+    if isinstance(args.episodes, str) and args.episodes in SET_SPLITS:  # --episodes SET: its files
+        if args.house and args.house != args.episodes:
+            raise ConfigError(f"--episodes {args.episodes} names the houses: drop --house {args.house}")
+        args.house, args.episodes = args.episodes, None
     if isinstance(args.episodes, str):
         return _benchmark(args, policy, replay)
     if args.house:
         if replay is not None:
             raise ConfigError("--operator-log replays the run's own house; drop --house")
         houses = expand_houses(args.house)
-        result = policy.evaluate_on(houses, args.episodes)
+        result = policy.evaluate_on(args.house, args.episodes)
     else:
         houses = [h.name for h in policy.houses]
         result = policy.evaluate(args.episodes, operator=replay)
@@ -156,19 +161,10 @@ def _replay(args: argparse.Namespace, policy: Policy) -> ReplayOperators | None:
 
 
 def _records(result: EvalResult) -> list[dict[str, object]]:
-    """One record per episode of an `EvalResult` (the fields of `gvdn.benchmark.EpisodeRecord`
-    but the noise seed: these episodes share the evaluation's noise stream)."""
-    r = result
-    cost = total_cost(r.nav_steps, r.dialog_turns)
-    nav = r.navigation
-    return [
-        {"target": r.targets[i], "start_pose": list(r.starts[i]), "success": bool(r.success[i]),
-         "spl": float(nav["spl"][i]), "navigation_error_m": float(nav["navigation_error_m"][i]),
-         "oracle_success": bool(nav["oracle_success"][i]), "path_length_m": float(nav["path_length_m"][i]),
-         "shortest_path_m": float(nav["shortest_path_m"][i]), "nav_steps": int(r.nav_steps[i]),
-         "dialog_turns": int(r.dialog_turns[i]), "cost": int(cost[i]), "path": r.paths[i]}
-        for i in range(len(r.success))
-    ]  # fmt: skip
+    """One record per episode of an `EvalResult` (the fields of `gvdn.benchmark.EpisodeRecord`;
+    the noise seed only for a file's episodes: drawn ones share the evaluation's stream)."""
+    return [{k: v for k, v in record.items() if k != "noise_seed" or v is not None}
+            for record in episode_records(result)]  # fmt: skip
 
 
 def _benchmark(args: argparse.Namespace, policy: Policy, replay: object) -> int:
@@ -176,7 +172,7 @@ def _benchmark(args: argparse.Namespace, policy: Policy, replay: object) -> int:
     if replay is not None or args.house:
         raise ConfigError("--episodes FILE fixes the house and the operator: drop --house and --operator-log")
     episodes = read_episodes(args.episodes)
-    out = evaluate_run(policy, episodes)
+    out = evaluate_policy(policy, [episodes])
     config = policy.config
     out["summary"] = {"run": str(args.run_dir), "method": config.method, "house": episodes.house,
                       "split": episodes.split, "episodes_file": str(args.episodes),

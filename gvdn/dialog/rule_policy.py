@@ -20,8 +20,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.dialog.acts import action_names
+from gvdn.dialog.visible import DEFAULT_HELP, HELP_RULES
 from gvdn.dialog.vocabulary import dialog_vocabulary
-from gvdn.errors import check_ranges
+from gvdn.errors import FieldError, check_ranges
 
 
 @dataclass(frozen=True)
@@ -71,13 +72,20 @@ class TriggerConfig:
     """ask at most once per viewpoint and episode (HANNA's already_asked)"""
     max_dialogs: int = 0
     """cap on dialogs per episode, 0 = none"""
-    again_after_success: bool = False
-    """with ``once_per_viewpoint``: a viewpoint where the dialog succeeded may be asked at again
-    (the ``ask-new-viewpoint`` script: ask wherever no dialog has failed yet); off for the RBD
-    baselines (HANNA's rule)"""
+    again_after_help: bool = False
+    """with ``once_per_viewpoint``: a viewpoint where the dialog helped, as the robot can tell
+    (``help``), may be asked at again (the ``ask-new-viewpoint`` script: ask wherever no dialog
+    has failed yet); off for the RBD baselines (HANNA's rule). Called ``again_after_success``
+    before it stopped reading the dialog's true success (docs/design.md §17)"""
+    help: str = DEFAULT_HELP
+    """how the robot judges that a dialog helped (`gvdn.dialog.visible`): ``executed`` (the
+    operator gave commands and each moved it as commanded) or ``commands`` (it gave commands);
+    read by ``again_after_help`` and by the ``+memory`` methods' "failed here" feature"""
 
     def __post_init__(self) -> None:
         check_ranges(self, max_dialogs=">= 0")
+        if self.help not in HELP_RULES:
+            raise FieldError("help", f"must be one of {', '.join(HELP_RULES)}, got {self.help!r}")
 
 
 class RuleTrigger:
@@ -91,6 +99,9 @@ class RuleTrigger:
 
     def __init__(self, n_envs: int, n_viewpoints: int, config: TriggerConfig | None = None) -> None:
         self.config = config or TriggerConfig()
+        self.again = self.config.again_after_help
+        """ask again where a dialog helped (the ``ask-new-viewpoint-oracle`` reference sets it
+        with its privileged judge, `gvdn.dialog.visible`)"""
         self.asked = np.zeros((n_envs, n_viewpoints), dtype=bool)
         self.dialogs = np.zeros(n_envs, dtype=np.int64)
         self.first = np.ones(n_envs, dtype=bool)
@@ -108,12 +119,18 @@ class RuleTrigger:
         self.first[:] = False
         return ask
 
-    def succeeded(self, mask: NDArray[np.bool_], viewpoints: NDArray[np.int64]) -> None:
-        """The dialogs of ``mask``'s robots at ``viewpoints`` succeeded: with
-        ``again_after_success`` those viewpoints may be asked at again."""
-        if self.config.again_after_success and mask.any():
+    def helped(self, mask: NDArray[np.bool_], viewpoints: NDArray[np.int64]) -> None:
+        """The dialogs of ``mask``'s robots at ``viewpoints`` helped (`gvdn.dialog.visible`):
+        with ``again_after_help`` those viewpoints may be asked at again."""
+        if self.again and mask.any():
             rows = np.flatnonzero(mask)
             self.asked[rows, viewpoints[rows]] = False
+
+    def failed(self, rows: NDArray[np.int64], viewpoints: NDArray[np.int64]) -> None:
+        """A dialog that seemed to help at ``viewpoints`` is judged a failure after all (a
+        command could not be executed): those robots do not ask there again."""
+        if self.again and rows.size:
+            self.asked[rows, viewpoints] = True
 
     def reset(self, mask: NDArray[np.bool_] | None = None) -> None:
         """New episodes where ``mask`` is set (all robots when None)."""

@@ -22,7 +22,7 @@ from gvdn.envs.rewards import NavigationRewards
 from gvdn.envs.rules import DIALOG_UNJUDGED, EpisodeRules, World
 from gvdn.errors import ConfigError
 from gvdn.world.house import House
-from gvdn.world.navigation import ACTION_NOISE, N_MOVES, step_poses
+from gvdn.world.navigation import ACTION_NOISE, N_MOVES, move_poses, step_poses
 from gvdn.world.perception import Perception, make_perception
 from gvdn.world.task import MAX_STEPS, Target
 
@@ -90,6 +90,8 @@ class BatchedNavigation:
         self.nav_steps = np.zeros(self.n_envs, dtype=np.int64)
         self.stream = np.repeat(np.arange(len(seeds)), n_envs)
         """the stream (seed) of each robot"""
+        self.episode_noise: NDArray[np.float32] | None = None
+        """(robots, max_steps) uniforms of each robot's own episode (`set_episode_noise`)"""
         self.reset(np.ones(self.n_envs, dtype=bool))
 
     def reseed(self, seeds: Sequence[int | None]) -> None:
@@ -135,6 +137,18 @@ class BatchedNavigation:
         self.steps[:] = 0
         self.nav_steps[:] = 0
 
+    def set_episode_noise(self, noise_seeds: NDArray[np.integer] | None) -> None:
+        """Each robot's action noise from its own episode's seed (a committed episode file's
+        ``noise_seed``), not from its stream: robot ``i`` draws what ``gvdn/Navigation-v0``
+        reset with ``seed=noise_seeds[i]`` draws, one float32 uniform per step from
+        ``default_rng(noise_seeds[i])``, so an episode plays the same alone or among 1,100.
+        Drawn here for the whole episode (``max_steps`` steps); None: the streams again."""
+        if noise_seeds is None:
+            self.episode_noise = None
+            return
+        self.episode_noise = np.stack([np.random.default_rng(int(s)).random(self.max_steps, dtype=np.float32)
+                                       for s in np.asarray(noise_seeds).tolist()])  # fmt: skip
+
     def step(
         self,
         actions: NDArray[np.integer],
@@ -147,7 +161,12 @@ class BatchedNavigation:
             dialog_success: per robot, whether its dialog succeeded (read where it asked).
         """
         moving = actions < N_MOVES
-        self.poses = step_poses(self.next_flat, self.poses, actions, self.rngs, self.noise, moving)
+        if self.episode_noise is None:
+            self.poses = step_poses(self.next_flat, self.poses, actions, self.rngs, self.noise, moving)
+        else:  # the step's uniform of each robot's own episode stream (robots past the limit: the last)
+            column = np.minimum(self.steps, self.max_steps - 1)
+            ok = None if self.noise <= 0.0 else self.episode_noise[np.arange(self.n_envs), column] >= self.noise
+            self.poses = move_poses(self.next_flat, self.poses, actions, ok, moving)
         self.steps += 1
         self.nav_steps += moving
         asked = (~moving).view(np.uint8)

@@ -163,6 +163,12 @@ def to_dict(config: Any) -> dict[str, Any]:
     return out
 
 
+RENAMED_FIELDS = {"trigger.again_after_success": "again_after_help"}
+"""old dotted names still read from saved configs (the published runs' config.toml) → the
+field's name today; the trigger's ask-again stopped reading the dialog's true success when it
+was renamed (docs/design.md §17)"""
+
+
 def from_dict(cls: type, data: dict[str, Any], where: str = "") -> Any:
     """Build a (nested) dataclass from a dict; unknown keys and wrong types are ConfigErrors."""
     hints = typing.get_type_hints(cls)
@@ -170,6 +176,8 @@ def from_dict(cls: type, data: dict[str, Any], where: str = "") -> Any:
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
         name = f"{where}{key}"
+        if name in RENAMED_FIELDS:
+            key = RENAMED_FIELDS[name]
         if key not in known:
             raise ConfigError(f"unknown config field {name!r}")
         kwargs[key] = _coerce(hints[key], value, name)

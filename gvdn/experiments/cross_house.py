@@ -116,9 +116,12 @@ def eval_episodes(eval_houses: tuple[str, ...]) -> Any:
     return set_episodes(eval_houses[0]) if len(eval_houses) == 1 and eval_houses[0] in SET_SPLITS else None
 
 
-def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> dict[str, Any]:
+def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int,
+                 commit: str | None = None) -> dict[str, Any]:  # fmt: skip
     """Evaluate a finished run on the unseen houses and write ``unseen.json``: a named set with
-    committed files plays them (100 per scan), other houses ``episodes`` drawn episodes."""
+    committed files plays them (100 per scan, each episode with its own noise seed), other
+    houses ``episodes`` drawn episodes. ``commit``: the source commit to record (default the
+    tree's now; a re-scoring of many runs passes the one it started from)."""
     policy = load_policy(run_dir)
     files = eval_episodes(eval_houses)
     eval_houses = tuple(expand_houses(",".join(eval_houses)))
@@ -130,7 +133,8 @@ def write_unseen(run_dir: Path, eval_houses: tuple[str, ...], episodes: int) -> 
               "success_rate": round(result.success_rate, 6), "per_house": per_house,
               **{k: round(result.mean(k), 6) for k in ("spl", "navigation_error_m", "oracle_success")},
               "spl_per_house": spl_per_house(result, eval_houses),
-              **rounded_json(result.dialog_summary()), "frames": policy.frames, "commit": source_commit()}  # fmt: skip
+              **rounded_json(result.dialog_summary()), "frames": policy.frames,
+              "commit": commit or source_commit()}  # fmt: skip
     atomic_write_text(run_dir / UNSEEN_FILE, json.dumps(record, indent=1) + "\n")
     return record
 

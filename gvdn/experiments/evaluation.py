@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,7 +24,7 @@ from gvdn.envs.rules import World
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig
 from gvdn.experiments.houses import build_world
-from gvdn.experiments.metrics import NAVIGATION_METRICS, batch_navigation_metrics
+from gvdn.experiments.metrics import NAVIGATION_METRICS, batch_navigation_metrics, total_cost
 from gvdn.experiments.streams import dialog_streams
 from gvdn.world.house import N_VIEWS
 from gvdn.world.navigation import N_MOVES, pose_index, pose_parts
@@ -63,6 +63,8 @@ class EvalResult:
     """each episode's dialogs that misled (the operator settled on another room)"""
     repeated_turns: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     """each episode's robot dialog turns that repeat an act already said in their dialog"""
+    noise_seeds: NDArray[np.int64] | None = None
+    """each episode's own noise seed (the episodes of a file), None for drawn episodes"""
 
     @classmethod
     def zeros(cls, n: int) -> EvalResult:
@@ -103,7 +105,8 @@ class EvalResult:
                           self.dialog_turns[rows], self.dialogs[rows], house,
                           {k: v[rows] for k, v in self.navigation.items()}, self.paths[rows],
                           self.targets[rows], self.starts[rows], self.dialog_successes[rows],
-                          self.misled_dialogs[rows], self.repeated_turns[rows])  # fmt: skip
+                          self.misled_dialogs[rows], self.repeated_turns[rows],
+                          None if self.noise_seeds is None else self.noise_seeds[rows])  # fmt: skip
 
     def per_house(self, names: list[str]) -> dict[str, float | None]:
         """Success rate in each house (None for a house without an episode)."""
@@ -145,14 +148,25 @@ def evaluation_set(
     return targets, poses
 
 
-def world_episodes(world: World, sets: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
+class EpisodeTable(NamedTuple):
+    """Fixed episodes for `run_episodes`: global target indices and start poses, and, for the
+    episodes of a file, each one's noise seed (its action noise is its own: docs/benchmark.md,
+    "One evaluation")."""
+
+    targets: NDArray[np.int64]
+    poses: NDArray[np.int64]
+    noise_seeds: NDArray[np.int64] | None = None
+
+
+def world_episodes(world: World, sets: Sequence[Any]) -> EpisodeTable:
     """The episodes of ``sets`` (`gvdn.benchmark.EpisodeSet`, one per house of ``world``, in its
     order: a named set's committed files) as the batched evaluation's (global target indices,
-    global start poses), for `run_episodes`; the world's targets must hold each episode's."""
+    global start poses, noise seeds), for `run_episodes`; the world's targets must hold each
+    episode's."""
     if len(sets) != len(world.houses):
         raise ConfigError(f"{len(sets)} episode files for {len(world.houses)} houses")
     first = np.concatenate([[0], np.cumsum([len(ts) for ts in world.targets])[:-1]])
-    targets, poses = [], []
+    targets, poses, noise = [], [], []
     for h, (house, episode_set) in enumerate(zip(world.houses, sets, strict=True)):
         if episode_set.scan != house.scan:
             raise ConfigError(f"episode file of {episode_set.house} given for {house.name}")
@@ -163,7 +177,9 @@ def world_episodes(world: World, sets: Sequence[Any]) -> tuple[np.ndarray, np.nd
             v, heading, elevation = e.start_pose
             targets.append(int(first[h]) + index[e.target])
             poses.append(int(world.pose_offset[h]) + pose_index(house.viewpoint_index[v], heading, elevation))
-    return np.array(targets, dtype=np.int64), np.array(poses, dtype=np.int64)
+            noise.append(int(e.noise_seed))
+    return EpisodeTable(np.array(targets, dtype=np.int64), np.array(poses, dtype=np.int64),
+                        np.array(noise, dtype=np.int64))  # fmt: skip
 
 
 def evaluate_seeds(
@@ -216,7 +232,7 @@ def evaluate_on_houses(
         dialog = RuleDialogAgent(list(world.houses), n_seeds, config.rule_dialog, vocabulary=vocabulary,
                                  perception=config.task.perception)  # fmt: skip
     if episode_sets is not None:
-        episodes = world_episodes(world, episode_sets)
+        episodes: tuple[NDArray[np.int64], ...] = world_episodes(world, episode_sets)
     else:
         episodes = evaluation_set(world, config.eval_seed, n_episodes or config.eval_episodes)
     return run_episodes(world, config, central, dialog, episodes, n_seeds=n_seeds, progress=progress,
@@ -228,7 +244,7 @@ def run_episodes(
     config: ExperimentConfig,
     central: Agent,
     dialog: Agent | None,
-    episodes: tuple[NDArray[np.int64], NDArray[np.int64]],
+    episodes: tuple[NDArray[np.int64], ...],
     *,
     n_seeds: int = 1,
     noise_seed: int | None = None,
@@ -236,11 +252,15 @@ def run_episodes(
     recorder: Recorder | None = None,
     operator: OperatorFactory | None = None,
     vocabulary: tuple[str, ...] | None = None,
+    help_rule: str | None = None,
 ) -> EvalResult:
     """Play the given (target, start) episodes greedily for every seed of the agents.
 
     Args:
-        episodes: target indices and start poses (the same for every seed).
+        episodes: target indices and start poses (the same for every seed), and optionally
+            each episode's noise seed (`EpisodeTable`: a file's episodes), which then draws
+            that episode's action noise (and a script's random moves) instead of the seed's
+            stream, so an episode plays the same alone or in any batch.
         n_seeds: seeds of the agents (each plays every episode).
         noise_seed: seed of each seed's action-noise stream (default: ``config.eval_seed``).
         progress: the training progress the agents are at (their ε is 0 anyway).
@@ -248,24 +268,34 @@ def run_episodes(
         operator: builds each dialog's operator instead of the simulated one (dialogs are then
             played as `DialogSession` objects).
         vocabulary: the dialog vocabulary of the agents (default: the one house's own).
+        help_rule: how a dialog's help is judged (`gvdn.dialog.visible`; default the config's
+            ``trigger.help``; ``"oracle"``: the named upper references only).
     """
-    target_index, poses = episodes
+    target_index, poses = episodes[0], episodes[1]
+    own_noise = episodes[2] if len(episodes) > 2 else None
     n = len(target_index)
     seed = config.eval_seed if noise_seed is None else noise_seed
     envs = BatchedNavigation(world, None, None, n, noise=config.task.noise,
                              rewards=config.rewards, max_steps=config.task.max_steps,
                              seed=[seed] * n_seeds, perception=config.task.perception)  # fmt: skip
     envs.set_episodes(np.tile(target_index, n_seeds), np.tile(poses, n_seeds))
+    rows_noise = None if own_noise is None else np.tile(own_noise, n_seeds)
+    envs.set_episode_noise(rows_noise)  # a file's episodes: each plays its own noise, whatever the batch
+    per_episode = getattr(central, "per_episode", None)
+    if per_episode is not None:  # a script's random moves, too
+        per_episode(rows_noise, config.task.max_steps)
     hearing = None
     if config.operator.mishears:  # every seed hears with its own copy of one stream, as noise
         hearing = [np.random.default_rng(dialog_streams(seed)[0]) for _ in range(n_seeds)]
     coord = Coordinator(envs, central, dialog, trigger=config.trigger if config.spec.dialog == "rule" else None,
                         operator=config.operator, dialog_rewards=config.dialog_rewards,
                         record_dialogs=recorder is not None, operator_factory=operator,
-                        vocabulary=vocabulary, hearing=hearing, memory=config.spec.memory)  # fmt: skip
+                        vocabulary=vocabulary, hearing=hearing, memory=config.spec.memory,
+                        help_rule=help_rule or config.trigger.help)  # fmt: skip
     done = np.zeros(envs.n_envs, dtype=bool)
     result = EvalResult.zeros(envs.n_envs)
     result.house = envs.house_index.copy()
+    result.noise_seeds = rows_noise
     paths = np.full((envs.n_envs, config.task.max_steps + 1), -1, dtype=np.int64)
     paths[:, 0] = envs.poses // N_VIEWS  # global viewpoints
     result.targets = [envs.targets[t].category for t in envs.target_index.tolist()]
@@ -325,3 +355,22 @@ def _navigation_metrics(result: EvalResult, envs: BatchedNavigation, paths: NDAr
     result.navigation = out
     ids = [vp.id for house in envs.houses for vp in house.viewpoints]
     result.paths = [[ids[v] for v in paths[r, : lengths[r]].tolist()] for r in range(n)]
+
+
+def episode_records(result: EvalResult) -> list[dict[str, Any]]:
+    """One record per episode of an `EvalResult`, with the fields of
+    `gvdn.benchmark.EpisodeRecord` (``noise_seed`` None for drawn episodes), so the batched
+    engine and the benchmark's records are one format."""
+    r = result
+    cost = total_cost(r.nav_steps, r.dialog_turns)
+    nav = r.navigation
+    seeds = [None] * len(r.success) if r.noise_seeds is None else r.noise_seeds.tolist()
+    return [
+        {"target": r.targets[i], "start_pose": list(r.starts[i]), "noise_seed": seeds[i],
+         "success": bool(r.success[i]),
+         "spl": float(nav["spl"][i]), "navigation_error_m": float(nav["navigation_error_m"][i]),
+         "oracle_success": bool(nav["oracle_success"][i]), "path_length_m": float(nav["path_length_m"][i]),
+         "shortest_path_m": float(nav["shortest_path_m"][i]), "nav_steps": int(r.nav_steps[i]),
+         "dialog_turns": int(r.dialog_turns[i]), "cost": int(cost[i]), "path": r.paths[i]}
+        for i in range(len(r.success))
+    ]  # fmt: skip

@@ -57,6 +57,7 @@ from gvdn.experiments.layout import CHECKPOINT_FILE, CONFIG_FILE
 from gvdn.experiments.storage import load_torch, save_torch
 from gvdn.experiments.streams import seed_streams
 from gvdn.world.house import House
+from gvdn.world.episode_sets import SET_SPLITS, set_episodes
 from gvdn.world.house_sets import expand_houses
 from gvdn.world.task import Target
 
@@ -221,9 +222,17 @@ class Policy:
                               n_seeds=self.n_seeds, progress=self.progress, vocabulary=self.vocabulary,
                               n_episodes=n_episodes, operator=operator)  # fmt: skip
 
-    def evaluate_on(self, houses: Sequence[str], n_episodes: int | None = None,
+    def evaluate_on(self, houses: str | Sequence[str], n_episodes: int | None = None,
                     episode_sets: Sequence[Any] | None = None) -> EvalResult:  # fmt: skip
-        """On other houses (`gvdn.experiments.evaluation.evaluate_on_houses`)."""
+        """On other houses (`gvdn.experiments.evaluation.evaluate_on_houses`): house names, scan
+        ids or set names (``"r2r-val-unseen"``, alone or in a list). A named set that has
+        committed episode files (``r2r-val-unseen``, ``r2r-test``) plays them, each episode with
+        its own noise seed, unless ``n_episodes`` asks for drawn ones: the published figures."""
+        names = [houses] if isinstance(houses, str) else list(houses)
+        field = ",".join(names)
+        if episode_sets is None and n_episodes is None and field in SET_SPLITS:
+            episode_sets = set_episodes(field)
+        houses = expand_houses(field)
         return evaluate_on_houses(self.config, self.central, self.dialog_agent, houses, n_seeds=self.n_seeds,
                                   progress=self.progress, vocabulary=self.vocabulary,
                                   feature_dim=self.visual.shape[1], n_episodes=n_episodes,

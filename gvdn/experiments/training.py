@@ -111,6 +111,7 @@ class GroupTrainer:
             trigger=config.trigger if spec.dialog == "rule" else None,
             operator=config.operator, dialog_rewards=config.dialog_rewards,
             vocabulary=self.vocabulary, hearing=self.hearing, memory=spec.memory,
+            help_rule=config.trigger.help,
         )  # fmt: skip
         self.schedule: DialogSchedule | None = None
         """TC-Bot's warm start and replay refresh of the dialog DQN, when configured"""

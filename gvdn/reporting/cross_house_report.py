@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from gvdn.benchmark.baselines import REFERENCES
 from gvdn.errors import ConfigError
 from gvdn.experiments.cross_house import BASELINES_FILE, UNSEEN_FILE
 from gvdn.experiments.methods import method_order, method_spec
@@ -151,16 +152,17 @@ def _condition_section(condition: Any, records: list[Any], spec: dict[str, Any],
             values = [v for u in unseen_records if (v := u["per_house"].get(h)) is not None]
             spls = [v for u in unseen_records if (v := u.get("spl_per_house", {}).get(h)) is not None]
             per_house_rows.append((method, h, values, spls))
-    for name, entry in (baselines or {}).get("baselines", {}).items():
+    for script, entry in (baselines or {}).get("baselines", {}).items():
+        name = _script_label(script)
         seen, unseen = entry["seen"], entry["unseen"]
         drop = (np.mean([s["success_rate"] for s in seen]) - np.mean([u["success_rate"] for u in unseen])) * 100
-        lines.append(f"| script: {name} | {len(seen)} | {_interval([s['success_rate'] for s in seen])} | "
+        lines.append(f"| {name} | {len(seen)} | {_interval([s['success_rate'] for s in seen])} | "
                      f"{_interval([s['spl'] for s in seen], 2)} | {_interval([u['success_rate'] for u in unseen])} | "
                      f"{_interval([u['spl'] for u in unseen], 2)} | {drop:+.0f} pts |")  # fmt: skip
         if entry["unseen"][0].get("dialogs_per_episode"):
-            dialog_rows.append((f"script: {name}", unseen, seen))
+            dialog_rows.append((name, unseen, seen))
         for h in unseen[0]["per_house"]:
-            per_house_rows.append((f"script: {name}", h,
+            per_house_rows.append((name, h,
                                    [v for u in unseen if (v := u["per_house"][h]) is not None],
                                    [v for u in unseen if (v := u.get("spl_per_house", {}).get(h)) is not None]))  # fmt: skip
     if dialog_rows:
@@ -182,9 +184,15 @@ def _condition_section(condition: Any, records: list[Any], spec: dict[str, Any],
                          f"{_interval(values('turns_per_dialog', seen_recs), 1, rate=False)} |")  # fmt: skip
     lines += ["", f"## Unseen success per house{head}", "", "| method | house | SR | SPL |",
               "|---|---|---:|---:|"]  # fmt: skip
-    lines += [f"| {m if m.startswith('script: ') else label(m)} | `{h}` | {_interval(v)} | {_interval(s, 2)} |"
+    lines += [f"| {m if m.startswith(('script: ', 'upper reference')) else label(m)} | `{h}` | {_interval(v)} | {_interval(s, 2)} |"
               for m, h, v, s in per_house_rows]  # fmt: skip
     return lines
+
+
+def _script_label(name: str) -> str:
+    """A scripted row's label: the upper references (`gvdn.benchmark.baselines.REFERENCES`)
+    read what no robot can know, and say so (docs/design.md §17)."""
+    return f"upper reference (reads the truth): {name}" if name in REFERENCES else f"script: {name}"
 
 
 def _read_unseen(run_dir: Path) -> dict[str, Any] | None:

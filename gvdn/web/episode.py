@@ -311,8 +311,11 @@ class Episode:
             self.pose = self._move(table, action)
             self.path.append(self._step_record(table, step, action, source, before))
             asked = action == DIALOG
+            # what the robot can know of this step: its dialog's commands, not whether the
+            # operator found its true room (docs/design.md §17)
             self.player.hear({"event": "moved", "before": before, "after": self.pose, "dialog": asked,
-                              "success": asked and bool(self.dialogs[-1].success)})  # fmt: skip
+                              "commands": len(self.dialogs[-1].commands) if asked else 0,
+                              "commanded": source == "command"})  # fmt: skip
             self._changed()
             _, terminated, _ = self._rules.outcome(MOVED, 0, self.pose, step)
             if terminated:

@@ -20,6 +20,7 @@ from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.memory import DialogMemory
 from gvdn.dialog.rule_policy import RuleTrigger
 from gvdn.dialog.session import DialogSession
+from gvdn.dialog.visible import DialogHelp
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.commands import decide
 from gvdn.errors import ConfigError
@@ -94,6 +95,7 @@ class RunPlayer:
         self.trigger = trigger
         self.memory = (DialogMemory(1, robot._envs.world.n_viewpoints, robot.max_steps) if robot.memory
                        else None)  # fmt: skip
+        self.help = DialogHelp(1, robot.policy.config.trigger.help)
 
     async def decide(self, pose: int) -> int:
         """The RBD trigger (nav-rbd runs), else the central policy's greedy action: the
@@ -116,7 +118,18 @@ class RunPlayer:
         return self.robot.policy.say(session.observation(), context=context)
 
     def hear(self, event: dict[str, Any]) -> None:
-        """A ``+memory`` run records each central step; nothing else needs telling."""
-        if self.memory is not None and event.get("event") == "moved":
-            self.memory.record(np.array([event["before"] // N_VIEWS]), np.array([event["after"] // N_VIEWS]),
-                               np.array([event["dialog"]]), np.array([event["success"]]))  # fmt: skip
+        """Each central step: whether its dialog helped, as the robot can tell (`DialogHelp`:
+        commands, and whether they could be executed), for the ask-again trigger and a
+        ``+memory`` run's memory, as the hierarchy keeps them (`gvdn.agents.hierarchy`)."""
+        if event.get("event") != "moved":
+            return
+        before, after = np.array([event["before"]]), np.array([event["after"]])
+        asked = np.array([bool(event["dialog"])])
+        helped = self.help.after_dialog(asked, np.array([int(event["commands"])]), before // N_VIEWS)
+        failed_rows, failed_at = self.help.after_move(np.array([bool(event["commanded"])]), before, after)
+        if self.trigger is not None:
+            self.trigger.helped(helped, before // N_VIEWS)
+            self.trigger.failed(failed_rows, failed_at)
+        if self.memory is not None:
+            self.memory.record(before // N_VIEWS, after // N_VIEWS, asked, helped)
+            self.memory.mark_failed(failed_rows, failed_at)

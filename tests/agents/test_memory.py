@@ -17,11 +17,11 @@ def test_a_failed_dialog_changes_the_state_where_it_failed() -> None:
     here = np.array([1, 3])
     before = memory.features(here)
     assert before.shape == (2, MEMORY_DIM) and (before[:, :3] == 0).all() and (before[:, 3] == 1).all()
-    memory.record(here, here, asked=np.array([True, True]), success=np.array([False, True]))
+    memory.record(here, here, asked=np.array([True, True]), helped=np.array([False, True]))
     after = memory.features(here)
     assert after[0].tolist() == pytest.approx([1, 1, 0, 0, 0.1])  # asked, failed, not been away, just talked, 1 dialog
     assert after[1].tolist() == pytest.approx([1, 0, 0, 0, 0.1])  # asked, succeeded
-    memory.record(here, np.array([2, 3]), asked=np.array([False, False]), success=np.array([False, False]))
+    memory.record(here, np.array([2, 3]), asked=np.array([False, False]), helped=np.array([False, False]))
     assert memory.features(np.array([1, 3]))[0, 2] == 1  # robot 0 left viewpoint 1: back there it has been
     assert memory.features(np.array([2, 3]))[:, 3].tolist() == pytest.approx([1 / 50, 1 / 50])
     memory.reset(np.array([True, False]))

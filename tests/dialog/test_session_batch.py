@@ -30,7 +30,7 @@ from ..conftest import requires_data
 def test_an_operator_object_plays_the_same_dialogs_as_the_array_rules(mode: str) -> None:
     config = ExperimentConfig(method="nav-rbd-a2c")
     config = replace(config, operator=replace(config.operator, mode=mode),
-                     trigger=replace(config.trigger, again_after_success=True))  # fmt: skip
+                     trigger=replace(config.trigger, again_after_help=True))  # fmt: skip
     world = build_world(config, expand_houses("house-II"))
     episodes = evaluation_set(world, 7, 60)
 

@@ -66,7 +66,7 @@ def test_quick_cross_house_reports_seen_and_unseen_success(tmp_path: Path) -> No
     assert all(0.0 <= json.loads((r / UNSEEN_FILE).read_text())["spl"] <= 1.0 for r in runs)
     # the scripted baselines on the same houses and episodes, as rows of the report
     baselines = json.loads((out / BASELINES_FILE).read_text())["baselines"]
-    assert list(baselines) == ["random", "ask-new-viewpoint", "oracle-dialog"]
+    assert list(baselines) == ["random", "ask-new-viewpoint", "ask-new-viewpoint-oracle", "oracle-dialog"]
     assert all(len(b["seen"]) == len(b["unseen"]) == 2 for b in baselines.values())
     assert "| script: ask-new-viewpoint | 2 |" in report and "## Dialogs on the unseen houses" in report
     tree = tmp_path / "tree"

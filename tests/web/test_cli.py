@@ -219,7 +219,7 @@ def test_a_memory_run_plays_through_the_api_with_its_dialog_memory(house_ii, tmp
     pose = int(target.start_poses[0])
     player = robot.player(house_ii, target, pose, 0)
     first = asyncio.run(player.decide(pose))
-    player.hear({"event": "moved", "before": pose, "after": pose, "dialog": True, "success": False})
+    player.hear({"event": "moved", "before": pose, "after": pose, "dialog": True, "commands": 0, "commanded": False})
     assert player.memory is not None
     v = pose // 36
     assert player.memory.asked[0, v] and player.memory.failed[0, v] and player.memory.count[0] == 1

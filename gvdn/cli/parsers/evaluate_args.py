@@ -21,14 +21,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("run_dir", metavar="DIR", nargs="?", help="a run directory written by gvdn train")
     p.add_argument("--baseline", metavar="NAME", help="a scripted baseline instead of a run: random, "
-                   "ask-new-viewpoint or oracle-dialog (gvdn.benchmark.baselines), on --house "
+                   "ask-new-viewpoint, or the upper references ask-new-viewpoint-oracle and oracle-dialog "
+                   "(gvdn.benchmark.baselines), on --house "
                    "(a named set such as r2r-val-unseen plays its committed episodes)")
     p.add_argument("--seeds", type=positive_int, default=3, help="with --baseline: seeds 0..N-1 (default 3)")
-    p.add_argument("--episodes", type=_episodes, metavar="N|FILE",
-                   help="N fresh episodes, or an episode file (default: the run's own episodes)")
+    p.add_argument("--episodes", type=_episodes, metavar="N|FILE|SET",
+                   help="N fresh episodes, an episode file, or a named set's committed files "
+                   "(r2r-val-unseen, r2r-test) (default: the run's own episodes); a file's "
+                   "episodes each play their own noise seed")
     p.add_argument("--house", metavar="H[,H...]",
                    help="evaluate on these houses instead of the run's (houses it never saw: "
-                   "the run's features must have a fixed size)")  # fmt: skip
+                   "the run's features must have a fixed size); a named set with committed "
+                   "files (r2r-val-unseen, r2r-test) plays them, as the published figures do")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
         "--operator-log",
