@@ -69,3 +69,16 @@ def test_set_episodes_play_as_written(tmp_path: object) -> None:
     result = score_baseline("random", "house-I", seeds=(0,), episodes=None)  # a name, not a set: drawn
     assert len(result.success) == 100
     assert np.isfinite(result.mean("spl"))
+
+
+@requires_data
+def test_the_fields_dialog_measures() -> None:
+    """DialNav's localization error, turns per episode and Ask4Help's help share: the best
+    dialog never guesses the wrong room; the rule dialog sometimes does, some metres away."""
+    best = score_baseline("oracle-dialog", "house-I", seeds=(0,), episodes=40).dialog_summary()
+    rule = score_baseline("ask-new-viewpoint", "house-I", seeds=(0,), episodes=40).dialog_summary()
+    assert best["wrong_room_share"] == 0.0 and best["localization_error_m"] == 0.0
+    assert 0.0 < rule["wrong_room_share"] < 1.0 and rule["localization_error_m"] > 0.0
+    assert rule["wrong_room_share"] == pytest.approx(rule["misled_share"] / (rule["misled_share"] + rule["dialog_success"]), abs=0.1)
+    for d in (best, rule):
+        assert 0.0 < d["help_share"] < 1.0 and d["dialog_turns_per_episode"] > 0.0

@@ -22,7 +22,7 @@ from gvdn.agents.base import Agent, Transitions
 from gvdn.agents.dqn import reads_size_rank
 from gvdn.agents.memory import DialogMemory
 from gvdn.dialog.batch import DialogBatch, play_lockstep
-from gvdn.dialog.operator import OperatorConfig
+from gvdn.dialog.operator import OperatorConfig, localization_error_m
 from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
 from gvdn.dialog.session import DialogResult, DialogRewards, OperatorFactory, misled
 from gvdn.dialog.session_batch import SessionBatch
@@ -67,6 +67,9 @@ class DialogOutcome:
     """per robot: the operator settled on a room that is not the robot's (its commands mislead)"""
     repeats: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     """per robot: its turns that repeat an act it already said in the dialog"""
+    localization_m: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    """per robot: how far the operator's room guess is from it (`localization_error_m`; NaN:
+    no guess). Scoring only: it reads the truth"""
     n_commands: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     """per robot: the commands the operator gave (what the robot hears; `gvdn.dialog.visible`)"""
     results: dict[int, DialogResult] = field(default_factory=dict)
@@ -213,7 +216,7 @@ class Coordinator:
         outcome = DialogOutcome(asked, np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64),
                                 np.bincount(self.seeds[robots], minlength=self.n_seeds),
                                 np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64),
-                                np.zeros(n, dtype=np.int64))  # fmt: skip
+                                np.full(n, np.nan), np.zeros(n, dtype=np.int64))  # fmt: skip
         if robots.size == 0:
             return outcome
         if self.dialog is None:
@@ -252,6 +255,8 @@ class Coordinator:
             outcome.misled[mine] = misled(batch.believed[mine], batch.true_room[mine])
             outcome.repeats[mine] = batch.repeats[mine]
             outcome.n_commands[mine] = batch.n_commands[mine]
+            outcome.localization_m[mine] = localization_error_m(batch.house, batch.believed[mine],
+                                                                batch.true_room[mine], batch.viewpoints[mine])  # fmt: skip
             for r in mine.tolist():
                 if batch.n_commands[r]:
                     self.queues.push(r, batch.commands[r, : batch.n_commands[r]])

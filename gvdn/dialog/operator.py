@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from gvdn.dialog.acts import ROBOT_ACTS, DialogAct
 from gvdn.dialog.vocabulary import OBJECTS, check_rule
 from gvdn.errors import FieldError, check_ranges
+from gvdn.world.geodesic import geodesic_m
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import MOVE_NAMES, pose_index, transitions
 from gvdn.world.paths import UNREACHABLE, optimal_actions
@@ -310,3 +311,21 @@ class PersonLikeOperator(Operator):
 def operator_class(config: OperatorConfig) -> type[Operator]:
     """The operator of a config's mode (simulated or person-like)."""
     return PersonLikeOperator if config.mode == PERSON else Operator
+
+
+def localization_error_m(house: House, believed: NDArray[np.int64], true_room: NDArray[np.int64],
+                         viewpoints: NDArray[np.int64]) -> NDArray[np.float64]:  # fmt: skip
+    """DialNav's localization error of dialogs (scoring only: it reads the truth): per row, how
+    far in metres along the house's graph the operator's room guess is from the robot, 0 where it
+    guessed the robot's room, the path from the robot's viewpoint to the guessed room's
+    representative viewpoint otherwise; NaN where it settled on no room, or the guess cannot be
+    reached."""
+    out = np.full(len(believed), np.nan)
+    settled = believed >= 0
+    out[settled & (believed == true_room)] = 0.0
+    for r in np.flatnonzero(settled & (believed != true_room)).tolist():
+        pose = representative_pose(house, int(believed[r]))
+        if pose is not None:
+            d = float(geodesic_m(house)[int(viewpoints[r]), pose // N_VIEWS])
+            out[r] = d if np.isfinite(d) else np.nan
+    return out

@@ -65,6 +65,10 @@ class EvalResult:
     """each episode's robot dialog turns that repeat an act already said in their dialog"""
     noise_seeds: NDArray[np.int64] | None = None
     """each episode's own noise seed (the episodes of a file), None for drawn episodes"""
+    settled_dialogs: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """each episode's dialogs after which the operator settled on a room (right or wrong)"""
+    localization_m: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    """each episode's summed localization error of its settled dialogs (metres, DialNav's)"""
 
     @classmethod
     def zeros(cls, n: int) -> EvalResult:
@@ -72,7 +76,8 @@ class EvalResult:
         counts = [np.zeros(n, dtype=np.int64) for _ in range(3)]
         return cls(np.zeros(n, dtype=bool), np.zeros(n), *counts,
                    dialog_successes=np.zeros(n, dtype=np.int64), misled_dialogs=np.zeros(n, dtype=np.int64),
-                   repeated_turns=np.zeros(n, dtype=np.int64))  # fmt: skip
+                   repeated_turns=np.zeros(n, dtype=np.int64), settled_dialogs=np.zeros(n, dtype=np.int64),
+                   localization_m=np.zeros(n))  # fmt: skip
 
     def dialog_summary(self) -> dict[str, float]:
         """Dialogs per episode, the share that succeeded and that misled, turns per dialog and
@@ -84,7 +89,21 @@ class EvalResult:
                 "dialog_success": float(self.dialog_successes.sum()) / n if n else nan,
                 "misled_share": float(self.misled_dialogs.sum()) / n if n else nan,
                 "turns_per_dialog": float(self.dialog_turns.sum()) / n if n else nan,
-                "repeated_share": _share(self.repeated_turns, self.dialog_turns)}  # fmt: skip
+                "repeated_share": _share(self.repeated_turns, self.dialog_turns),
+                **self.dialog_measures()}  # fmt: skip
+
+    def dialog_measures(self) -> dict[str, float]:
+        """The field's dialog measures (issue 42): DialNav's localization error, the share of
+        the dialogs that settled on a room whose room was wrong and the mean distance in metres
+        from the robot to the guessed room (0 when right); dialog turns per episode; and
+        Ask4Help's help share, dialog activations over all central steps."""
+        nan = float("nan")
+        settled = int(self.settled_dialogs.sum()) if len(self.settled_dialogs) == len(self.success) else 0
+        steps = int(self.nav_steps.sum() + self.dialogs.sum())
+        return {"wrong_room_share": float(self.misled_dialogs.sum()) / settled if settled else nan,
+                "localization_error_m": float(self.localization_m.sum()) / settled if settled else nan,
+                "dialog_turns_per_episode": float(self.dialog_turns.mean()) if len(self.dialog_turns) else nan,
+                "help_share": float(self.dialogs.sum()) / steps if steps else nan}  # fmt: skip
 
     def mean(self, metric: str) -> float:
         """The mean of one navigation metric over the episodes (NaN if not measured)."""
@@ -106,7 +125,8 @@ class EvalResult:
                           {k: v[rows] for k, v in self.navigation.items()}, self.paths[rows],
                           self.targets[rows], self.starts[rows], self.dialog_successes[rows],
                           self.misled_dialogs[rows], self.repeated_turns[rows],
-                          None if self.noise_seeds is None else self.noise_seeds[rows])  # fmt: skip
+                          None if self.noise_seeds is None else self.noise_seeds[rows],
+                          self.settled_dialogs[rows], self.localization_m[rows])  # fmt: skip
 
     def per_house(self, names: list[str]) -> dict[str, float | None]:
         """Success rate in each house (None for a house without an episode)."""
@@ -314,6 +334,9 @@ def run_episodes(
             result.dialog_successes += live & asked & outcome.success
             result.misled_dialogs += live & asked & outcome.misled
             result.repeated_turns += np.where(live, outcome.repeats, 0)
+            settled = live & asked & np.isfinite(outcome.localization_m)
+            result.settled_dialogs += settled
+            result.localization_m += np.where(settled, outcome.localization_m, 0.0)
         result.success |= live & terminated
         viewpoint = envs.poses // N_VIEWS
         moved = live & (viewpoint != paths[np.arange(envs.n_envs), lengths - 1])

@@ -170,9 +170,16 @@ def _condition_section(condition: Any, records: list[Any], spec: dict[str, Any],
                   "Dialog success: the share of dialogs after which the operator settled on the robot's room; "
                   "misled: on another room (its commands lead astray). Seen: a learned method's training "
                   "dialogs over its last 5 evaluation windows (exploring), a script's greedy dialogs on the "
-                  "train houses' evaluation set.", "",
-                  "| method | dialogs / episode | dialog success | misled | turns / dialog | seen: dialog success "
-                  "| seen: misled | seen: turns / dialog |", "|---|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
+                  "train houses' evaluation set. The field's measures, unseen: wrong room = DialNav's "
+                  "localization error as a share (of the dialogs after which the operator guessed a room, "
+                  "the share with the wrong room), error = its mean distance along the house's graph from "
+                  "the robot to the guessed room (0 when right), turns / episode, help share = dialog "
+                  "activations over all central steps (Ask4Help's); — for records scored before they "
+                  "were measured.", "",
+                  "| method | dialogs / episode | dialog success | misled | turns / dialog | wrong room "
+                  "| error (m) | turns / episode | help share | seen: dialog success "
+                  "| seen: misled | seen: turns / dialog |",
+                  "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
         for name, recs, seen_recs in dialog_rows:
             def values(key: str, source: list[dict[str, Any]] = recs) -> list[float]:
                 return [v for u in source if (v := u.get(key)) is not None and v == v]
@@ -180,6 +187,10 @@ def _condition_section(condition: Any, records: list[Any], spec: dict[str, Any],
             lines.append(f"| {name} | {_interval(values('dialogs_per_episode'), 1, rate=False)} | "
                          f"{_interval(values('dialog_success'))} | {_interval(values('misled_share'))} | "
                          f"{_interval(values('turns_per_dialog'), 1, rate=False)} | "
+                         f"{_interval(values('wrong_room_share'))} | "
+                         f"{_interval(values('localization_error_m'), 1, rate=False)} | "
+                         f"{_interval(values('dialog_turns_per_episode'), 1, rate=False)} | "
+                         f"{_interval(values('help_share'))} | "
                          f"{_interval(values('dialog_success', seen_recs))} | {_interval(values('misled_share', seen_recs))} | "
                          f"{_interval(values('turns_per_dialog', seen_recs), 1, rate=False)} |")  # fmt: skip
     lines += ["", f"## Unseen success per house{head}", "", "| method | house | SR | SPL |",
