@@ -47,6 +47,9 @@ def rescore_baselines(tree: Path, commit: str) -> None:
     spec = CrossHouseSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items() if k != "experiment"})
     if not any(n in SET_SPLITS for n in spec.eval_houses):
         return
+    existing = json.loads((tree / "baselines.json").read_text()) if (tree / "baselines.json").is_file() else {}
+    if existing.get("commit") == commit:  # re-scored already by this commit
+        return
     started = time.perf_counter()
     record = write_baselines(tree, spec, seeds=spec.seeds)
     record["commit"] = commit
@@ -65,10 +68,19 @@ def rescore_runs(tree: Path, commit: str, weights: Path | None) -> None:
         name = _set_of(old)
         if name is None:
             continue
+        if old.get("commit") == commit:  # re-scored already by this commit (an interrupted call)
+            continue
         borrowed = None
-        if not (run / POLICY_FILE).is_file() and weights is not None:
+        source = None if weights is None else weights / "runs" / run.parent.name / run.name / POLICY_FILE
+        if not (run / POLICY_FILE).is_file() and source is not None and source.is_file():
             borrowed = run / POLICY_FILE
-            shutil.copyfile(weights / "runs" / run.parent.name / run.name / POLICY_FILE, borrowed)
+            shutil.copyfile(source, borrowed)
+        if not (run / POLICY_FILE).is_file() and not (run / "checkpoint.pt").is_file():
+            # no published weights (only seed 0's were published then): its figure cannot be
+            # re-scored, so it is withdrawn rather than left beside figures of another rule
+            (run / UNSEEN_FILE).unlink()
+            print(f"{run}: {old['success_rate']:.4f} withdrawn (no published policy to re-score)", flush=True)
+            continue
         started = time.perf_counter()
         try:
             new = write_unseen(run, (name,), int(old["episodes"]), commit=commit)

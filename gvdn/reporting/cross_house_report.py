@@ -143,7 +143,8 @@ def _condition_section(condition: Any, records: list[Any], spec: dict[str, Any],
         unseen = [u["success_rate"] for u in unseen_records]
         unseen_spl = [u["spl"] for u in unseen_records if "spl" in u]
         drop = f"{(np.mean(seen) - np.mean(unseen)) * 100:+.0f} pts" if unseen else "—"
-        lines.append(f"| {label(method)} | {len(recs)} | {_interval(seen)} | {_interval(seen_spl, 2)} | "
+        seeds = f"{len(recs)}" if len(unseen_records) == len(recs) else f"{len(recs)} (unseen: {len(unseen_records)})"
+        lines.append(f"| {label(method)} | {seeds} | {_interval(seen)} | {_interval(seen_spl, 2)} | "
                      f"{_interval(unseen)} | {_interval(unseen_spl, 2)} | {drop} |")  # fmt: skip
         if any("dialog_success" in u for u in unseen_records) and method_spec(method).dialog != "none":
             dialog_rows.append((label(method), unseen_records, [_seen_dialogs(r) for r in recs]))
