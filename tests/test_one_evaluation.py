@@ -68,9 +68,11 @@ def _on_the_gym_env(policy: Policy, episodes: Any) -> dict[str, Any]:
     return evaluate(policy.act, policy.house, episodes, env=env)
 
 
-@pytest.mark.parametrize("method", ["nav-a2c", "nav-rbd-a2c", "gvdn-a"])
+@pytest.mark.parametrize("method", ["nav-a2c", "nav-rbd-a2c", "nav-rbd-a2c ask-again", "gvdn-a"])
 def test_the_batched_engine_agrees_with_the_gym_env_episode_by_episode(method: str) -> None:
-    policy = load_policy(RUNS / f"{method}__house-I__0")
+    policy = load_policy(RUNS / f"{method.split()[0]}__house-I__0")
+    if method.endswith("ask-again"):  # the ask-again rule from what the robot sees, both ways
+        policy.config = replace(policy.config, trigger=replace(policy.config.trigger, again_after_help=True))
     episodes = _first("house-I", 40)
     batched = evaluate(policy, policy.house, episodes)  # a Policy: the batched engine
     assert _outcomes(batched) == _outcomes(_on_the_gym_env(policy, episodes))

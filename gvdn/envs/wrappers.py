@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from gvdn.dialog.rule_policy import RuleTrigger, TriggerConfig
+from gvdn.dialog.visible import DialogHelp
 from gvdn.envs.commands import CommandQueues, decide
 from gvdn.errors import ConfigError
 from gvdn.world.navigation import DIALOG_ACTION
@@ -71,15 +72,20 @@ class AskByRule(gym.Wrapper):
             raise ConfigError("AskByRule needs a navigation env with a dialog mode (6 actions)")
         self.house = env.unwrapped.house
         self.trigger = RuleTrigger(1, self.house.n_viewpoints, trigger)
+        self.help = DialogHelp(1, self.trigger.config.help)
+        """what the robot can tell of its dialogs, for the ask-again rule (`gvdn.dialog.visible`)"""
         self.action_space = gym.spaces.Discrete(DIALOG_ACTION)
         self._viewpoint = 0
+        self._pose: tuple[Any, ...] = ()
         self._pending = False
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         """Reset the episode and the trigger."""
         self.trigger.reset()
+        self.help.reset(np.ones(1, dtype=bool))
         obs, info = self.env.reset(**kwargs)
         self._viewpoint, self._pending = self.house.viewpoint_index[info["pose"][0]], False
+        self._pose = tuple(info["pose"])
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
@@ -92,9 +98,20 @@ class AskByRule(gym.Wrapper):
         chosen, _, triggered = decide(np.array([a]), None, self.trigger, np.array([self._viewpoint]),
                                       pending=np.array([self._pending]))  # fmt: skip
         a, asked = int(chosen[0]), bool(triggered[0])
+        before, at = self._pose, np.array([self._viewpoint])
         obs, reward, terminated, truncated, info = self.env.step(a)
         info.setdefault("executed_action", a)
         info["asked_by_rule"] = asked
+        # the ask-again rule, from what the robot can tell (the hierarchy's `Coordinator.step`)
+        if info["executed_action"] == DIALOG_ACTION:
+            helped = self.help.after_dialog(np.ones(1, dtype=bool), np.array([len(info.get("commands", []))]), at)
+            self.trigger.helped(helped, at)
+        else:
+            moved = np.array([int(tuple(info["pose"]) != before)])  # the pose changed: 1, else 0
+            rows, where = self.help.after_move(np.array([bool(info.get("followed_command"))]),
+                                               np.zeros(1, dtype=np.int64), moved)  # fmt: skip
+            self.trigger.failed(rows, where)
+        self._pose = tuple(info["pose"])
         self._viewpoint = self.house.viewpoint_index[info["pose"][0]]
         self._pending = info.get("commands_pending", 0) > 0
         return obs, reward, terminated, truncated, info
