@@ -78,10 +78,29 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
     lines += [invocation_line(inv) for inv in invocations]
     baselines = (_read_json(runs_dir / BASELINES_FILE, "baselines record")  # a grid's, or a tree's
                  or _read_json(runs_dir.parent / BASELINES_FILE, "baselines record"))
+    if baselines and any(name in REFERENCES for name in baselines.get("baselines", {})):
+        lines += ["", HONEST_NOTE]
     for condition in conditions:
         records = [r for r in run_set.runs if r.condition == condition]
         lines += _condition_section(condition, records, spec, len(conditions) > 1, baselines)
     return "\n".join(lines) + "\n"
+
+
+HONEST_NOTE = (
+    "**Scored after the information boundary and by the one evaluation** (docs/design.md §17, "
+    "docs/benchmark.md \"One evaluation\"). What changed and why: the ask-again trigger, the "
+    "`+memory` \"failed here\" feature and the `ask-new-viewpoint` script used to read whether the "
+    "operator had found the robot's *true* room, which no robot can know; they now judge a dialog "
+    "by what the robot sees (the operator gave commands and each moved it as commanded), and the "
+    "old script stays only as the upper reference `ask-new-viewpoint-oracle`. And an episode of a "
+    "committed file now plays its own noise seed, whatever the batch. Every unseen figure here was "
+    "scored so, from the run's published policy; a run trained before the boundary (its memory or "
+    "trigger learned from the truth) is scored with the visible signal, and a seed whose weights "
+    "were never published has no unseen figure (\"unseen: N\" in the seeds column; git history "
+    "keeps the old figures)."
+)
+"""the paragraph of a report scored after the information boundary (its baselines name the
+upper references)"""
 
 
 def _seen_dialogs(record: Any) -> dict[str, float]:
