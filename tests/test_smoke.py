@@ -35,6 +35,18 @@ def test_cli_help_lists_every_command() -> None:
     assert set(sub.choices) <= listed
 
 
+def test_no_help_text_shows_a_doubled_percent_sign() -> None:
+    """argparse %-formats an option's help but not a description: ``95 %%`` in a description
+    is printed as it is written (`gvdn evaluate --help` showed "95 %%")."""
+    from gvdn.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    texts = {name: child.format_help() for name, child in sub.choices.items()}
+    assert [name for name, text in texts.items() if "%%" in text] == []
+    assert "95 % Wilson interval" in " ".join(texts["evaluate"].split())
+
+
 def test_a_negative_seed_flag_is_refused_before_any_work(capsys) -> None:
     """``--seed -5`` used to reach numpy and end in a traceback."""
     import pytest

@@ -20,6 +20,11 @@ _PROCEDURAL = re.compile(r"^procedural-(\d+)(?:-(\d+)x(\d+)x(\d+))?$")
 """``procedural-<seed>`` or ``procedural-<seed>-<floors>x<rooms per floor>x<viewpoints/room>``"""
 
 
+def is_procedural(name: str) -> bool:
+    """Whether a house name names a generated house (``procedural-<seed>[-FxRxV]``), not a scan."""
+    return _PROCEDURAL.match(name) is not None
+
+
 def resolve_house(house: str | House, data_dir: str | Path | None = None) -> House:
     """A `House` as given, or loaded by name once per process.
 

@@ -17,14 +17,16 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from gvdn.envs.setup import is_procedural
 from gvdn.errors import ConfigError
 from gvdn.experiments.cross_house import BASELINES_FILE, UNSEEN_FILE
 from gvdn.experiments.methods import method_order, method_spec
 from gvdn.reporting.conditions import Condition
 from gvdn.reporting.curves import FINAL_EVALS, final_value
-from gvdn.reporting.markdown import invocation_line, training_seconds
+from gvdn.reporting.markdown import invocation_lines, training_seconds
 from gvdn.reporting.runs import label, load_run_set
 from gvdn.world.files import SMALL_JSON_LIMIT, read_json
+from gvdn.world.house_sets import expand_houses, house_set, is_house_set
 
 
 def _interval(values: list[float], digits: int | None = None, rate: bool = True) -> str:
@@ -45,6 +47,20 @@ def _interval(values: list[float], digits: int | None = None, rate: bool = True)
     return f"{show(mean)}{unit} [{show(max(0.0, mean - half))}, {show(high)}]"
 
 
+def houses_text(entries: list[str], split: str) -> tuple[str, str]:
+    """(``61 train-split scans``, ```r2r-train` (61 scans)``): the houses a spec names, counted after
+    expanding its set names (a set counts its scans, not 1) and its comma-joined lists, the
+    generated ``procedural-*`` houses counted apart from the scans."""
+    names = [n.strip() for entry in entries for n in entry.split(",")]
+    houses = [h for n in names for h in expand_houses(n)]
+    generated = sum(1 for h in houses if is_procedural(h))
+    scans = len(houses) - generated
+    counts = [f"{scans} {split} scan{'s' if scans != 1 else ''}"] if scans else []
+    counts += [f"{generated} procedural house{'s' if generated != 1 else ''}"] if generated else []
+    shown = [f"`{n}` ({len(house_set(n).scans)} scans)" if is_house_set(n) else f"`{n}`" for n in names]
+    return " and ".join(counts), ", ".join(shown)
+
+
 def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any]]) -> str:
     """RESULTS.md of a cross-house grid or tree: success (SR) and SPL on the seen and the unseen
     houses per method, with intervals, for each condition (features) its runs were trained in."""
@@ -60,10 +76,8 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
         "",
         "## Setup",
         "",
-        f"- trained on {len(spec['train_houses'])} train-split scans (a house drawn per episode): "
-        + ", ".join(f"`{h}`" for h in spec["train_houses"]),
-        f"- tested on {len(spec['eval_houses'])} val-split scans the runs never saw: "
-        + ", ".join(f"`{h}`" for h in spec["eval_houses"]),
+        "- trained on {} (a house drawn per episode): {}".format(*houses_text(spec["train_houses"], "train-split")),
+        "- tested on {} the runs never saw: {}".format(*houses_text(spec["eval_houses"], "val-split")),
         f"- {_frames_text(run_set.runs, conditions)} frames per run; seen = mean of the last "
         f"{FINAL_EVALS} evaluations on the training houses ({spec['eval_episodes']} episodes "
         f"each); unseen = over {spec['unseen_episodes']} episodes on the unseen houses, greedy, "
@@ -74,7 +88,7 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
     train_s, processes = training_seconds(run_set.runs)
     lines.append(f"- training wall time: {train_s / 3600:.2f} h summed over {processes} training "
                  "processes (metrics' wall_seconds; the runs of a seed group share one clock)")  # fmt: skip
-    lines += [invocation_line(inv) for inv in invocations]
+    lines += invocation_lines(invocations)
     baselines = (_read_json(runs_dir / BASELINES_FILE, "baselines record")  # a grid's, or a tree's
                  or _read_json(runs_dir.parent / BASELINES_FILE, "baselines record"))
     for condition in conditions:

@@ -99,3 +99,13 @@ def test_a_spec_may_name_house_sets(tmp_path: Path) -> None:
                          'methods = ["gvdn-a+recall"]\n')  # fmt: skip
     with pytest.raises(ConfigError, match="unknown method 'gvdn-a\\+recall'"):
         load_spec(spec_file)
+
+
+def test_the_setup_counts_the_scans_of_a_named_set() -> None:
+    from gvdn.reporting.cross_house_report import houses_text
+
+    assert houses_text(["r2r-train"], "train-split") == ("61 train-split scans", "`r2r-train` (61 scans)")
+    assert houses_text(["r2r-val-unseen"], "val-split") == ("11 val-split scans", "`r2r-val-unseen` (11 scans)")
+    assert houses_text(["r2r-train,procedural-0,procedural-1"], "train-split") == (
+        "61 train-split scans and 2 procedural houses", "`r2r-train` (61 scans), `procedural-0`, `procedural-1`")
+    assert houses_text(["8194nk5LbLH"], "val-split") == ("1 val-split scan", "`8194nk5LbLH`")

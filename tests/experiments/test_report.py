@@ -305,3 +305,30 @@ def test_the_tcbot_reruns_caveats_stand_beside_the_claims_they_bear_on() -> None
     base = {c.key: c for c in check_claims(run_set.of(base_condition),
                                            run_set.borrowed(base_condition))}  # fmt: skip
     assert base["a"].verdict == NOT_REPRODUCED and not base["a"].caveats
+
+
+def test_a_short_run_says_so_in_its_header_and_beside_its_claims(tmp_path: Path) -> None:
+    root = write_grid(tmp_path, paper_like, frames=np.arange(0, 100_001, 5000))
+    write_reproduce(root, "gvdn reproduce --quick --out runs/reproduce-quick")
+    text = render_report(load_run_set(root))
+    assert text.startswith("# Results of a quick run\n")
+    note = next(line for line in text.splitlines() if line.startswith("**This is a quick run"))
+    assert "100,000 frames per run at most, not the paper's 1,750,000" in note
+    assert text.count(note) == 2  # under the title and under the claims' rule
+    full = write_grid(tmp_path / "full", paper_like)  # 1.75 M frames: no note
+    assert render_report(load_run_set(full)).startswith("# Results\n")
+
+
+def test_calls_that_trained_nothing_are_one_line_not_the_provenance(tmp_path: Path) -> None:
+    from gvdn.reporting.markdown import invocation_lines
+
+    def call(command: str, trained: int, skipped: int, wall: float) -> dict:
+        return {"command": command, "started": "2026-01-01T00:00:00+00:00", "wall_seconds": wall,
+                "backend": "local", "workers": 1, "runs": {"trained": trained, "skipped": skipped, "failed": 0}}
+
+    trained, again = call("gvdn reproduce --out a", 3, 0, 3600), call("gvdn reproduce --out a", 0, 3, 0.0)
+    lines = invocation_lines([trained, again, again])
+    assert len(lines) == 2 and "wall time 60.0 min" in lines[0] and "runs trained 3" in lines[0]
+    assert lines[1].startswith("- 2 calls that found every run complete and trained nothing: ")
+    [only] = invocation_lines([again])
+    assert only.startswith("- no recorded call trained these runs") and "wall time" not in only

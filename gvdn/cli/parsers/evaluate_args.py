@@ -16,7 +16,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Load DIR/checkpoint.pt (or a published DIR/policy.pt) and evaluate the "
         "greedy policy (noise on) on the run's fixed evaluation episodes, on N freshly seeded "
         "ones, or on the episodes of a benchmark file (gvdn episodes; gvdn/benchmark/episodes/); "
-        "print success with a 95 %% Wilson interval and SPL, navigation error and oracle success "
+        "print success with a 95 % Wilson interval and SPL, navigation error and oracle success "
         "(docs/navigation.md §9); --json prints {\"episodes\": [...], \"summary\": {...}}.",
     )
     p.add_argument("run_dir", metavar="DIR", nargs="?", help="a run directory written by gvdn train")
