@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
             if prepare_run_dir(c, out):  # a mismatching directory fails first
                 started.append(out)
         with RunProgress(configs[0], enabled=not args.no_progress, seeds=len(configs)) as bar:
-            train_group(configs, outs, progress=bar.update)
+            train_group(configs, outs, progress=bar.update, announce=print)
     except BaseException:
         abandon_unstarted(started)
         for p in sorted(set(created), key=lambda p: len(p.parts), reverse=True):

@@ -85,14 +85,32 @@ def prepare_run_dir(config: ExperimentConfig, out: Path) -> bool:
     if path.exists():
         saved = read_config(path)
         # where the data lives is not part of the experiment: a resume may point elsewhere
-        if replace(saved, data_dir="") != replace(config, data_dir=""):
+        if replace(saved, data_dir="") == replace(config, data_dir=""):
+            return False
+        if replace(saved, data_dir="", frames=config.frames) != replace(config, data_dir=""):
             keys = "; ".join(config_differences(saved, config))
             raise ConfigError(
                 f"{out} holds a run with a different config ({keys}); use another --out or delete it"
             )
+        trained = trained_frames(out)  # only the budget differs: it may move, never below what is trained
+        if config.frames < trained:
+            raise ConfigError(f"{out} has trained {trained:,} frames already: a budget of {config.frames:,} "
+                              f"would undo them; give --frames {trained} or more, or another --out")  # fmt: skip
+        atomic_write_text(path, dumps_toml(replace(saved, frames=config.frames)))
+        log.info("%s: frame budget %d -> %d", out, saved.frames, config.frames)
         return False
     atomic_write_text(path, dumps_toml(config))
     return True
+
+
+def trained_frames(out: Path) -> int:
+    """The frames a run directory has trained: its ``done`` file's, else its last metrics row's
+    (written with each checkpoint), else 0."""
+    done = out / DONE_FILE
+    if done.exists():
+        return int(done.read_text(encoding="utf-8").split()[0])
+    rows = read_csv(out / METRICS_FILE) if (out / METRICS_FILE).exists() else []
+    return int(rows[-1]["frames"]) if rows else 0
 
 
 def abandon_unstarted(dirs: Sequence[Path]) -> None:
@@ -129,10 +147,11 @@ def train(
     progress: ProgressCallback | None = None,
     stop_after_evals: int | None = None,
     tensorboard: bool = True,
+    announce: Callable[[str], None] | None = None,
 ) -> Path:
     """Train (or resume) one run into ``out``; return the run directory."""
     [run] = train_group([config], [out], progress=progress, stop_after_evals=stop_after_evals,
-                        tensorboard=tensorboard)  # fmt: skip
+                        tensorboard=tensorboard, announce=announce)  # fmt: skip
     return run
 
 
@@ -143,6 +162,7 @@ def train_group(
     progress: ProgressCallback | None = None,
     stop_after_evals: int | None = None,
     tensorboard: bool = True,
+    announce: Callable[[str], None] | None = None,
 ) -> list[Path]:
     """Train (or resume) the runs of a seed group, one directory per seed; return them.
 
@@ -152,6 +172,8 @@ def train_group(
         progress: called as ``progress(frames, row_or_None)`` after every step.
         stop_after_evals: stop after this many new evaluations (tests of resume).
         tensorboard: also log the rows to ``<run>/tensorboard`` when tensorboard is installed.
+        announce: called with a line for each run resumed or continued from a checkpoint
+            ("resuming run X from N frames") and each run found complete (`gvdn train` prints them).
     """
     dirs = [Path(o) for o in outs]
     if len(dirs) != len(configs):
@@ -159,7 +181,7 @@ def train_group(
     for d in dirs:  # the lock directory must exist; a file in the way is one line
         _make_run_dir(d)
     with directory_locks(dirs, "training"):  # held until every seed is trained or stopped
-        return _train_group(configs, dirs, progress, stop_after_evals, tensorboard)
+        return _train_group(configs, dirs, progress, stop_after_evals, tensorboard, announce)
 
 
 def _train_group(
@@ -168,22 +190,40 @@ def _train_group(
     progress: ProgressCallback | None,
     stop_after_evals: int | None,
     tensorboard: bool,
+    announce: Callable[[str], None] | None = None,
 ) -> list[Path]:
-    """`train_group` once its directories are locked."""
+    """`train_group` once its directories are locked. A finished run whose budget has grown
+    (`prepare_run_dir` wrote the new one) loses its ``done`` and continues from its checkpoint:
+    its rows stay, and training appends rows up to the new budget (docs/agents.md)."""
     for config, out in zip(configs, dirs, strict=True):
         prepare_run_dir(config, out)
-    todo = [(c, d) for c, d in zip(configs, dirs, strict=True) if not (d / DONE_FILE).exists()]
+    todo, grown = [], set()
+    for c, d in zip(configs, dirs, strict=True):
+        if (d / DONE_FILE).exists():
+            if trained_frames(d) >= c.frames:
+                _say(announce, f"run {d} is complete at {trained_frames(d):,} frames "
+                               "(--frames above that continues it)")  # fmt: skip
+                continue
+            grown.add(d)  # a finished run given a larger budget: it continues
+        todo.append((c, d))
     for _, d in todo:
         if (d / POLICY_FILE).exists() and not (d / CHECKPOINT_FILE).exists():
             raise ConfigError(f"{d} holds a published policy, not a checkpoint: training cannot "
                               "resume from it (train into another --out)")  # fmt: skip
     if not todo:
         return dirs
+    for d in grown:  # its checkpoint is at the old budget's last frame; the run is no longer complete
+        (d / DONE_FILE).unlink()
     for _, d in todo:  # a run killed while writing a file left its temporary copy
         for tmp in remove_stale_temporaries(d, RUN_FILES):
             log.info("removed %s (left by a killed run)", tmp)
     recover_pending([d for _, d in todo])
     states = [_load_state(d, c) for c, d in todo]
+    for (c, d), state in zip(todo, states, strict=True):
+        if state is not None:
+            frames = int(state["frames"])
+            _say(announce, f"continuing finished run {d} from {frames:,} frames to its new budget of {c.frames:,}"
+                 if d in grown else f"resuming run {d} from {frames:,} frames (budget {c.frames:,})")  # fmt: skip
     by_frames: dict[int, list[int]] = {}
     for i, state in enumerate(states):
         by_frames.setdefault(int(state["frames"]) if state else -1, []).append(i)
@@ -194,6 +234,12 @@ def _train_group(
         _train_part([c for c, _ in part], [d for _, d in part], [states[i] for i in members],
                     progress, stop_after_evals, tensorboard)  # fmt: skip
     return dirs
+
+
+def _say(announce: Callable[[str], None] | None, line: str) -> None:
+    log.info("%s", line)
+    if announce is not None:
+        announce(line)
 
 
 def _train_part(

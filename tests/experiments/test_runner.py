@@ -129,3 +129,37 @@ def test_a_killed_writes_temporary_files_are_removed_when_the_run_goes_on(tmp_pa
     train(config, run)
     assert not any(p.exists() for p in stale) and other.exists()
     assert (run / DONE_FILE).exists()
+
+
+def test_train_says_it_resumes_and_a_larger_budget_continues_a_finished_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`gvdn train` names the frame it resumes from; ``--frames`` above a finished run's budget
+    continues it (its rows kept as written, new rows up to the new budget, as SB3's
+    ``learn(..., reset_num_timesteps=False)``); a budget below what it trained is refused."""
+    from gvdn.cli import main
+
+    out = tmp_path / "run"
+    args = ["train", "--method", "nav-dqn", "--house", "procedural-0", "--eval-every", "100",
+            "--eval-episodes", "2", "--out", str(out), "--no-progress"]  # fmt: skip
+    train(build_config(method="nav-dqn", house="procedural-0", frames=400, eval_every=100, eval_episodes=2),
+          out, stop_after_evals=2, tensorboard=False)  # fmt: skip
+    assert main([*args, "--frames", "400"]) == 0
+    assert f"resuming run {out} from 200 frames (budget 400)\n" in capsys.readouterr().out
+    with (out / METRICS_FILE).open() as f:
+        before = list(csv.DictReader(f))
+    assert [int(r["frames"]) for r in before] == [0, 100, 200, 300, 400]
+    assert main([*args, "--frames", "400"]) == 0
+    assert f"run {out} is complete at 400 frames" in capsys.readouterr().out
+    assert main([*args, "--frames", "600"]) == 0
+    assert f"continuing finished run {out} from 400 frames to its new budget of 600\n" in capsys.readouterr().out
+    with (out / METRICS_FILE).open() as f:
+        after = list(csv.DictReader(f))
+    assert after[: len(before)] == before  # every column, wall_seconds included
+    assert [int(r["frames"]) for r in after] == [0, 100, 200, 300, 400, 500, 600]
+    assert (out / DONE_FILE).read_text().strip() == "600" and "frames = 600" in (out / "config.toml").read_text()
+    assert load_policy(out).frames == 600
+    assert main([*args, "--frames", "300"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "has trained 600 frames already" in err
+    assert "frames = 600" in (out / "config.toml").read_text()  # the refused command changed nothing

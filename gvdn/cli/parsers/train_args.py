@@ -20,7 +20,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "computed as one batch, each seed with its own random streams and its own run directory "
         "OUT/<method>__<house>__<seed>). Every --eval-every frames the greedy policy is "
         f"evaluated on {defaults.eval_episodes} fixed episodes (noise on), a row is appended to "
-        "metrics.csv and a checkpoint written; re-running the same command resumes.",
+        "metrics.csv and a checkpoint written; re-running the same command resumes ('resuming run X "
+        "from N frames'), and re-running it with a larger --frames continues a finished run to the "
+        "new budget, its rows kept (docs/agents.md, 'A larger budget').",
     )
     p.add_argument("--method", metavar="METHOD", help=f"{', '.join(sorted(METHODS))}, or one with our "
                    f"extensions, e.g. gvdn-a+memory (default {defaults.method})")  # fmt: skip
