@@ -34,13 +34,15 @@ from gvdn.cli.parsers import (
     operator_args,
     perception_args,
     plot_args,
+    policies_args,
     reproduce_args,
     train_args,
 )
 from gvdn.errors import GvdnError
 
 PARSERS = (houses_args, perception_args, data_args, bench_args, dialog_args, operator_args,
-           train_args, evaluate_args, episodes_args, reproduce_args, plot_args, demo_args)  # fmt: skip
+           train_args, evaluate_args, policies_args, episodes_args, reproduce_args, plot_args,
+           demo_args)  # fmt: skip
 """the commands' parser modules, in the order ``gvdn --help`` lists them"""
 
 COMMANDS = tuple(p.__name__.rpartition(".")[2].removesuffix("_args") for p in PARSERS)

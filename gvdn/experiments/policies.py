@@ -54,13 +54,13 @@ from gvdn.experiments.evaluation import (
 from gvdn.experiments.houses import build_world
 from gvdn.experiments.identity import check_identity, identity_of_dict
 from gvdn.experiments.layout import CHECKPOINT_FILE, CONFIG_FILE
+from gvdn.experiments.published import POLICY_FILE, resolve_run
 from gvdn.experiments.storage import load_torch, save_torch
 from gvdn.experiments.streams import seed_streams
 from gvdn.world.house import House
 from gvdn.world.house_sets import expand_houses
 from gvdn.world.task import Target
 
-POLICY_FILE = "policy.pt"
 POLICY_FORMAT = "gvdn-policy"
 NETWORKS = ("q", "actor", "critic")
 """the entries of an agent's per-seed state that are acting networks (`StackedMLP` rows, each
@@ -232,14 +232,15 @@ class Policy:
 
 def load_policy(run_dir: str | Path) -> Policy:
     """A run directory's trained policy: from its checkpoint, or, without one, its published
-    ``policy.pt`` (docstring above)."""
+    ``policy.pt`` (docstring above). ``run_dir`` may also be a published policy's name
+    (``policies/line-of-sight_scene/gvdn-d__house-I__0``: `gvdn.experiments.published`)."""
     return load_policy_group([run_dir])
 
 
 def load_policy_group(run_dirs: Sequence[str | Path]) -> Policy:
     """The runs of one seed group (configs equal but for the seed) as one `Policy`, each from
     its checkpoint, or each from its published policy when none has a checkpoint."""
-    dirs = [Path(d) for d in run_dirs]
+    dirs = [resolve_run(d) for d in run_dirs]
     for d in dirs:
         if not (d / CONFIG_FILE).exists():
             raise ConfigError(f"{d}: not a run directory (no {CONFIG_FILE})")

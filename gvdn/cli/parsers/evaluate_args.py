@@ -13,13 +13,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "evaluate",
         help="re-evaluate a saved checkpoint",
-        description="Load DIR/checkpoint.pt (or a published DIR/policy.pt) and evaluate the "
+        description="Load DIR/checkpoint.pt (or a published DIR/policy.pt, also by its NAME in gvdn "
+        "policies) and evaluate the "
         "greedy policy (noise on) on the run's fixed evaluation episodes, on N freshly seeded "
         "ones, or on the episodes of a benchmark file (gvdn episodes; gvdn/benchmark/episodes/); "
         "print success with a 95 % Wilson interval and SPL, navigation error and oracle success "
         "(docs/navigation.md §9); --json prints {\"episodes\": [...], \"summary\": {...}}.",
     )
-    p.add_argument("run_dir", metavar="DIR", nargs="?", help="a run directory written by gvdn train")
+    p.add_argument("run_dir", metavar="DIR|NAME", nargs="?",
+                   help="a run directory written by gvdn train, or a published policy's name (gvdn policies)")
     p.add_argument("--baseline", metavar="NAME", help="a scripted baseline instead of a run: random, "
                    "ask-new-viewpoint or oracle-dialog (gvdn.benchmark.baselines), on --house "
                    "(a named set such as r2r-val-unseen plays its committed episodes)")

@@ -33,8 +33,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--robot",
         default="rule",
-        metavar="RUN_DIR|rule|terminal",
-        help="who plays the robot: a trained run directory (gvdn-* or nav-rbd-*), the "
+        metavar="RUN_DIR|NAME|rule|terminal",
+        help="who plays the robot: a trained run directory (gvdn-* or nav-rbd-*) or a published "
+        "policy's name (gvdn policies), the "
         "rule-based robot, or a person at this terminal (default: rule)",
     )
     p.add_argument("--target", metavar="CATEGORY", help="target of new episodes (default: drawn)")
