@@ -99,6 +99,9 @@ class EpisodeRecord:
     cost: int
     path: list[str] = field(default_factory=list)
     """the viewpoint ids visited, in order, the start included (a viewpoint once per visit)"""
+    path_views: list[tuple[int, int]] = field(default_factory=list)
+    """beside each of ``path``: (heading index, elevation index) on arrival (R2R's trajectory
+    file, `gvdn.benchmark.trajectories`)"""
 
 
 Policy = Callable[[np.ndarray], int]
@@ -145,20 +148,22 @@ def evaluate(
         if e.target not in by_name:
             raise ConfigError(f"target {e.target!r} is not a target of {nav.house.name}")
         obs, info = env.reset(seed=e.noise_seed, options={"target": e.target, "start_pose": e.start_pose})
-        path = [info["pose"][0]]
+        path, views = [info["pose"][0]], [tuple(info["pose"][1:])]
         turns, done = 0, False
         while not done:
             obs, _, terminated, truncated, info = env.step(act(obs))
             turns += int(info.get("dialog_turns", 0))
             if info["pose"][0] != path[-1]:
                 path.append(info["pose"][0])
+                views.append(tuple(info["pose"][1:]))
             done = terminated or truncated
         success = bool(info["success"])
         indices = [nav.house.viewpoint_index[v] for v in path]
         metrics = navigation_metrics(nav.house, by_name[e.target], indices, success)
         records.append(EpisodeRecord(e.target, e.start_pose, e.noise_seed, success, **metrics,
                                      nav_steps=int(info["nav_steps"]), dialog_turns=turns,
-                                     cost=int(total_cost(int(info["nav_steps"]), turns)), path=path))  # fmt: skip
+                                     cost=int(total_cost(int(info["nav_steps"]), turns)), path=path,
+                                     path_views=views))  # fmt: skip
     return {"episodes": [asdict(r) for r in records], "summary": summarize(records)}
 
 

@@ -12,6 +12,7 @@ from typing import Any
 from gvdn.benchmark import read_episodes
 from gvdn.benchmark.baselines import baseline_record, score_baseline
 from gvdn.benchmark.run_policy import evaluate_run
+from gvdn.benchmark.trajectories import write_trajectories
 from gvdn.cli.common import operator_overrides, print_json
 from gvdn.dialog.operator_log import read_log
 from gvdn.dialog.replayed_operator import ReplayOperators
@@ -65,8 +66,11 @@ def run(args: argparse.Namespace) -> int:
     if replay is not None:
         summary["operator_log"] = str(args.operator_log)
         summary["replay"] = replay.stats.as_dict()
+    records = _records(result)
+    if args.trajectories:
+        write_trajectories(records, args.trajectories)
     if args.json:
-        print_json({"commit": source_commit(), "episodes": _records(result), "summary": summary})
+        print_json({"commit": source_commit(), "episodes": records, "summary": summary})
     else:
         print(
             f"{policy.config.method} (trained on {policy.config.house}) on {','.join(houses)} "
@@ -112,6 +116,8 @@ def _baseline(args: argparse.Namespace) -> int:
     """``--baseline NAME``: a scripted policy on ``--house`` by the evaluation path of runs."""
     if not args.house:
         raise ConfigError("--baseline needs --house (a house, houses joined by commas, or a set: r2r-val-unseen)")
+    if args.trajectories:
+        raise ConfigError("--trajectories writes a run's episodes; --baseline prints its summary only")
     if args.operator_log or isinstance(args.episodes, str):
         raise ConfigError("--baseline plays the simulated operator on --house's episodes: drop --operator-log and --episodes FILE")
     config = None
@@ -166,7 +172,8 @@ def _records(result: EvalResult) -> list[dict[str, object]]:
          "spl": float(nav["spl"][i]), "navigation_error_m": float(nav["navigation_error_m"][i]),
          "oracle_success": bool(nav["oracle_success"][i]), "path_length_m": float(nav["path_length_m"][i]),
          "shortest_path_m": float(nav["shortest_path_m"][i]), "nav_steps": int(r.nav_steps[i]),
-         "dialog_turns": int(r.dialog_turns[i]), "cost": int(cost[i]), "path": r.paths[i]}
+         "dialog_turns": int(r.dialog_turns[i]), "cost": int(cost[i]), "path": r.paths[i],
+         "path_views": [list(v) for v in r.path_views[i]]}
         for i in range(len(r.success))
     ]  # fmt: skip
 
@@ -177,6 +184,8 @@ def _benchmark(args: argparse.Namespace, policy: Policy, replay: object) -> int:
         raise ConfigError("--episodes FILE fixes the house and the operator: drop --house and --operator-log")
     episodes = read_episodes(args.episodes)
     out = evaluate_run(policy, episodes)
+    if args.trajectories:
+        write_trajectories(out["episodes"], args.trajectories)
     config = policy.config
     out["summary"] = {"run": str(args.run_dir), "method": config.method, "house": episodes.house,
                       "split": episodes.split, "episodes_file": str(args.episodes),

@@ -53,6 +53,9 @@ class EvalResult:
     navigation error, oracle success, path and shortest-path length in metres)"""
     paths: list[list[str]] = field(default_factory=list)
     """each episode's visited viewpoint ids, in order, the start included"""
+    path_views: list[list[tuple[int, int]]] = field(default_factory=list)
+    """beside each of ``paths``: the (heading index, elevation index) the robot arrived with
+    (R2R's trajectory file records a pose per viewpoint, `gvdn.benchmark.trajectories`)"""
     targets: list[str] = field(default_factory=list)
     """each episode's target category"""
     starts: list[tuple[str, int, int]] = field(default_factory=list)
@@ -102,8 +105,9 @@ class EvalResult:
         return EvalResult(self.success[rows], self.reward[rows], self.nav_steps[rows],
                           self.dialog_turns[rows], self.dialogs[rows], house,
                           {k: v[rows] for k, v in self.navigation.items()}, self.paths[rows],
-                          self.targets[rows], self.starts[rows], self.dialog_successes[rows],
-                          self.misled_dialogs[rows], self.repeated_turns[rows])  # fmt: skip
+                          self.path_views[rows], self.targets[rows], self.starts[rows],
+                          self.dialog_successes[rows], self.misled_dialogs[rows],
+                          self.repeated_turns[rows])  # fmt: skip
 
     def per_house(self, names: list[str]) -> dict[str, float | None]:
         """Success rate in each house (None for a house without an episode)."""
@@ -268,6 +272,8 @@ def run_episodes(
     result.house = envs.house_index.copy()
     paths = np.full((envs.n_envs, config.task.max_steps + 1), -1, dtype=np.int64)
     paths[:, 0] = envs.poses // N_VIEWS  # global viewpoints
+    views = np.full_like(paths, -1)
+    views[:, 0] = envs.poses % N_VIEWS  # the view each viewpoint was reached with
     result.targets = [envs.targets[t].category for t in envs.target_index.tolist()]
     result.starts = _pose_names(envs, envs.poses)
     lengths = np.ones(envs.n_envs, dtype=np.int64)
@@ -288,6 +294,7 @@ def run_episodes(
         viewpoint = envs.poses // N_VIEWS
         moved = live & (viewpoint != paths[np.arange(envs.n_envs), lengths - 1])
         paths[moved, lengths[moved]] = viewpoint[moved]
+        views[moved, lengths[moved]] = envs.poses[moved] % N_VIEWS
         lengths += moved
         if recorder is not None:
             recorder(StepRecord(number, decision, actions, before, envs.poses.copy(), outcome,
@@ -296,6 +303,7 @@ def run_episodes(
         if done.all():
             break
     _navigation_metrics(result, envs, paths, lengths)
+    result.path_views = [[pose_parts(v)[1:] for v in views[r, : lengths[r]].tolist()] for r in range(len(lengths))]
     return result
 
 

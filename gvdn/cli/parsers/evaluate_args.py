@@ -32,6 +32,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="evaluate on these houses instead of the run's (houses it never saw: "
                    "the run's features must have a fixed size)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--trajectories", metavar="FILE",
+                   help="also write the episodes' trajectories in R2R's layout, [{\"instr_id\", "
+                   "\"trajectory\": [[viewpoint, heading, elevation], ...]}] (docs/benchmark.md), "
+                   "for an external scorer")  # fmt: skip
     p.add_argument(
         "--operator-log",
         metavar="FILE",
