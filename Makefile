@@ -5,8 +5,10 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 # A CPU build of PyTorch is installed before the package so that the package's torch range
-# is already satisfied (a bare `torch` requirement would pull a multi-GB CUDA build).
+# is already satisfied (a bare `torch` requirement would pull a multi-GB CUDA build). The CPU
+# build comes from PyTorch's CPU wheel index: on Linux, PyPI's torch==2.13.0 is the CUDA one.
 TORCH_SPEC ?= torch==2.13.0
+TORCH_INDEX ?= https://download.pytorch.org/whl/cpu
 # The data directory: all 90 scans (../shared/data/matterport/raw) when present, else the two
 # paper houses (../shared/data/houses/raw). Either holds house-I and house-II unchanged.
 ALL_SCANS_DATA := $(abspath ../shared/data/matterport/raw)
@@ -22,7 +24,7 @@ REPRODUCE_ARGS ?=
 
 $(BIN)/.installed: pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet "$(TORCH_SPEC)"
+	$(BIN)/python -m pip install --quiet "$(TORCH_SPEC)" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(BIN)/python -m pip install --quiet -e ".[test,web]"
 	touch $@
 

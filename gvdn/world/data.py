@@ -19,7 +19,7 @@ import re
 import tempfile
 import urllib.error
 import urllib.request
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 from pathlib import Path
@@ -132,17 +132,34 @@ def download(
             _fetch_atomically(url, target, entry["sha256"])
         return target
 
-    with _download_lock(root):
-        if jobs <= 1:
-            return [fetch(i, relative) for i, relative in enumerate(todo)]
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(fetch, i, relative) for i, relative in enumerate(todo)]
-            try:
-                return [f.result() for f in futures]
-            except BaseException:
-                for f in futures:  # files in flight finish (atomically); the rest never start
-                    f.cancel()
-                raise
+    folders = {root, *((root / relative).parent for relative in todo)}
+    new = sorted({d for f in folders for d in (f, *f.parents) if not d.exists()},
+                 key=lambda d: len(d.parts), reverse=True)  # fmt: skip
+    try:
+        with _download_lock(root):
+            if jobs <= 1:
+                return [fetch(i, relative) for i, relative in enumerate(todo)]
+            with ThreadPoolExecutor(max_workers=jobs) as pool:
+                futures = [pool.submit(fetch, i, relative) for i, relative in enumerate(todo)]
+                try:
+                    return [f.result() for f in futures]
+                except BaseException:
+                    for f in futures:  # files in flight finish (atomically); the rest never start
+                        f.cancel()
+                    raise
+    except BaseException:
+        _remove_empty(new)
+        raise
+
+
+def _remove_empty(folders: Sequence[Path]) -> None:
+    """Remove the folders a failed download created and left empty, deepest first: an empty
+    ``BBox/`` must not look like a data directory begun (its files are all that count)."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:  # holds a file (fetched before the failure), or was never made
+            pass
 
 
 @contextlib.contextmanager

@@ -33,6 +33,7 @@ from gvdn.world import derive
 from gvdn.world.data import manifest_scans, resolve_data_dir
 from gvdn.world.files import parse_json, read_bytes, read_text, verify_file
 from gvdn.world.house import N_VIEWS, House, HouseObject, ObjectViews, Room, Viewpoint
+from gvdn.world.house_sets import house_sets
 from gvdn.world.rooms import (
     CODE_TO_LABEL,
     LABEL_TO_CODE,
@@ -304,13 +305,25 @@ def _position(record: dict[str, Any]) -> tuple[float, float, float]:
     return (float(pose[3]), float(pose[7]), float(pose[11]))
 
 
+def _fetch_hint(scan: str) -> str:
+    """The command that fetches a missing scan: the whole download when the scan belongs to a
+    named set, since a set's scans are missing together (11 of them for r2r-val-unseen)."""
+    sets = ", ".join(s.name for s in house_sets().values() if scan in s.scans)
+    every = f"`gvdn data download --all` fetches all 90 scans, those of {sets} included"
+    if scan in HOUSE_SCANS.values():
+        return "`gvdn data download` fetches it with the other paper house" + (f"; {every}" if sets else "")
+    if sets:
+        return f"a scan of {sets}: {every}; `--house {scan}` fetches this one"
+    return f"`gvdn data download --house {scan}` fetches it"
+
+
 def _read_connectivity(reader: _Reader, scan: str) -> dict[str, Any]:
     """Included viewpoint records, their unobstructed neighbours and the included viewpoints
     in their line of sight (``visible``; not symmetric in MatterSim's files), validated."""
     relative = CONNECTIVITY.format(scan=scan)
     path = reader.root / relative
     if not path.exists():
-        raise DataError(f"{path}: file not found (`gvdn data download --house {scan}` fetches it)")
+        raise DataError(f"{path}: file not found ({_fetch_hint(scan)})")
     data = reader.json(relative)
     if not isinstance(data, list) or not data:
         raise DataError(f"{path}: expected a non-empty list of viewpoint records")

@@ -326,7 +326,8 @@ def test_a_scan_missing_from_the_data_directory_names_its_file(
     assert done.returncode == 2
     (line,) = done.stderr.splitlines()
     assert str(root / "connectivity/x8F5xyUWy9e_connectivity.json") in line
-    assert "file not found" in line and "gvdn data download --house x8F5xyUWy9e" in line
+    assert "file not found" in line and "a scan of r2r-val-unseen: `gvdn data download --all`" in line
+    assert "`--house x8F5xyUWy9e` fetches this one" in line  # the set's 11 scans in one command
 
 
 def test_all_and_house_are_exclusive(data_dir: Path) -> None:

@@ -326,7 +326,26 @@ def test_unreachable_mirror_is_a_download_error(tmp_path: Path) -> None:
         port = s.getsockname()[1]
     with pytest.raises(DownloadError, match="download failed"):
         download([SCAN_I], tmp_path / "dest", mirror=f"http://127.0.0.1:{port}")
-    assert leftovers(tmp_path / "dest") == []
+    assert not (tmp_path / "dest").exists()  # no empty data directory, no empty BBox/
+
+
+def test_a_failed_download_leaves_no_empty_folder(mirror_dir: Path, tmp_path: Path) -> None:
+    """Files fetched before the failure stay (a rerun skips them); the folders it made and
+    left empty go; nothing that was there before goes."""
+    served = copy_houses_raw(mirror_dir, tmp_path / "served")
+    (served / CONN_I).unlink()  # 404 after every BBox/ file (the files come in sorted order)
+    dest = tmp_path / "cache" / "gvdn" / "houses"
+    with serve(served) as (url, _), pytest.raises(DownloadError):
+        download([SCAN_I], dest, mirror=url)
+    assert not (dest / "connectivity").exists() and any((dest / "BBox").iterdir())
+    assert leftovers(dest) == [] and all(any(p.iterdir()) for p in dest.rglob("*") if p.is_dir())
+    for box in (served / "BBox").glob(f"{SCAN_I}_*.json"):
+        box.unlink()  # now the first file fails: not even the data directory stays
+    fresh = tmp_path / "other" / "gvdn" / "houses"
+    (tmp_path / "other" / "mine").mkdir(parents=True)  # another program's, empty: kept
+    with serve(served) as (url, _), pytest.raises(DownloadError):
+        download([SCAN_I], fresh, mirror=url)
+    assert not (tmp_path / "other" / "gvdn").exists() and (tmp_path / "other" / "mine").is_dir()
 
 
 def test_a_redirect_loop_is_a_one_line_download_error(mirror_dir: Path, tmp_path: Path) -> None:
