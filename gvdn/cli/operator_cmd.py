@@ -18,7 +18,7 @@ from platformdirs import user_data_dir
 
 from gvdn.cli.parsers.operator_args import LOG_NAME
 from gvdn.cli.terminal_robot import TerminalRobot
-from gvdn.experiments.published import published_policies
+from gvdn.experiments.published import policy_names
 from gvdn.dialog.operator_log import LogWriter
 from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError, DependencyNotInstalled
@@ -111,7 +111,7 @@ def _robot(spec: str) -> Robot:
         return TerminalRobot()
     path = Path(spec)
     if not path.is_dir():
-        named = {p.name: p.run_dir for p in published_policies()}
+        named = policy_names()
         if spec not in named:
             raise ConfigError(f"--robot {spec!r}: not a run directory, a published policy's name "
                               "(gvdn policies), 'rule' or 'terminal'")  # fmt: skip

@@ -66,17 +66,23 @@ class PublishedPolicy:
     """bytes of policy.pt"""
 
 
-def published_policies(root: Path | None = None) -> list[PublishedPolicy]:
-    """Every ``policy.pt`` under ``root`` (default `results_root`), sorted by name."""
+def policy_names(root: Path | None = None) -> dict[str, Path]:
+    """Every published policy's name → its run directory, sorted by name (from the paths
+    alone: what resolving a name costs)."""
     root = results_root() if root is None else Path(root)
     if not root.is_dir():
-        return []
+        return {}
     found = sorted(p.parent for p in root.rglob(POLICY_FILE) if p.is_file())
     parts = [_parts(d.relative_to(root)) for d in found]
     short = ["/".join([*head, _short_run(run)]) for head, run in parts]
     names = ["/".join([*head, run]) if short.count(s) > 1 else s for s, (head, run) in zip(short, parts, strict=True)]
-    out = [_describe(name, d) for name, d in zip(names, found, strict=True)]
-    return sorted(out, key=lambda p: p.name)
+    return dict(sorted(zip(names, found, strict=True)))
+
+
+def published_policies(root: Path | None = None) -> list[PublishedPolicy]:
+    """Every ``policy.pt`` under ``root`` (default `results_root`) with what its files say,
+    sorted by name."""
+    return [_describe(name, d) for name, d in policy_names(root).items()]
 
 
 def resolve_run(spec: str | Path, root: Path | None = None) -> Path:
@@ -85,7 +91,7 @@ def resolve_run(spec: str | Path, root: Path | None = None) -> Path:
     path = Path(spec)
     if path.exists():
         return path
-    by_name = {p.name: p.run_dir for p in published_policies(root)}
+    by_name = policy_names(root)
     if str(spec) in by_name:
         return by_name[str(spec)]
     raise ConfigError(f"{spec}: not a run directory, nor the name of a published policy "
