@@ -138,7 +138,8 @@ def plan_grid(configs: Sequence[ExperimentConfig], out: str | Path) -> GridPlan:
 
 def same_experiment(saved: Path, config: ExperimentConfig) -> bool:
     """Whether a run directory's config.toml is this config, up to where the data lives
-    (the rule of `gvdn.experiments.runner.prepare_run_dir`)."""
+    (the rule of `gvdn.experiments.runner.prepare_run_dir`, but for the frame budget: only
+    `gvdn train` grows a run's, a grid with another ``--frames`` is another config)."""
     try:
         other = saved_config(tomllib.loads(read_text(saved, CONFIG_LIMIT, "TOML config")))
     except (tomllib.TOMLDecodeError, GvdnError):
