@@ -26,12 +26,16 @@ class RunProgress:
     def __enter__(self) -> RunProgress:
         return self
 
-    def _open(self) -> None:
+    def _open(self, frames: int) -> None:
         """Draw the bar at the first step, not before: an error while the run is set up
-        (a bad house, a checkpoint that does not fit) must not follow a 0 % bar."""
+        (a bad house, a checkpoint that does not fit) must not follow a 0 % bar. It starts
+        where that step is, so a resumed run's bar starts at its frames (`gvdn train` has said
+        "resuming run X from N frames") and its rate and ETA count this process's frames only."""
         if self.enabled and self.bar is None:
+            self.last_frames = frames
             self.bar = tqdm(
                 total=self.config.frames,
+                initial=frames,
                 desc=f"{self.config.method} {self.config.house} "
                 + (f"seed {self.config.seed}" if self.seeds == 1 else f"{self.seeds} seeds"),
                 unit="frame",
@@ -43,7 +47,7 @@ class RunProgress:
 
     def update(self, frames: int, row: dict[str, Any] | None) -> None:
         """Advance to ``frames``; show the latest evaluation's success rate."""
-        self._open()
+        self._open(frames)
         if self.bar is None:
             return
         if frames < self.last_frames:  # resumed
