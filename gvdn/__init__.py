@@ -3,7 +3,8 @@
 ``import gvdn`` registers the Gymnasium environments ``gvdn/Navigation-v0`` and
 ``gvdn/Dialog-v0``. ``gvdn.load_policy(run_dir)`` is a trained run's policy
 (`gvdn.experiments.policies.Policy`: ``act(obs)`` and what it was trained on), loaded on
-first use so that ``import gvdn`` stays light.
+first use so that ``import gvdn`` stays light; ``run_dir`` may be a published policy's name
+from ``gvdn policies`` (`gvdn.experiments.published`).
 """
 
 from __future__ import annotations
