@@ -40,13 +40,12 @@ def _set_of(record: dict[str, object]) -> str | None:
 
 
 def rescore_baselines(tree: Path, commit: str) -> None:
-    """The tree's ``baselines.json`` again, when its unseen houses are a set with files."""
+    """The tree's ``baselines.json`` again (the scripts judge their dialogs as the robot can; a
+    set's files play each episode's own noise, drawn houses their seed's stream, as before)."""
     data = read_spec(tree)
     if data is None:
         return
     spec = CrossHouseSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items() if k != "experiment"})
-    if not any(n in SET_SPLITS for n in spec.eval_houses):
-        return
     existing = json.loads((tree / "baselines.json").read_text()) if (tree / "baselines.json").is_file() else {}
     if existing.get("commit") == commit:  # re-scored already by this commit
         return

@@ -92,7 +92,7 @@ def render(runs_dir: Path, spec: dict[str, Any], invocations: list[dict[str, Any
     lines += invocation_lines(invocations)
     baselines = (_read_json(runs_dir / BASELINES_FILE, "baselines record")  # a grid's, or a tree's
                  or _read_json(runs_dir.parent / BASELINES_FILE, "baselines record"))
-    if baselines and any(name in REFERENCES for name in baselines.get("baselines", {})):
+    if baselines and "ask-new-viewpoint-oracle" in baselines.get("baselines", {}):
         lines += ["", HONEST_NOTE]
     for condition in conditions:
         records = [r for r in run_set.runs if r.condition == condition]
@@ -113,8 +113,8 @@ HONEST_NOTE = (
     "were never published has no unseen figure (\"unseen: N\" in the seeds column; git history "
     "keeps the old figures)."
 )
-"""the paragraph of a report scored after the information boundary (its baselines name the
-upper references)"""
+"""the paragraph of a report scored after the information boundary (its baselines hold the
+oracle's script as an upper reference)"""
 
 
 def _seen_dialogs(record: Any) -> dict[str, float]:
