@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -75,4 +76,56 @@ def test_a_dead_holder_leaves_no_lock(tmp_path: Path) -> None:
     proc.kill()
     proc.wait(timeout=30)
     with directory_lock(tmp_path):  # the kernel dropped the flock with the process
+        pass
+
+
+# -- issue 46, rows 1, 12 and 14: the lock file is never followed; a failed start leaves nothing
+
+_TRAIN = ["train", "--method", "nav-dqn", "--house", "procedural-0", "--frames", "200",
+          "--eval-every", "100", "--eval-episodes", "2", "--n-envs", "2", "--no-progress"]  # fmt: skip
+
+
+def _refused(argv: list[str], capsys) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err
+    return err
+
+
+@pytest.mark.parametrize("command", ["train", "publish"])
+def test_a_symlinked_lock_file_is_refused_and_its_target_untouched(command: str, tmp_path: Path,
+                                                                   capsys) -> None:  # fmt: skip
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    run = tmp_path / "R"
+    run.mkdir()
+    (run / ".gvdn.lock").symlink_to(victim)
+    if command == "train":
+        argv = [*_TRAIN, "--out", str(run)]
+    else:
+        (tmp_path / "grid").mkdir()
+        argv = ["plot", str(tmp_path / "grid"), "--publish", str(run)]
+    err = _refused(argv, capsys)
+    assert "a symbolic link" in err and ".gvdn.lock" in err
+    assert victim.read_text() == "precious\n"
+    assert (run / ".gvdn.lock").is_symlink() and sorted(p.name for p in run.iterdir()) == [".gvdn.lock"]
+
+
+def test_a_fifo_lock_file_is_refused_in_one_line(tmp_path: Path, capsys) -> None:
+    run = tmp_path / "R"
+    run.mkdir()
+    os.mkfifo(run / ".gvdn.lock")
+    assert "a FIFO" in _refused([*_TRAIN, "--out", str(run)], capsys)
+
+
+def test_a_device_lock_file_is_refused_without_opening_it(tmp_path: Path) -> None:
+    from gvdn.errors import ConfigError
+
+    run = tmp_path / "R"
+    run.mkdir()
+    try:
+        os.mknod(run / ".gvdn.lock", 0o600 | stat.S_IFCHR, os.makedev(1, 3))  # /dev/null's
+    except PermissionError:
+        pytest.skip("mknod needs privileges")
+    with pytest.raises(ConfigError, match="a character device"), directory_lock(run):
         pass
