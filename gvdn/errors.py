@@ -66,6 +66,11 @@ class DependencyNotInstalled(GvdnError):
     """An optional dependency (an extra of the package) is not installed."""
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised where a command asked for it (`gvdn.cli.common.sigterm_raises`) so that
+    its clean-up runs, as for Ctrl-C; the CLI exits 143, as a shell reports SIGTERM."""
+
+
 def first_line(exc: BaseException, limit: int = 200) -> str:
     """An exception's message as one short line (its first line, else its type's name)."""
     lines = str(exc).strip().splitlines()

@@ -10,7 +10,8 @@ its imports (torch, the trainer, ...) at the top. A parser names its body by a s
 only the command that runs pays for its imports (tests/test_cli_imports.py checks that
 building the parser imports no torch, matplotlib, FastAPI nor the trainer).
 
-A `GvdnError` becomes a one-line message on stderr and exit status 2.
+A `GvdnError` becomes a one-line message on stderr and exit status 2; Ctrl-C exits 130 and a
+SIGTERM that a command turned into `Terminated` 143, each after the command's clean-up.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from gvdn.cli.parsers import (
     reproduce_args,
     train_args,
 )
-from gvdn.errors import GvdnError
+from gvdn.errors import GvdnError, Terminated
 
 PARSERS = (houses_args, perception_args, data_args, bench_args, dialog_args, operator_args,
            train_args, evaluate_args, episodes_args, reproduce_args, plot_args, demo_args)  # fmt: skip
@@ -127,3 +128,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"gvdn {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"gvdn {args.command}: terminated", file=sys.stderr)
+        return 143

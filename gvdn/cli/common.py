@@ -9,14 +9,18 @@ imports torch or the training code (tests/test_cli_imports.py).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import signal
 import sys
+import threading
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from gvdn.dialog.operator import MODES, PERSON, PERSON_NOISE
+from gvdn.errors import Terminated
 from gvdn.experiments.config import merge
 from gvdn.world.loaders import HOUSE_SCANS
 
@@ -64,6 +68,24 @@ def print_json(data: Any) -> None:
     """Print one JSON document."""
     json.dump(data, sys.stdout, indent=2)
     sys.stdout.write("\n")
+
+
+@contextlib.contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """SIGTERM raises `Terminated` while the block runs, so that its ``except``/``finally``
+    clean-up runs (Python's default is to die at once, leaving what a start had written)."""
+    if threading.current_thread() is not threading.main_thread():  # signals go to the main one
+        yield
+        return
+
+    def raise_terminated(signum: int, frame: object) -> None:
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _whole_number(text: str) -> int:

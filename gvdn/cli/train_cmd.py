@@ -6,15 +6,23 @@ Options: `gvdn.cli.parsers.train_args`.
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
-from gvdn.cli.common import config_overrides
+from gvdn.cli.common import config_overrides, sigterm_raises
 from gvdn.envs.setup import resolve_house
 from gvdn.errors import ConfigError
 from gvdn.experiments.config import ExperimentConfig, build_config, perception_override
 from gvdn.experiments.grid import config_run_name
+from gvdn.experiments.locks import LOCK_FILE, directory_locks
 from gvdn.experiments.progress import RunProgress
-from gvdn.experiments.runner import abandon_unstarted, prepare_run_dir, read_metrics, train_group
+from gvdn.experiments.runner import (
+    abandon_unstarted,
+    make_run_dir,
+    prepare_run_dir,
+    read_metrics,
+    train_group,
+)
 from gvdn.world.house_sets import expand_houses
 
 
@@ -37,16 +45,15 @@ def run(args: argparse.Namespace) -> int:
         c = configs[0]
         outs = [Path(args.out) if args.out else Path("runs") / config_run_name(c)]
     _load_houses(configs[0])  # a bad house fails before a run directory or a bar appears
-    started: list[Path] = []  # the run directories this command created: a failed start leaves none
     created = [p for out in outs for p in (out, *out.parents) if not p.exists()]
+    unlocked = [out for out in outs if not os.path.lexists(out / LOCK_FILE)]
     try:
-        for c, out in zip(configs, outs, strict=True):
-            if prepare_run_dir(c, out):  # a mismatching directory fails first
-                started.append(out)
-        with RunProgress(configs[0], enabled=not args.no_progress, seeds=len(configs)) as bar:
-            train_group(configs, outs, progress=bar.update)
-    except BaseException:
-        abandon_unstarted(started)
+        with sigterm_raises():  # a SIGTERM during start-up cleans up as Ctrl-C does
+            for out in outs:  # a file in the way is one line before the lock is tried
+                make_run_dir(out)
+            with directory_locks(outs, "training"):  # config.toml is written under the lock
+                _train_locked(configs, outs, unlocked, progress=not args.no_progress)
+    except BaseException:  # a failed start leaves no directory it made, even an empty one
         for p in sorted(set(created), key=lambda p: len(p.parts), reverse=True):
             if p.is_dir() and not any(p.iterdir()):
                 p.rmdir()
@@ -54,6 +61,26 @@ def run(args: argparse.Namespace) -> int:
     for out in outs:
         print(f"{out}: {_last_row(out)}")
     return 0
+
+
+def _train_locked(configs: list[ExperimentConfig], outs: list[Path], unlocked: list[Path],
+                  progress: bool) -> None:  # fmt: skip
+    """Write the configs and train, the directories locked; a start that fails removes the
+    config.toml it wrote, and the lock file it made where nothing else is left (of
+    ``unlocked``: the directories that had none)."""
+    started: list[Path] = []
+    try:
+        for c, out in zip(configs, outs, strict=True):
+            if prepare_run_dir(c, out):  # a mismatching directory fails first
+                started.append(out)
+        with RunProgress(configs[0], enabled=progress, seeds=len(configs)) as bar:
+            train_group(configs, outs, progress=bar.update)
+    except BaseException:
+        abandon_unstarted(started)
+        for d in unlocked:  # removed while held: no other process can be using it
+            if d.is_dir() and [p.name for p in d.iterdir()] == [LOCK_FILE]:
+                (d / LOCK_FILE).unlink()
+        raise
 
 
 def _load_houses(config: ExperimentConfig) -> None:

@@ -80,7 +80,7 @@ def prepare_run_dir(config: ExperimentConfig, out: Path) -> bool:
         ConfigError: the directory holds another config; the message names every differing
             key with the saved and the given value.
     """
-    _make_run_dir(out)
+    make_run_dir(out)
     path = out / CONFIG_FILE
     if path.exists():
         saved = read_config(path)
@@ -113,7 +113,7 @@ def abandon_unstarted(dirs: Sequence[Path]) -> None:
             pass
 
 
-def _make_run_dir(out: Path) -> None:
+def make_run_dir(out: Path) -> None:
     """mkdir -p, with a one-line error for a file in the way, /proc or a read-only disk."""
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -157,7 +157,7 @@ def train_group(
     if len(dirs) != len(configs):
         raise ConfigError("a seed group needs one run directory per seed")
     for d in dirs:  # the lock directory must exist; a file in the way is one line
-        _make_run_dir(d)
+        make_run_dir(d)
     with directory_locks(dirs, "training"):  # held until every seed is trained or stopped
         return _train_group(configs, dirs, progress, stop_after_evals, tensorboard)
 

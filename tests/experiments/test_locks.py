@@ -129,3 +129,41 @@ def test_a_device_lock_file_is_refused_without_opening_it(tmp_path: Path) -> Non
         pytest.skip("mknod needs privileges")
     with pytest.raises(ConfigError, match="a character device"), directory_lock(run):
         pass
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_a_start_failing_under_the_lock_leaves_no_lock_file_nor_directory(
+    existing: bool, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    from gvdn.errors import ConfigError
+    from gvdn.experiments import runner
+
+    def broken(configs: object) -> None:
+        raise ConfigError("the trainer cannot be built")
+
+    run = tmp_path / "new" / "R"
+    if existing:
+        run.mkdir(parents=True)
+    monkeypatch.setattr(runner, "GroupTrainer", broken)
+    assert "cannot be built" in _refused([*_TRAIN, "--out", str(run)], capsys)
+    if existing:
+        assert run.is_dir() and not any(run.iterdir())  # the user's directory, as it was
+    else:
+        assert not (tmp_path / "new").exists()
+
+
+def test_sigterm_during_start_up_leaves_nothing_and_the_corrected_command_runs(
+    tmp_path: Path, capsys
+) -> None:
+    run = tmp_path / "R"
+    code = ("import os, signal, sys\nfrom gvdn.experiments import runner\n"
+            "def killed(configs): os.kill(os.getpid(), signal.SIGTERM)\n"
+            "runner.GroupTrainer = killed\nfrom gvdn.cli import main\n"
+            "sys.exit(main(sys.argv[1:]))")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code, *_TRAIN, "--out", str(run)],
+                          capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})  # fmt: skip
+    assert proc.returncode in (143, -15), proc.stderr
+    assert not run.exists()  # no config.toml to refuse the next command with
+    corrected = [*_TRAIN, "--out", str(run), "--set", "dqn.lr=0.001"]
+    assert main(corrected) == 0 and (run / "done").exists()
