@@ -28,7 +28,8 @@ from gvdn.experiments.evaluation import StepRecord, run_episodes
 from gvdn.experiments.layout import run_name
 from gvdn.experiments.methods import METHODS
 from gvdn.experiments.runner import train
-from gvdn.experiments.storage import atomic_write_text
+from gvdn.experiments.storage import atomic_write_bytes, atomic_write_text
+from gvdn.reporting.plots import figure_bytes
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import (
     MOVE_NAMES,
@@ -382,7 +383,7 @@ def save_demo(episode: DemoEpisode, out: str | Path, seed: int) -> tuple[Path, P
     out.mkdir(parents=True, exist_ok=True)
     stem = demo_name(episode, seed)
     png = out / f"{stem}.png"
-    plot_map(episode).savefig(png, dpi=150)
+    atomic_write_bytes(png, figure_bytes(plot_map(episode), "png", dpi=150))  # whole or not at all
     text = out / f"{stem}.txt"
     atomic_write_text(text, narrate(episode) + "\n")
     return png, text

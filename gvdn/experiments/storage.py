@@ -16,11 +16,12 @@ import io
 import logging
 import os
 import pickle
+import shutil
 import stat
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import torch
 
@@ -56,18 +57,37 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         _write_special(path, mode, data)
         return
     try:
-        _replace(path, data)
+        _replace(path, lambda f: f.write(data))
     except OSError as exc:
         raise DataError(f"{path}: cannot write ({exc.strerror or exc})") from None
 
 
-def _replace(path: Path, data: bytes) -> None:
-    """The temporary file, fsynced, renamed over ``path`` (removed on any failure)."""
+def atomic_copy(source: Path, path: Path) -> None:
+    """``shutil.copyfile`` whole or not at all: streamed into a temporary file beside ``path``,
+    fsynced and renamed over it (a full disk leaves the old copy whole, never a cut one).
+
+    Raises:
+        DataError: ``source`` cannot be read or ``path`` written (named).
+    """
+    try:
+        src = open(source, "rb")  # noqa: SIM115 (closed below; a read failure names the source)
+    except OSError as exc:
+        raise DataError(f"{source}: cannot read ({exc.strerror or exc})") from None
+    with src:
+        try:
+            _replace(path, lambda f: shutil.copyfileobj(src, f, 1 << 20))
+        except OSError as exc:
+            raise DataError(f"{path}: cannot write ({exc.strerror or exc})") from None
+
+
+def _replace(path: Path, write: Callable[[BinaryIO], object]) -> None:
+    """The temporary file that ``write`` fills, fsynced, renamed over ``path`` (removed on any
+    failure)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            write(f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +33,7 @@ from gvdn.errors import ConfigError
 from gvdn.experiments.cross_house import BASELINES_FILE, EXPERIMENT_FILE, UNSEEN_FILE
 from gvdn.experiments.methods import method_order
 from gvdn.experiments.policies import POLICY_FILE
-from gvdn.experiments.storage import atomic_write_text
+from gvdn.experiments.storage import atomic_copy, atomic_write_text
 from gvdn.reporting.report import draw
 from gvdn.reporting.runs import (
     CONFIG_FILE,
@@ -128,8 +127,7 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
         for file in EVIDENCE_FILES:
             destination = target / condition / name / file
             if (run / file).is_file() and not (destination.exists() and destination.samefile(run / file)):
-                destination.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(run / file, destination)
+                atomic_copy(run / file, destination)  # a full disk leaves the old copy whole
     for condition, recorded in invocations.items():
         if recorded:
             text = json.dumps({"invocations": recorded}, indent=2) + "\n"
@@ -139,7 +137,7 @@ def publish(grids: Sequence[Path], tree: Path) -> list[Path]:
         scored = [g / BASELINES_FILE for g in grids if (g / BASELINES_FILE).is_file()]
         published = tree / BASELINES_FILE  # the scripted rows: the grids share their houses
         if scored and not (published.exists() and published.samefile(scored[0])):
-            shutil.copyfile(scored[0], published)
+            atomic_copy(scored[0], published)
     return draw([tree])
 
 

@@ -12,6 +12,7 @@ average over `smoothing_window` evaluations (stated in each legend).
 
 from __future__ import annotations
 
+import io
 import warnings
 from collections.abc import Sequence
 from dataclasses import replace
@@ -25,7 +26,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import EngFormatter, PercentFormatter
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.storage import atomic_write_text
+from gvdn.experiments.storage import atomic_write_bytes, atomic_write_text
 from gvdn.reporting.claims import DECLINE_FRAMES, estimate
 from gvdn.reporting.curves import seed_matrix, smooth, smoothing_window
 from gvdn.reporting.dialogs import DIALOG_METHODS
@@ -326,14 +327,21 @@ def save(fig: Figure, out_dir: str | Path, name: str) -> list[Path]:
     """Write ``name.png`` (150 dpi) and ``name.pdf``; return both paths.
 
     The PDF carries no creation date, so redrawing committed figures from the same evidence
-    gives the same bytes and leaves ``git status`` clean.
+    gives the same bytes and leaves ``git status`` clean. Each is drawn in memory and written
+    atomically: a full disk leaves the old figure whole, never a cut one.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{name}.png", out / f"{name}.pdf"]
-    fig.savefig(paths[0], dpi=150)
-    fig.savefig(paths[1], metadata={"CreationDate": None})
+    for path, options in zip(paths, ({"dpi": 150}, {"metadata": {"CreationDate": None}}), strict=True):
+        atomic_write_bytes(path, figure_bytes(fig, path.suffix[1:], **options))
     return paths
+
+
+def figure_bytes(fig: Figure, fmt: str, **options: Any) -> bytes:
+    """The figure drawn in ``fmt`` (png, pdf), in memory."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=fmt, **options)
+    return buffer.getvalue()
 
 
 def plot_misled_dialogs(records: Sequence[RunRecord], houses: Sequence[str] | None = None) -> Figure:

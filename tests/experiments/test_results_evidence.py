@@ -442,3 +442,41 @@ def test_cross_house_grids_of_two_feature_sets_and_some_methods_publish_as_one_t
     report = (tree / "RESULTS.md").read_text()
     assert "(line-of-sight perception, scene:no-appearance features)" in report
     assert check_tree(tree, tmp_path / "fresh") == []
+
+
+# -- issue 46, row 2: publishing on a full disk changes no published file -----------------------
+
+
+def _files(tree: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(tree)): p.read_bytes() for p in sorted(tree.rglob("*"))
+            if p.is_file() and p.name != ".gvdn.lock"}  # fmt: skip
+
+
+@pytest.mark.parametrize(("rows", "limit"), [(201, 4096), (11, 16384)], ids=["evidence", "figures"])
+def test_publishing_on_a_full_disk_leaves_every_published_file_whole(
+    rows: int, limit: int, tmp_path: Path
+) -> None:
+    """Writes past ``limit`` bytes fail (RLIMIT_FSIZE, as a full disk would): with 201 rows
+    the first metrics.csv copy fails, with 11 the first figure. The tree stays as it was."""
+    import os
+    import resource
+    import sys
+
+    grid = write_grid(tmp_path / "grid", paper_like, methods=("nav-dqn", "gvdn-a"),
+                      houses=("house-I",), seeds=(0,), condition=LINE_OF_SIGHT,
+                      frames=np.linspace(0, 100_000, rows).astype(int))  # fmt: skip
+    tree = tmp_path / "tree"
+    assert main(["plot", str(grid), "--publish", str(tree)]) == 0
+    before = _files(tree)
+    assert max(len(b) for name, b in before.items() if name.endswith(".png")) > limit
+
+    def small_disk() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    proc = subprocess.run([sys.executable, "-m", "gvdn", "plot", str(grid), "--publish", str(tree)],
+                          capture_output=True, text=True, preexec_fn=small_disk, timeout=600,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})  # fmt: skip
+    err = proc.stderr.strip()
+    assert proc.returncode == 2 and "\n" not in err and "cannot write" in err, err
+    assert _files(tree) == before  # no cut copy, no truncated figure
+    assert not [p for p in tree.rglob("*.tmp")]
