@@ -1,7 +1,8 @@
 """The package's exceptions: one flat hierarchy, one-line messages (Gymnasium's `error.py` style).
 
 Every error a user can cause (bad files, unknown names, bad configuration) is a `GvdnError`;
-the CLI turns it into a one-line message and exit status 2. `check_ranges` is how a config
+the CLI turns it into a one-line message and exit status 2 (1 for a run that diverged,
+`DivergedError`). `check_ranges` is how a config
 dataclass checks its fields (docs/agents.md, "Config values are checked").
 """
 
@@ -16,6 +17,9 @@ from functools import cache
 
 class GvdnError(Exception):
     """Base class of every error this package raises on bad input."""
+
+    exit_status = 2
+    """the CLI's exit status for it"""
 
 
 class DataError(GvdnError):
@@ -62,6 +66,13 @@ class CheckpointError(DataError):
     """A checkpoint cannot be read, fails its digest, or does not fit the run."""
 
 
+class DivergedError(GvdnError):
+    """A run's weights, losses or rewards became NaN or infinite: training stops (exit 1, not
+    bad input), no ``done`` is written and the last finite checkpoint stays."""
+
+    exit_status = 1
+
+
 class DependencyNotInstalled(GvdnError):
     """An optional dependency (an extra of the package) is not installed."""
 
@@ -78,12 +89,17 @@ def first_line(exc: BaseException, limit: int = 200) -> str:
     return line if len(line) <= limit else line[: limit - 1] + "…"
 
 
+FLOAT32_MAX = 3.4028234663852886e38
+"""the largest finite float32 (``numpy.finfo(numpy.float32).max``)"""
+
+
 def check_ranges(config: object, **rules: str) -> None:
     """Raise `FieldError` for the first field of ``config`` outside its rule.
 
     A rule is an interval (``"[0, 1]"``, ``"(0, 1]"``), a bound (``">= 1"``, ``"> 0"``) or
     ``"finite"``; the value must be a finite number (a bool is not one) within it. A rule
-    starting ``"None or "`` also admits None. Called from the config dataclasses'
+    starting ``"None or "`` also admits None. A float must also be finite in float32
+    (|value| <= `FLOAT32_MAX`), the precision the networks and buffers compute in. Called from the config dataclasses'
     ``__post_init__``, e.g. ``check_ranges(self, noise="[0, 1]", max_steps=">= 1")``.
     """
     for name, rule in rules.items():
@@ -93,7 +109,10 @@ def check_ranges(config: object, **rules: str) -> None:
         if value is None and optional:
             continue
         number = isinstance(value, numbers.Real) and not isinstance(value, bool)
-        finite = number and (isinstance(value, numbers.Integral) or math.isfinite(value))
+        finite = number and (isinstance(value, numbers.Integral) or abs(value) <= FLOAT32_MAX)
+        if number and not finite and math.isfinite(value):  # -1e308 would be -inf in float32
+            raise FieldError(name, f"must be within float32's range (±{FLOAT32_MAX:.4g}): the "
+                             f"networks and buffers hold float32, got {value!r}")  # fmt: skip
         if not (finite and _rule(rule)(value)):
             what = "a finite number" if rule == "finite" else rule
             what = f"in {what}" if rule[0] in "[(" else what

@@ -157,3 +157,16 @@ def test_a_feature_tsv_without_line_ends_stops_at_the_field_limit(tmp_path: Path
     path.write_bytes(b"x" * (TSV_FIELD_LIMIT + 10))
     with pytest.raises(DataError, match=r"features\.tsv: not a feature TSV"):
         read_resnet_tsv(path, "scan")
+
+
+@pytest.mark.parametrize("assignment", ["rewards.step=-1e308", "dialog_rewards.success=1e39",
+                                        "dqn.lr=1e300"])  # fmt: skip
+def test_a_config_value_that_overflows_float32_is_refused(assignment: str, tmp_path: Path,
+                                                          capsys) -> None:  # fmt: skip
+    """Issue 46, row 4: finite in float64 but ±inf in the float32 networks and buffers."""
+    key = assignment.partition("=")[0]
+    line = _one_line_exit_2(["train", "--method", "nav-dqn", "--house", "procedural-0",
+                             "--frames", "2", "--eval-every", "2", "--n-envs", "2", "--set",
+                             assignment, "--no-progress", "--out", str(tmp_path / "r")], capsys)  # fmt: skip
+    assert key in line and "float32" in line
+    assert not (tmp_path / "r").exists()

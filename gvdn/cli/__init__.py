@@ -121,7 +121,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # a path from non-UTF-8 argv holds surrogates: escape them rather than fail to print
         line = f"gvdn {args.command}: error: {message}".encode("utf-8", "backslashreplace")
         print(line.decode("utf-8"), file=sys.stderr)
-        return 2
+        return exc.exit_status
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115
         return 0

@@ -24,7 +24,7 @@ from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleDialogPolicy, TriggerConfig
 from gvdn.dialog.session import DialogRewards
 from gvdn.envs.rewards import NavigationRewards
-from gvdn.errors import ConfigError, DataError, FieldError, check_ranges
+from gvdn.errors import FLOAT32_MAX, ConfigError, DataError, FieldError, check_ranges
 from gvdn.experiments.methods import MethodSpec, method_spec
 from gvdn.world.features import DEFAULT_VISUAL
 from gvdn.world.files import CONFIG_LIMIT, decode, read_limited
@@ -130,6 +130,10 @@ class ExperimentConfig:
         check_ranges(self, seed=seeds, eval_seed=seeds, frames=f"[1, {MAX_FRAMES}]",
                      eval_every=f"[1, {MAX_FRAMES}]", eval_episodes=f"[1, {MAX_EVAL_EPISODES}]",
                      n_envs=f"[1, {MAX_N_ENVS}]")  # fmt: skip
+        for key, value in flat(to_dict(self)).items():  # fields without a range of their own too
+            if isinstance(value, float) and not abs(value) <= FLOAT32_MAX:
+                raise FieldError(key, f"must be a finite number within float32's range "
+                                 f"(±{FLOAT32_MAX:.4g}), got {value!r}")  # fmt: skip
         if self.eval_every % self.n_envs:
             raise ConfigError(
                 f"eval_every ({self.eval_every}) must be a multiple of n_envs ({self.n_envs})"
@@ -278,18 +282,20 @@ def saved_config(data: dict[str, Any]) -> ExperimentConfig:
     return from_dict(ExperimentConfig, data)
 
 
+def flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested dict's leaves by dotted key (``task.perception.mode``)."""
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        if isinstance(v, dict):
+            out.update(flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
 def config_differences(saved: ExperimentConfig, given: ExperimentConfig) -> list[str]:
     """Each key in which two configs differ, with both values: ``task.house: house-I (saved)
     vs house-II (given)``; where the data lives (``data_dir``) is not part of the experiment."""
-
-    def flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for k, v in data.items():
-            if isinstance(v, dict):
-                out.update(flat(v, f"{prefix}{k}."))
-            else:
-                out[f"{prefix}{k}"] = v
-        return out
 
     a, b = flat(to_dict(saved)), flat(to_dict(given))
     return [f"{k}: {a.get(k)!r} (saved) vs {b.get(k)!r} (given)"

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import shutil
 import time
@@ -34,7 +35,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from gvdn.errors import CheckpointError, ConfigError, GvdnError, first_line
+from gvdn.errors import CheckpointError, ConfigError, DivergedError, GvdnError, first_line
 from gvdn.experiments.config import ExperimentConfig, config_differences, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
 from gvdn.experiments.identity import check_identity, identity_of_dict
@@ -52,6 +53,7 @@ from gvdn.experiments.policies import POLICY_FILE, write_policy
 from gvdn.experiments.storage import (
     atomic_write_text,
     load_torch,
+    non_finite,
     read_csv,
     remove_stale_temporaries,
     save_torch,
@@ -218,8 +220,9 @@ def _train_part(
             log.info("resumed %s at %d frames", ", ".join(map(str, dirs)), trainer.frames)
         else:
             _evaluate_and_save(trainer, dirs, boards)
-        if not _train_loop(trainer, dirs, boards, progress, stop_after_evals):
-            return
+        with np.errstate(over="ignore", invalid="ignore"):  # `check_finite` says it in one line
+            if not _train_loop(trainer, dirs, boards, progress, stop_after_evals):
+                return
     finally:
         for board in boards:
             board.close()
@@ -260,11 +263,33 @@ def _evaluate_and_save(
     trainer: GroupTrainer, dirs: list[Path], boards: list[TensorBoardLog]
 ) -> list[dict[str, Any]]:
     rows = trainer.record_evaluation()
-    commit_checkpoints(dirs, trainer.seed_states())
+    states = trainer.seed_states()
+    check_finite(trainer.frames, dirs, rows, states)  # before anything of it is written
+    commit_checkpoints(dirs, states)
     for d, board, seed_rows, row in zip(dirs, boards, trainer.rows, rows, strict=True):
         write_csv(d / METRICS_FILE, METRIC_COLUMNS, seed_rows)
         board.row(row)
     return rows
+
+
+def check_finite(frames: int, dirs: Sequence[Path], rows: Sequence[dict[str, Any]],
+                 states: Sequence[dict[str, Any]]) -> None:  # fmt: skip
+    """Stop a run whose evaluation row (rewards, losses) or state (weights, optimizers, replay
+    buffers) holds NaN or ±inf: it diverged, and going on would publish garbage as a result.
+
+    Raises:
+        DivergedError: naming the run, the frame and the first non-finite value.
+    """
+    for d, row, state in zip(dirs, rows, states, strict=True):
+        where = next((f"metrics column {k}" for k, v in row.items()
+                      if isinstance(v, float) and not math.isfinite(v)), None)  # fmt: skip
+        where = where or non_finite(state)
+        if where is not None:
+            raise DivergedError(
+                f"{d}: training diverged by frame {frames} ({where} is NaN or infinite); "
+                "stopped without writing it: the last checkpoint is kept and no 'done' "
+                "(lower the learning rate or the rewards' size)"
+            )
 
 
 def _check_vocabulary(run_dir: Path, record: str) -> None:

@@ -14,6 +14,7 @@ import csv
 import hashlib
 import io
 import logging
+import math
 import os
 import pickle
 import shutil
@@ -23,6 +24,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, BinaryIO
 
+import numpy as np
 import torch
 
 from gvdn.errors import CheckpointError, DataError, first_line
@@ -174,7 +176,7 @@ def load_torch(path: Path) -> dict[str, Any]:
         log.info("%s: a checkpoint without a digest (written before version 2)", path)
     if not isinstance(state, dict):
         raise CheckpointError(f"{path}: not a checkpoint (it holds a {type(state).__name__})")
-    bad = _non_finite(state)
+    bad = non_finite(state)
     if bad is not None:
         raise CheckpointError(
             f"{path}: the checkpoint holds NaN or infinite values (in {bad}); a corrupted "
@@ -199,8 +201,9 @@ def _torch_load(source: io.BytesIO, path: Path) -> Any:
         raise CheckpointError(f"{path}: not a readable checkpoint ({reason})") from None
 
 
-def _non_finite(state: Any, where: str = "") -> str | None:
-    """The key path of the first floating-point tensor holding NaN or ±inf, else None."""
+def non_finite(state: Any, where: str = "") -> str | None:
+    """The key path of the first floating-point tensor, array or number holding NaN or ±inf,
+    else None."""
     if isinstance(state, dict):
         items = state.items()
     elif isinstance(state, list | tuple):
@@ -208,9 +211,13 @@ def _non_finite(state: Any, where: str = "") -> str | None:
     else:
         if isinstance(state, torch.Tensor) and (state.is_floating_point() or state.is_complex()):
             return None if bool(torch.isfinite(state).all()) else where or "the state"
+        if isinstance(state, np.ndarray) and state.dtype.kind in "fc":
+            return None if bool(np.isfinite(state).all()) else where or "the state"
+        if isinstance(state, float | np.floating) and not math.isfinite(state):
+            return where or "the state"
         return None
     for key, value in items:
-        bad = _non_finite(value, f"{where}.{key}" if where else str(key))
+        bad = non_finite(value, f"{where}.{key}" if where else str(key))
         if bad is not None:
             return bad
     return None

@@ -129,3 +129,22 @@ def test_a_killed_writes_temporary_files_are_removed_when_the_run_goes_on(tmp_pa
     train(config, run)
     assert not any(p.exists() for p in stale) and other.exists()
     assert (run / DONE_FILE).exists()
+
+
+@pytest.mark.parametrize(("method", "sets"), [("nav-dqn", ["dqn.lr=1e30", "dqn.learning_starts=40",
+                                                         "dqn.update_every_episodes=1",
+                                                         "dqn.batch_size=8"]),
+                                             ("nav-a2c", ["a2c.lr=1e30"])])  # fmt: skip
+def test_a_diverging_run_stops_with_exit_1_and_no_done(method: str, sets: list[str], tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    """Issue 46, row 4: weights gone NaN are a one-line stop, not a finished run of blanks."""
+    from gvdn.cli import main
+
+    out = tmp_path / "run"
+    status = main(["train", "--method", method, "--house", "procedural-0", "--frames", "200",
+                   "--eval-every", "100", "--eval-episodes", "2", "--n-envs", "2", "--no-progress",
+                   "--out", str(out), *[a for s in sets for a in ("--set", s)]])  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert status == 1 and "\n" not in err and "diverged" in err and "NaN or infinite" in err, err
+    assert not (out / DONE_FILE).exists() and not (out / "policy.pt").exists()
+    assert [r["frames"] for r in _rows(out)] == ["0"]  # the rows before it, all finite
