@@ -2,7 +2,9 @@
 
 A checkpoint stores its run's config and a policy its `identity_of`; loading either
 (`gvdn.experiments.runner`, `gvdn.experiments.policies`) compares them with the run directory's
-config.toml and refuses a mismatch, naming every differing field.
+config.toml and refuses a mismatch, naming every differing field. A resume (`check_resume`)
+compares every field but ``data_dir``: any other changes what training does or what its rows
+mean, so a checkpoint of another config never continues silently under this one's name.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from gvdn.errors import CheckpointError, GvdnError
-from gvdn.experiments.config import ExperimentConfig, migrate, saved_config, to_dict
+from gvdn.experiments.config import ExperimentConfig, flat, migrate, saved_config, to_dict
 
 IDENTITY_FIELDS = ("method", "house", "seed", "task.visual", "task.perception")
 """what makes a checkpoint or policy one run's and no other's: the method, the house set,
@@ -46,6 +48,26 @@ def check_identity(path: Path, stored: dict[str, Any] | None, config: Experiment
         raise CheckpointError(
             f"{path}: it is not this run's: it records {'; '.join(differ)}; "
             "train or evaluate it from its own run directory"
+        )
+
+
+def check_resume(path: Path, stored: dict[str, Any], config: ExperimentConfig) -> None:
+    """Refuse to resume from a checkpoint at ``path`` whose recorded config (``stored``) differs
+    from the run's ``config`` in any field but ``data_dir``, naming each (a recorded config that
+    does not read as one, from a layout older than `migrate` knows: the identity check only)."""
+    try:
+        recorded = flat(to_dict(saved_config(migrate(dict(stored)))))
+    except (GvdnError, TypeError, ValueError, KeyError):
+        check_identity(path, identity_of_dict(stored), config)
+        return
+    run = flat(to_dict(config))
+    differ = [f"{k} {_short(recorded.get(k))} (config.toml: {_short(run.get(k))})"
+              for k in sorted(set(recorded) | set(run))
+              if k != "data_dir" and recorded.get(k) != run.get(k)]  # fmt: skip
+    if differ:
+        raise CheckpointError(
+            f"{path}: it is not this run's: it records {'; '.join(differ)}; resuming it would "
+            "train another config under this one's name: train it from its own run directory"
         )
 
 

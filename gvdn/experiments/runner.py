@@ -38,7 +38,7 @@ import torch
 from gvdn.errors import CheckpointError, ConfigError, DivergedError, GvdnError, first_line
 from gvdn.experiments.config import ExperimentConfig, config_differences, dumps_toml, read_config
 from gvdn.experiments.dialog_record import DIALOGS_FILE, dialog_record
-from gvdn.experiments.identity import check_identity, identity_of_dict
+from gvdn.experiments.identity import check_resume
 from gvdn.experiments.layout import (  # the run directory's names, once
     CHECKPOINT_FILE,
     CONFIG_FILE,
@@ -349,14 +349,14 @@ def restore(trainer: GroupTrainer, states: Sequence[dict[str, Any]], dirs: Seque
 
 
 def _load_state(run_dir: Path, config: ExperimentConfig) -> dict[str, Any] | None:
-    """The run's checkpoint (None without one), refused if it records another run than
+    """The run's checkpoint (None without one), refused if it records another config than
     ``config`` (the run's config.toml)."""
     path = run_dir / CHECKPOINT_FILE
     if not path.exists():
         return None
     state = _arrays(load_torch(path))
     if isinstance(state.get("config"), dict):
-        check_identity(path, identity_of_dict(state["config"]), config)
+        check_resume(path, state["config"], config)  # every field that changes training
     return state
 
 

@@ -72,3 +72,23 @@ def test_the_runs_own_checkpoint_and_policy_load(run, tmp_path) -> None:
     assert load_policy(run).frames == 100
     copy = _tampered(run, tmp_path, ("policy.pt",))
     assert load_policy(copy).frames == 100
+
+
+def test_resume_refuses_a_checkpoint_of_another_config_naming_each_field(run, tmp_path,
+                                                                         capsys) -> None:  # fmt: skip
+    """Issue 46, row 3: not only the identity fields: any field that changes training."""
+    copy = _tampered(run, tmp_path, ("checkpoint.pt",), **{"dqn.lr": 0.01, "task.noise": 0.5})
+    config = read_config(copy / "config.toml")
+    assert main(["train", "--method", "nav-dqn", "--house", "house-I", "--frames", "100",
+                 "--eval-every", "100", "--eval-episodes", "2", "--data-dir", str(DATA_DIR),
+                 "--set", "dqn.lr=0.01", "--set", "task.noise=0.5", "--out", str(copy),
+                 "--no-progress"]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert "checkpoint.pt: it is not this run's" in err and "\n" not in err
+    assert f"dqn.lr {run_lr(run)} (config.toml: 0.01)" in err and "task.noise" in err
+    assert "seed" not in err and "data_dir" not in err  # only the fields that differ
+    assert not (copy / "done").exists() and config == read_config(copy / "config.toml")
+
+
+def run_lr(run: Path) -> float:
+    return read_config(run / "config.toml").dqn.lr
