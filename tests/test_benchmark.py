@@ -124,3 +124,61 @@ def test_gvdn_evaluate_runs_a_trained_run_on_an_episode_file(
         assert main(["evaluate", str(run), "--json"]) == 0  # the run's own episodes, with metrics
         own = json.loads(capsys.readouterr().out)
         assert len(own["episodes"]) == 10 and {"spl", "oracle_success"} <= set(own["summary"])
+
+
+def _episode_file(tmp_path: Path, **changes: object) -> Path:
+    """The committed house-I val file cut to 2 episodes, the first one's fields changed
+    (``heading``/``elevation`` change its start pose; ``episodes`` the whole list)."""
+    data = json.loads(committed_episodes_path("house-I_val.json").read_text())
+    data["episodes"] = data["episodes"][:2]
+    first = data["episodes"][0]
+    for key, value in changes.items():
+        if key == "episodes":
+            data["episodes"] = value
+        elif key in ("heading", "elevation"):
+            first["start_pose"][1 if key == "heading" else 2] = value
+        else:
+            first[key] = value
+    path = tmp_path / "eps.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+def committed_episodes_path(name: str) -> Path:
+    return Path(__file__).resolve().parents[1] / "gvdn" / "benchmark" / "episodes" / name
+
+
+@pytest.mark.parametrize(("changes", "words"), [
+    ({"noise_seed": -5}, "episode 0: noise_seed must be an integer 0 … 9223372036854775807, got -5"),
+    ({"noise_seed": 1.9}, "noise_seed must be an integer 0 … 9223372036854775807, got 1.9"),
+    ({"noise_seed": True}, "noise_seed must be an integer 0 … 9223372036854775807, got True"),
+    ({"noise_seed": "3"}, "got '3'"),
+    ({"heading": True}, "episode 0: heading must be an integer 0 … 11, got True"),
+    ({"heading": 12}, "heading must be an integer 0 … 11, got 12"),
+    ({"elevation": 0.0}, "elevation must be an integer 0 … 2, got 0.0"),
+    ({"episodes": []}, "it lists no episodes"),
+])  # fmt: skip
+def test_a_malformed_episode_field_is_a_one_line_error(changes: dict, words: str,
+                                                       tmp_path: Path) -> None:  # fmt: skip
+    """Issue 46, row 11: never a traceback, never a silent conversion, never "success nan"."""
+    from gvdn.errors import ConfigError
+
+    path = _episode_file(tmp_path, **changes)
+    with pytest.raises(ConfigError, match="eps.json: not an episode file") as caught:
+        read_episodes(path)
+    assert words in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_the_committed_episode_files_still_read(tmp_path: Path) -> None:
+    assert len(read_episodes(committed_episodes_path("house-I_val.json")).episodes) == 500
+    assert len(read_episodes(_episode_file(tmp_path)).episodes) == 2
+
+
+def test_json_output_prints_null_for_nan(capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 46, row 11: --json output is JSON (no NaN, no Infinity), whatever the numbers."""
+    from gvdn.cli.common import print_json
+
+    print_json({"success": {"mean": float("nan"), "ci95": [float("-inf"), 1.0]}, "n": 0})
+    text = capsys.readouterr().out
+    assert json.loads(text, parse_constant=lambda c: pytest.fail(f"not JSON: {c}")) == {
+        "success": {"mean": None, "ci95": [None, 1.0]}, "n": 0}

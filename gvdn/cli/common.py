@@ -65,9 +65,20 @@ def add_perception(parser: argparse.ArgumentParser, what: str = "features and di
 
 
 def print_json(data: Any) -> None:
-    """Print one JSON document."""
-    json.dump(data, sys.stdout, indent=2)
+    """Print one JSON document; NaN and ±inf (no JSON values) are printed as null."""
+    json.dump(json_safe(data), sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")
+
+
+def json_safe(data: Any) -> Any:
+    """``data`` with every non-finite float replaced by None (JSON has no NaN)."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: json_safe(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [json_safe(v) for v in data]
+    return data
 
 
 @contextlib.contextmanager

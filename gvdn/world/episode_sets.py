@@ -18,6 +18,7 @@ from pathlib import Path
 
 from gvdn.errors import ConfigError
 from gvdn.world.files import EPISODES_LIMIT, read_text
+from gvdn.world.house import N_ELEVATIONS, N_HEADINGS
 from gvdn.world.house_sets import house_set
 
 EPISODES_FORMAT = "gvdn-episodes"
@@ -46,22 +47,45 @@ class EpisodeSet:
     episodes: tuple[Episode, ...]
 
 
+MAX_NOISE_SEED = 2**63 - 1
+"""noise seeds are JSON integers 0 … 2**63 − 1 (numpy refuses a negative one)"""
+
+
 def read_episodes(path: str | Path) -> EpisodeSet:
-    """An episode file; a missing or malformed one is a one-line error naming it."""
+    """An episode file; a missing or malformed one is a one-line error naming it. Seeds and
+    indices must be JSON integers in range (``1.9`` is not silently 1, ``true`` not 1), and
+    the file must hold at least one episode (none would score "success nan")."""
     path = Path(path)
     try:
         data = json.loads(read_text(path, EPISODES_LIMIT, "episode file"))
-        if data.get("format") != EPISODES_FORMAT:
+        if not isinstance(data, dict) or data.get("format") != EPISODES_FORMAT:
             raise ValueError(f"not a {EPISODES_FORMAT} file")
-        episodes = tuple(Episode(str(e["target"]), (str(e["start_pose"][0]), int(e["start_pose"][1]),
-                                                    int(e["start_pose"][2])), int(e["noise_seed"]))
-                         for e in data["episodes"])  # fmt: skip
-        return EpisodeSet(str(data["house"]), str(data["scan"]), str(data["split"]), int(data["seed"]),
-                          episodes)  # fmt: skip
+        if not isinstance(data["episodes"], list) or not data["episodes"]:
+            raise ValueError("it lists no episodes")
+        episodes = tuple(_episode(i, e) for i, e in enumerate(data["episodes"]))
+        return EpisodeSet(str(data["house"]), str(data["scan"]), str(data["split"]),
+                          _integer(data["seed"], "seed", MAX_NOISE_SEED), episodes)  # fmt: skip
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
     except (ValueError, KeyError, TypeError, IndexError, AttributeError) as exc:
         raise ConfigError(f"{path}: not an episode file ({exc})") from None
+
+
+def _episode(i: int, e: dict) -> Episode:
+    """Episode ``i`` of a file, its fields type-checked."""
+    viewpoint, heading, elevation = e["start_pose"]
+    where = f"episode {i}"
+    return Episode(str(e["target"]), (str(viewpoint), _integer(heading, f"{where}: heading", N_HEADINGS - 1),
+                                      _integer(elevation, f"{where}: elevation", N_ELEVATIONS - 1)),
+                   _integer(e["noise_seed"], f"{where}: noise_seed", MAX_NOISE_SEED))  # fmt: skip
+
+
+def _integer(value: object, name: str, high: int) -> int:
+    """A JSON integer 0 … ``high`` (a bool, a float or a string is refused, not converted)."""
+    if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= high):
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:39] + "…"
+        raise ValueError(f"{name} must be an integer 0 … {high}, got {shown}")
+    return value
 
 
 def committed_episodes(house: str, split: str = "val") -> EpisodeSet:
