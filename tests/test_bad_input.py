@@ -170,3 +170,36 @@ def test_a_config_value_that_overflows_float32_is_refused(assignment: str, tmp_p
                              assignment, "--no-progress", "--out", str(tmp_path / "r")], capsys)  # fmt: skip
     assert key in line and "float32" in line
     assert not (tmp_path / "r").exists()
+
+
+BAD_VARIANTS = ["x" * 300, "a|b", "a\nseed = 3", "<script>alert(1)</script>", "../up", "-flag"]
+
+
+@pytest.mark.parametrize("variant", BAD_VARIANTS)
+def test_a_variant_unfit_for_folder_names_and_reports_is_refused(variant: str, tmp_path: Path,
+                                                                 capsys) -> None:  # fmt: skip
+    """Issue 46, row 13: at the config check, before any directory is made."""
+    line = _one_line_exit_2(["train", "--method", "nav-dqn", "--house", "procedural-0",
+                             "--frames", "2", "--eval-every", "2", "--n-envs", "2", "--eval-episodes", "1",
+                             "--no-progress",
+                             "--set", f"variant={variant}", "--out", str(tmp_path / "r")], capsys)  # fmt: skip
+    assert "variant must be empty or 1 … 64 letters" in line and len(line) < 300
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("variant", BAD_VARIANTS)
+def test_plot_refuses_a_run_whose_config_names_a_bad_variant(variant: str, tmp_path: Path,
+                                                             capsys) -> None:  # fmt: skip
+    import tomllib
+
+    import tomli_w
+
+    from .experiments.synthetic_runs import LINE_OF_SIGHT, paper_like, write_grid
+
+    grid = write_grid(tmp_path / "grid", paper_like, methods=("nav-dqn",), houses=("house-I",),
+                      seeds=(0,), condition=LINE_OF_SIGHT)  # fmt: skip
+    config = grid / "nav-dqn__house-I__0" / "config.toml"
+    config.write_text(tomli_w.dumps({**tomllib.loads(config.read_text()), "variant": variant}))
+    line = _one_line_exit_2(["plot", str(grid), "--out", str(tmp_path / "report")], capsys)
+    assert "config.toml: variant must be empty" in line
+    assert not (tmp_path / "report" / "RESULTS.md").exists()

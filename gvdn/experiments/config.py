@@ -8,6 +8,7 @@ command-line flags override them; the resolved config is saved as ``config.toml`
 
 from __future__ import annotations
 
+import re
 import tomllib
 import types
 import typing
@@ -43,6 +44,22 @@ MAX_EVAL_EPISODES = 100_000
 """a bound on episodes per evaluation, checked before the episodes are drawn (the paper: 100)"""
 MAX_N_ENVS = 1024
 """a bound on robots stepped together, checked before their environments are built (default 10)"""
+VARIANT = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+"""a variant's name: it goes into folder names, run names and reports, so 1 … 64 letters,
+digits, ``.``, ``_`` and ``-`` (no path separator, newline, ``|`` nor markup)"""
+
+
+def check_variant(value: object) -> None:
+    """Refuse a ``variant`` that is not empty nor a `VARIANT` name (too long, a ``/``, ``|``,
+    a newline, ``<script>``...), naming the field and the rule.
+
+    Raises:
+        FieldError: naming ``variant``.
+    """
+    if value != "" and not (isinstance(value, str) and VARIANT.fullmatch(value)):
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:39] + "…"
+        raise FieldError("variant", "must be empty or 1 … 64 letters, digits, '.', '_' or '-' "
+                         f"starting with a letter or digit, got {shown}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -126,6 +143,7 @@ class ExperimentConfig:
 
     def __post_init__(self) -> None:
         method_spec(self.method)  # an unknown method names the methods
+        check_variant(self.variant)
         seeds = f"[0, {MAX_SEED}]"
         check_ranges(self, seed=seeds, eval_seed=seeds, frames=f"[1, {MAX_FRAMES}]",
                      eval_every=f"[1, {MAX_FRAMES}]", eval_episodes=f"[1, {MAX_EVAL_EPISODES}]",

@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.errors import ConfigError, DataError
+from gvdn.errors import ConfigError, DataError, FieldError
+from gvdn.experiments.config import check_variant
 from gvdn.experiments.layout import CONFIG_FILE, DIALOGS_FILE, METRICS_FILE
 from gvdn.experiments.methods import is_method, method_order, method_spec
 from gvdn.experiments.storage import read_csv
@@ -213,6 +214,11 @@ def _load_run(run_dir: Path) -> RunRecord | None:
     data = {k: np.array([_number(r[k]) for r in rows]) for k in rows[0] if k is not None}
     if "frames" not in data or "success_rate" not in data:
         raise ConfigError(f"{run_dir / METRICS_FILE}: needs the columns frames and success_rate")
+    if config is not None:  # a variant goes into folder names and the report: never raw
+        try:
+            check_variant(config.get("variant", ""))
+        except FieldError as exc:
+            raise ConfigError(f"{run_dir / CONFIG_FILE}: {exc}") from None
     condition = condition_of_config(config) if config is not None else UNRECORDED_CONDITION
     return RunRecord(*ident, run_dir, data, condition)
 
