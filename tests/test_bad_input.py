@@ -203,3 +203,18 @@ def test_plot_refuses_a_run_whose_config_names_a_bad_variant(variant: str, tmp_p
     line = _one_line_exit_2(["plot", str(grid), "--out", str(tmp_path / "report")], capsys)
     assert "config.toml: variant must be empty" in line
     assert not (tmp_path / "report" / "RESULTS.md").exists()
+
+
+@pytest.mark.parametrize(("key", "bound"), [
+    ("dqn.buffer_size", 1_000_000), ("dqn.batch_size", 65_536), ("dqn.hidden", 4096),
+    ("a2c.hidden", 4096), ("dialog_dqn.buffer_size", 1_000_000), ("task.max_steps", 10_000),
+    ("operator.max_turns", 1000), ("operator.max_commands", 100),
+])  # fmt: skip
+def test_a_size_field_above_its_bound_is_refused_before_allocation(key: str, bound: int,
+                                                                   tmp_path: Path, capsys) -> None:  # fmt: skip
+    """Issue 46, row 7: a documented upper bound, checked with the config."""
+    line = _one_line_exit_2(["train", "--method", "gvdn-d", "--house", "procedural-0",
+                             "--frames", "2", "--eval-every", "2", "--n-envs", "2",
+                             "--eval-episodes", "1", "--no-progress", "--set", f"{key}={10**12}",
+                             "--out", str(tmp_path / "r")], capsys)  # fmt: skip
+    assert f"{key} must be in [1, {bound}], got {10**12}" in line

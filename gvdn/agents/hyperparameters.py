@@ -11,6 +11,15 @@ from dataclasses import dataclass
 
 from gvdn.errors import ConfigError, check_ranges
 
+MAX_HIDDEN = 4096
+"""a bound on hidden units (ours: 60–256), checked before the networks are allocated"""
+MAX_BUFFER_SIZE = 1_000_000
+"""a bound on replay transitions (ours: 8000): the buffer is allocated whole at the start"""
+MAX_BATCH_SIZE = 65_536
+"""a bound on a minibatch (ours: 16–256)"""
+MAX_N_STEPS = 10_000
+"""a bound on A2C's rollout length (ours: 5)"""
+
 
 @dataclass(frozen=True)
 class DQNConfig:
@@ -58,8 +67,9 @@ class DQNConfig:
     as much as the rest of a minibatch step on these tiny networks)"""
 
     def __post_init__(self) -> None:
-        check_ranges(self, hidden=">= 1", gamma="[0, 1]", buffer_size=">= 1", lr="> 0",
-                     rmsprop_alpha="[0, 1)", rmsprop_eps="> 0", batch_size=">= 1",
+        check_ranges(self, hidden=f"[1, {MAX_HIDDEN}]", gamma="[0, 1]", lr="> 0",
+                     buffer_size=f"[1, {MAX_BUFFER_SIZE}]", batch_size=f"[1, {MAX_BATCH_SIZE}]",
+                     rmsprop_alpha="[0, 1)", rmsprop_eps="> 0",
                      gradient_steps=">= 0", steps_per_frame=">= 0", max_gradient_steps=">= 0",
                      update_every_episodes=">= 1", target_every_episodes=">= 1",
                      learning_starts=">= 0", eps_start="[0, 1]", eps_end="[0, 1]",
@@ -112,6 +122,7 @@ class A2CConfig:
     def __post_init__(self) -> None:
         if self.gradients not in ("fused", "autograd"):
             raise ConfigError(f"a2c.gradients must be 'fused' or 'autograd', got {self.gradients!r}")
-        check_ranges(self, hidden=">= 1", n_steps=">= 1", lr="> 0", critic_lr=">= 0",
+        check_ranges(self, hidden=f"[1, {MAX_HIDDEN}]", n_steps=f"[1, {MAX_N_STEPS}]", lr="> 0",
+                     critic_lr=">= 0",
                      gamma="[0, 1]", entropy_coef=">= 0", value_coef=">= 0",
                      max_grad_norm=">= 0", rmsprop_alpha="[0, 1)", rmsprop_eps="> 0")  # fmt: skip

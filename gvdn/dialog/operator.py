@@ -41,6 +41,10 @@ from gvdn.world.task import Target
 
 MAX_COMMANDS = 3
 MAX_TURNS = 20
+MAX_COMMANDS_BOUND = 100
+"""a bound on ``max_commands`` (the paper: 3), checked before per-turn arrays are allocated"""
+MAX_TURNS_BOUND = 1000
+"""a bound on ``max_turns`` (the paper: 20)"""
 SIMULATED, PERSON = "simulated", "person"
 MODES = (SIMULATED, PERSON)
 """the operator modes of `OperatorConfig.mode` (a replayed log is the third operator: `gvdn.dialog.replayed_operator`)"""
@@ -75,7 +79,8 @@ class OperatorConfig:
     made before it; a saved config without this key is read so)"""
 
     def __post_init__(self) -> None:
-        check_ranges(self, max_commands=">= 1", max_turns=">= 1", slot_error="[0, 1]",
+        check_ranges(self, max_commands=f"[1, {MAX_COMMANDS_BOUND}]",
+                     max_turns=f"[1, {MAX_TURNS_BOUND}]", slot_error="[0, 1]",
                      intent_error="[0, 1]")  # fmt: skip
         check_rule(self.vocabulary)
         if self.mode not in MODES:

@@ -44,6 +44,9 @@ MAX_EVAL_EPISODES = 100_000
 """a bound on episodes per evaluation, checked before the episodes are drawn (the paper: 100)"""
 MAX_N_ENVS = 1024
 """a bound on robots stepped together, checked before their environments are built (default 10)"""
+MAX_STEPS_BOUND = 10_000
+"""a bound on ``task.max_steps`` and ``max_start_distance`` (the paper: 50 and 15), checked
+before episode arrays are sized by them"""
 VARIANT = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 """a variant's name: it goes into folder names, run names and reports, so 1 … 64 letters,
 digits, ``.``, ``_`` and ``-`` (no path separator, newline, ``|`` nor markup)"""
@@ -85,7 +88,8 @@ class TaskConfig:
     line-of-sight range_m (8), min_box_px (8) and default_extent_m (0.5)"""
 
     def __post_init__(self) -> None:
-        check_ranges(self, noise="[0, 1]", max_steps=">= 1", max_start_distance=">= 1")
+        check_ranges(self, noise="[0, 1]", max_steps=f"[1, {MAX_STEPS_BOUND}]",
+                     max_start_distance=f"[1, {MAX_STEPS_BOUND}]")  # fmt: skip
         if not all(isinstance(t, str) and t for t in self.targets):
             raise FieldError("targets", f"must be category names, got {list(self.targets)!r}")
 

@@ -144,7 +144,7 @@ def test_a_config_subclass_keeps_its_parents_checks() -> None:
             check_ranges(self, warm_start=">= 0")
 
     assert Warm(warm_start=3).warm_start == 3
-    with pytest.raises(ConfigError, match="hidden must be >= 1"):
+    with pytest.raises(ConfigError, match=r"hidden must be in \[1, 4096\]"):
         Warm(hidden=0)
     with pytest.raises(ConfigError, match="warm_start must be >= 0"):
         Warm(warm_start=-1)
