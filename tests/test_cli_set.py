@@ -71,3 +71,31 @@ def test_a_setting_without_a_key_is_an_argparse_error(capsys) -> None:
         main(["train", "--set", "warm_start_dialogs"])
     assert stop.value.code == 2
     assert "argument --set: expected KEY=VALUE" in capsys.readouterr().err
+
+
+def test_a_value_that_is_more_than_one_toml_value_is_refused(capsys) -> None:
+    """Issue 46, row 16: 'variant="a"⏎seed = 3' set variant and silently dropped the rest."""
+    with pytest.raises(argparse.ArgumentTypeError, match="one TOML value"):
+        config_assignment('variant="a"\nseed = 3')
+    with pytest.raises(SystemExit) as stop:
+        main(["train", "--set", 'variant="a"\nseed = 3'])
+    assert stop.value.code == 2 and "one TOML value" in capsys.readouterr().err
+
+
+_QUICK = ["--method", "nav-dqn", "--house", "procedural-0", "--eval-episodes", "1", "--no-progress"]
+
+
+@pytest.mark.parametrize(("argv", "words"), [
+    (["--house", " house-I ", "--frames", "2", "--eval-every", "2", "--n-envs", "2"],
+     "house must be house names joined by commas"),
+    (["--set", 'task.targets=["bed", "bed"]', "--frames", "2", "--eval-every", "2", "--n-envs", "2"],
+     "task.targets must name each category once"),
+    (["--frames", "201", "--eval-every", "100", "--n-envs", "2"],
+     "frames (201) must be a multiple of n_envs (2)"),
+])  # fmt: skip
+def test_cosmetic_config_slips_are_refused(argv: list[str], words: str, capsys, tmp_path) -> None:
+    """Issue 46, row 16: a spaced house name, a repeated target, frames the steps overshoot."""
+    status = main(["train", *_QUICK, *argv, "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and words in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "run").exists()

@@ -235,10 +235,13 @@ def config_assignment(text: str) -> tuple[tuple[str, ...], Any]:
     if not sep or not all(parts):
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE with a dotted KEY, got {text!r}")
     try:
-        value = tomllib.loads(f"v = {raw}")["v"]
+        parsed = tomllib.loads(f"v = {raw}")
     except tomllib.TOMLDecodeError:
-        value = raw.strip()
-    return parts, value
+        return parts, raw.strip()
+    if list(parsed) != ["v"]:  # 'variant="a"⏎seed = 3' would set more than KEY, or drop it
+        raise argparse.ArgumentTypeError(f"expected one TOML value after {key.strip()}=, got "
+                                         f"more (a newline?) in {text[:60]!r}")  # fmt: skip
+    return parts, parsed["v"]
 
 
 def add_operator_option(parser: Any, purpose: str) -> None:

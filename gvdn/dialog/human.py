@@ -66,7 +66,7 @@ class HumanOperator(Operator):
         """The person's answer to the robot act about to be played."""
         if answer.room is not None and not 0 <= answer.room < len(self.house.rooms):
             raise ConfigError(
-                f"room {answer.room} does not exist in {self.house.name} "
+                f"room {_shown(answer.room)} does not exist in {self.house.name} "
                 f"(rooms 0..{len(self.house.rooms) - 1})"
             )
         if answer.act is not None:
@@ -82,3 +82,9 @@ class HumanOperator(Operator):
         if answer.act == "closing" or act.act == "closing":
             self.done = True
         return answer_act(str(answer.act))
+
+
+def _shown(number: int, limit: int = 20) -> str:
+    """A client's number in an error, cut to ``limit`` digits (a 4,000-digit room is not echoed)."""
+    text = str(number)
+    return text if len(text) <= limit else f"{text[: limit - 1]}… ({len(text)} digits)"

@@ -47,6 +47,8 @@ MAX_N_ENVS = 1024
 MAX_STEPS_BOUND = 10_000
 """a bound on ``task.max_steps`` and ``max_start_distance`` (the paper: 50 and 15), checked
 before episode arrays are sized by them"""
+HOUSE_NAME = re.compile(r"[A-Za-z0-9._-]{1,128}")
+"""one house of ``house``: a name, scan id or set (they go into run names and folders)"""
 VARIANT = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 """a variant's name: it goes into folder names, run names and reports, so 1 … 64 letters,
 digits, ``.``, ``_`` and ``-`` (no path separator, newline, ``|`` nor markup)"""
@@ -92,6 +94,8 @@ class TaskConfig:
                      max_start_distance=f"[1, {MAX_STEPS_BOUND}]")  # fmt: skip
         if not all(isinstance(t, str) and t for t in self.targets):
             raise FieldError("targets", f"must be category names, got {list(self.targets)!r}")
+        if len(set(self.targets)) != len(self.targets):
+            raise FieldError("targets", f"must name each category once, got {list(self.targets)!r}")
 
 
 @dataclass(frozen=True)
@@ -156,6 +160,12 @@ class ExperimentConfig:
             if isinstance(value, float) and not abs(value) <= FLOAT32_MAX:
                 raise FieldError(key, f"must be a finite number within float32's range "
                                  f"(±{FLOAT32_MAX:.4g}), got {value!r}")  # fmt: skip
+        if not all(HOUSE_NAME.fullmatch(h) for h in self.house.split(",")):
+            shown = repr(self.house) if len(self.house) <= 60 else repr(self.house[:59]) + "…"
+            raise FieldError("house", "must be house names joined by commas, each of letters, "
+                             f"digits, '.', '_' and '-' (no spaces), got {shown}")  # fmt: skip
+        if self.frames % self.n_envs:  # every step adds n_envs frames: 201 with 2 would train 202
+            raise ConfigError(f"frames ({self.frames}) must be a multiple of n_envs ({self.n_envs})")
         if self.eval_every % self.n_envs:
             raise ConfigError(
                 f"eval_every ({self.eval_every}) must be a multiple of n_envs ({self.n_envs})"

@@ -93,3 +93,11 @@ def test_a_session_with_a_person_keeps_state_turns_and_rewards(door_house: House
         "request",
         "inform",
     ]
+
+
+def test_a_huge_room_number_is_not_echoed_whole(door_house) -> None:
+    """Issue 46, row 16: a 4,000-digit room in a 400 answer is cut to its first digits."""
+    with pytest.raises(ConfigError) as caught:
+        _op(door_house).prepare(Answer(room=10**3999))
+    message = str(caught.value)
+    assert "(4000 digits) does not exist" in message and len(message) < 200
