@@ -218,3 +218,43 @@ def test_a_size_field_above_its_bound_is_refused_before_allocation(key: str, bou
                              "--eval-episodes", "1", "--no-progress", "--set", f"{key}={10**12}",
                              "--out", str(tmp_path / "r")], capsys)  # fmt: skip
     assert f"{key} must be in [1, {bound}], got {10**12}" in line
+
+
+DEEP = "[" * 900 + "]" * 900
+
+
+@pytest.mark.parametrize("where", ["config", "set"])
+def test_a_deeply_nested_toml_value_is_one_line_before_parsing(where: str, tmp_path: Path,
+                                                               capsys) -> None:  # fmt: skip
+    """Issue 46, row 8: ~900 levels made tomllib's recursion a traceback."""
+    if where == "config":
+        (tmp_path / "c.toml").write_text(f"x = {DEEP}\n")
+        argv = ["train", "--config", str(tmp_path / "c.toml")]
+    else:
+        argv = ["train", "--set", f"task.targets={DEEP}"]
+    assert "nested more than 64 levels deep" in _one_line_exit_2(argv, capsys)
+
+
+def test_deeply_nested_json_files_are_one_line_errors(tmp_path: Path) -> None:
+    """Issue 46, row 8: episode files, operator logs and the small JSON records."""
+    from gvdn.dialog.operator_log import read_log
+    from gvdn.world.episode_sets import read_episodes
+    from gvdn.world.files import SMALL_JSON_LIMIT, read_json
+
+    path = tmp_path / "deep.json"
+    path.write_text(DEEP)
+    for read in (read_episodes, read_log, lambda p: read_json(p, SMALL_JSON_LIMIT, "record")):
+        with pytest.raises(GvdnError, match="nested more than 64 levels deep"):
+            read(path)
+
+
+def test_a_config_with_a_30000_part_dotted_key_is_refused_at_once(tmp_path: Path, capsys) -> None:
+    """Issue 46, row 9: tomllib took 30 s on it (quadratic); the limit is checked first."""
+    import time
+
+    (tmp_path / "c.toml").write_text("a" + ".a" * 30_000 + " = 1\n")
+    start = time.perf_counter()
+    line = _one_line_exit_2(["train", "--config", str(tmp_path / "c.toml")], capsys)
+    assert "a dotted key of more than 64 parts" in line and time.perf_counter() - start < 5
+    (tmp_path / "ok.toml").write_text('method = "nav-dqn"\n' + "[task]\nnoise = 0.1\n")
+    assert read_toml(tmp_path / "ok.toml")["task"]["noise"] == 0.1

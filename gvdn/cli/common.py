@@ -20,8 +20,9 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from gvdn.dialog.operator import MODES, PERSON, PERSON_NOISE
-from gvdn.errors import Terminated
+from gvdn.errors import DataError, Terminated
 from gvdn.experiments.config import merge
+from gvdn.world.files import MAX_KEY_PARTS, parse_toml
 from gvdn.world.loaders import HOUSE_SCANS
 
 
@@ -234,8 +235,13 @@ def config_assignment(text: str) -> tuple[tuple[str, ...], Any]:
     parts = tuple(key.strip().split("."))
     if not sep or not all(parts):
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE with a dotted KEY, got {text!r}")
+    if len(parts) > MAX_KEY_PARTS:
+        raise argparse.ArgumentTypeError(f"expected a KEY of at most {MAX_KEY_PARTS} parts, "
+                                         f"got {len(parts)}")  # fmt: skip
     try:
-        parsed = tomllib.loads(f"v = {raw}")
+        parsed = parse_toml("--set", f"v = {raw}", "config value")
+    except DataError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
     except tomllib.TOMLDecodeError:
         return parts, raw.strip()
     if list(parsed) != ["v"]:  # 'variant="a"⏎seed = 3' would set more than KEY, or drop it

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from gvdn.errors import DataError
-from gvdn.world.files import LOG_LIMIT, read_text
+from gvdn.world.files import LOG_LIMIT, check_structure, read_text
 
 log = logging.getLogger(__name__)
 
@@ -246,6 +246,7 @@ def read_log(path: str | Path) -> list[LoggedDialog]:
         if not line.strip():
             continue
         where = f"{path}:{number}"
+        check_structure(where, line, "log line")  # no RecursionError from json.loads
         if _torn(line):
             log.warning("%s: a torn line (a record cut short, %d characters), skipped",
                         where, len(line))  # fmt: skip

@@ -28,7 +28,7 @@ from gvdn.envs.rewards import NavigationRewards
 from gvdn.errors import FLOAT32_MAX, ConfigError, DataError, FieldError, check_ranges
 from gvdn.experiments.methods import MethodSpec, method_spec
 from gvdn.world.features import DEFAULT_VISUAL
-from gvdn.world.files import CONFIG_LIMIT, decode, read_limited
+from gvdn.world.files import CONFIG_LIMIT, decode, parse_toml, read_limited
 from gvdn.world.navigation import ACTION_NOISE
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, make_perception
 from gvdn.world.task import MAX_START_DISTANCE, MAX_STEPS
@@ -258,7 +258,7 @@ def read_toml(path: str | Path, missing: str = "") -> dict[str, Any]:
         raise ConfigError(f"{path}: file not found{missing}")
     try:
         text = decode(path, read_limited(path, CONFIG_LIMIT, "TOML config"), "TOML config")
-        return tomllib.loads(text)
+        return parse_toml(path, text)
     except DataError as exc:
         raise ConfigError(str(exc)) from None
     except tomllib.TOMLDecodeError as exc:

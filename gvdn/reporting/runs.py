@@ -39,7 +39,7 @@ from gvdn.reporting.conditions import (
     Condition,
     condition_of_config,
 )
-from gvdn.world.files import CONFIG_LIMIT, SMALL_JSON_LIMIT, read_json, read_text
+from gvdn.world.files import CONFIG_LIMIT, SMALL_JSON_LIMIT, parse_toml, read_json, read_text
 from gvdn.world.loaders import HOUSE_SCANS
 
 log = logging.getLogger(__name__)
@@ -237,7 +237,7 @@ def _read_config(run_dir: Path) -> dict[str, Any] | None:
     if not path.is_file():
         return None
     try:
-        return tomllib.loads(read_text(path, CONFIG_LIMIT, "TOML config"))
+        return parse_toml(path, read_text(path, CONFIG_LIMIT, "TOML config"))
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not TOML ({e})") from None
 

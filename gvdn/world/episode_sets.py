@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 from gvdn.errors import ConfigError
-from gvdn.world.files import EPISODES_LIMIT, read_text
+from gvdn.world.files import EPISODES_LIMIT, check_structure, read_text
 from gvdn.world.house import N_ELEVATIONS, N_HEADINGS
 from gvdn.world.house_sets import house_set
 
@@ -57,7 +57,9 @@ def read_episodes(path: str | Path) -> EpisodeSet:
     the file must hold at least one episode (none would score "success nan")."""
     path = Path(path)
     try:
-        data = json.loads(read_text(path, EPISODES_LIMIT, "episode file"))
+        text = read_text(path, EPISODES_LIMIT, "episode file")
+        check_structure(path, text, "episode file")  # no RecursionError from json.loads
+        data = json.loads(text)
         if not isinstance(data, dict) or data.get("format") != EPISODES_FORMAT:
             raise ValueError(f"not a {EPISODES_FORMAT} file")
         if not isinstance(data["episodes"], list) or not data["episodes"]:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
+import tomllib
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -28,6 +30,19 @@ LOG_LIMIT = 1 * GIB
 """an operator log read back (the server rotates its log long before this)"""
 CHECKPOINT_LIMIT = 8 * GIB
 """a checkpoint (replay buffers included: about 130 MB for the cross-house runs)"""
+MAX_NESTING = 64
+"""arrays and tables or objects nested at most this deep in a TOML or JSON file (ours: 5);
+deeper is refused before parsing (the parsers recurse: ~900 levels is a RecursionError)"""
+MAX_KEY_PARTS = 64
+"""a TOML dotted key of at most this many parts (ours: 3), checked before parsing (tomllib
+takes time quadratic in them: 30,000 parts, 30 s)"""
+
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.S)
+_TOML_SKIPPED = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*')
+"""TOML strings and comments, whose brackets and dots are text"""
+_DOTTED_KEY = re.compile(r'(?:[^\S\n]*[A-Za-z0-9_"-]*[^\S\n]*\.){%d}' % MAX_KEY_PARTS)
+"""more than `MAX_KEY_PARTS` parts of a dotted key, its quoted parts already emptied"""
+_BRACKET = re.compile(r"[\[\]{}]")
 
 
 def read_limited(path: Path, limit: int, what: str = "file") -> bytes:
@@ -84,14 +99,49 @@ def read_json(path: Path, limit: int = DATA_LIMIT, what: str = "data file") -> A
     return parse_json(path, read_text(path, limit, what))
 
 
+def check_structure(path: Path | str, text: str, what: str = "JSON file", toml: bool = False) -> None:
+    """Refuse, before parsing, a JSON or TOML text nested deeper than `MAX_NESTING` or (TOML)
+    with a dotted key of more than `MAX_KEY_PARTS` parts: one line naming ``path``.
+
+    Raises:
+        DataError: naming the file, the depth or the key's length and the limit.
+    """
+    bare = (_TOML_SKIPPED if toml else _JSON_STRING).sub('""', text)
+    depth = deepest = 0
+    for m in _BRACKET.finditer(bare):
+        depth += 1 if m.group() in "[{" else -1
+        if depth > deepest:
+            deepest = depth
+            if deepest > MAX_NESTING:
+                raise DataError(f"{path}: nested more than {MAX_NESTING} levels deep, the "
+                                f"limit for a {what}")  # fmt: skip
+    if toml and _DOTTED_KEY.search(bare):
+        raise DataError(f"{path}: a dotted key of more than {MAX_KEY_PARTS} parts, the limit "
+                        f"for a {what}")  # fmt: skip
+
+
+def parse_toml(path: Path | str, text: str, what: str = "TOML config") -> dict[str, Any]:
+    """``tomllib.loads`` after `check_structure` (a `tomllib.TOMLDecodeError` is the caller's
+    to word; a depth or key length over the limits is a `DataError` naming ``path``)."""
+    check_structure(path, text, what, toml=True)
+    try:
+        return tomllib.loads(text)
+    except RecursionError:  # a backstop: `check_structure` refuses such depths first
+        raise DataError(f"{path}: nested too deeply, not a {what}") from None
+
+
 def parse_json(path: Path, text: str | bytes) -> Any:
-    """Parse JSON read from ``path`` (named in the one-line error if it is malformed)."""
+    """Parse JSON read from ``path`` (named in the one-line error if it is malformed, nested
+    too deeply or holds an integer too long to read)."""
     try:
         if isinstance(text, bytes):
             text = text.decode("utf-8")
+        check_structure(path, text)
         return json.loads(text)
     except UnicodeDecodeError as exc:
         raise DataError(f"{path}: cannot read ({exc})") from None
+    except RecursionError:  # a backstop: `check_structure` refuses such depths first
+        raise DataError(f"{path}: nested too deeply") from None
     except json.JSONDecodeError as exc:
         raise DataError(
             f"{path}: malformed JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"

@@ -19,7 +19,7 @@ from gvdn.experiments import layout
 from gvdn.experiments.config import saved_config
 from gvdn.experiments.runner import CONFIG_FILE, DONE_FILE, METRICS_FILE
 from gvdn.experiments.storage import read_csv
-from gvdn.world.files import CONFIG_LIMIT, read_text
+from gvdn.world.files import CONFIG_LIMIT, parse_toml, read_text
 
 if TYPE_CHECKING:
     from gvdn.experiments.config import ExperimentConfig
@@ -140,7 +140,7 @@ def same_experiment(saved: Path, config: ExperimentConfig) -> bool:
     """Whether a run directory's config.toml is this config, up to where the data lives
     (the rule of `gvdn.experiments.runner.prepare_run_dir`)."""
     try:
-        other = saved_config(tomllib.loads(read_text(saved, CONFIG_LIMIT, "TOML config")))
+        other = saved_config(parse_toml(saved, read_text(saved, CONFIG_LIMIT, "TOML config")))
     except (tomllib.TOMLDecodeError, GvdnError):
         return False
     return replace(other, data_dir="") == replace(config, data_dir="")
