@@ -4,6 +4,7 @@ tracebacks; limits are checked before anything is allocated; every read is bound
 from __future__ import annotations
 
 import io
+import subprocess
 import sys
 from pathlib import Path
 
@@ -258,3 +259,35 @@ def test_a_config_with_a_30000_part_dotted_key_is_refused_at_once(tmp_path: Path
     assert "a dotted key of more than 64 parts" in line and time.perf_counter() - start < 5
     (tmp_path / "ok.toml").write_text('method = "nav-dqn"\n' + "[task]\nnoise = 0.1\n")
     assert read_toml(tmp_path / "ok.toml")["task"]["noise"] == 0.1
+
+
+def _under_address_limit(code: str, gib: int = 3) -> subprocess.CompletedProcess:
+    """Run ``code`` in a Python whose address space is capped (``ulimit -v``), for 120 s at most."""
+    import os
+    import resource
+
+    def cap() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (gib << 30, gib << 30))
+
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          preexec_fn=cap, timeout=120,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})  # fmt: skip
+
+
+def test_a_bounded_read_allocates_what_it_reads_not_its_limit(tmp_path: Path) -> None:
+    """Issue 46, row 6: f.read(8 GiB + 1) reserved 8 GiB first: a MemoryError under ulimit -v."""
+    (tmp_path / "small.pt").write_bytes(b"x" * 83_000)
+    proc = _under_address_limit(
+        "from pathlib import Path; from gvdn.world.files import CHECKPOINT_LIMIT, read_limited\n"
+        f"print(len(read_limited(Path({str(tmp_path / 'small.pt')!r}), CHECKPOINT_LIMIT)))")
+    assert proc.returncode == 0 and proc.stdout.strip() == "83000", proc.stderr[-500:]
+
+
+def test_a_feature_tsv_of_dev_zero_is_one_line_in_bounded_memory() -> None:
+    """Issue 46, row 5: the line iterator read a whole (endless) line before the field limit."""
+    proc = _under_address_limit(
+        "from pathlib import Path; from gvdn.errors import DataError\n"
+        "from gvdn.world.features import read_resnet_tsv\n"
+        "try:\n    read_resnet_tsv(Path('/dev/zero'), 'scan')\n"
+        "except DataError as exc:\n    print(exc)")
+    assert proc.returncode == 0 and "/dev/zero: a line longer than 2 MiB" in proc.stdout, proc.stderr[-500:]

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gvdn.errors import ConfigError, DataError
+from gvdn.world.files import bounded_lines
 from gvdn.world.glove import GLOVE_DIM, embed
 from gvdn.world.house import IMAGE_AREA_PX, N_VIEWS, House
 from gvdn.world.perception import Perception, make_perception, sightings
@@ -130,6 +131,8 @@ class ResNetTSVFeatures:
 
 TSV_FIELD_LIMIT = 1024 * 1024
 """the longest field of a feature TSV row (a row's base64 features are 393,216 characters)"""
+TSV_LINE_LIMIT = 2 * TSV_FIELD_LIMIT
+"""the longest row read (each line is read that far only: ``/dev/zero`` has no line end)"""
 
 
 def read_resnet_tsv(path: Path, scan: str) -> dict[str, NDArray[np.float32]]:
@@ -138,7 +141,8 @@ def read_resnet_tsv(path: Path, scan: str) -> dict[str, NDArray[np.float32]]:
     out = {}
     try:
         with path.open(newline="") as f:
-            for n, row in enumerate(csv.DictReader(f, delimiter="\t", fieldnames=TSV_FIELDS)):
+            lines = bounded_lines(path, f, TSV_LINE_LIMIT, "feature TSV")
+            for n, row in enumerate(csv.DictReader(lines, delimiter="\t", fieldnames=TSV_FIELDS)):
                 if row["scanId"] != scan:
                     continue
                 try:

@@ -6,6 +6,7 @@ import hashlib
 import json
 import re
 import tomllib
+from collections.abc import Iterator
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -45,8 +46,13 @@ _DOTTED_KEY = re.compile(r'(?:[^\S\n]*[A-Za-z0-9_"-]*[^\S\n]*\.){%d}' % MAX_KEY_
 _BRACKET = re.compile(r"[\[\]{}]")
 
 
+READ_CHUNK = 1 * MIB
+"""`read_limited` reads in chunks of this size, so that memory follows what a file holds,
+never the limit (``f.read(8 GiB + 1)`` reserves 8 GiB first: a MemoryError under ``ulimit -v``)"""
+
+
 def read_limited(path: Path, limit: int, what: str = "file") -> bytes:
-    """At most ``limit`` bytes of ``path``, read in one go: a larger file (or one without a
+    """At most ``limit`` bytes of ``path``, read in chunks: a larger file (or one without a
     size, like ``/dev/zero``) is a `DataError` after reading ``limit + 1`` bytes, never more.
 
     Raises:
@@ -54,7 +60,14 @@ def read_limited(path: Path, limit: int, what: str = "file") -> bytes:
     """
     try:
         with open(path, "rb") as f:
-            data = f.read(limit + 1)
+            chunks, total = [], 0
+            while total <= limit:
+                chunk = f.read(min(READ_CHUNK, limit + 1 - total))
+                if not chunk:
+                    break
+                chunks.append(chunk)
+                total += len(chunk)
+            data = chunks[0] if len(chunks) == 1 else b"".join(chunks)
     except FileNotFoundError:
         raise DataError(f"{path}: file not found") from None
     except IsADirectoryError:
@@ -64,6 +77,16 @@ def read_limited(path: Path, limit: int, what: str = "file") -> bytes:
     if len(data) > limit:
         raise DataError(f"{path}: larger than {_size(limit)}, the limit for a {what}")
     return data
+
+
+def bounded_lines(path: Path, f: Any, limit: int, what: str = "file") -> Iterator[str]:
+    """The lines of an open text file, each read with ``readline(limit + 1)``: a line longer
+    than ``limit`` (``/dev/zero`` has none) is a `DataError` after ``limit + 1`` characters,
+    where iterating the file would read the whole "line" into memory first."""
+    while line := f.readline(limit + 1):
+        if len(line) > limit:
+            raise DataError(f"{path}: a line longer than {_size(limit)}, not a {what}")
+        yield line
 
 
 def _size(n: int) -> str:
