@@ -10,7 +10,8 @@ its imports (torch, the trainer, ...) at the top. A parser names its body by a s
 only the command that runs pays for its imports (tests/test_cli_imports.py checks that
 building the parser imports no torch, matplotlib, FastAPI nor the trainer).
 
-A `GvdnError` becomes a one-line message on stderr and exit status 2.
+A `GvdnError` becomes a one-line message on stderr and exit status 2; Ctrl-C exits 130 and a
+SIGTERM that a command turned into `Terminated` 143, each after the command's clean-up.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from gvdn.cli.parsers import (
     reproduce_args,
     train_args,
 )
-from gvdn.errors import GvdnError
+from gvdn.errors import GvdnError, Terminated
 
 PARSERS = (houses_args, perception_args, data_args, bench_args, dialog_args, operator_args,
            train_args, evaluate_args, policies_args, episodes_args, reproduce_args, plot_args,
@@ -122,10 +123,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         # a path from non-UTF-8 argv holds surrogates: escape them rather than fail to print
         line = f"gvdn {args.command}: error: {message}".encode("utf-8", "backslashreplace")
         print(line.decode("utf-8"), file=sys.stderr)
-        return 2
+        return exc.exit_status
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115
         return 0
     except KeyboardInterrupt:
         print(f"gvdn {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"gvdn {args.command}: terminated", file=sys.stderr)
+        return 143

@@ -9,15 +9,20 @@ imports torch or the training code (tests/test_cli_imports.py).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import signal
 import sys
+import threading
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from gvdn.dialog.operator import MODES, PERSON, PERSON_NOISE
+from gvdn.errors import DataError, Terminated
 from gvdn.experiments.config import merge
+from gvdn.world.files import MAX_KEY_PARTS, parse_toml
 from gvdn.world.loaders import HOUSE_SCANS
 
 
@@ -61,9 +66,38 @@ def add_perception(parser: argparse.ArgumentParser, what: str = "features and di
 
 
 def print_json(data: Any) -> None:
-    """Print one JSON document."""
-    json.dump(data, sys.stdout, indent=2)
+    """Print one JSON document; NaN and ±inf (no JSON values) are printed as null."""
+    json.dump(json_safe(data), sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")
+
+
+def json_safe(data: Any) -> Any:
+    """``data`` with every non-finite float replaced by None (JSON has no NaN)."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: json_safe(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [json_safe(v) for v in data]
+    return data
+
+
+@contextlib.contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """SIGTERM raises `Terminated` while the block runs, so that its ``except``/``finally``
+    clean-up runs (Python's default is to die at once, leaving what a start had written)."""
+    if threading.current_thread() is not threading.main_thread():  # signals go to the main one
+        yield
+        return
+
+    def raise_terminated(signum: int, frame: object) -> None:
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _whole_number(text: str) -> int:
@@ -201,11 +235,19 @@ def config_assignment(text: str) -> tuple[tuple[str, ...], Any]:
     parts = tuple(key.strip().split("."))
     if not sep or not all(parts):
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE with a dotted KEY, got {text!r}")
+    if len(parts) > MAX_KEY_PARTS:
+        raise argparse.ArgumentTypeError(f"expected a KEY of at most {MAX_KEY_PARTS} parts, "
+                                         f"got {len(parts)}")  # fmt: skip
     try:
-        value = tomllib.loads(f"v = {raw}")["v"]
+        parsed = parse_toml("--set", f"v = {raw}", "config value")
+    except DataError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
     except tomllib.TOMLDecodeError:
-        value = raw.strip()
-    return parts, value
+        return parts, raw.strip()
+    if list(parsed) != ["v"]:  # 'variant="a"⏎seed = 3' would set more than KEY, or drop it
+        raise argparse.ArgumentTypeError(f"expected one TOML value after {key.strip()}=, got "
+                                         f"more (a newline?) in {text[:60]!r}")  # fmt: skip
+    return parts, parsed["v"]
 
 
 def add_operator_option(parser: Any, purpose: str) -> None:

@@ -8,6 +8,7 @@ command-line flags override them; the resolved config is saved as ``config.toml`
 
 from __future__ import annotations
 
+import re
 import tomllib
 import types
 import typing
@@ -24,10 +25,10 @@ from gvdn.dialog.operator import OperatorConfig
 from gvdn.dialog.rule_policy import RuleDialogPolicy, TriggerConfig
 from gvdn.dialog.session import DialogRewards
 from gvdn.envs.rewards import NavigationRewards
-from gvdn.errors import ConfigError, DataError, FieldError, check_ranges
+from gvdn.errors import FLOAT32_MAX, ConfigError, DataError, FieldError, check_ranges
 from gvdn.experiments.methods import MethodSpec, method_spec
 from gvdn.world.features import DEFAULT_VISUAL
-from gvdn.world.files import CONFIG_LIMIT, decode, read_limited
+from gvdn.world.files import CONFIG_LIMIT, decode, parse_toml, read_limited
 from gvdn.world.navigation import ACTION_NOISE
 from gvdn.world.perception import DEFAULT_PERCEPTION, Perception, make_perception
 from gvdn.world.task import MAX_START_DISTANCE, MAX_STEPS
@@ -43,6 +44,27 @@ MAX_EVAL_EPISODES = 100_000
 """a bound on episodes per evaluation, checked before the episodes are drawn (the paper: 100)"""
 MAX_N_ENVS = 1024
 """a bound on robots stepped together, checked before their environments are built (default 10)"""
+MAX_STEPS_BOUND = 10_000
+"""a bound on ``task.max_steps`` and ``max_start_distance`` (the paper: 50 and 15), checked
+before episode arrays are sized by them"""
+HOUSE_NAME = re.compile(r"[A-Za-z0-9._-]{1,128}")
+"""one house of ``house``: a name, scan id or set (they go into run names and folders)"""
+VARIANT = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+"""a variant's name: it goes into folder names, run names and reports, so 1 … 64 letters,
+digits, ``.``, ``_`` and ``-`` (no path separator, newline, ``|`` nor markup)"""
+
+
+def check_variant(value: object) -> None:
+    """Refuse a ``variant`` that is not empty nor a `VARIANT` name (too long, a ``/``, ``|``,
+    a newline, ``<script>``...), naming the field and the rule.
+
+    Raises:
+        FieldError: naming ``variant``.
+    """
+    if value != "" and not (isinstance(value, str) and VARIANT.fullmatch(value)):
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:39] + "…"
+        raise FieldError("variant", "must be empty or 1 … 64 letters, digits, '.', '_' or '-' "
+                         f"starting with a letter or digit, got {shown}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -68,9 +90,12 @@ class TaskConfig:
     line-of-sight range_m (8), min_box_px (8) and default_extent_m (0.5)"""
 
     def __post_init__(self) -> None:
-        check_ranges(self, noise="[0, 1]", max_steps=">= 1", max_start_distance=">= 1")
+        check_ranges(self, noise="[0, 1]", max_steps=f"[1, {MAX_STEPS_BOUND}]",
+                     max_start_distance=f"[1, {MAX_STEPS_BOUND}]")  # fmt: skip
         if not all(isinstance(t, str) and t for t in self.targets):
             raise FieldError("targets", f"must be category names, got {list(self.targets)!r}")
+        if len(set(self.targets)) != len(self.targets):
+            raise FieldError("targets", f"must name each category once, got {list(self.targets)!r}")
 
 
 @dataclass(frozen=True)
@@ -126,10 +151,21 @@ class ExperimentConfig:
 
     def __post_init__(self) -> None:
         method_spec(self.method)  # an unknown method names the methods
+        check_variant(self.variant)
         seeds = f"[0, {MAX_SEED}]"
         check_ranges(self, seed=seeds, eval_seed=seeds, frames=f"[1, {MAX_FRAMES}]",
                      eval_every=f"[1, {MAX_FRAMES}]", eval_episodes=f"[1, {MAX_EVAL_EPISODES}]",
                      n_envs=f"[1, {MAX_N_ENVS}]")  # fmt: skip
+        for key, value in flat(to_dict(self)).items():  # fields without a range of their own too
+            if isinstance(value, float) and not abs(value) <= FLOAT32_MAX:
+                raise FieldError(key, f"must be a finite number within float32's range "
+                                 f"(±{FLOAT32_MAX:.4g}), got {value!r}")  # fmt: skip
+        if not all(HOUSE_NAME.fullmatch(h) for h in self.house.split(",")):
+            shown = repr(self.house) if len(self.house) <= 60 else repr(self.house[:59]) + "…"
+            raise FieldError("house", "must be house names joined by commas, each of letters, "
+                             f"digits, '.', '_' and '-' (no spaces), got {shown}")  # fmt: skip
+        if self.frames % self.n_envs:  # every step adds n_envs frames: 201 with 2 would train 202
+            raise ConfigError(f"frames ({self.frames}) must be a multiple of n_envs ({self.n_envs})")
         if self.eval_every % self.n_envs:
             raise ConfigError(
                 f"eval_every ({self.eval_every}) must be a multiple of n_envs ({self.n_envs})"
@@ -230,7 +266,7 @@ def read_toml(path: str | Path, missing: str = "") -> dict[str, Any]:
         raise ConfigError(f"{path}: file not found{missing}")
     try:
         text = decode(path, read_limited(path, CONFIG_LIMIT, "TOML config"), "TOML config")
-        return tomllib.loads(text)
+        return parse_toml(path, text)
     except DataError as exc:
         raise ConfigError(str(exc)) from None
     except tomllib.TOMLDecodeError as exc:
@@ -286,18 +322,20 @@ def saved_config(data: dict[str, Any]) -> ExperimentConfig:
     return from_dict(ExperimentConfig, data)
 
 
+def flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested dict's leaves by dotted key (``task.perception.mode``)."""
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        if isinstance(v, dict):
+            out.update(flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
 def config_differences(saved: ExperimentConfig, given: ExperimentConfig) -> list[str]:
     """Each key in which two configs differ, with both values: ``task.house: house-I (saved)
     vs house-II (given)``; where the data lives (``data_dir``) is not part of the experiment."""
-
-    def flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for k, v in data.items():
-            if isinstance(v, dict):
-                out.update(flat(v, f"{prefix}{k}."))
-            else:
-                out[f"{prefix}{k}"] = v
-        return out
 
     a, b = flat(to_dict(saved)), flat(to_dict(given))
     return [f"{k}: {a.get(k)!r} (saved) vs {b.get(k)!r} (given)"

@@ -14,14 +14,17 @@ import csv
 import hashlib
 import io
 import logging
+import math
 import os
 import pickle
+import shutil
 import stat
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
+import numpy as np
 import torch
 
 from gvdn.errors import CheckpointError, DataError, first_line
@@ -56,18 +59,37 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         _write_special(path, mode, data)
         return
     try:
-        _replace(path, data)
+        _replace(path, lambda f: f.write(data))
     except OSError as exc:
         raise DataError(f"{path}: cannot write ({exc.strerror or exc})") from None
 
 
-def _replace(path: Path, data: bytes) -> None:
-    """The temporary file, fsynced, renamed over ``path`` (removed on any failure)."""
+def atomic_copy(source: Path, path: Path) -> None:
+    """``shutil.copyfile`` whole or not at all: streamed into a temporary file beside ``path``,
+    fsynced and renamed over it (a full disk leaves the old copy whole, never a cut one).
+
+    Raises:
+        DataError: ``source`` cannot be read or ``path`` written (named).
+    """
+    try:
+        src = open(source, "rb")  # noqa: SIM115 (closed below; a read failure names the source)
+    except OSError as exc:
+        raise DataError(f"{source}: cannot read ({exc.strerror or exc})") from None
+    with src:
+        try:
+            _replace(path, lambda f: shutil.copyfileobj(src, f, 1 << 20))
+        except OSError as exc:
+            raise DataError(f"{path}: cannot write ({exc.strerror or exc})") from None
+
+
+def _replace(path: Path, write: Callable[[BinaryIO], object]) -> None:
+    """The temporary file that ``write`` fills, fsynced, renamed over ``path`` (removed on any
+    failure)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            write(f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -154,7 +176,7 @@ def load_torch(path: Path) -> dict[str, Any]:
         log.info("%s: a checkpoint without a digest (written before version 2)", path)
     if not isinstance(state, dict):
         raise CheckpointError(f"{path}: not a checkpoint (it holds a {type(state).__name__})")
-    bad = _non_finite(state)
+    bad = non_finite(state)
     if bad is not None:
         raise CheckpointError(
             f"{path}: the checkpoint holds NaN or infinite values (in {bad}); a corrupted "
@@ -179,8 +201,9 @@ def _torch_load(source: io.BytesIO, path: Path) -> Any:
         raise CheckpointError(f"{path}: not a readable checkpoint ({reason})") from None
 
 
-def _non_finite(state: Any, where: str = "") -> str | None:
-    """The key path of the first floating-point tensor holding NaN or ±inf, else None."""
+def non_finite(state: Any, where: str = "") -> str | None:
+    """The key path of the first floating-point tensor, array or number holding NaN or ±inf,
+    else None."""
     if isinstance(state, dict):
         items = state.items()
     elif isinstance(state, list | tuple):
@@ -188,9 +211,13 @@ def _non_finite(state: Any, where: str = "") -> str | None:
     else:
         if isinstance(state, torch.Tensor) and (state.is_floating_point() or state.is_complex()):
             return None if bool(torch.isfinite(state).all()) else where or "the state"
+        if isinstance(state, np.ndarray) and state.dtype.kind in "fc":
+            return None if bool(np.isfinite(state).all()) else where or "the state"
+        if isinstance(state, float | np.floating) and not math.isfinite(state):
+            return where or "the state"
         return None
     for key, value in items:
-        bad = _non_finite(value, f"{where}.{key}" if where else str(key))
+        bad = non_finite(value, f"{where}.{key}" if where else str(key))
         if bad is not None:
             return bad
     return None

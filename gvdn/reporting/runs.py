@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gvdn.errors import ConfigError, DataError
+from gvdn.errors import ConfigError, DataError, FieldError
+from gvdn.experiments.config import check_variant
 from gvdn.experiments.layout import CONFIG_FILE, DIALOGS_FILE, METRICS_FILE
 from gvdn.experiments.methods import is_method, method_order, method_spec
 from gvdn.experiments.storage import read_csv
@@ -38,7 +39,7 @@ from gvdn.reporting.conditions import (
     Condition,
     condition_of_config,
 )
-from gvdn.world.files import CONFIG_LIMIT, SMALL_JSON_LIMIT, read_json, read_text
+from gvdn.world.files import CONFIG_LIMIT, SMALL_JSON_LIMIT, parse_toml, read_json, read_text
 from gvdn.world.loaders import HOUSE_SCANS
 
 log = logging.getLogger(__name__)
@@ -213,6 +214,11 @@ def _load_run(run_dir: Path) -> RunRecord | None:
     data = {k: np.array([_number(r[k]) for r in rows]) for k in rows[0] if k is not None}
     if "frames" not in data or "success_rate" not in data:
         raise ConfigError(f"{run_dir / METRICS_FILE}: needs the columns frames and success_rate")
+    if config is not None:  # a variant goes into folder names and the report: never raw
+        try:
+            check_variant(config.get("variant", ""))
+        except FieldError as exc:
+            raise ConfigError(f"{run_dir / CONFIG_FILE}: {exc}") from None
     condition = condition_of_config(config) if config is not None else UNRECORDED_CONDITION
     return RunRecord(*ident, run_dir, data, condition)
 
@@ -231,7 +237,7 @@ def _read_config(run_dir: Path) -> dict[str, Any] | None:
     if not path.is_file():
         return None
     try:
-        return tomllib.loads(read_text(path, CONFIG_LIMIT, "TOML config"))
+        return parse_toml(path, read_text(path, CONFIG_LIMIT, "TOML config"))
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not TOML ({e})") from None
 

@@ -163,3 +163,22 @@ def test_train_says_it_resumes_and_a_larger_budget_continues_a_finished_run(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "has trained 600 frames already" in err
     assert "frames = 600" in (out / "config.toml").read_text()  # the refused command changed nothing
+
+
+@pytest.mark.parametrize(("method", "sets"), [("nav-dqn", ["dqn.lr=1e30", "dqn.learning_starts=40",
+                                                         "dqn.update_every_episodes=1",
+                                                         "dqn.batch_size=8"]),
+                                             ("nav-a2c", ["a2c.lr=1e30"])])  # fmt: skip
+def test_a_diverging_run_stops_with_exit_1_and_no_done(method: str, sets: list[str], tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    """Issue 46, row 4: weights gone NaN are a one-line stop, not a finished run of blanks."""
+    from gvdn.cli import main
+
+    out = tmp_path / "run"
+    status = main(["train", "--method", method, "--house", "procedural-0", "--frames", "200",
+                   "--eval-every", "100", "--eval-episodes", "2", "--n-envs", "2", "--no-progress",
+                   "--out", str(out), *[a for s in sets for a in ("--set", s)]])  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert status == 1 and "\n" not in err and "diverged" in err and "NaN or infinite" in err, err
+    assert not (out / DONE_FILE).exists() and not (out / "policy.pt").exists()
+    assert [r["frames"] for r in _rows(out)] == ["0"]  # the rows before it, all finite
