@@ -51,9 +51,14 @@ def check_identity(path: Path, stored: dict[str, Any] | None, config: Experiment
         )
 
 
+RESUME_MAY_DIFFER = ("data_dir", "frames")
+"""fields a resume may change: where the data lives, and the budget (a larger ``--frames``
+continues a finished run, docs/agents.md; the runner refuses one below the frames trained)"""
+
+
 def check_resume(path: Path, stored: dict[str, Any], config: ExperimentConfig) -> None:
     """Refuse to resume from a checkpoint at ``path`` whose recorded config (``stored``) differs
-    from the run's ``config`` in any field but ``data_dir``, naming each (a recorded config that
+    from the run's ``config`` in any field but `RESUME_MAY_DIFFER`, naming each (a recorded config that
     does not read as one, from a layout older than `migrate` knows: the identity check only)."""
     try:
         recorded = flat(to_dict(saved_config(migrate(dict(stored)))))
@@ -63,7 +68,7 @@ def check_resume(path: Path, stored: dict[str, Any], config: ExperimentConfig) -
     run = flat(to_dict(config))
     differ = [f"{k} {_short(recorded.get(k))} (config.toml: {_short(run.get(k))})"
               for k in sorted(set(recorded) | set(run))
-              if k != "data_dir" and recorded.get(k) != run.get(k)]  # fmt: skip
+              if k not in RESUME_MAY_DIFFER and recorded.get(k) != run.get(k)]  # fmt: skip
     if differ:
         raise CheckpointError(
             f"{path}: it is not this run's: it records {'; '.join(differ)}; resuming it would "
