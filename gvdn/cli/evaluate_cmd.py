@@ -15,7 +15,7 @@ from gvdn.benchmark.run_policy import evaluate_run
 from gvdn.cli.common import operator_overrides, print_json
 from gvdn.dialog.operator_log import read_log
 from gvdn.dialog.replayed_operator import ReplayOperators
-from gvdn.errors import ConfigError
+from gvdn.errors import ConfigError, DataError
 from gvdn.experiments.config import ExperimentConfig
 from gvdn.experiments.evaluation import EvalResult
 from gvdn.experiments.metrics import total_cost, wilson_interval
@@ -147,6 +147,10 @@ def _replay(args: argparse.Namespace, policy: Policy) -> ReplayOperators | None:
         raise ConfigError(f"--operator-log: {args.run_dir} is a {config.method} run; it never asks")
     replay = ReplayOperators(read_log(args.operator_log), seed=args.replay_seed)
     house = policy.house
+    try:
+        replay.check_rooms(house)
+    except DataError as exc:
+        raise DataError(f"--operator-log: {args.operator_log}: {exc}") from None
     if replay.dialogs_of(house) == 0:
         raise ConfigError(
             f"--operator-log: {args.operator_log} holds no answered dialog of {house.name} "

@@ -305,7 +305,9 @@ def _turns(messages: list[dict[str, Any]]) -> list[LoggedTurn]:
                 raise ValueError("an operator message without a robot message before it")
             answer = m["answer"]
             if not isinstance(answer, str | int) or isinstance(answer, bool):
-                raise ValueError(f"answer must be an act name or a room id, got {answer!r}")
+                raise ValueError(f"answer must be an act name or a room id, got {_shown(answer)}")
+            if isinstance(answer, int) and answer < 0:  # a house's rooms count from 0
+                raise ValueError(f"a room answer must be a room id >= 0, got {_shown(answer)}")
             turns.append(LoggedTurn(robot["act"], robot["text"], answer, m["text"]))
             robot = None
         else:
@@ -313,3 +315,9 @@ def _turns(messages: list[dict[str, Any]]) -> list[LoggedTurn]:
     if robot is not None:
         turns.append(LoggedTurn(robot["act"], robot["text"], None, None))
     return turns
+
+
+def _shown(value: object, limit: int = 40) -> str:
+    """A logged value in an error, cut to ``limit`` characters (a 4,000-digit room is not echoed)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"

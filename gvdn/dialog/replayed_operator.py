@@ -33,6 +33,7 @@ from gvdn.dialog.acts import DialogAct
 from gvdn.dialog.human import answer_act
 from gvdn.dialog.operator import Operator, OperatorConfig, room_masks
 from gvdn.dialog.operator_log import LoggedDialog
+from gvdn.errors import DataError
 from gvdn.world.house import House
 from gvdn.world.task import Target
 
@@ -104,6 +105,22 @@ class ReplayOperators:
                 self.scripts.setdefault((d.scan, d.target), []).append(script)
         self.rng = np.random.default_rng(seed)
         self.stats = ReplayStats()
+
+    def check_rooms(self, house: House) -> None:
+        """Refuse a log whose room answers in this house name no room of it (a corrupted or
+        foreign log): such dialogs would be dropped from the replay, silently simulated.
+
+        Raises:
+            DataError: naming the target, the room and the house's rooms.
+        """
+        n_rooms = len(house.rooms)
+        for (scan, target), scripts in self.scripts.items():
+            bad = [a for script in scripts for _, a in script
+                   if scan == house.scan and isinstance(a, int) and not 0 <= a < n_rooms]  # fmt: skip
+            if bad:
+                shown = str(bad[0]) if len(str(bad[0])) <= 20 else str(bad[0])[:19] + "…"
+                raise DataError(f"a logged answer for the {target} in {house.name} names room "
+                                f"{shown}, which it does not have (rooms 0..{n_rooms - 1})")  # fmt: skip
 
     def dialogs_of(self, house: House) -> int:
         """Logged dialogs (with at least one answer) of this house."""

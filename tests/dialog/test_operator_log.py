@@ -222,3 +222,33 @@ def test_client_text_is_escaped_and_length_limited() -> None:
     long = client_text("x" * 10_000)
     assert len(long) <= 512 and long.endswith("…")
     assert client_text(None) is None
+
+
+def _room_record(room: object) -> dict:
+    rec = _record("a", 0, 1)
+    rec["turns"][1]["answer"] = room
+    return rec
+
+
+@pytest.mark.parametrize("room", [-1, -(10**30)])
+def test_a_negative_room_answer_is_an_error_naming_the_line(room: int, tmp_path: Path) -> None:
+    """Issue 46, row 15: a room id is >= 0."""
+    path = tmp_path / "log.jsonl"
+    path.write_text(json.dumps(_room_record(room)) + "\n")
+    with pytest.raises(DataError, match=r"log.jsonl:1: .*a room answer must be a room id >= 0"):
+        read_log(path)
+
+
+@pytest.mark.parametrize("room", [999, 10**30])
+def test_a_room_answer_the_house_lacks_is_refused_by_the_replay(room: int, tmp_path: Path,
+                                                                door_house) -> None:  # fmt: skip
+    """Issue 46, row 15: it was dropped from the replay, which then simulated every answer."""
+    from gvdn.dialog.replayed_operator import ReplayOperators
+
+    rec = _room_record(room)
+    rec["scan"] = door_house.scan
+    path = tmp_path / "log.jsonl"
+    path.write_text(json.dumps(rec) + "\n")
+    replay = ReplayOperators(read_log(path))
+    with pytest.raises(DataError, match=f"names room {str(room)[:19]}.*which it does not have"):
+        replay.check_rooms(door_house)
