@@ -174,7 +174,12 @@ class StackedMLP:
         return self.flat[i].clone()
 
     def load_seed_state(self, i: int, state: Tensor) -> None:
-        """Restore seed ``i``'s parameters."""
+        """Restore seed ``i``'s parameters: a tensor of exactly their shape and dtype (an
+        assignment would broadcast a scalar to every weight and cast complex or int values)."""
+        own = self.flat[i]
+        if not isinstance(state, Tensor) or state.shape != own.shape or state.dtype != own.dtype:
+            got = f"{state.dtype} {tuple(state.shape)}" if isinstance(state, Tensor) else type(state).__name__
+            raise ValueError(f"parameters must be {own.dtype} {tuple(own.shape)}, got {got}")
         self.flat[i] = state
 
 

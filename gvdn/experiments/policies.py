@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 from numpy.typing import NDArray
 
 from gvdn.agents.base import Agent
@@ -44,7 +45,7 @@ from gvdn.dialog.vocabulary import dialog_vocabulary
 from gvdn.envs.batched import BatchedNavigation
 from gvdn.envs.rules import World
 from gvdn.errors import CheckpointError, ConfigError, first_line
-from gvdn.experiments.config import ExperimentConfig, read_config, same_group
+from gvdn.experiments.config import MAX_FRAMES, ExperimentConfig, read_config, same_group
 from gvdn.experiments.evaluation import (
     EvalResult,
     evaluate_on_houses,
@@ -91,6 +92,21 @@ def read_policy(path: Path) -> dict[str, Any]:
     policy = load_torch(path)
     if not isinstance(policy, dict) or policy.get("format") != POLICY_FORMAT:
         raise CheckpointError(f"{path}: not a gvdn policy file")
+    frames = policy.get("frames")
+    if not (isinstance(frames, int) and not isinstance(frames, bool) and 0 <= frames <= MAX_FRAMES):
+        shown = repr(frames) if len(repr(frames)) <= 40 else repr(frames)[:39] + "…"
+        raise CheckpointError(f"{path}: a malformed policy file (frames must be a whole number "
+                              f"0 … {MAX_FRAMES}, got {shown})")  # fmt: skip
+    if not isinstance(policy.get("agents"), list) or not all(isinstance(a, dict) for a in policy["agents"]):
+        raise CheckpointError(f"{path}: a malformed policy file (no list of agents' networks)")
+    for k, networks in enumerate(policy["agents"]):
+        for name, weights in networks.items():
+            if not (isinstance(weights, torch.Tensor) and weights.dtype == torch.float32
+                    and weights.dim() >= 1):  # fmt: skip
+                got = f"{weights.dtype} of {weights.dim()} dimensions" if isinstance(
+                    weights, torch.Tensor) else type(weights).__name__  # fmt: skip
+                raise CheckpointError(f"{path}: a malformed policy file (agent {k}'s {name} must "
+                                      f"be a float32 tensor, got {got})")  # fmt: skip
     return policy
 
 

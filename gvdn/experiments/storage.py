@@ -201,6 +201,9 @@ def _torch_load(source: io.BytesIO, path: Path) -> Any:
         raise CheckpointError(f"{path}: not a readable checkpoint ({reason})") from None
 
 
+_ISFINITE_DTYPES = (torch.float16, torch.bfloat16, torch.float32, torch.float64)
+
+
 def non_finite(state: Any, where: str = "") -> str | None:
     """The key path of the first floating-point tensor, array or number holding NaN or ±inf,
     else None."""
@@ -210,6 +213,8 @@ def non_finite(state: Any, where: str = "") -> str | None:
         items = enumerate(state)
     else:
         if isinstance(state, torch.Tensor) and (state.is_floating_point() or state.is_complex()):
+            if state.is_floating_point() and state.dtype not in _ISFINITE_DTYPES:
+                state = state.to(torch.float32)  # float8 has no isfinite kernel
             return None if bool(torch.isfinite(state).all()) else where or "the state"
         if isinstance(state, np.ndarray) and state.dtype.kind in "fc":
             return None if bool(np.isfinite(state).all()) else where or "the state"

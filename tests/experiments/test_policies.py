@@ -123,3 +123,56 @@ print(",".join(loaded))
     rows = np.random.default_rng(0).random((50, policy.obs_dim)).astype(np.float32)
     assert [policy.act(r) for r in rows] == [trained.act(r) for r in rows]
     assert np.array_equal(policy.central.probabilities(rows), trained.central.probabilities(rows))  # A2C: π
+
+
+# -- issue 46, row 10: a crafted policy.pt is one line, never a traceback nor a silent cast
+
+
+@pytest.fixture(scope="module")
+def small_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    config = build_config(method="nav-dqn", house="procedural-0", frames=20, eval_every=20,
+                          eval_episodes=1, n_envs=2)  # fmt: skip
+    run = train(config, tmp_path_factory.mktemp("runs") / "run", tensorboard=False)
+    return _published(run, tmp_path_factory.mktemp("published") / "run")
+
+
+def _crafted(policy_run: Path, tmp_path: Path, change) -> Path:
+    import torch
+
+    from gvdn.experiments.storage import save_torch
+
+    copy = tmp_path / "crafted"
+    shutil.copytree(policy_run, copy)
+    state = read_policy(copy / POLICY_FILE)
+    name = next(iter(state["agents"][0]))
+    change(state, name, torch)
+    save_torch(copy / POLICY_FILE, state)  # a valid digest: only the contents are wrong
+    return copy
+
+
+CRAFTS = {
+    "frames NaN": (lambda s, n, t: s.update(frames=float("nan")), "NaN or infinite"),
+    "frames abc": (lambda s, n, t: s.update(frames="abc"), "frames must be a whole number"),
+    "frames missing": (lambda s, n, t: s.pop("frames"), "frames must be a whole number"),
+    "frames -5": (lambda s, n, t: s.update(frames=-5), "frames must be a whole number"),
+    "frames 1e30": (lambda s, n, t: s.update(frames=10**30), "frames must be a whole number"),
+    "float8": (lambda s, n, t: s["agents"][0].update({n: s["agents"][0][n].to(t.float8_e4m3fn)}),
+               "must be a float32 tensor"),
+    "scalar": (lambda s, n, t: s["agents"][0].update({n: t.tensor(0.5)}), "must be a float32 tensor"),
+    "complex": (lambda s, n, t: s["agents"][0].update({n: s["agents"][0][n].to(t.complex64)}),
+                "must be a float32 tensor"),
+    "bool": (lambda s, n, t: s["agents"][0].update({n: s["agents"][0][n] > 0}), "must be a float32 tensor"),
+    "int64": (lambda s, n, t: s["agents"][0].update({n: s["agents"][0][n].to(t.int64)}),
+              "must be a float32 tensor"),
+    "shape": (lambda s, n, t: s["agents"][0].update({n: s["agents"][0][n][:1]}), "does not fit the run"),
+}
+
+
+@pytest.mark.parametrize("craft", sorted(CRAFTS))
+def test_a_crafted_policy_is_a_one_line_error(craft: str, small_policy: Path, tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    change, words = CRAFTS[craft]
+    copy = _crafted(small_policy, tmp_path, change)
+    assert main(["evaluate", str(copy), "--episodes", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "policy.pt" in err and words in err and "\n" not in err, err
