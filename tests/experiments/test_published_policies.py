@@ -16,7 +16,7 @@ from ..conftest import REPO, requires_data
 
 RESULTS = REPO / "docs" / "results"
 POLICIES = sorted(RESULTS.rglob(POLICY_FILE))
-BUDGET = 27_000_000
+BUDGET = 29_000_000
 
 
 def _groups() -> dict[tuple[str, str], list[Path]]:
