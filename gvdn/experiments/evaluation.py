@@ -217,6 +217,7 @@ def evaluate_seeds(
     vocabulary: tuple[str, ...],
     n_episodes: int | None = None,
     operator: OperatorFactory | None = None,
+    help_rule: str | None = None,
 ) -> EvalResult:
     """A run's agents on its fixed evaluation set ``episodes`` (every seed; rows seed-major), as
     the training loop evaluates them; ``n_episodes`` other than the set's size draws a fresh set
@@ -225,7 +226,7 @@ def evaluate_seeds(
     if n_episodes is not None and n_episodes != len(episodes[0]):
         episodes = evaluation_set(world, config.eval_seed + 1, n_episodes)
     return run_episodes(world, config, central, dialog, episodes, n_seeds=n_seeds, progress=progress,
-                        operator=operator, vocabulary=vocabulary)  # fmt: skip
+                        operator=operator, vocabulary=vocabulary, help_rule=help_rule)  # fmt: skip
 
 
 def evaluate_on_houses(

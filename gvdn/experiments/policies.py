@@ -231,12 +231,22 @@ class Policy:
 
     # -- evaluating ----------------------------------------------------------------------------
 
-    def evaluate(self, n_episodes: int | None = None, operator: OperatorFactory | None = None) -> EvalResult:
+    def evaluate(self, n_episodes: int | None = None, operator: OperatorFactory | None = None,
+                 help_rule: str | None = None) -> EvalResult:  # fmt: skip
         """Greedy, noise on, the run's fixed evaluation set, as training evaluated it
-        (`gvdn.experiments.evaluation.evaluate_seeds`)."""
+        (`gvdn.experiments.evaluation.evaluate_seeds`). ``help_rule``: how its trigger and
+        memory judge a dialog (default the config's; `trained_before_boundary` runs replay
+        their metrics.csv with ``"oracle"``, the judgement they were trained and logged with)."""
         return evaluate_seeds(self.world, self.config, self.central, self.dialog_agent, self.eval_episodes,
                               n_seeds=self.n_seeds, progress=self.progress, vocabulary=self.vocabulary,
-                              n_episodes=n_episodes, operator=operator)  # fmt: skip
+                              n_episodes=n_episodes, operator=operator, help_rule=help_rule)  # fmt: skip
+
+    @property
+    def trained_before_boundary(self) -> bool:
+        """Its config predates the robot's own judgement of its dialogs (docs/design.md §17: no
+        ``[trigger] help`` in its config.toml): its ask-again trigger and memory, if it has
+        them, were trained and logged with the dialog's true success."""
+        return any("help" not in _saved_trigger(d) for d in self.run_dirs)
 
     def evaluate_on(self, houses: str | Sequence[str], n_episodes: int | None = None,
                     episode_sets: Sequence[Any] | None = None) -> EvalResult:  # fmt: skip
@@ -321,3 +331,11 @@ if __name__ == "__main__":  # python -m gvdn.experiments.policies RUN_DIR...: ex
 
     for name in sys.argv[1:]:
         print(export(Path(name)))
+
+
+def _saved_trigger(run_dir: Path) -> dict[str, Any]:
+    """The ``[trigger]`` table of a run's config.toml as written (no defaults filled in)."""
+    import tomllib
+
+    with (Path(run_dir) / CONFIG_FILE).open("rb") as f:
+        return dict(tomllib.load(f).get("trigger", {}))

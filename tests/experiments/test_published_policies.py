@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from gvdn.dialog.visible import ORACLE
 from gvdn.experiments.policies import POLICY_FILE, load_policy_group
 from gvdn.experiments.runner import read_metrics
 
@@ -56,7 +57,9 @@ def test_policies_are_published() -> None:
 def test_a_published_policy_evaluates_to_its_last_row(group: tuple[str, str]) -> None:
     runs = _groups()[group]
     trainer = load_policy_group(runs)
-    result = trainer.evaluate()
+    # a run trained before the information boundary logged its evaluations with the true
+    # dialog success in its trigger and memory: its rows replay with that judgement
+    result = trainer.evaluate(help_rule=ORACLE if trainer.trained_before_boundary else None)
     for i, run in enumerate(runs):
         last = read_metrics(run)[-1]
         assert trainer.frames == int(last["frames"])
