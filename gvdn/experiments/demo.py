@@ -28,8 +28,7 @@ from gvdn.experiments.evaluation import StepRecord, run_episodes
 from gvdn.experiments.layout import run_name
 from gvdn.experiments.methods import METHODS
 from gvdn.experiments.runner import train
-from gvdn.experiments.storage import atomic_write_bytes, atomic_write_text
-from gvdn.reporting.plots import figure_bytes
+from gvdn.experiments.storage import atomic_write_bytes, atomic_write_text, figure_bytes
 from gvdn.world.house import N_VIEWS, House
 from gvdn.world.navigation import (
     MOVE_NAMES,

@@ -256,3 +256,11 @@ def read_csv(path: Path) -> list[dict[str, str]]:
     except csv.Error as exc:
         raise DataError(f"{path}: line {reader.line_num}: malformed CSV ({exc})") from None
     return rows
+
+
+def figure_bytes(fig: Any, fmt: str, **options: Any) -> bytes:
+    """A matplotlib figure drawn in ``fmt`` (png, pdf) in memory, for `atomic_write_bytes`
+    (here, below the reporting layer, so the demo draws its map the same way)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=fmt, **options)
+    return buffer.getvalue()

@@ -12,7 +12,6 @@ average over `smoothing_window` evaluations (stated in each legend).
 
 from __future__ import annotations
 
-import io
 import warnings
 from collections.abc import Sequence
 from dataclasses import replace
@@ -26,7 +25,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import EngFormatter, PercentFormatter
 
 from gvdn.errors import ConfigError
-from gvdn.experiments.storage import atomic_write_bytes, atomic_write_text
+from gvdn.experiments.storage import atomic_write_bytes, atomic_write_text, figure_bytes
 from gvdn.reporting.claims import DECLINE_FRAMES, estimate
 from gvdn.reporting.curves import seed_matrix, smooth, smoothing_window
 from gvdn.reporting.dialogs import DIALOG_METHODS
@@ -335,13 +334,6 @@ def save(fig: Figure, out_dir: str | Path, name: str) -> list[Path]:
     for path, options in zip(paths, ({"dpi": 150}, {"metadata": {"CreationDate": None}}), strict=True):
         atomic_write_bytes(path, figure_bytes(fig, path.suffix[1:], **options))
     return paths
-
-
-def figure_bytes(fig: Figure, fmt: str, **options: Any) -> bytes:
-    """The figure drawn in ``fmt`` (png, pdf), in memory."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format=fmt, **options)
-    return buffer.getvalue()
 
 
 def plot_misled_dialogs(records: Sequence[RunRecord], houses: Sequence[str] | None = None) -> Figure:
